@@ -11,8 +11,15 @@ add_executable(posekit_tests
   test_solve.cpp
   test_pnp.cpp
   test_geometry.cpp
+  test_icp.cpp
   $<TARGET_OBJECTS:posekit_catch_main>)
 target_link_libraries(posekit_tests PRIVATE posekit::posekit Catch2::Catch2 posekit_warnings)
+# OpenMP is optional for the library; the tests use it when present, so the thread-count
+# determinism test runs two real threads.
+find_package(OpenMP)
+if(OpenMP_CXX_FOUND)
+  target_link_libraries(posekit_tests PRIVATE OpenMP::OpenMP_CXX)
+endif()
 catch_discover_tests(posekit_tests)
 
 # Steady-state allocation checks replace the global operator new: a binary of their own.

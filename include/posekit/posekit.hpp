@@ -26,9 +26,17 @@
 #include <posekit/solve/problem.hpp>
 
 #include <posekit/geometry/alignment.hpp>
+#include <posekit/geometry/covariances.hpp>
 #include <posekit/geometry/kdtree.hpp>
 #include <posekit/geometry/normals.hpp>
 #include <posekit/geometry/point_cloud.hpp>
 #include <posekit/geometry/voxel_grid.hpp>
+
+#include <posekit/icp/association.hpp>
+#include <posekit/icp/cloud.hpp>
+#include <posekit/icp/icp.hpp>
+#include <posekit/icp/metrics.hpp>
+#include <posekit/icp/register.hpp>
+#include <posekit/icp/rejectors.hpp>
 
 #include <posekit/pose/pnp.hpp>

@@ -91,6 +91,11 @@ class KdTree {
   }
 
   const Status& status() const { return status_; }
+  /// True when the tree is built over exactly this view (same memory, size and stride).
+  bool indexes(const PointCloudView<Scalar>& cloud) const {
+    return index_ && dataset_ && dataset_->cloud.data() == cloud.data() && dataset_->cloud.size() == cloud.size() &&
+           dataset_->cloud.stride() == cloud.stride();
+  }
   /// Number of indexed (valid) points.
   std::size_t size() const { return dataset_ ? dataset_->valid.size() : 0; }
 

@@ -1,0 +1,149 @@
+#pragma once
+/// \file
+/// Associations: how a source point, already moved into the target frame by the current
+/// T_target_source, finds its target point.
+///
+/// **Association contract** (checked by `is_association_v`, with a readable static_assert in
+/// icp::Icp):
+///
+///     struct MyAssociation {
+///       using Scalar = float;                                    // float or double
+///       // Index the target once (may allocate). A non-Ok Status stops the registration.
+///       posekit::Status set_target(const posekit::icp::CloudView<Scalar>& target);
+///       // The target point for `p_target` (a source point expressed in the target frame)
+///       // strictly within `max_distance` of it; false when there is none. Must not allocate;
+///       // called concurrently from several threads when OpenMP is on, so keep it const.
+///       bool find(const posekit::Vector3<Scalar>& p_target, Scalar max_distance,
+///                 posekit::geometry::Neighbor<Scalar>& out) const;
+///     };
+///
+/// Two are provided:
+/// - `KdTreeAssociation<Scalar>`: nearest neighbour, radius-bounded (geometry/kdtree.hpp).
+/// - `ProjectiveAssociation<Camera>`: KinectFusion's projective data association (Newcombe et
+///   al., ISMAR 2011, sec. 3.5; Blais & Levine 1995): project the point through the target's
+///   camera and take the target point at that pixel (or the nearest in a small window). O(1)
+///   per point; needs an organised target whose layout matches the camera.
+
+#include <posekit/core/traits.hpp>
+#include <posekit/geometry/kdtree.hpp>
+#include <posekit/icp/cloud.hpp>
+
+#include <cmath>
+#include <utility>
+
+namespace posekit {
+namespace icp {
+
+template <typename Scalar_>
+class KdTreeAssociation {
+ public:
+  using Scalar = Scalar_;
+  struct Options {
+    int leaf_max_size = 10;  ///< nanoflann leaf size
+  };
+
+  KdTreeAssociation() = default;
+  explicit KdTreeAssociation(const Options& options) : options_(options) {}
+  /// Adopts a tree already built over the target's points (e.g. for its normals), so
+  /// set_target on those same points does not build a second one.
+  explicit KdTreeAssociation(geometry::KdTree<Scalar>&& tree, const Options& options = {})
+      : options_(options), tree_(std::move(tree)) {}
+
+  /// Builds the kd-tree over the target's valid points (unless it already indexes exactly
+  /// these points). The target must outlive the association.
+  Status set_target(const CloudView<Scalar>& target) {
+    if (tree_.indexes(target.points)) return tree_.status();
+    return tree_.build(target.points, options_.leaf_max_size);
+  }
+
+  bool find(const Vector3<Scalar>& p_target, Scalar max_distance, geometry::Neighbor<Scalar>& out) const {
+    return tree_.nearest(p_target, max_distance, out);
+  }
+
+  /// The tree (for normal estimation on the same target without building a second one).
+  const geometry::KdTree<Scalar>& tree() const { return tree_; }
+
+ private:
+  Options options_;
+  geometry::KdTree<Scalar> tree_;
+};
+
+template <typename Camera_>
+class ProjectiveAssociation {
+ public:
+  using Camera = Camera_;
+  using Scalar = typename Camera::Scalar;
+  struct Options {
+    /// Also search a (2r+1)^2 pixel window around the projection for the nearest valid target
+    /// point (0: the projected pixel only, as KinectFusion).
+    int window_radius = 0;
+  };
+
+  explicit ProjectiveAssociation(const Camera& camera, const Options& options = {})
+      : camera_(camera), options_(options) {}
+
+  /// The target must be organised (width x height equal to the camera's image) with points in
+  /// the camera's frame; SizeMismatch otherwise, InvalidArgument for a bad camera or window.
+  Status set_target(const CloudView<Scalar>& target) {
+    target_ = CloudView<Scalar>{};
+    Status s = camera_.validate();
+    if (!s) return s;
+    if (options_.window_radius < 0 || options_.window_radius > 16)
+      return Status(StatusCode::InvalidArgument, "ProjectiveAssociation: window_radius must be in [0, 16]");
+    s = target.validate();
+    if (!s) return s;
+    if (!target.organised() || target.width != camera_.width() || target.height != camera_.height())
+      return Status(StatusCode::SizeMismatch, "ProjectiveAssociation: the target is not organised like the camera image");
+    target_ = target;
+    return Status::ok();
+  }
+
+  bool find(const Vector3<Scalar>& p_target, Scalar max_distance, geometry::Neighbor<Scalar>& out) const {
+    if (target_.points.empty() || !(max_distance > Scalar(0))) return false;
+    Vector2<Scalar> pixel;
+    if (!camera_.project(p_target, pixel)) return false;
+    const int u0 = static_cast<int>(std::floor(pixel.x() + Scalar(0.5)));
+    const int v0 = static_cast<int>(std::floor(pixel.y() + Scalar(0.5)));
+    const int r = options_.window_radius;
+    const Scalar bound2 = max_distance * max_distance;
+    Scalar best = bound2;
+    bool found = false;
+    for (int v = std::max(0, v0 - r); v <= std::min(target_.height - 1, v0 + r); ++v) {
+      for (int u = std::max(0, u0 - r); u <= std::min(target_.width - 1, u0 + r); ++u) {
+        const std::size_t j = static_cast<std::size_t>(v) * static_cast<std::size_t>(target_.width) + static_cast<std::size_t>(u);
+        const auto q = target_.points[j];
+        if (!q.allFinite()) continue;
+        const Scalar d2 = (q - p_target).squaredNorm();
+        if (d2 < best) {
+          best = d2;
+          out.index = j;
+          out.squared_distance = d2;
+          found = true;
+        }
+      }
+    }
+    return found;
+  }
+
+  const Camera& camera() const { return camera_; }
+
+ private:
+  Camera camera_;
+  Options options_;
+  CloudView<Scalar> target_;
+};
+
+namespace detail {
+template <typename A>
+using association_ops = decltype(Status(std::declval<A&>().set_target(std::declval<const CloudView<typename A::Scalar>&>())),
+                                 bool(std::declval<const A&>().find(std::declval<const Vector3<typename A::Scalar>&>(),
+                                                                    typename A::Scalar{},
+                                                                    std::declval<geometry::Neighbor<typename A::Scalar>&>())));
+}  // namespace detail
+
+/// True when A meets the association contract above.
+template <typename A>
+inline constexpr bool is_association_v = traits::is_detected_v<detail::association_ops, A>;
+
+}  // namespace icp
+}  // namespace posekit

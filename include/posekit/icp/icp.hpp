@@ -1,0 +1,559 @@
+#pragma once
+/// \file
+/// `Icp<Metric, Association, Kernel, Solver, Rejector>`: iterative closest point from parts
+/// (Besl & McKay 1992; Chen & Medioni 1992; the taxonomy of Rusinkiewicz & Levoy 2001).
+///
+/// Every outer iteration
+///  1. associates each valid source point, moved by the current T_target_source, with a target
+///     point (Association, bounded by Options::max_correspondence_distance),
+///  2. drops pairs by the Rejector,
+///  3. sets the Kernel's scale (fixed, or 1.4826 * median |r| when KernelScale::Mad, times an
+///     annealing factor that decays geometrically to 1),
+///  4. runs `inner_iterations` steps of the Solver (solve/: Gauss-Newton or Levenberg-Marquardt,
+///     or icp::ClosedForm for point-to-point) on the pairs, now fixed,
+///  5. stops when the step is small (rotation and translation separately), the cost changed by
+///     less than relative_cost_tolerance, the cost stalled above its best for stall_iterations
+///     iterations (a cycle of associations), or at max_iterations.
+/// A final association at the last pose gives the Report: fitness, inlier RMSE and the 6x6
+/// information matrix with its eigenvalues (to detect sliding / degenerate geometry).
+///
+/// Steps are taken about a pivot, the source centroid in the target frame at the initial
+/// pose (icp/metrics.hpp), so rotation and translation are decoupled and float stays
+/// precise for clouds far from the origin (a known PCL complaint). The Report's information
+/// matrix is in the same (rho, phi)-about-pivot coordinates.
+///
+///     using Icp = icp::Icp<icp::PointToPlane<float>, icp::KdTreeAssociation<float>, robust::Tukey<float>>;
+///     Icp icp;                                  // Options default
+///     icp.set_target(target.view());            // builds the kd-tree once
+///     Isometry3f T = initial_guess;
+///     icp::Report<float> report = icp.align(source.view(), T);
+///     if (!report.usable()) { /* report.status says why; T is unchanged */ }
+///
+/// Bad input (empty or all-NaN clouds, missing normals or covariances, a non-finite initial
+/// pose, a non-positive max distance, fewer than min_correspondences pairs, degenerate
+/// geometry under DegeneracyPolicy::Refuse, the default) returns its Status with T unchanged.
+///
+/// Threads: Options::threads > 1 (or 0 = omp_get_max_threads(), which honours
+/// OMP_NUM_THREADS) parallelises association and accumulation when compiled with OpenMP;
+/// the default is 1. Accumulation sums a fixed number of chunks in a fixed order, so results
+/// are bitwise identical for any thread count. After the first align() on a source of a given
+/// size, align() allocates nothing (the driver and the Report keep their buffers).
+
+#include <posekit/core/se3.hpp>
+#include <posekit/geometry/alignment.hpp>
+#include <posekit/icp/association.hpp>
+#include <posekit/icp/metrics.hpp>
+#include <posekit/icp/rejectors.hpp>
+#include <posekit/robust/kernels.hpp>
+#include <posekit/robust/scale.hpp>
+#include <posekit/solve/gauss_newton.hpp>
+
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <type_traits>
+#include <vector>
+
+#if defined(_OPENMP)
+#include <omp.h>
+#endif
+
+namespace posekit {
+namespace icp {
+
+/// The Solver policy for point-to-point ICP in closed form: each inner step is the weighted
+/// Umeyama / Horn alignment of the current pairs (geometry/alignment.hpp), weights from the kernel.
+template <typename Scalar_>
+struct ClosedForm {
+  using Scalar = Scalar_;
+  ClosedForm() = default;
+  explicit ClosedForm(const solve::Options<Scalar>&) {}
+};
+
+/// How the kernel's scale is chosen at each outer iteration.
+enum class KernelScale {
+  Fixed,  ///< the kernel's own `scale`
+  Mad,    ///< 1.4826 * median |r| of the current pairs (floored at Options::min_kernel_scale)
+};
+
+/// Why an ICP run stopped.
+enum class Termination {
+  Converged,              ///< the step or the cost change fell below its tolerance
+  MaxIterations,          ///< the iteration limit came first; the pose is the last iterate
+  InvalidInput,           ///< a cloud, the options or the initial pose is unusable; nothing was run
+  TooFewCorrespondences,  ///< fewer than min_correspondences usable pairs at some iteration
+  Degenerate,             ///< the pairs do not constrain all six degrees of freedom
+  SolverFailed,           ///< the inner solver failed (Report::status says how)
+};
+
+constexpr const char* to_string(Termination t) noexcept {
+  switch (t) {
+    case Termination::Converged: return "Converged";
+    case Termination::MaxIterations: return "MaxIterations";
+    case Termination::InvalidInput: return "InvalidInput";
+    case Termination::TooFewCorrespondences: return "TooFewCorrespondences";
+    case Termination::Degenerate: return "Degenerate";
+    case Termination::SolverFailed: return "SolverFailed";
+  }
+  return "Unknown";
+}
+
+template <typename Scalar>
+solve::Options<Scalar> default_inner_solver_options() {
+  solve::Options<Scalar> o;
+  o.degeneracy = solve::DegeneracyPolicy::Refuse;  // a sliding plane is an error for ICP, not a partial answer
+  o.record_cost_history = false;
+  return o;
+}
+
+template <typename Scalar>
+struct Options {
+  int max_iterations = 50;                    ///< outer iterations (associations)
+  /// Pairs must be closer than this (in the clouds' unit); must be > 0 (infinity: unbounded).
+  Scalar max_correspondence_distance = std::numeric_limits<Scalar>::infinity();
+  Scalar rotation_tolerance = Scalar(1e-6);     ///< converged when one step rotates less (rad) ...
+  Scalar translation_tolerance = Scalar(1e-6);  ///< ... and translates less (clouds' unit)
+  Scalar relative_cost_tolerance = Scalar(1e-6);  ///< or when the cost changes by less than this fraction,
+  /// or when it has not gone below its best (by that fraction) for this many iterations: the
+  /// pairs cycle (projective association flipping between pixels does) and no progress is made.
+  int stall_iterations = 3;
+  int min_correspondences = 6;
+  int inner_iterations = 1;                   ///< solver steps per association
+  solve::Options<Scalar> solver = default_inner_solver_options<Scalar>();  ///< max_iterations is replaced by inner_iterations
+  KernelScale kernel_scale = KernelScale::Fixed;
+  Scalar min_kernel_scale = Scalar(0);        ///< floor of the MAD scale (the sensor noise)
+  Scalar anneal_factor = Scalar(1);           ///< >= 1: initial multiplier of the kernel scale ...
+  int anneal_iterations = 0;                  ///< ... decaying geometrically to 1 over this many iterations
+  int threads = 1;                            ///< 1: serial; 0: omp_get_max_threads(); needs OpenMP
+};
+
+/// Ok, or InvalidArgument naming the first out-of-range field.
+template <typename Scalar>
+Status validate(const Options<Scalar>& o) {
+  if (o.max_iterations < 1) return Status(StatusCode::InvalidArgument, "icp::Options::max_iterations must be >= 1");
+  if (!(o.max_correspondence_distance > 0))
+    return Status(StatusCode::InvalidArgument, "icp::Options::max_correspondence_distance must be > 0");
+  if (!(o.rotation_tolerance >= 0) || !(o.translation_tolerance >= 0) || !(o.relative_cost_tolerance >= 0))
+    return Status(StatusCode::InvalidArgument, "icp::Options tolerances must be >= 0");
+  if (o.min_correspondences < 6) return Status(StatusCode::InvalidArgument, "icp::Options::min_correspondences must be >= 6");
+  if (o.stall_iterations < 1) return Status(StatusCode::InvalidArgument, "icp::Options::stall_iterations must be >= 1");
+  if (o.inner_iterations < 1) return Status(StatusCode::InvalidArgument, "icp::Options::inner_iterations must be >= 1");
+  if (!(o.min_kernel_scale >= 0)) return Status(StatusCode::InvalidArgument, "icp::Options::min_kernel_scale must be >= 0");
+  if (!(o.anneal_factor >= 1) || !std::isfinite(o.anneal_factor) || o.anneal_iterations < 0)
+    return Status(StatusCode::InvalidArgument, "icp::Options: anneal_factor must be >= 1 and anneal_iterations >= 0");
+  if (o.threads < 0) return Status(StatusCode::InvalidArgument, "icp::Options::threads must be >= 0");
+  return solve::validate(o.solver);
+}
+
+template <typename Scalar>
+struct Report {
+  Termination termination = Termination::InvalidInput;
+  Status status = Status(StatusCode::NotConverged, "icp not run");
+  int iterations = 0;                    ///< outer iterations taken
+  std::size_t valid_source = 0;          ///< finite source points
+  std::size_t correspondences = 0;       ///< pairs after rejection at the final pose
+  std::size_t inliers = 0;               ///< of which with a positive kernel weight
+  Scalar fitness = 0;                    ///< inliers / valid_source (Open3D's "fitness")
+  Scalar inlier_rmse = 0;                ///< RMS of |T p - q| over the inliers (clouds' unit)
+  Scalar final_cost = 0;                 ///< 0.5 sum rho at the final pose and pairs
+  Scalar kernel_scale = 1;               ///< the kernel scale of the last iteration
+  std::vector<Scalar> cost_history;      ///< cost at each association, before its step
+  Vector3<Scalar> pivot = Vector3<Scalar>::Zero();          ///< rotation centre of the steps (target frame)
+  Matrix6<Scalar> information = Matrix6<Scalar>::Zero();    ///< sum w J^T J at the final pose, (rho, phi) about pivot
+  Vector6<Scalar> eigenvalues = Vector6<Scalar>::Zero();    ///< of `information`, ascending
+  /// Eigenvalues of the Jacobi-scaled information (unit diagonal, so in [0, 6]), ascending:
+  /// a value near 0 is a direction the geometry does not constrain.
+  Vector6<Scalar> normalized_eigenvalues = Vector6<Scalar>::Zero();
+
+  bool usable() const { return termination == Termination::Converged || termination == Termination::MaxIterations; }
+  bool converged() const { return termination == Termination::Converged; }
+};
+
+namespace detail {
+template <typename S>
+struct is_closed_form : std::false_type {};
+template <typename S>
+struct is_closed_form<ClosedForm<S>> : std::true_type {};
+
+template <typename Solver, typename S>
+using solver_ops = decltype(Solver(std::declval<const solve::Options<S>&>()));
+
+inline constexpr std::ptrdiff_t kAccumulationChunks = 32;
+
+inline int resolve_threads(int requested) {
+#if defined(_OPENMP)
+  return requested == 0 ? omp_get_max_threads() : requested;
+#else
+  (void)requested;
+  return 1;
+#endif
+}
+
+/// The pairs of one association as a solve/ Problem: its pose is T_pivot = Tr(-c) T, so the
+/// solvers' left increment is the increment about the pivot c that the metrics differentiate.
+template <typename Metric, typename Kernel>
+struct PairProblem {
+  using Scalar = typename Metric::Scalar;
+  static constexpr int M = Metric::kResidualDim;
+  const Metric& metric;
+  const Kernel& kernel;
+  const CloudView<Scalar>& source;
+  const CloudView<Scalar>& target;
+  const Correspondence<Scalar>* pairs;
+  std::size_t count;
+  Vector3<Scalar> pivot;
+  int threads;
+  int min_correspondences;
+  std::array<solve::NormalEquations<Scalar, 6>, kAccumulationChunks>& partial;
+
+  Isometry3<Scalar> unpivot(const Isometry3<Scalar>& T_pivot) const {
+    Isometry3<Scalar> T = T_pivot;
+    T.translation() += pivot;
+    return T;
+  }
+
+  Status linearize(const Isometry3<Scalar>& T_pivot, solve::NormalEquations<Scalar, 6>& ne) {
+    const Isometry3<Scalar> T = unpivot(T_pivot);
+    const std::ptrdiff_t chunks = std::clamp<std::ptrdiff_t>(static_cast<std::ptrdiff_t>(count / 512), 1, kAccumulationChunks);
+    const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(count);
+#if defined(_OPENMP)
+#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
+#endif
+    for (std::ptrdiff_t k = 0; k < chunks; ++k) {
+      solve::NormalEquations<Scalar, 6>& part = partial[static_cast<std::size_t>(k)];
+      part.set_zero();
+      Eigen::Matrix<Scalar, M, 1> r;
+      Eigen::Matrix<Scalar, M, 6> J;
+      for (std::ptrdiff_t t = k * n / chunks; t < (k + 1) * n / chunks; ++t) {
+        const Correspondence<Scalar>& c = pairs[t];
+        if (metric.evaluate(T, pivot, source, c.source, target, c.target, r, &J)) part.add_robust(kernel, J, r);
+      }
+    }
+    for (std::ptrdiff_t k = 0; k < chunks; ++k) ne += partial[static_cast<std::size_t>(k)];
+    if (ne.inliers < min_correspondences)
+      return Status(StatusCode::TooFewCorrespondences, "fewer usable ICP pairs than min_correspondences");
+    if (!ne.H.allFinite() || !ne.g.allFinite() || !std::isfinite(ne.cost))
+      return Status(StatusCode::NonFinite, "ICP normal equations are not finite");
+    return Status::ok();
+  }
+};
+}  // namespace detail
+
+template <typename Metric_, typename Association_, typename Kernel_ = robust::L2<typename Metric_::Scalar>,
+          typename Solver_ = solve::GaussNewton<typename Metric_::Scalar>, typename Rejector_ = NoRejection>
+class Icp {
+ public:
+  using Metric = Metric_;
+  using Association = Association_;
+  using Kernel = Kernel_;
+  using Solver = Solver_;
+  using Rejector = Rejector_;
+  using Scalar = typename Metric::Scalar;
+
+  static_assert(is_metric_v<Metric>,
+                "posekit::icp::Icp: Metric must provide Scalar, kResidualDim, kNeedsSourceNormals/kNeedsTargetNormals/"
+                "kNeedsCovariances and `bool evaluate(T, pivot, source, i, target, j, r, J*) const` (see icp/metrics.hpp)");
+  static_assert(is_association_v<Association>,
+                "posekit::icp::Icp: Association must provide Scalar, `Status set_target(const CloudView<Scalar>&)` and "
+                "`bool find(const Vector3<Scalar>&, Scalar max_distance, geometry::Neighbor<Scalar>&) const` (see icp/association.hpp)");
+  static_assert(robust::is_kernel_v<Kernel>, "posekit::icp::Icp: Kernel must be a robust kernel (see robust/kernels.hpp)");
+  static_assert(is_rejector_v<Rejector, Scalar>,
+                "posekit::icp::Icp: Rejector must provide `Status check(source, target) const` and "
+                "`std::size_t apply(const RejectionContext<S>&, Correspondence<S>*, std::size_t) const` (see icp/rejectors.hpp)");
+  static_assert(traits::is_detected_v<detail::solver_ops, Solver, Scalar>,
+                "posekit::icp::Icp: Solver must be constructible from solve::Options<Scalar> (solve::GaussNewton, "
+                "solve::LevenbergMarquardt or icp::ClosedForm)");
+  static_assert(std::is_same_v<typename Association::Scalar, Scalar> && std::is_same_v<typename Kernel::Scalar, Scalar> &&
+                    std::is_same_v<typename Solver::Scalar, Scalar>,
+                "posekit::icp::Icp: Metric, Association, Kernel and Solver must share one Scalar");
+  static_assert(!detail::is_closed_form<Solver>::value || std::is_same_v<Metric, PointToPoint<Scalar>>,
+                "posekit::icp::Icp: the ClosedForm solver only minimises the PointToPoint metric");
+
+  using IcpOptions = icp::Options<Scalar>;
+
+  explicit Icp(const IcpOptions& options = IcpOptions(), Association association = Association(), Kernel kernel = Kernel(),
+               Rejector rejector = Rejector(), Metric metric = Metric())
+      : options_(options), association_(std::move(association)), kernel_(kernel), rejector_(std::move(rejector)),
+        metric_(std::move(metric)) {}
+  /// For associations without a default constructor (ProjectiveAssociation needs its camera).
+  Icp(Association association, const IcpOptions& options, Kernel kernel = Kernel(), Rejector rejector = Rejector(),
+      Metric metric = Metric())
+      : Icp(options, std::move(association), kernel, std::move(rejector), std::move(metric)) {}
+
+  IcpOptions& options() { return options_; }
+  const IcpOptions& options() const { return options_; }
+  Kernel& kernel() { return kernel_; }
+  Rejector& rejector() { return rejector_; }
+  Metric& metric() { return metric_; }
+  const Association& association() const { return association_; }
+
+  /// Indexes the target (which must outlive the Icp or the next set_target). Its Status is
+  /// also returned by every align() until a target is set successfully.
+  Status set_target(const CloudView<Scalar>& target) {
+    target_ = CloudView<Scalar>{};
+    target_status_ = target.validate();
+    if (target_status_) target_status_ = association_.set_target(target);
+    if (target_status_) target_ = target;
+    return target_status_;
+  }
+
+  /// Registers `source` onto the target, refining T_target_source (p_target = T p_source) in
+  /// place; T is written only when the Report is usable().
+  Report<Scalar> align(const CloudView<Scalar>& source, Isometry3<Scalar>& T_target_source) {
+    Report<Scalar> report;
+    align(source, T_target_source, report);
+    return report;
+  }
+
+  /// As above, reusing the Report's storage.
+  void align(const CloudView<Scalar>& source, Isometry3<Scalar>& T_target_source, Report<Scalar>& report) {
+    reset(report);
+    if (Status s = check_inputs(source, T_target_source); !s) return fail(report, Termination::InvalidInput, s);
+    const int threads = detail::resolve_threads(options_.threads);
+    const std::size_t n = source.size();
+    if (pairs_.size() < n) pairs_.resize(n);
+    if (options_.kernel_scale == KernelScale::Mad && residuals_.size() < n) residuals_.resize(n);
+    if constexpr (detail::is_closed_form<Solver>::value) {
+      if (moved_.size() < n) {
+        moved_.resize(n);
+        matched_.resize(n);
+        weights_.resize(n);
+      }
+    }
+
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!source.points.valid(i)) continue;
+      centroid += source.points[i].template cast<double>();
+      ++report.valid_source;
+    }
+    const Vector3<Scalar> pivot = T_target_source * Vector3<Scalar>((centroid / double(report.valid_source)).cast<Scalar>());
+    report.pivot = pivot;
+
+    solve::Options<Scalar> inner = options_.solver;
+    inner.max_iterations = options_.inner_iterations;
+    inner.record_cost_history = false;
+    const Solver solver(inner);
+
+    Isometry3<Scalar> T = T_target_source;
+    Scalar previous_cost = std::numeric_limits<Scalar>::quiet_NaN();
+    Scalar best_cost = std::numeric_limits<Scalar>::infinity();
+    int stalled = 0;
+    Termination termination = Termination::MaxIterations;
+    for (int it = 0; it < options_.max_iterations; ++it) {
+      const std::size_t m = associate(source, T, threads);
+      if (m < static_cast<std::size_t>(options_.min_correspondences))
+        return fail(report, Termination::TooFewCorrespondences,
+                    Status(StatusCode::TooFewCorrespondences, "fewer ICP correspondences than min_correspondences"));
+      const Kernel kernel = iteration_kernel(source, T, pivot, m, it);
+      report.kernel_scale = kernel.scale;
+      Problem<Kernel> problem{metric_, kernel, source, target_, pairs_.data(), m, pivot, threads, options_.min_correspondences, partial_};
+
+      Isometry3<Scalar> T_pivot = T;
+      T_pivot.translation() -= pivot;
+      const Isometry3<Scalar> T_pivot_before = T_pivot;
+      Scalar cost = 0;
+      if constexpr (detail::is_closed_form<Solver>::value) {
+        if (Status s = closed_form_step(problem, T_pivot, cost); !s)
+          return fail(report, s.code() == StatusCode::Degenerate ? Termination::Degenerate : Termination::SolverFailed, s);
+      } else {
+        solver.solve(problem, T_pivot, inner_summary_);
+        if (!inner_summary_.usable()) {
+          const Status& s = inner_summary_.status;
+          const Termination t = s.code() == StatusCode::TooFewCorrespondences ? Termination::TooFewCorrespondences
+                                : inner_summary_.termination == solve::Termination::Degenerate ? Termination::Degenerate
+                                                                                             : Termination::SolverFailed;
+          return fail(report, t, s);
+        }
+        cost = inner_summary_.initial_cost;
+      }
+      report.cost_history.push_back(cost);  // reserved in reset()
+      ++report.iterations;
+      const Isometry3<Scalar> step = T_pivot * T_pivot_before.inverse();
+      T = problem.unpivot(T_pivot);
+      const bool small_step = so3::angle(so3::log(step.linear())) <= options_.rotation_tolerance &&
+                              step.translation().norm() <= options_.translation_tolerance;
+      const bool flat = it > 0 && std::abs(previous_cost - cost) <= options_.relative_cost_tolerance * previous_cost;
+      previous_cost = cost;
+      if (cost < best_cost * (Scalar(1) - options_.relative_cost_tolerance)) {
+        best_cost = cost;
+        stalled = 0;
+      } else {
+        ++stalled;
+      }
+      if (small_step || flat || stalled >= options_.stall_iterations) {
+        termination = Termination::Converged;
+        break;
+      }
+    }
+
+    // Evaluation at the final pose: pairs, fitness, RMSE, information.
+    const std::size_t m = associate(source, T, threads);
+    const Kernel kernel = iteration_kernel(source, T, pivot, m, options_.max_iterations);
+    Problem<Kernel> problem{metric_, kernel, source, target_, pairs_.data(), m, pivot, threads, options_.min_correspondences, partial_};
+    Isometry3<Scalar> T_pivot = T;
+    T_pivot.translation() -= pivot;
+    solve::NormalEquations<Scalar, 6> ne;
+    if (Status s = problem.linearize(T_pivot, ne); !s) {
+      const Termination t = s.code() == StatusCode::TooFewCorrespondences ? Termination::TooFewCorrespondences : Termination::SolverFailed;
+      return fail(report, t, s);
+    }
+    report.correspondences = m;
+    report.final_cost = ne.cost;
+    report.information = ne.H;
+    summarise_fit(source, T, kernel, m, report);
+    describe_information(report);
+    report.termination = termination;
+    report.status = termination == Termination::Converged ? Status::ok()
+                                                          : Status(StatusCode::NotConverged, "ICP iteration limit reached");
+    T_target_source = T;
+  }
+
+ private:
+  template <typename K>
+  using Problem = detail::PairProblem<Metric, K>;
+
+  void reset(Report<Scalar>& report) const {
+    std::vector<Scalar> history = std::move(report.cost_history);
+    history.clear();
+    history.reserve(static_cast<std::size_t>(std::max(options_.max_iterations, 0)));
+    report = Report<Scalar>{};
+    report.cost_history = std::move(history);
+  }
+
+  static void fail(Report<Scalar>& report, Termination t, const Status& s) {
+    report.termination = t;
+    report.status = s;
+  }
+
+  Status check_inputs(const CloudView<Scalar>& source, const Isometry3<Scalar>& T) const {
+    if (Status s = validate(options_); !s) return s;
+    if (!target_status_) return target_status_;
+    if (Status s = source.validate(); !s) return s;
+    if (Status s = check_metric_inputs<Metric>(source, target_); !s) return s;
+    if (Status s = rejector_.check(source, target_); !s) return s;
+    if (!T.matrix().allFinite()) return Status(StatusCode::NonFinite, "the initial ICP pose has a NaN or Inf");
+    const Matrix3<Scalar> RtR = T.linear().transpose() * T.linear();
+    if (!RtR.isIdentity(Scalar(1e-3))) return Status(StatusCode::InvalidArgument, "the initial ICP pose's rotation is not orthonormal");
+    return Status::ok();
+  }
+
+  /// Pairs for every valid source point at T, then the rejector; returns their count.
+  std::size_t associate(const CloudView<Scalar>& source, const Isometry3<Scalar>& T, int threads) {
+    constexpr std::size_t kNone = std::numeric_limits<std::size_t>::max();
+    const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(source.size());
+    const Scalar max_distance = options_.max_correspondence_distance;
+    Correspondence<Scalar>* pairs = pairs_.data();
+#if defined(_OPENMP)
+#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
+#endif
+    for (std::ptrdiff_t i = 0; i < n; ++i) {
+      Correspondence<Scalar>& c = pairs[i];
+      c.source = kNone;
+      const auto p = source.points[static_cast<std::size_t>(i)];
+      if (!p.allFinite()) continue;
+      geometry::Neighbor<Scalar> nb;
+      if (!association_.find(T * Vector3<Scalar>(p), max_distance, nb)) continue;
+      c.source = static_cast<std::size_t>(i);
+      c.target = nb.index;
+      c.squared_distance = nb.squared_distance;
+    }
+    (void)threads;
+    const std::size_t m = icp::detail::compact(pairs, source.size(), [](const Correspondence<Scalar>& c) { return c.source != kNone; });
+    const RejectionContext<Scalar> context{source, target_, T};
+    return rejector_.apply(context, pairs, m);
+  }
+
+  /// The kernel for iteration `it`: MAD scale of the current residuals when asked, times the
+  /// annealing factor anneal_factor^(1 - it / anneal_iterations).
+  Kernel iteration_kernel(const CloudView<Scalar>& source, const Isometry3<Scalar>& T, const Vector3<Scalar>& pivot,
+                          std::size_t m, int it) {
+    Scalar scale = kernel_.scale;
+    if (options_.kernel_scale == KernelScale::Mad && m > 0) {
+      Eigen::Matrix<Scalar, Metric::kResidualDim, 1> r;
+      std::size_t k = 0;
+      for (std::size_t t = 0; t < m; ++t) {
+        const Correspondence<Scalar>& c = pairs_[t];
+        if (metric_.evaluate(T, pivot, source, c.source, target_, c.target, r, nullptr)) residuals_[k++] = r.norm();
+      }
+      if (k > 0) {
+        const Scalar mid = robust::detail::median_in_place(residuals_.data(), k);
+        scale = std::max(Scalar(robust::kMadToSigma) * mid, options_.min_kernel_scale);
+      }
+      if (!(scale > 0)) scale = std::max(options_.min_kernel_scale, std::numeric_limits<Scalar>::epsilon());
+    }
+    if (options_.anneal_iterations > 0 && it < options_.anneal_iterations)
+      scale *= std::pow(options_.anneal_factor, Scalar(1) - Scalar(it) / Scalar(options_.anneal_iterations));
+    return kernel_.with_scale(scale);
+  }
+
+  template <typename K>
+  Status closed_form_step(const Problem<K>& problem, Isometry3<Scalar>& T_pivot, Scalar& cost) {
+    const Isometry3<Scalar> T = problem.unpivot(T_pivot);
+    cost = 0;
+    for (std::size_t t = 0; t < problem.count; ++t) {
+      const Correspondence<Scalar>& c = problem.pairs[t];
+      moved_[t] = T * Vector3<Scalar>(problem.source.points[c.source]) - problem.pivot;
+      matched_[t] = Vector3<Scalar>(problem.target.points[c.target]) - problem.pivot;
+      const Scalar s = (moved_[t] - matched_[t]).squaredNorm();
+      weights_[t] = problem.kernel.weight(s);
+      cost += Scalar(0.5) * problem.kernel.rho(s);
+    }
+    geometry::AlignmentResult<Scalar> result;
+    const Status s = geometry::align_points(geometry::PointCloudView<Scalar>(moved_.front().data(), problem.count),
+                                            geometry::PointCloudView<Scalar>(matched_.front().data(), problem.count), result,
+                                            false, weights_.data());
+    if (!s) return s;
+    T_pivot = result.T_target_source * T_pivot;
+    return Status::ok();
+  }
+
+  template <typename K>
+  void summarise_fit(const CloudView<Scalar>& source, const Isometry3<Scalar>& T, const K& kernel, std::size_t m,
+                     Report<Scalar>& report) const {
+    Eigen::Matrix<Scalar, Metric::kResidualDim, 1> r;
+    double sum2 = 0;
+    std::size_t inliers = 0;
+    for (std::size_t t = 0; t < m; ++t) {
+      const Correspondence<Scalar>& c = pairs_[t];
+      if (!metric_.evaluate(T, report.pivot, source, c.source, target_, c.target, r, nullptr)) continue;
+      if (!(kernel.weight(r.squaredNorm()) > Scalar(0))) continue;
+      ++inliers;
+      sum2 += double((T * Vector3<Scalar>(source.points[c.source]) - target_.points[c.target]).squaredNorm());
+    }
+    report.inliers = inliers;
+    report.fitness = report.valid_source > 0 ? Scalar(double(inliers) / double(report.valid_source)) : Scalar(0);
+    report.inlier_rmse = inliers > 0 ? Scalar(std::sqrt(sum2 / double(inliers))) : Scalar(0);
+  }
+
+  static void describe_information(Report<Scalar>& report) {
+    Eigen::SelfAdjointEigenSolver<Matrix6<Scalar>> eig(report.information, Eigen::EigenvaluesOnly);
+    if (eig.info() == Eigen::Success) report.eigenvalues = eig.eigenvalues();
+    const Vector6<Scalar> d = report.information.diagonal();
+    if (!(d.minCoeff() > Scalar(0))) return;  // a zero diagonal: that direction is unconstrained
+    const Vector6<Scalar> inv_sqrt = d.cwiseSqrt().cwiseInverse();
+    const Matrix6<Scalar> scaled = inv_sqrt.asDiagonal() * report.information * inv_sqrt.asDiagonal();
+    Eigen::SelfAdjointEigenSolver<Matrix6<Scalar>> eig_scaled(scaled, Eigen::EigenvaluesOnly);
+    if (eig_scaled.info() == Eigen::Success) report.normalized_eigenvalues = eig_scaled.eigenvalues();
+  }
+
+  IcpOptions options_;
+  Association association_;
+  Kernel kernel_;
+  Rejector rejector_;
+  Metric metric_;
+  CloudView<Scalar> target_;
+  Status target_status_ = Status(StatusCode::EmptyInput, "icp: no target set");
+  std::vector<Correspondence<Scalar>> pairs_;
+  std::vector<Scalar> residuals_;
+  std::vector<Vector3<Scalar>> moved_, matched_;
+  std::vector<Scalar> weights_;
+  std::array<solve::NormalEquations<Scalar, 6>, detail::kAccumulationChunks> partial_{};
+  solve::Summary<Scalar> inner_summary_;
+};
+
+}  // namespace icp
+}  // namespace posekit
