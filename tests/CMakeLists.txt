@@ -22,6 +22,16 @@ if(OpenMP_CXX_FOUND)
 endif()
 catch_discover_tests(posekit_tests)
 
+# Real data (../shared/data beside the repo; each case says when it is absent) and the
+# examples' point-cloud reader.
+find_path(LZF_INCLUDE_DIR liblzf/lzf.h REQUIRED)
+find_library(LZF_LIBRARY lzf REQUIRED)
+add_executable(posekit_data_tests test_icp_data.cpp $<TARGET_OBJECTS:posekit_catch_main>)
+target_include_directories(posekit_data_tests SYSTEM PRIVATE ${LZF_INCLUDE_DIR})
+target_compile_definitions(posekit_data_tests PRIVATE "POSEKIT_SHARED_DATA=\"${PROJECT_SOURCE_DIR}/../shared/data\"")
+target_link_libraries(posekit_data_tests PRIVATE posekit::posekit Catch2::Catch2 ${LZF_LIBRARY} posekit_warnings)
+catch_discover_tests(posekit_data_tests TEST_PREFIX "data: ")
+
 # Steady-state allocation checks replace the global operator new: a binary of their own.
 add_executable(posekit_alloc_tests test_allocation.cpp $<TARGET_OBJECTS:posekit_catch_main>)
 target_link_libraries(posekit_alloc_tests PRIVATE posekit::posekit Catch2::Catch2 posekit_warnings)

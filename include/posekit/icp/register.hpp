@@ -17,7 +17,8 @@
 /// large initial errors (30-40 degrees) converge, and the finest level gives the accuracy.
 /// This function allocates (it owns the pyramid); compose icp::Icp directly for a
 /// steady-state loop. The Status is the last level's; T is written only when it is Ok (or
-/// the iteration limit was reached with a usable pose, reported as NotConverged).
+/// the iteration limit was reached with a usable pose, reported as NotConverged). The Report
+/// is the finest level's, except `iterations`, which counts all levels.
 
 #include <posekit/geometry/voxel_grid.hpp>
 #include <posekit/icp/icp.hpp>
@@ -167,6 +168,7 @@ Status register_clouds(const geometry::PointCloudView<Scalar>& source, const geo
   const int levels = options.voxel_size > 0 ? options.levels : 1;
   Isometry3<Scalar> T = T_target_source;
   Status status = Status::ok();
+  int iterations = 0;
   for (int level = levels - 1; level >= 0; --level) {
     const Scalar factor = Scalar(1 << level);
     detail::LevelClouds<Scalar> clouds;
@@ -199,8 +201,10 @@ Status register_clouds(const geometry::PointCloudView<Scalar>& source, const geo
         status = detail::dispatch_kernel<Gicp<Scalar>>(options.kernel, clouds.source, clouds.target, std::move(target_tree), o, T, report);
         break;
     }
+    iterations += report.iterations;
     if (!report.usable()) return status;  // T_target_source unchanged
   }
+  report.iterations = iterations;  // over all levels; the rest of the Report is the finest level's
   T_target_source = T;
   return status;
 }

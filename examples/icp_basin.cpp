@@ -1,0 +1,158 @@
+// icp_basin: the convergence-basin study on the Stanford bunny pairs. For each pair
+// (bun045, bun315, bun090 -> bun000), each initial rotation angle (random axes) plus up to
+// 1 cm translation around the ground truth, and each method/kernel given, it registers from
+// many seeds and counts a success when the result is within 1 deg / 2 mm of the ground truth.
+//
+//   icp_basin --data ../shared/data/stanford_bunny_scans --seeds 25 --angles 10 20 30 40
+//             --methods point_to_plane symmetric --kernels none tukey --levels 1 3     (one line)
+//
+// Prints a Markdown table (success %, median error of the successes, median ms).
+#include "io/point_cloud_io.hpp"
+
+#include <posekit/core/se3.hpp>
+#include <posekit/icp/register.hpp>
+
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <random>
+#include <sstream>
+
+namespace {
+
+bool ground_truth(const std::string& dir, const std::string& scan, Eigen::Isometry3d& T) {
+  std::ifstream in(dir + "/gt_T_common_from_scan_DERIVED.txt");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind(scan, 0) != 0) continue;
+    if (!std::getline(in, line)) return false;
+    std::istringstream ls(line);
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) ls >> T.matrix()(r, c);
+    return bool(ls);
+  }
+  return false;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Convergence-basin study of posekit's ICP on the Stanford bunny scan pairs"};
+  std::string dir = "../shared/data/stanford_bunny_scans";
+  int seeds = 20;
+  std::vector<double> angles{10, 20, 30, 40};
+  std::vector<std::string> method_names{"point_to_plane", "symmetric"}, kernel_names{"tukey"};
+  std::vector<std::string> pairs{"bun045", "bun315", "bun090"};
+  std::vector<int> level_counts{3};
+  double voxel = 0.001, max_distance = 0.005, anneal = 4;
+  int max_iterations = 30;
+  app.add_option("--data", dir, "the stanford_bunny_scans folder")->capture_default_str();
+  app.add_option("--seeds", seeds, "starts per angle")->check(CLI::Range(1, 10000))->capture_default_str();
+  app.add_option("--angles", angles, "initial rotation angles (degrees)");
+  app.add_option("--methods", method_names, "metrics");
+  app.add_option("--kernels", kernel_names, "kernels");
+  app.add_option("--pairs", pairs, "source scans (registered onto bun000)");
+  app.add_option("--levels", level_counts, "pyramid level counts to compare");
+  app.add_option("--voxel", voxel, "finest voxel (m)")->capture_default_str();
+  app.add_option("--max-distance", max_distance, "finest max correspondence distance (m)")->capture_default_str();
+  app.add_option("--anneal", anneal, "kernel-scale annealing factor (1: off)")->capture_default_str();
+  app.add_option("--max-iterations", max_iterations, "per level")->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+
+  const std::map<std::string, posekit::icp::Method> methods{{"point_to_point", posekit::icp::Method::PointToPoint},
+                                                             {"point_to_plane", posekit::icp::Method::PointToPlane},
+                                                             {"symmetric", posekit::icp::Method::Symmetric},
+                                                             {"gicp", posekit::icp::Method::Gicp}};
+  const std::map<std::string, posekit::icp::KernelType> kernels{{"none", posekit::icp::KernelType::None},
+                                                                 {"huber", posekit::icp::KernelType::Huber},
+                                                                 {"tukey", posekit::icp::KernelType::Tukey},
+                                                                 {"cauchy", posekit::icp::KernelType::Cauchy},
+                                                                 {"geman_mcclure", posekit::icp::KernelType::GemanMcClure}};
+  posekit_examples::PointCloudFile<float> target;
+  std::string error;
+  if (!posekit_examples::read_point_cloud(dir + "/bun000.ply", target, error)) {
+    std::cerr << "icp_basin: " << error << "\n";
+    return 1;
+  }
+  std::printf("| pair | method | kernel | levels |");
+  for (double a : angles) std::printf(" %g deg |", a);
+  std::printf(" median error of successes | median ms |\n|---|---|---|---|");
+  for (std::size_t k = 0; k < angles.size(); ++k) std::printf("---|");
+  std::printf("---|---|\n");
+  for (const std::string& pair : pairs) {
+    posekit_examples::PointCloudFile<float> source;
+    Eigen::Isometry3d T_gt;
+    if (!posekit_examples::read_point_cloud(dir + "/" + pair + ".ply", source, error) || !ground_truth(dir, pair + ".ply", T_gt)) {
+      std::cerr << "icp_basin: " << (error.empty() ? dir + ": no ground truth for " + pair : error) << "\n";
+      return 1;
+    }
+    // Starts rotate about the source centroid (in the target frame), so the angle is the
+    // object's own rotation error, not a swing about a far-away scanner origin.
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    for (const auto& p : source.points) centroid += p.cast<double>();
+    Eigen::Isometry3d C = Eigen::Isometry3d::Identity();
+    C.translation() = T_gt * (centroid / double(source.points.size()));
+    for (const std::string& mname : method_names) {
+      for (const std::string& kname : kernel_names) {
+        for (int levels : level_counts) {
+          if (!methods.count(mname) || !kernels.count(kname)) {
+            std::cerr << "icp_basin: unknown method or kernel '" << mname << "' / '" << kname << "'\n";
+            return 2;
+          }
+          std::printf("| %s | %s | %s | %d |", pair.c_str(), mname.c_str(), kname.c_str(), levels);
+          std::vector<double> deg_ok, mm_ok, ms;
+          for (double angle : angles) {
+            std::mt19937 rng(1000 + int(angle));  // the same starts for every configuration
+            std::normal_distribution<double> g(0, 1);
+            std::uniform_real_distribution<double> u(0, 1);
+            int ok = 0;
+            for (int s = 0; s < seeds; ++s) {
+              const Eigen::Vector3d axis = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+              const Eigen::Vector3d dir_t = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+              const double t = 0.01 * u(rng);
+              posekit::Vector6<double> xi;
+              xi << dir_t * t, axis * (angle * M_PI / 180.0);
+              posekit::Isometry3<float> T = (C * posekit::se3::exp(xi) * C.inverse() * T_gt).cast<float>();
+              posekit::icp::RegistrationOptions<float> o;
+              o.method = methods.at(mname);
+              o.kernel = kernels.at(kname);
+              o.voxel_size = float(voxel);
+              o.levels = levels;
+              o.max_correspondence_distance = float(max_distance);
+              o.max_iterations = max_iterations;
+              o.anneal_factor = float(anneal);
+              posekit::icp::Report<float> report;
+              const auto t0 = std::chrono::steady_clock::now();
+              posekit::icp::register_clouds(posekit::geometry::make_view(source.points), posekit::geometry::make_view(target.points), T,
+                                            o, &report);
+              ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+              const Eigen::Isometry3d Td = T.cast<double>();
+              const double deg = posekit::se3::rotation_distance(Td, T_gt) * 180.0 / M_PI;
+              const double mm = posekit::se3::translation_distance(Td, T_gt) * 1000.0;
+              if (report.usable() && deg < 1.0 && mm < 2.0) {
+                ++ok;
+                deg_ok.push_back(deg);
+                mm_ok.push_back(mm);
+              }
+            }
+            std::printf(" %.0f%% |", 100.0 * ok / seeds);
+            std::fflush(stdout);
+          }
+          std::printf(" %.2f deg, %.2f mm | %.0f |\n", median(deg_ok), median(mm_ok), median(ms));
+        }
+      }
+    }
+  }
+  return 0;
+}
