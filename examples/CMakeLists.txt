@@ -25,7 +25,3 @@ if(OpenMP_CXX_FOUND)
   target_link_libraries(icp_register PRIVATE OpenMP::OpenMP_CXX)
 endif()
 
-# icp_basin: the convergence-basin study on the bunny pairs (docs/icp.md's table).
-add_executable(icp_basin icp_basin.cpp)
-target_include_directories(icp_basin SYSTEM PRIVATE ${LZF_INCLUDE_DIR})
-target_link_libraries(icp_basin PRIVATE posekit::posekit CLI11::CLI11 ${LZF_LIBRARY} posekit_warnings)

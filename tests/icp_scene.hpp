@@ -3,7 +3,11 @@
 // asymmetric surface sampled twice independently (so no point has an exact partner), with
 // known T_target_source, noise and outliers.
 #include <posekit/core/se3.hpp>
+#include <posekit/camera/camera.hpp>
 #include <posekit/icp/cloud.hpp>
+
+#include <array>
+#include <limits>
 
 #include <cmath>
 #include <random>
@@ -56,6 +60,48 @@ BlobPair<S> make_blob_pair(std::mt19937& rng, const posekit::Isometry3<S>& T_tru
   pair.source.points = sample_blob<S>(rng, n_source, 0.1, noise);
   transform_points<S>(T_true.inverse(), pair.source.points);
   return pair;
+}
+
+/// An organised cloud of a scene seen by a pinhole camera: a back wall, a slanted floor and
+/// three spheres, ray-cast exactly (NaN where a ray hits nothing or beyond |x| = 0.6 m).
+template <typename S>
+posekit::icp::Cloud<S> render_scene(const posekit::camera::Camera<posekit::camera::Pinhole<S>>& cam, const posekit::Isometry3<S>& T_camera_world) {
+  posekit::icp::Cloud<S> cloud;
+  cloud.width = cam.width();
+  cloud.height = cam.height();
+  const posekit::Isometry3<double> T_world_camera = T_camera_world.inverse().template cast<double>();
+  const Eigen::Vector3d o = T_world_camera.translation();
+  const std::array<Eigen::Vector4d, 3> spheres{Eigen::Vector4d(0.1, 0.05, 1.2, 0.2), Eigen::Vector4d(-0.3, -0.12, 1.3, 0.12),
+                                               Eigen::Vector4d(0.3, -0.18, 1.0, 0.08)};  // centre, radius
+  for (int v = 0; v < cam.height(); ++v) {
+    for (int u = 0; u < cam.width(); ++u) {
+      posekit::Vector3<S> ray_c = posekit::Vector3<S>::Zero();
+      if (!cam.ray(posekit::Vector2<S>(S(u), S(v)), ray_c)) {
+        cloud.points.push_back(posekit::Vector3<S>::Constant(std::numeric_limits<S>::quiet_NaN()));
+        continue;
+      }
+      const Eigen::Vector3d d = (T_world_camera.linear() * ray_c.template cast<double>()).normalized();
+      double best = 1e9;
+      // wall z = 1.6, floor y = 0.3 + 0.2 (z - 1) (tilted, 10 cm below the camera at z = 0),
+      // three spheres.
+      if (d.z() > 1e-9) best = std::min(best, (1.6 - o.z()) / d.z());
+      const double denom = d.y() - 0.2 * d.z();
+      if (std::abs(denom) > 1e-9) {
+        const double t = (0.3 + 0.2 * (o.z() - 1) - o.y()) / denom;
+        if (t > 0) best = std::min(best, t);
+      }
+      for (const Eigen::Vector4d& sphere : spheres) {
+        const Eigen::Vector3d oc = o - sphere.head<3>();
+        const double b = oc.dot(d), c = oc.squaredNorm() - sphere(3) * sphere(3), disc = b * b - c;
+        if (disc > 0 && -b - std::sqrt(disc) > 0) best = std::min(best, -b - std::sqrt(disc));
+      }
+      const Eigen::Vector3d p_world = o + best * d;
+      const bool hit = best < 1e8 && p_world.x() > -0.6 && p_world.x() < 0.6;
+      const posekit::Vector3<S> p_camera = (T_camera_world.template cast<double>() * p_world).template cast<S>();
+      cloud.points.push_back(hit ? p_camera : posekit::Vector3<S>::Constant(std::numeric_limits<S>::quiet_NaN()));
+    }
+  }
+  return cloud;
 }
 
 }  // namespace posekit_test

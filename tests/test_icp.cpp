@@ -275,46 +275,6 @@ TEST_CASE("Rejectors: distance, normal angle, trimming and their composition", "
   CHECK(MaxDistanceRejector{-1}.check(sv, tv).code() == StatusCode::InvalidArgument);
 }
 
-namespace {
-/// An organised cloud of a scene seen by a pinhole camera: a back wall, a slanted floor and
-/// a sphere, ray-cast exactly (NaN where a ray hits nothing).
-template <typename S>
-Cloud<S> render_scene(const camera::Camera<camera::Pinhole<S>>& cam, const Isometry3<S>& T_camera_world) {
-  Cloud<S> cloud;
-  cloud.width = cam.width();
-  cloud.height = cam.height();
-  const Isometry3<double> T_world_camera = T_camera_world.inverse().template cast<double>();
-  const Eigen::Vector3d o = T_world_camera.translation();
-  const std::array<Eigen::Vector4d, 3> spheres{Eigen::Vector4d(0.1, 0.05, 1.2, 0.2), Eigen::Vector4d(-0.3, -0.12, 1.3, 0.12),
-                                               Eigen::Vector4d(0.3, -0.18, 1.0, 0.08)};  // centre, radius
-  for (int v = 0; v < cam.height(); ++v) {
-    for (int u = 0; u < cam.width(); ++u) {
-      Vector3<S> ray_c = Vector3<S>::Zero();
-      REQUIRE(cam.ray(Vector2<S>(S(u), S(v)), ray_c));
-      const Eigen::Vector3d d = (T_world_camera.linear() * ray_c.template cast<double>()).normalized();
-      double best = 1e9;
-      // wall z = 1.6, floor y = 0.3 + 0.2 (z - 1) (tilted, 10 cm below the camera at z = 0),
-      // three spheres.
-      if (d.z() > 1e-9) best = std::min(best, (1.6 - o.z()) / d.z());
-      const double denom = d.y() - 0.2 * d.z();
-      if (std::abs(denom) > 1e-9) {
-        const double t = (0.3 + 0.2 * (o.z() - 1) - o.y()) / denom;
-        if (t > 0) best = std::min(best, t);
-      }
-      for (const Eigen::Vector4d& sphere : spheres) {
-        const Eigen::Vector3d oc = o - sphere.head<3>();
-        const double b = oc.dot(d), c = oc.squaredNorm() - sphere(3) * sphere(3), disc = b * b - c;
-        if (disc > 0 && -b - std::sqrt(disc) > 0) best = std::min(best, -b - std::sqrt(disc));
-      }
-      const Eigen::Vector3d p_world = o + best * d;
-      const bool hit = best < 1e8 && p_world.x() > -0.6 && p_world.x() < 0.6;
-      const Vector3<S> p_camera = (T_camera_world.template cast<double>() * p_world).template cast<S>();
-      cloud.points.push_back(hit ? p_camera : Vector3<S>::Constant(std::numeric_limits<S>::quiet_NaN()));
-    }
-  }
-  return cloud;
-}
-}  // namespace
 
 TEMPLATE_TEST_CASE("Projective association finds the pixel's point; projective ICP tracks a small camera motion",
                    "[icp][projective]", float, double) {

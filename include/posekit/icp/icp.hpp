@@ -359,6 +359,16 @@ class Icp {
       if constexpr (detail::is_closed_form<Solver>::value) {
         if (Status s = closed_form_step(problem, T_pivot, cost); !s)
           return fail(report, s.code() == StatusCode::Degenerate ? Termination::Degenerate : Termination::SolverFailed, s);
+      } else if (std::is_same_v<Solver, solve::GaussNewton<Scalar>> && options_.inner_iterations == 1) {
+        // Classic ICP: one Gauss-Newton step per association. Done here rather than through
+        // the solver, which would linearise a second time at the trial pose only to check
+        // its cost (the next association re-linearises there anyway): half the work.
+        if (Status s = gauss_newton_step(problem, inner, T_pivot, cost); !s) {
+          const Termination t = s.code() == StatusCode::TooFewCorrespondences ? Termination::TooFewCorrespondences
+                                : s.code() == StatusCode::Degenerate          ? Termination::Degenerate
+                                                                              : Termination::SolverFailed;
+          return fail(report, t, s);
+        }
       } else {
         solver.solve(problem, T_pivot, inner_summary_);
         if (!inner_summary_.usable()) {
@@ -491,6 +501,20 @@ class Icp {
   }
 
   template <typename K>
+  Status gauss_newton_step(Problem<K>& problem, const solve::Options<Scalar>& inner, Isometry3<Scalar>& T_pivot, Scalar& cost) {
+    solve::NormalEquations<Scalar, 6> ne;
+    if (Status s = solve::detail::linearize_checked(problem, T_pivot, ne); !s) return s;
+    cost = ne.cost;
+    if (Status s = system_.decompose(ne, inner.degeneracy_threshold); !s) return s;
+    if (system_.rank() == 0 || (system_.rank() < 6 && inner.degeneracy == solve::DegeneracyPolicy::Refuse))
+      return Status(StatusCode::Degenerate, "ICP normal equations are rank-deficient (the geometry does not fix all 6 DoF)");
+    const Vector6<Scalar> delta = system_.step(Scalar(0));
+    if (!delta.allFinite()) return Status(StatusCode::NumericalFailure, "ICP step is not finite");
+    T_pivot = se3::retract(T_pivot, delta);
+    return Status::ok();
+  }
+
+  template <typename K>
   Status closed_form_step(const Problem<K>& problem, Isometry3<Scalar>& T_pivot, Scalar& cost) {
     const Isometry3<Scalar> T = problem.unpivot(T_pivot);
     cost = 0;
@@ -553,6 +577,7 @@ class Icp {
   std::vector<Scalar> weights_;
   std::array<solve::NormalEquations<Scalar, 6>, detail::kAccumulationChunks> partial_{};
   solve::Summary<Scalar> inner_summary_;
+  solve::detail::ScaledSystem<Scalar> system_;
 };
 
 }  // namespace icp

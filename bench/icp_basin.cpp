@@ -6,13 +6,30 @@
 //   icp_basin --data ../shared/data/stanford_bunny_scans --seeds 25 --angles 10 20 30 40
 //             --methods point_to_plane symmetric --kernels none tukey --levels 1 3     (one line)
 //
-// Prints a Markdown table (success %, median error of the successes, median ms).
-#include "io/point_cloud_io.hpp"
+// Prints a Markdown table (success %, median error of the successes, median ms). Built as
+// icp_basin_peers too when PCL and Open3D are installed: then the methods pcl_point_to_plane
+// and open3d_point_to_plane (all points, target normals k = 10, the finest max distance, 30
+// iterations) run from exactly the same starts.
+#include "../examples/io/point_cloud_io.hpp"
 
 #include <posekit/core/se3.hpp>
 #include <posekit/icp/register.hpp>
 
 #include <CLI/CLI.hpp>
+
+#if defined(POSEKIT_WITH_PEERS)
+#include <pcl/features/normal_3d.h>
+#include <pcl/point_types.h>
+#include <pcl/registration/icp.h>
+#include <pcl/search/kdtree.h>
+
+#include <open3d/geometry/KDTreeSearchParam.h>
+#include <open3d/geometry/PointCloud.h>
+#include <open3d/pipelines/registration/Registration.h>
+#include <open3d/pipelines/registration/TransformationEstimation.h>
+
+#include <omp.h>
+#endif
 
 #include <algorithm>
 #include <chrono>
@@ -38,6 +55,50 @@ bool ground_truth(const std::string& dir, const std::string& scan, Eigen::Isomet
   }
   return false;
 }
+
+#if defined(POSEKIT_WITH_PEERS)
+/// Peer point-to-plane ICP from T (in place): "pcl" or "open3d".
+bool peer_point_to_plane(const std::string& which, const std::vector<posekit::Vector3<float>>& source,
+                         const std::vector<posekit::Vector3<float>>& target, double max_distance, int iterations,
+                         Eigen::Isometry3d& T) {
+  if (which == "pcl") {
+    pcl::PointCloud<pcl::PointXYZ>::Ptr t(new pcl::PointCloud<pcl::PointXYZ>);
+    for (const auto& q : target) t->push_back(pcl::PointXYZ(q.x(), q.y(), q.z()));
+    pcl::PointCloud<pcl::Normal>::Ptr normals(new pcl::PointCloud<pcl::Normal>);
+    pcl::NormalEstimation<pcl::PointXYZ, pcl::Normal> ne;
+    ne.setInputCloud(t);
+    ne.setSearchMethod(pcl::search::KdTree<pcl::PointXYZ>::Ptr(new pcl::search::KdTree<pcl::PointXYZ>));
+    ne.setKSearch(10);
+    ne.compute(*normals);
+    pcl::PointCloud<pcl::PointNormal>::Ptr tn(new pcl::PointCloud<pcl::PointNormal>), sn(new pcl::PointCloud<pcl::PointNormal>);
+    pcl::concatenateFields(*t, *normals, *tn);
+    for (const auto& q : source) {
+      pcl::PointNormal p;
+      p.x = q.x(), p.y = q.y(), p.z = q.z();
+      p.normal_x = p.normal_y = p.normal_z = 0;
+      sn->push_back(p);
+    }
+    pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal> icp;
+    icp.setInputSource(sn);
+    icp.setInputTarget(tn);
+    icp.setMaxCorrespondenceDistance(max_distance);
+    icp.setMaximumIterations(iterations);
+    pcl::PointCloud<pcl::PointNormal> aligned;
+    icp.align(aligned, T.matrix().cast<float>());
+    T.matrix() = icp.getFinalTransformation().cast<double>();
+    return icp.hasConverged();
+  }
+  namespace reg = open3d::pipelines::registration;
+  open3d::geometry::PointCloud s, t;
+  for (const auto& q : source) s.points_.push_back(q.cast<double>());
+  for (const auto& q : target) t.points_.push_back(q.cast<double>());
+  t.EstimateNormals(open3d::geometry::KDTreeSearchParamKNN(10));
+  const auto r = reg::RegistrationICP(s, t, max_distance, T.matrix(), reg::TransformationEstimationPointToPlane(),
+                                      reg::ICPConvergenceCriteria(1e-6, 1e-6, iterations));
+  T.matrix() = r.transformation_;
+  return true;
+}
+#endif
 
 double median(std::vector<double> v) {
   if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
@@ -69,6 +130,9 @@ int main(int argc, char** argv) {
   app.add_option("--anneal", anneal, "kernel-scale annealing factor (1: off)")->capture_default_str();
   app.add_option("--max-iterations", max_iterations, "per level")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
+#if defined(POSEKIT_WITH_PEERS)
+  omp_set_num_threads(1);
+#endif
 
   const std::map<std::string, posekit::icp::Method> methods{{"point_to_point", posekit::icp::Method::PointToPoint},
                                                              {"point_to_plane", posekit::icp::Method::PointToPlane},
@@ -106,11 +170,19 @@ int main(int argc, char** argv) {
     for (const std::string& mname : method_names) {
       for (const std::string& kname : kernel_names) {
         for (int levels : level_counts) {
-          if (!methods.count(mname) || !kernels.count(kname)) {
+          const bool peer = mname == "pcl_point_to_plane" || mname == "open3d_point_to_plane";
+#if !defined(POSEKIT_WITH_PEERS)
+          if (peer) {
+            std::cerr << "icp_basin: " << mname << " needs icp_basin_peers (built when PCL and Open3D are installed)\n";
+            return 2;
+          }
+#endif
+          if ((!peer && !methods.count(mname)) || !kernels.count(kname)) {
             std::cerr << "icp_basin: unknown method or kernel '" << mname << "' / '" << kname << "'\n";
             return 2;
           }
-          std::printf("| %s | %s | %s | %d |", pair.c_str(), mname.c_str(), kname.c_str(), levels);
+          if (peer) std::printf("| %s | %s | - | 1 |", pair.c_str(), mname.c_str());
+          else std::printf("| %s | %s | %s | %d |", pair.c_str(), mname.c_str(), kname.c_str(), levels);
           std::vector<double> deg_ok, mm_ok, ms;
           for (double angle : angles) {
             std::mt19937 rng(1000 + int(angle));  // the same starts for every configuration
@@ -124,6 +196,17 @@ int main(int argc, char** argv) {
               posekit::Vector6<double> xi;
               xi << dir_t * t, axis * (angle * M_PI / 180.0);
               posekit::Isometry3<float> T = (C * posekit::se3::exp(xi) * C.inverse() * T_gt).cast<float>();
+              posekit::icp::Report<float> report;
+              const auto t0 = std::chrono::steady_clock::now();
+#if defined(POSEKIT_WITH_PEERS)
+              if (peer) {
+                Eigen::Isometry3d Tp = T.cast<double>();
+                peer_point_to_plane(mname.substr(0, mname.find('_')), source.points, target.points, max_distance, max_iterations, Tp);
+                T = Tp.cast<float>();
+                report.termination = posekit::icp::Termination::Converged;
+              }
+#endif
+              if (!peer) {
               posekit::icp::RegistrationOptions<float> o;
               o.method = methods.at(mname);
               o.kernel = kernels.at(kname);
@@ -132,10 +215,9 @@ int main(int argc, char** argv) {
               o.max_correspondence_distance = float(max_distance);
               o.max_iterations = max_iterations;
               o.anneal_factor = float(anneal);
-              posekit::icp::Report<float> report;
-              const auto t0 = std::chrono::steady_clock::now();
               posekit::icp::register_clouds(posekit::geometry::make_view(source.points), posekit::geometry::make_view(target.points), T,
                                             o, &report);
+              }
               ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
               const Eigen::Isometry3d Td = T.cast<double>();
               const double deg = posekit::se3::rotation_distance(Td, T_gt) * 180.0 / M_PI;
