@@ -8,7 +8,8 @@
 //   BM_Projective640x480         projective association + point-to-plane step on a 640x480
 //                                organised cloud, per iteration; vs BM_KdTree640x480, the same
 //                                clouds through the kd-tree association (ratio in one run).
-//   BM_S0_Table1_3779Points      seed paper S0's Table 1 case (949 ms there), see below.
+//   BM_S0_Table1_3779Points      seed paper S0's Table 1 case (949 ms there), see below;
+//   BM_S0_HandWrittenFloor       its baseline: the same passes as one hand-written loop.
 //   BM_Normals/n, BM_KdTreeBuild/n   the preprocessing every metric but point-to-point pays.
 //
 // Run: OMP_NUM_THREADS=1 build/bench/bench_icp
@@ -20,8 +21,10 @@
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
+#include <limits>
 #include <map>
 #include <random>
+#include <vector>
 
 using namespace posekit;
 using namespace posekit::icp;
@@ -161,21 +164,27 @@ void run_depth(benchmark::State& state, Association&& association) {
   state.counters["valid_points"] = double(scene.source.view().points.count_valid());
 }
 
+/// 3779 points, every k-th valid point of the moved view in image order: spatially coherent,
+/// as a mesh's vertex order is.
+const Cloud<S>& s0_model() {
+  static const Cloud<S> model = [] {
+    Cloud<S> valid, m;
+    for (const auto& p : depth_scene().source.points)
+      if (p.allFinite()) valid.points.push_back(p);
+    const double step = double(valid.points.size()) / 3779.0;
+    for (int i = 0; i < 3779; ++i) m.points.push_back(valid.points[std::size_t(i * step)]);
+    return m;
+  }();
+  return model;
+}
+
 /// Seed paper S0 (Garrett et al. 2014), Table 1: a 3779-vertex model, 10 ICP iterations,
 /// 949 ms there. Here: 3779 model points (an even subset of the moved view) against a 640x480
 /// depth map with normals, projective association as S0 and KinectFusion, 10 point-to-plane
 /// Gauss-Newton iterations (+ the final evaluation pass).
 void BM_S0_Table1_3779Points(benchmark::State& state) {
   const DepthScene& scene = depth_scene();
-  static Cloud<S> model = [&] {
-    Cloud<S> valid, m;
-    for (const auto& p : scene.source.points)
-      if (p.allFinite()) valid.points.push_back(p);
-    // Every k-th valid point in image order: spatially coherent, as a mesh's vertex order is.
-    const double step = double(valid.points.size()) / 3779.0;
-    for (int i = 0; i < 3779; ++i) m.points.push_back(valid.points[std::size_t(i * step)]);
-    return m;
-  }();
+  const Cloud<S>& model = s0_model();
   Options<S> o;
   o.max_correspondence_distance = S(0.02);
   o.max_iterations = 10;
@@ -196,6 +205,59 @@ void BM_S0_Table1_3779Points(benchmark::State& state) {
   state.counters["error_mm"] = mm;
 }
 
+/// The floor for the case above: the same 10+1 passes as one hand-written loop with nothing
+/// generic in it (project, look up the pixel, point-to-plane row, accumulate; the pixel
+/// indices of a pass computed first and the gathers prefetched, which halves its time here).
+/// No kernel, rejector, checks or Report. BM_S0_Table1_3779Points / this = the price of the
+/// policies; the next step to close it is fusing association into the linearisation.
+void BM_S0_HandWrittenFloor(benchmark::State& state) {
+  const DepthScene& scene = depth_scene();
+  const Cloud<S>& model = s0_model();
+  const auto& pin = scene.cam.projection();
+  const int width = pin.width, height = pin.height;
+  const S max_d2 = S(0.02) * S(0.02);
+  const std::size_t n = model.points.size();
+  std::vector<std::size_t> pixel(n);
+  std::vector<Vector3<S>> moved(n);
+  constexpr std::size_t kNone = std::numeric_limits<std::size_t>::max();
+  double deg = 0;
+  for (auto _ : state) {
+    Isometry3<S> T = Isometry3<S>::Identity();
+    for (int it = 0; it < 11; ++it) {
+      Matrix6<S> H = Matrix6<S>::Zero();
+      Vector6<S> g = Vector6<S>::Zero();
+      const Matrix3<S> R = T.linear();
+      const Vector3<S> t = T.translation();
+      for (std::size_t i = 0; i < n; ++i) {
+        const Vector3<S> p = R * model.points[i] + t;
+        moved[i] = p;
+        pixel[i] = kNone;
+        if (!(p.z() > S(0))) continue;
+        const S u = pin.fx * p.x() / p.z() + pin.cx + S(0.5), v = pin.fy * p.y() / p.z() + pin.cy + S(0.5);
+        if (u >= S(0) && v >= S(0) && u < S(width) && v < S(height))
+          pixel[i] = std::size_t(v) * std::size_t(width) + std::size_t(u);
+      }
+      for (std::size_t i = 0; i < n; ++i) {
+        if (i + 16 < n && pixel[i + 16] != kNone) scene.target.view().prefetch(pixel[i + 16]);
+        const std::size_t j = pixel[i];
+        if (j == kNone) continue;
+        const Vector3<S> q = scene.target.points[j], nq = scene.target.normals[j], p = moved[i];
+        if (!((p - q).squaredNorm() < max_d2) || !nq.allFinite()) continue;
+        Vector6<S> J;
+        J.template head<3>() = nq;
+        J.template tail<3>() = Vector3<S>(p.y() * nq.z() - p.z() * nq.y(), p.z() * nq.x() - p.x() * nq.z(),
+                                          p.x() * nq.y() - p.y() * nq.x());  // p x n
+        H.noalias() += J * J.transpose();
+        g.noalias() += J * nq.dot(p - q);
+      }
+      if (it < 10) T = se3::exp(Vector6<S>(H.ldlt().solve(-g))) * T;
+    }
+    deg = double(se3::rotation_distance(T, scene.T_true)) * 180.0 / M_PI;
+    benchmark::DoNotOptimize(T);
+  }
+  state.counters["error_deg"] = deg;
+}
+
 void BM_Projective640x480(benchmark::State& state) { run_depth(state, ProjectiveAssociation<Cam>(depth_scene().cam)); }
 void BM_KdTree640x480(benchmark::State& state) { run_depth(state, KdTreeAssociation<S>()); }
 
@@ -213,6 +275,7 @@ BENCHMARK_TEMPLATE(BM_IcpConverge, Gicp<S>)->Arg(10000)->Arg(100000)->Unit(bench
 BENCHMARK(BM_Projective640x480)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_KdTree640x480)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_S0_Table1_3779Points)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_S0_HandWrittenFloor)->Unit(benchmark::kMicrosecond);
 BENCHMARK_TEMPLATE(BM_Normals, PointToPlane<S>)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond);
 BENCHMARK_TEMPLATE(BM_Normals, Gicp<S>)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_KdTreeBuild)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond);

@@ -8,8 +8,9 @@
 //
 // Prints a Markdown table (success %, median error of the successes, median ms). Built as
 // icp_basin_peers too when PCL and Open3D are installed: then the methods pcl_point_to_plane
-// and open3d_point_to_plane (all points, target normals k = 10, the finest max distance, 30
-// iterations) run from exactly the same starts.
+// and open3d_point_to_plane (all points, target normals k = 10, --peer-max-distance, default
+// 2 cm = posekit's coarsest level, and --peer-iterations, default 50) run from exactly the
+// same starts.
 #include "../examples/io/point_cloud_io.hpp"
 
 #include <posekit/core/se3.hpp>
@@ -116,8 +117,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> method_names{"point_to_plane", "symmetric"}, kernel_names{"tukey"};
   std::vector<std::string> pairs{"bun045", "bun315", "bun090"};
   std::vector<int> level_counts{3};
-  double voxel = 0.001, max_distance = 0.005, anneal = 4;
-  int max_iterations = 30;
+  double voxel = 0.001, max_distance = 0.005, anneal = 4, peer_max_distance = 0.02;
+  int max_iterations = 30, peer_iterations = 50;
   app.add_option("--data", dir, "the stanford_bunny_scans folder")->capture_default_str();
   app.add_option("--seeds", seeds, "starts per angle")->check(CLI::Range(1, 10000))->capture_default_str();
   app.add_option("--angles", angles, "initial rotation angles (degrees)");
@@ -129,6 +130,8 @@ int main(int argc, char** argv) {
   app.add_option("--max-distance", max_distance, "finest max correspondence distance (m)")->capture_default_str();
   app.add_option("--anneal", anneal, "kernel-scale annealing factor (1: off)")->capture_default_str();
   app.add_option("--max-iterations", max_iterations, "per level")->capture_default_str();
+  app.add_option("--peer-max-distance", peer_max_distance, "PCL/Open3D max correspondence distance (m)")->capture_default_str();
+  app.add_option("--peer-iterations", peer_iterations, "PCL/Open3D iteration limit")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 #if defined(POSEKIT_WITH_PEERS)
   omp_set_num_threads(1);
@@ -201,7 +204,8 @@ int main(int argc, char** argv) {
 #if defined(POSEKIT_WITH_PEERS)
               if (peer) {
                 Eigen::Isometry3d Tp = T.cast<double>();
-                peer_point_to_plane(mname.substr(0, mname.find('_')), source.points, target.points, max_distance, max_iterations, Tp);
+                peer_point_to_plane(mname.substr(0, mname.find('_')), source.points, target.points, peer_max_distance,
+                                    peer_iterations, Tp);
                 T = Tp.cast<float>();
                 report.termination = posekit::icp::Termination::Converged;
               }

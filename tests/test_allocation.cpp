@@ -1,8 +1,10 @@
 // Steady state allocates nothing: the solvers' iterations, the PnP problem's linearisation and
-// scale estimate. Counts calls of the global operator new while a flag is set.
+// scale estimate, kd-tree queries, a second ICP align() of a same-sized source. Counts calls of the global operator new while a flag is set.
+#include "icp_scene.hpp"
 #include "pnp_scene.hpp"
 
 #include <posekit/geometry/kdtree.hpp>
+#include <posekit/icp/icp.hpp>
 #include <posekit/pose/pnp.hpp>
 #include <posekit/solve/gauss_newton.hpp>
 
@@ -114,6 +116,62 @@ TEST_CASE("kd-tree queries allocate nothing", "[alloc]") {
           }
         }) == 0);
   CHECK(found > 0);
+}
+
+namespace {
+/// A second align() on a source no larger than the first allocates nothing: the driver keeps
+/// its pairs, residuals and chunk accumulators, the Report its cost history.
+template <typename IcpType, typename S>
+void check_icp_steady_state(IcpType& icp, const posekit_test::BlobPair<S>& pair, const Isometry3<S>& start) {
+  icp.set_target(pair.target.view());
+  icp::Report<S> report;
+  Isometry3<S> T = start;
+  icp.align(pair.source.view(), T, report);  // warm-up
+  REQUIRE(report.usable());
+  Isometry3<S> T2 = start;
+  CHECK(allocations_in([&] { icp.align(pair.source.view(), T2, report); }) == 0);
+  CHECK(report.usable());
+  CHECK(report.iterations > 1);
+}
+}  // namespace
+
+TEMPLATE_TEST_CASE("a second ICP align() allocates nothing", "[alloc][icp]", float, double) {
+  using S = TestType;
+  std::mt19937 rng(53);
+  Vector6<S> xi;
+  xi << S(0.01), S(-0.005), S(0.01), S(0.1), S(-0.05), S(0.08);
+  auto pair = posekit_test::make_blob_pair<S>(rng, se3::exp(xi), 3000, 2000);
+  for (icp::Cloud<S>* c : {&pair.source, &pair.target}) {
+    geometry::KdTree<S> tree(geometry::make_view(c->points));
+    icp::PrepareOptions o;
+    o.covariances = true;
+    icp::prepare_cloud(*c, tree, o);
+  }
+  Vector6<S> d;
+  d << S(0.005), S(0), S(0), S(0.05), S(0.03), S(0);
+  const Isometry3<S> start = se3::exp(d) * pair.T_true;
+  icp::Options<S> options;
+  options.max_correspondence_distance = S(0.02);
+  SECTION("point-to-plane, Gauss-Newton, Tukey with MAD scale, trimmed and normal-angle rejection") {
+    options.kernel_scale = icp::KernelScale::Mad;
+    options.min_kernel_scale = S(0.0005);
+    icp::Icp<icp::PointToPlane<S>, icp::KdTreeAssociation<S>, robust::Tukey<S>, solve::GaussNewton<S>,
+             icp::Rejectors<icp::TrimmedRejector, icp::NormalAngleRejector>>
+        icp(options);
+    check_icp_steady_state(icp, pair, start);
+  }
+  SECTION("symmetric, Levenberg-Marquardt") {
+    icp::Icp<icp::Symmetric<S>, icp::KdTreeAssociation<S>, robust::Huber<S>, solve::LevenbergMarquardt<S>> icp(options);
+    check_icp_steady_state(icp, pair, start);
+  }
+  SECTION("GICP") {
+    icp::Icp<icp::Gicp<S>, icp::KdTreeAssociation<S>> icp(options);
+    check_icp_steady_state(icp, pair, start);
+  }
+  SECTION("point-to-point in closed form") {
+    icp::Icp<icp::PointToPoint<S>, icp::KdTreeAssociation<S>, robust::L2<S>, icp::ClosedForm<S>> icp(options);
+    check_icp_steady_state(icp, pair, start);
+  }
 }
 
 TEST_CASE("the allocation counter sees allocations", "[alloc]") {

@@ -11,6 +11,7 @@
 /// A point with a NaN/Inf coordinate is *invalid*; algorithms skip invalid points (organised
 /// clouds and depth maps mark missing pixels that way).
 
+#include <posekit/core/prefetch.hpp>
 #include <posekit/core/status.hpp>
 #include <posekit/core/types.hpp>
 
@@ -42,6 +43,11 @@ class PointCloudView {
     return Eigen::Map<const Vector3<Scalar>>(data_ + static_cast<std::ptrdiff_t>(i) * stride_);
   }
   bool valid(std::size_t i) const noexcept { return (*this)[i].allFinite(); }
+
+  /// A hint to bring point i into cache ahead of use (core/prefetch.hpp); any i is safe.
+  void prefetch(std::size_t i) const noexcept {
+    posekit::prefetch(element_address(data_, i, static_cast<std::size_t>(stride_) * sizeof(Scalar)));
+  }
 
   /// Number of valid (finite) points.
   std::size_t count_valid() const noexcept {

@@ -15,6 +15,9 @@
 ///       // called concurrently from several threads when OpenMP is on, so keep it const.
 ///       bool find(const posekit::Vector3<Scalar>& p_target, Scalar max_distance,
 ///                 posekit::geometry::Neighbor<Scalar>& out) const;
+///       // Optional: a cache hint for a point about to be passed to find() (ICP calls it a
+///       // few points ahead). Worth it when find() gathers at a computed address.
+///       void prefetch(const posekit::Vector3<Scalar>& p_target) const;
 ///     };
 ///
 /// Two are provided:
@@ -100,12 +103,18 @@ class ProjectiveAssociation {
 
   bool find(const Vector3<Scalar>& p_target, Scalar max_distance, geometry::Neighbor<Scalar>& out) const {
     if (target_.points.empty() || !(max_distance > Scalar(0))) return false;
-    Vector2<Scalar> pixel;
-    if (!camera_.project(p_target, pixel)) return false;
-    const int u0 = static_cast<int>(std::floor(pixel.x() + Scalar(0.5)));
-    const int v0 = static_cast<int>(std::floor(pixel.y() + Scalar(0.5)));
+    int u0 = 0, v0 = 0;
+    if (!pixel_of(p_target, u0, v0)) return false;
     const int r = options_.window_radius;
     const Scalar bound2 = max_distance * max_distance;
+    if (r == 0) {  // KinectFusion's case: the projected pixel only
+      const std::size_t j = static_cast<std::size_t>(v0) * static_cast<std::size_t>(target_.width) + static_cast<std::size_t>(u0);
+      const Scalar d2 = (target_.points[j] - p_target).squaredNorm();
+      if (!(d2 < bound2)) return false;  // also rejects an invalid (NaN) target pixel
+      out.index = j;
+      out.squared_distance = d2;
+      return true;
+    }
     Scalar best = bound2;
     bool found = false;
     for (int v = std::max(0, v0 - r); v <= std::min(target_.height - 1, v0 + r); ++v) {
@@ -125,9 +134,26 @@ class ProjectiveAssociation {
     return found;
   }
 
+  /// Brings the target pixel that find(p_target) will read into cache.
+  void prefetch(const Vector3<Scalar>& p_target) const {
+    int u = 0, v = 0;
+    if (target_.points.empty() || !pixel_of(p_target, u, v)) return;
+    target_.prefetch(static_cast<std::size_t>(v) * static_cast<std::size_t>(target_.width) + static_cast<std::size_t>(u));
+  }
+
   const Camera& camera() const { return camera_; }
 
  private:
+  /// The pixel (u, v) nearest to the projection of p_target, false outside the image.
+  bool pixel_of(const Vector3<Scalar>& p_target, int& u, int& v) const {
+    Vector2<Scalar> pixel;
+    if (!camera_.project(p_target, pixel)) return false;
+    // In the image, so pixel >= -0.5 and the truncation of pixel + 0.5 is its floor.
+    u = std::min(static_cast<int>(pixel.x() + Scalar(0.5)), target_.width - 1);
+    v = std::min(static_cast<int>(pixel.y() + Scalar(0.5)), target_.height - 1);
+    return true;
+  }
+
   Camera camera_;
   Options options_;
   CloudView<Scalar> target_;
@@ -144,6 +170,15 @@ using association_ops = decltype(Status(std::declval<A&>().set_target(std::declv
 /// True when A meets the association contract above.
 template <typename A>
 inline constexpr bool is_association_v = traits::is_detected_v<detail::association_ops, A>;
+
+namespace detail {
+template <typename A>
+using association_prefetch_op = decltype(std::declval<const A&>().prefetch(std::declval<const Vector3<typename A::Scalar>&>()));
+}  // namespace detail
+
+/// True when A has the optional `prefetch(p_target)` hint.
+template <typename A>
+inline constexpr bool has_association_prefetch_v = traits::is_detected_v<detail::association_prefetch_op, A>;
 
 }  // namespace icp
 }  // namespace posekit

@@ -33,6 +33,13 @@ struct CloudView {
   int height = 0;
 
   std::size_t size() const noexcept { return points.size(); }
+  /// Prefetches what the metrics read of point i (its point, normal and covariance).
+  void prefetch(std::size_t i) const noexcept {
+    points.prefetch(i);
+    if (has_normals()) normals.prefetch(i);
+    if (has_covariances()) posekit::prefetch(element_address(covariances, i, sizeof(Matrix3<Scalar>)));
+  }
+
   bool has_normals() const noexcept { return !normals.empty(); }
   bool has_covariances() const noexcept { return covariances != nullptr; }
   bool organised() const noexcept {

@@ -182,6 +182,11 @@ template <typename Solver, typename S>
 using solver_ops = decltype(Solver(std::declval<const solve::Options<S>&>()));
 
 inline constexpr std::ptrdiff_t kAccumulationChunks = 32;
+/// How many pairs ahead the linearisation prefetches its target reads (gathers at the pairs'
+/// indices, latency-bound when the target is larger than the cache).
+inline constexpr std::ptrdiff_t kPrefetchDistance = 16;
+/// Association moves this many source points, then looks them up.
+inline constexpr std::ptrdiff_t kAssociationBlock = 32;
 
 inline int resolve_threads(int requested) {
 #if defined(_OPENMP)
@@ -227,7 +232,9 @@ struct PairProblem {
       part.set_zero();
       Eigen::Matrix<Scalar, M, 1> r;
       Eigen::Matrix<Scalar, M, 6> J;
-      for (std::ptrdiff_t t = k * n / chunks; t < (k + 1) * n / chunks; ++t) {
+      const std::ptrdiff_t end = (k + 1) * n / chunks;
+      for (std::ptrdiff_t t = k * n / chunks; t < end; ++t) {
+        if (t + kPrefetchDistance < end) target.prefetch(pairs[t + kPrefetchDistance].target);
         const Correspondence<Scalar>& c = pairs[t];
         if (metric.evaluate(T, pivot, source, c.source, target, c.target, r, &J)) part.add_robust(kernel, J, r);
       }
@@ -456,20 +463,37 @@ class Icp {
     constexpr std::size_t kNone = std::numeric_limits<std::size_t>::max();
     const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(source.size());
     const Scalar max_distance = options_.max_correspondence_distance;
+    const Matrix3<Scalar> R = T.linear();
+    const Vector3<Scalar> t = T.translation();
     Correspondence<Scalar>* pairs = pairs_.data();
+    // Blocks of kAssociationBlock points: move them all (and hint the association's gathers),
+    // then look them up, so the lookups' memory latency overlaps instead of queueing.
+    constexpr std::ptrdiff_t kBlock = detail::kAssociationBlock;
+    const std::ptrdiff_t blocks = (n + kBlock - 1) / kBlock;
 #if defined(_OPENMP)
 #pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
 #endif
-    for (std::ptrdiff_t i = 0; i < n; ++i) {
-      Correspondence<Scalar>& c = pairs[i];
-      c.source = kNone;
-      const auto p = source.points[static_cast<std::size_t>(i)];
-      if (!p.allFinite()) continue;
-      geometry::Neighbor<Scalar> nb;
-      if (!association_.find(T * Vector3<Scalar>(p), max_distance, nb)) continue;
-      c.source = static_cast<std::size_t>(i);
-      c.target = nb.index;
-      c.squared_distance = nb.squared_distance;
+    for (std::ptrdiff_t b = 0; b < blocks; ++b) {
+      const std::ptrdiff_t begin = b * kBlock, end = std::min(n, begin + kBlock);
+      std::array<Vector3<Scalar>, kBlock> moved;
+      for (std::ptrdiff_t i = begin; i < end; ++i) {
+        Vector3<Scalar>& q = moved[static_cast<std::size_t>(i - begin)];
+        q = R * source.points[static_cast<std::size_t>(i)] + t;  // NaN in, NaN out
+        if constexpr (has_association_prefetch_v<Association>) {
+          if (q.allFinite()) association_.prefetch(q);
+        }
+      }
+      for (std::ptrdiff_t i = begin; i < end; ++i) {
+        Correspondence<Scalar>& c = pairs[i];
+        c.source = kNone;
+        const Vector3<Scalar>& q = moved[static_cast<std::size_t>(i - begin)];
+        if (!q.allFinite()) continue;
+        geometry::Neighbor<Scalar> nb;
+        if (!association_.find(q, max_distance, nb)) continue;
+        c.source = static_cast<std::size_t>(i);
+        c.target = nb.index;
+        c.squared_distance = nb.squared_distance;
+      }
     }
     (void)threads;
     const std::size_t m = icp::detail::compact(pairs, source.size(), [](const Correspondence<Scalar>& c) { return c.source != kNone; });
