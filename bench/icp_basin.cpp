@@ -6,7 +6,7 @@
 //   icp_basin --data ../shared/data/stanford_bunny_scans --seeds 25 --angles 10 20 30 40
 //             --methods point_to_plane symmetric --kernels none tukey --levels 1 3     (one line)
 //
-// Prints a Markdown table (success %, median error of the successes, median ms). Built as
+// Prints a Markdown table (success %, median error of the successes and of all runs, median ms). Built as
 // icp_basin_peers too when PCL and Open3D are installed: then the methods pcl_point_to_plane
 // and open3d_point_to_plane (all points, target normals k = 10, --peer-max-distance, default
 // 2 cm = posekit's coarsest level, and --peer-iterations, default 50) run from exactly the
@@ -154,9 +154,9 @@ int main(int argc, char** argv) {
   }
   std::printf("| pair | method | kernel | levels |");
   for (double a : angles) std::printf(" %g deg |", a);
-  std::printf(" median error of successes | median ms |\n|---|---|---|---|");
+  std::printf(" median error of successes | median error of all | median ms |\n|---|---|---|---|");
   for (std::size_t k = 0; k < angles.size(); ++k) std::printf("---|");
-  std::printf("---|---|\n");
+  std::printf("---|---|---|\n");
   for (const std::string& pair : pairs) {
     posekit_examples::PointCloudFile<float> source;
     Eigen::Isometry3d T_gt;
@@ -186,7 +186,7 @@ int main(int argc, char** argv) {
           }
           if (peer) std::printf("| %s | %s | - | 1 |", pair.c_str(), mname.c_str());
           else std::printf("| %s | %s | %s | %d |", pair.c_str(), mname.c_str(), kname.c_str(), levels);
-          std::vector<double> deg_ok, mm_ok, ms;
+          std::vector<double> deg_ok, mm_ok, deg_all, mm_all, ms;
           for (double angle : angles) {
             std::mt19937 rng(1000 + int(angle));  // the same starts for every configuration
             std::normal_distribution<double> g(0, 1);
@@ -226,6 +226,8 @@ int main(int argc, char** argv) {
               const Eigen::Isometry3d Td = T.cast<double>();
               const double deg = posekit::se3::rotation_distance(Td, T_gt) * 180.0 / M_PI;
               const double mm = posekit::se3::translation_distance(Td, T_gt) * 1000.0;
+              deg_all.push_back(deg);
+              mm_all.push_back(mm);
               if (report.usable() && deg < 1.0 && mm < 2.0) {
                 ++ok;
                 deg_ok.push_back(deg);
@@ -235,7 +237,8 @@ int main(int argc, char** argv) {
             std::printf(" %.0f%% |", 100.0 * ok / seeds);
             std::fflush(stdout);
           }
-          std::printf(" %.2f deg, %.2f mm | %.0f |\n", median(deg_ok), median(mm_ok), median(ms));
+          std::printf(" %.2f deg, %.2f mm | %.2f deg, %.2f mm | %.0f |\n", median(deg_ok), median(mm_ok), median(deg_all),
+                      median(mm_all), median(ms));
         }
       }
     }

@@ -460,6 +460,63 @@ TEST_CASE("Results do not depend on the thread count", "[icp][threads]") {
   CHECK(std::memcmp(T1.matrix().data(), T2.matrix().data(), sizeof(S) * 16) == 0);
 }
 
+TEST_CASE("The general path (with a rejector) also does not depend on the thread count", "[icp][threads]") {
+  using S = double;
+  std::mt19937 rng(18);
+  const Isometry3<S> T_true = pose_from<S>({0.2, -0.1, 0.1}, {0.01, 0.02, 0.0});
+  BlobPair<S> pair = prepared_pair<S>(rng, T_true);
+  Options<S> o;
+  o.max_correspondence_distance = 0.05;
+  o.kernel_scale = KernelScale::Mad;
+  Isometry3<S> T1 = pose_from<S>({0.1, 0, 0}, {0, 0, 0.01}) * T_true, T2 = T1;
+  using Trimmed = KdIcp<PointToPlane<S>, robust::Tukey<S>, solve::GaussNewton<S>, TrimmedRejector>;
+  Trimmed serial(o);
+  o.threads = 2;
+  Trimmed parallel(o);
+  REQUIRE(serial.set_target(pair.target.view()));
+  REQUIRE(parallel.set_target(pair.target.view()));
+  const Report<S> r1 = serial.align(pair.source.view(), T1);
+  const Report<S> r2 = parallel.align(pair.source.view(), T2);
+  REQUIRE(r1.usable());
+  CHECK(r1.iterations == r2.iterations);
+  CHECK(std::memcmp(T1.matrix().data(), T2.matrix().data(), sizeof(S) * 16) == 0);
+}
+
+TEMPLATE_TEST_CASE("The one-pass iteration (no rejector, fixed scale) equals associate-then-linearise", "[icp][fused]", float,
+                   double) {
+  // Icp fuses association into the accumulation when nothing sits between them; a rejector
+  // that keeps every pair forces the general path, which must give the same iterates.
+  using S = TestType;
+  std::mt19937 rng(19);
+  const Isometry3<S> T_true = random_pose<S>(rng, 1.0, 0.1);
+  BlobPair<S> pair = prepared_pair<S>(rng, T_true);
+  const Isometry3<S> start = pose_from<S>(random_rotation_vector<S>(rng, 10.0 * M_PI / 180.0), Vector3<S>(S(0.01), 0, 0)) * T_true;
+  Options<S> o;
+  o.max_correspondence_distance = S(0.05);
+  o.max_iterations = 8;
+  o.rotation_tolerance = o.translation_tolerance = o.relative_cost_tolerance = 0;
+  o.stall_iterations = 100;
+  MaxDistanceRejector keep_all;
+  keep_all.max_distance = 1e9;
+  KdIcp<PointToPlane<S>, robust::Huber<S>> fused(o, KdTreeAssociation<S>(), robust::Huber<S>(S(0.01)));
+  KdIcp<PointToPlane<S>, robust::Huber<S>, solve::GaussNewton<S>, MaxDistanceRejector> general(
+      o, KdTreeAssociation<S>(), robust::Huber<S>(S(0.01)), keep_all);
+  REQUIRE(fused.set_target(pair.target.view()));
+  REQUIRE(general.set_target(pair.target.view()));
+  Isometry3<S> T1 = start, T2 = start;
+  const Report<S> r1 = fused.align(pair.source.view(), T1);
+  const Report<S> r2 = general.align(pair.source.view(), T2);
+  REQUIRE(r1.usable());
+  REQUIRE(r2.usable());
+  CHECK(r1.iterations == r2.iterations);
+  CHECK(r1.correspondences == r2.correspondences);
+  const S tol = std::is_same_v<S, float> ? S(1e-4) : S(1e-10);  // summation order differs
+  for (std::size_t k = 0; k < r1.cost_history.size(); ++k)
+    CHECK(std::abs(r1.cost_history[k] - r2.cost_history[k]) <= tol * r2.cost_history[k]);
+  CHECK(pose_error(T1, T2).first < (std::is_same_v<S, float> ? 1e-3 : 1e-8));
+  CHECK(pose_error(T1, T_true).first < 0.1);
+}
+
 TEMPLATE_TEST_CASE("Bad ICP input returns its Status and leaves the pose unchanged", "[icp][status]", float, double) {
   using S = TestType;
   std::mt19937 rng(19);

@@ -78,19 +78,19 @@ class Camera {
 
   /// Camera-frame point -> pixel, with the optional 2x3 Jacobian d pixel / d point.
   /// Writes outputs only on Ok; NonFinite, BehindCamera or OutOfImage otherwise.
-  Status project(const Vector3<Scalar>& p_camera, Vector2<Scalar>& pixel,
+  POSEKIT_ALWAYS_INLINE Status project(const Vector3<Scalar>& p_camera, Vector2<Scalar>& pixel,
                  Matrix23<Scalar>* J_pixel_point = nullptr) const {
     return detail::project_in_image(*this, p_camera, pixel, J_pixel_point);
   }
 
   /// True when the pixel lies inside the image (the projection's convention).
-  bool in_image(const Vector2<Scalar>& pixel) const { return projection_.in_image(pixel); }
+  POSEKIT_ALWAYS_INLINE bool in_image(const Vector2<Scalar>& pixel) const { return projection_.in_image(pixel); }
 
   /// As project, without the image-bounds test: for solvers, whose iterates may pass outside
   /// the image on their way to the solution. NonFinite or BehindCamera only.
-  Status project_unbounded(const Vector3<Scalar>& p_camera, Vector2<Scalar>& pixel,
+  POSEKIT_ALWAYS_INLINE Status project_unbounded(const Vector3<Scalar>& p_camera, Vector2<Scalar>& pixel,
                            Matrix23<Scalar>* J_pixel_point = nullptr) const {
-    if (!p_camera.allFinite()) return StatusCode::NonFinite;
+    if (!all_finite(p_camera)) return StatusCode::NonFinite;
     const Scalar z = p_camera.z();
     if (!(z > projection_.min_depth)) return StatusCode::BehindCamera;
     const Scalar inv_z = Scalar(1) / z;
@@ -99,7 +99,7 @@ class Camera {
     Matrix2<Scalar>* Jd = J_pixel_point ? &J_distorted_normalized : nullptr;
     Matrix2<Scalar>* Jk = J_pixel_point ? &J_pixel_distorted : nullptr;
     const Vector2<Scalar> u = projection_.normalized_to_pixel(distortion_.distort(m, Jd), Jk);
-    if (!u.allFinite()) return StatusCode::NonFinite;
+    if (!all_finite(u)) return StatusCode::NonFinite;
     if (J_pixel_point) {
       Matrix23<Scalar> J_normalized_point;
       J_normalized_point << inv_z, Scalar(0), -m.x() * inv_z,

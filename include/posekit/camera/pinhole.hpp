@@ -24,7 +24,7 @@ namespace detail {
 /// `project` of every camera model: its `project_unbounded` plus the image-bounds test,
 /// writing the pixel and Jacobian only on Ok.
 template <typename Model, typename Scalar>
-Status project_in_image(const Model& model, const Vector3<Scalar>& p_camera, Vector2<Scalar>& pixel,
+POSEKIT_ALWAYS_INLINE Status project_in_image(const Model& model, const Vector3<Scalar>& p_camera, Vector2<Scalar>& pixel,
                         Matrix23<Scalar>* J_pixel_point) {
   Vector2<Scalar> u;
   Matrix23<Scalar> J;
@@ -63,7 +63,7 @@ struct Pinhole {
   }
 
   /// True when the pixel lies inside the image (see the pixel convention above).
-  bool in_image(const Vector2<Scalar>& pixel) const {
+  POSEKIT_ALWAYS_INLINE bool in_image(const Vector2<Scalar>& pixel) const {
     return pixel.x() >= Scalar(-0.5) && pixel.y() >= Scalar(-0.5) && pixel.x() < Scalar(width) - Scalar(0.5) &&
            pixel.y() < Scalar(height) - Scalar(0.5);
   }
@@ -81,16 +81,16 @@ struct Pinhole {
 
   /// Projects a camera-frame point. Writes `pixel` (and the 2x3 Jacobian d pixel / d point)
   /// only on Ok; otherwise NonFinite, BehindCamera (Z <= min_depth) or OutOfImage.
-  Status project(const Vector3<Scalar>& p_camera, Vector2<Scalar>& pixel,
+  POSEKIT_ALWAYS_INLINE Status project(const Vector3<Scalar>& p_camera, Vector2<Scalar>& pixel,
                  Matrix23<Scalar>* J_pixel_point = nullptr) const {
     return detail::project_in_image(*this, p_camera, pixel, J_pixel_point);
   }
 
   /// As project, without the image-bounds test: for solvers, whose iterates may pass outside
   /// the image on their way to the solution. NonFinite or BehindCamera only.
-  Status project_unbounded(const Vector3<Scalar>& p_camera, Vector2<Scalar>& pixel,
+  POSEKIT_ALWAYS_INLINE Status project_unbounded(const Vector3<Scalar>& p_camera, Vector2<Scalar>& pixel,
                            Matrix23<Scalar>* J_pixel_point = nullptr) const {
-    if (!p_camera.allFinite()) return StatusCode::NonFinite;
+    if (!all_finite(p_camera)) return StatusCode::NonFinite;
     const Scalar z = p_camera.z();
     if (!(z > min_depth)) return StatusCode::BehindCamera;
     const Scalar inv_z = Scalar(1) / z;

@@ -42,7 +42,7 @@ class PointCloudView {
     assert(i < size_);
     return Eigen::Map<const Vector3<Scalar>>(data_ + static_cast<std::ptrdiff_t>(i) * stride_);
   }
-  bool valid(std::size_t i) const noexcept { return (*this)[i].allFinite(); }
+  bool valid(std::size_t i) const noexcept { return all_finite((*this)[i]); }
 
   /// A hint to bring point i into cache ahead of use (core/prefetch.hpp); any i is safe.
   void prefetch(std::size_t i) const noexcept {

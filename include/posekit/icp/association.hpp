@@ -101,7 +101,7 @@ class ProjectiveAssociation {
     return Status::ok();
   }
 
-  bool find(const Vector3<Scalar>& p_target, Scalar max_distance, geometry::Neighbor<Scalar>& out) const {
+  POSEKIT_ALWAYS_INLINE bool find(const Vector3<Scalar>& p_target, Scalar max_distance, geometry::Neighbor<Scalar>& out) const {
     if (target_.points.empty() || !(max_distance > Scalar(0))) return false;
     int u0 = 0, v0 = 0;
     if (!pixel_of(p_target, u0, v0)) return false;
@@ -121,7 +121,7 @@ class ProjectiveAssociation {
       for (int u = std::max(0, u0 - r); u <= std::min(target_.width - 1, u0 + r); ++u) {
         const std::size_t j = static_cast<std::size_t>(v) * static_cast<std::size_t>(target_.width) + static_cast<std::size_t>(u);
         const auto q = target_.points[j];
-        if (!q.allFinite()) continue;
+        if (!all_finite(q)) continue;
         const Scalar d2 = (q - p_target).squaredNorm();
         if (d2 < best) {
           best = d2;
@@ -135,7 +135,7 @@ class ProjectiveAssociation {
   }
 
   /// Brings the target pixel that find(p_target) will read into cache.
-  void prefetch(const Vector3<Scalar>& p_target) const {
+  POSEKIT_ALWAYS_INLINE void prefetch(const Vector3<Scalar>& p_target) const {
     int u = 0, v = 0;
     if (target_.points.empty() || !pixel_of(p_target, u, v)) return;
     target_.prefetch(static_cast<std::size_t>(v) * static_cast<std::size_t>(target_.width) + static_cast<std::size_t>(u));
@@ -145,7 +145,7 @@ class ProjectiveAssociation {
 
  private:
   /// The pixel (u, v) nearest to the projection of p_target, false outside the image.
-  bool pixel_of(const Vector3<Scalar>& p_target, int& u, int& v) const {
+  POSEKIT_ALWAYS_INLINE bool pixel_of(const Vector3<Scalar>& p_target, int& u, int& v) const {
     Vector2<Scalar> pixel;
     if (!camera_.project(p_target, pixel)) return false;
     // In the image, so pixel >= -0.5 and the truncation of pixel + 0.5 is its floor.

@@ -197,6 +197,17 @@ inline int resolve_threads(int requested) {
 #endif
 }
 
+/// Ok, TooFewCorrespondences (fewer pairs with a positive weight than min_correspondences)
+/// or NonFinite.
+template <typename Scalar>
+Status check_normal_equations(const solve::NormalEquations<Scalar, 6>& ne, int min_correspondences) {
+  if (ne.inliers < min_correspondences)
+    return Status(StatusCode::TooFewCorrespondences, "fewer usable ICP pairs than min_correspondences");
+  if (!ne.H.allFinite() || !ne.g.allFinite() || !std::isfinite(ne.cost))
+    return Status(StatusCode::NonFinite, "ICP normal equations are not finite");
+  return Status::ok();
+}
+
 /// The pairs of one association as a solve/ Problem: its pose is T_pivot = Tr(-c) T, so the
 /// solvers' left increment is the increment about the pivot c that the metrics differentiate.
 template <typename Metric, typename Kernel>
@@ -240,11 +251,7 @@ struct PairProblem {
       }
     }
     for (std::ptrdiff_t k = 0; k < chunks; ++k) ne += partial[static_cast<std::size_t>(k)];
-    if (ne.inliers < min_correspondences)
-      return Status(StatusCode::TooFewCorrespondences, "fewer usable ICP pairs than min_correspondences");
-    if (!ne.H.allFinite() || !ne.g.allFinite() || !std::isfinite(ne.cost))
-      return Status(StatusCode::NonFinite, "ICP normal equations are not finite");
-    return Status::ok();
+    return check_normal_equations(ne, min_correspondences);
   }
 };
 }  // namespace detail
@@ -351,46 +358,17 @@ class Icp {
     int stalled = 0;
     Termination termination = Termination::MaxIterations;
     for (int it = 0; it < options_.max_iterations; ++it) {
-      const std::size_t m = associate(source, T, threads);
-      if (m < static_cast<std::size_t>(options_.min_correspondences))
-        return fail(report, Termination::TooFewCorrespondences,
-                    Status(StatusCode::TooFewCorrespondences, "fewer ICP correspondences than min_correspondences"));
-      const Kernel kernel = iteration_kernel(source, T, pivot, m, it);
-      report.kernel_scale = kernel.scale;
-      Problem<Kernel> problem{metric_, kernel, source, target_, pairs_.data(), m, pivot, threads, options_.min_correspondences, partial_};
-
       Isometry3<Scalar> T_pivot = T;
       T_pivot.translation() -= pivot;
       const Isometry3<Scalar> T_pivot_before = T_pivot;
       Scalar cost = 0;
-      if constexpr (detail::is_closed_form<Solver>::value) {
-        if (Status s = closed_form_step(problem, T_pivot, cost); !s)
-          return fail(report, s.code() == StatusCode::Degenerate ? Termination::Degenerate : Termination::SolverFailed, s);
-      } else if (std::is_same_v<Solver, solve::GaussNewton<Scalar>> && options_.inner_iterations == 1) {
-        // Classic ICP: one Gauss-Newton step per association. Done here rather than through
-        // the solver, which would linearise a second time at the trial pose only to check
-        // its cost (the next association re-linearises there anyway): half the work.
-        if (Status s = gauss_newton_step(problem, inner, T_pivot, cost); !s) {
-          const Termination t = s.code() == StatusCode::TooFewCorrespondences ? Termination::TooFewCorrespondences
-                                : s.code() == StatusCode::Degenerate          ? Termination::Degenerate
-                                                                              : Termination::SolverFailed;
-          return fail(report, t, s);
-        }
-      } else {
-        solver.solve(problem, T_pivot, inner_summary_);
-        if (!inner_summary_.usable()) {
-          const Status& s = inner_summary_.status;
-          const Termination t = s.code() == StatusCode::TooFewCorrespondences ? Termination::TooFewCorrespondences
-                                : inner_summary_.termination == solve::Termination::Degenerate ? Termination::Degenerate
-                                                                                             : Termination::SolverFailed;
-          return fail(report, t, s);
-        }
-        cost = inner_summary_.initial_cost;
-      }
+      if (Status s = outer_step(source, pivot, inner, solver, threads, it, T_pivot, cost, report); !s)
+        return fail(report, termination_of(s), s);
       report.cost_history.push_back(cost);  // reserved in reset()
       ++report.iterations;
       const Isometry3<Scalar> step = T_pivot * T_pivot_before.inverse();
-      T = problem.unpivot(T_pivot);
+      T = T_pivot;
+      T.translation() += pivot;
       const bool small_step = so3::angle(so3::log(step.linear())) <= options_.rotation_tolerance &&
                               step.translation().norm() <= options_.translation_tolerance;
       const bool flat = it > 0 && std::abs(previous_cost - cost) <= options_.relative_cost_tolerance * previous_cost;
@@ -480,14 +458,14 @@ class Icp {
         Vector3<Scalar>& q = moved[static_cast<std::size_t>(i - begin)];
         q = R * source.points[static_cast<std::size_t>(i)] + t;  // NaN in, NaN out
         if constexpr (has_association_prefetch_v<Association>) {
-          if (q.allFinite()) association_.prefetch(q);
+          if (all_finite(q)) association_.prefetch(q);
         }
       }
       for (std::ptrdiff_t i = begin; i < end; ++i) {
         Correspondence<Scalar>& c = pairs[i];
         c.source = kNone;
         const Vector3<Scalar>& q = moved[static_cast<std::size_t>(i - begin)];
-        if (!q.allFinite()) continue;
+        if (!all_finite(q)) continue;
         geometry::Neighbor<Scalar> nb;
         if (!association_.find(q, max_distance, nb)) continue;
         c.source = static_cast<std::size_t>(i);
@@ -524,11 +502,126 @@ class Icp {
     return kernel_.with_scale(scale);
   }
 
+  /// True when nothing sits between association and accumulation (Gauss-Newton with one step
+  /// per association, no rejector, a kernel scale that does not need the residuals first):
+  /// then each iteration is one pass over the source, associate_and_linearize.
+  bool fusable() const {
+    return std::is_same_v<Solver, solve::GaussNewton<Scalar>> && std::is_same_v<Rejector, NoRejection> &&
+           options_.inner_iterations == 1 && options_.kernel_scale == KernelScale::Fixed;
+  }
+
+  static Termination termination_of(const Status& s) {
+    return s.code() == StatusCode::TooFewCorrespondences ? Termination::TooFewCorrespondences
+           : s.code() == StatusCode::Degenerate          ? Termination::Degenerate
+                                                         : Termination::SolverFailed;
+  }
+
+  /// One outer iteration from T_pivot (= Tr(-pivot) T): associate, reject, set the kernel,
+  /// step. Writes the cost at the iteration's start.
+  Status outer_step(const CloudView<Scalar>& source, const Vector3<Scalar>& pivot, const solve::Options<Scalar>& inner,
+                    const Solver& solver, int threads, int it, Isometry3<Scalar>& T_pivot, Scalar& cost,
+                    Report<Scalar>& report) {
+    Isometry3<Scalar> T = T_pivot;
+    T.translation() += pivot;
+    const Status too_few(StatusCode::TooFewCorrespondences, "fewer ICP correspondences than min_correspondences");
+    if (fusable()) {
+      const Kernel kernel = iteration_kernel(source, T, pivot, 0, it);
+      report.kernel_scale = kernel.scale;
+      solve::NormalEquations<Scalar, 6> ne;
+      if (associate_and_linearize(source, T, pivot, kernel, threads, ne) < static_cast<std::size_t>(options_.min_correspondences))
+        return too_few;
+      if (Status s = detail::check_normal_equations(ne, options_.min_correspondences); !s) return s;
+      cost = ne.cost;
+      return gauss_newton_update(ne, inner, T_pivot);
+    }
+    const std::size_t m = associate(source, T, threads);
+    if (m < static_cast<std::size_t>(options_.min_correspondences)) return too_few;
+    const Kernel kernel = iteration_kernel(source, T, pivot, m, it);
+    report.kernel_scale = kernel.scale;
+    Problem<Kernel> problem{metric_, kernel, source, target_, pairs_.data(), m, pivot, threads, options_.min_correspondences, partial_};
+    if constexpr (detail::is_closed_form<Solver>::value) {
+      (void)inner;
+      (void)solver;
+      return closed_form_step(problem, T_pivot, cost);
+    } else {
+      if (std::is_same_v<Solver, solve::GaussNewton<Scalar>> && options_.inner_iterations == 1) {
+        // Classic ICP: one Gauss-Newton step per association, here rather than through the
+        // solver, which would linearise a second time at the trial pose only to check its
+        // cost (the next association re-linearises there anyway): half the work.
+        solve::NormalEquations<Scalar, 6> ne;
+        if (Status s = solve::detail::linearize_checked(problem, T_pivot, ne); !s) return s;
+        cost = ne.cost;
+        return gauss_newton_update(ne, inner, T_pivot);
+      }
+      solver.solve(problem, T_pivot, inner_summary_);
+      if (!inner_summary_.usable()) {
+        if (inner_summary_.termination == solve::Termination::Degenerate)
+          return Status(StatusCode::Degenerate, inner_summary_.status.message());
+        return inner_summary_.status.is_ok() ? Status(StatusCode::NumericalFailure, "ICP inner solver failed") : inner_summary_.status;
+      }
+      cost = inner_summary_.initial_cost;
+      return Status::ok();
+    }
+  }
+
+  /// Association and accumulation in one pass (see fusable()): per chunk of source points,
+  /// blocks of them are moved (and prefetched by the association), looked up, and their
+  /// residuals accumulated at once, while the target point is still in cache. Chunks are
+  /// fixed by the source size and summed in order, so the result does not depend on threads.
+  /// Returns the number of pairs found.
   template <typename K>
-  Status gauss_newton_step(Problem<K>& problem, const solve::Options<Scalar>& inner, Isometry3<Scalar>& T_pivot, Scalar& cost) {
-    solve::NormalEquations<Scalar, 6> ne;
-    if (Status s = solve::detail::linearize_checked(problem, T_pivot, ne); !s) return s;
-    cost = ne.cost;
+  std::size_t associate_and_linearize(const CloudView<Scalar>& source, const Isometry3<Scalar>& T,
+                                      const Vector3<Scalar>& pivot, const K& kernel, int threads,
+                                      solve::NormalEquations<Scalar, 6>& ne) {
+    const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(source.size());
+    const std::ptrdiff_t chunks = std::clamp<std::ptrdiff_t>(n / 512, 1, detail::kAccumulationChunks);
+    const Scalar max_distance = options_.max_correspondence_distance;
+    const Matrix3<Scalar> R = T.linear();
+    const Vector3<Scalar> t = T.translation();
+    constexpr std::ptrdiff_t kBlock = detail::kAssociationBlock;
+#if defined(_OPENMP)
+#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
+#endif
+    for (std::ptrdiff_t k = 0; k < chunks; ++k) {
+      solve::NormalEquations<Scalar, 6>& part = partial_[static_cast<std::size_t>(k)];
+      part.set_zero();
+      std::size_t found = 0;
+      std::array<Vector3<Scalar>, kBlock> moved;
+      Eigen::Matrix<Scalar, Metric::kResidualDim, 1> r;
+      Eigen::Matrix<Scalar, Metric::kResidualDim, 6> J;
+      const std::ptrdiff_t end = (k + 1) * n / chunks;
+      for (std::ptrdiff_t begin = k * n / chunks; begin < end; begin += kBlock) {
+        const std::ptrdiff_t block_end = std::min(end, begin + kBlock);
+        for (std::ptrdiff_t i = begin; i < block_end; ++i) {
+          Vector3<Scalar>& q = moved[static_cast<std::size_t>(i - begin)];
+          q = R * source.points[static_cast<std::size_t>(i)] + t;
+          if constexpr (has_association_prefetch_v<Association>) {
+            if (all_finite(q)) association_.prefetch(q);
+          }
+        }
+        for (std::ptrdiff_t i = begin; i < block_end; ++i) {
+          const Vector3<Scalar>& q = moved[static_cast<std::size_t>(i - begin)];
+          geometry::Neighbor<Scalar> nb;
+          if (!all_finite(q) || !association_.find(q, max_distance, nb)) continue;
+          ++found;
+          if (metric_.evaluate(T, pivot, source, static_cast<std::size_t>(i), target_, nb.index, r, &J)) part.add_robust(kernel, J, r);
+        }
+      }
+      found_[static_cast<std::size_t>(k)] = found;
+    }
+    (void)threads;
+    std::size_t found = 0;
+    for (std::ptrdiff_t k = 0; k < chunks; ++k) {
+      ne += partial_[static_cast<std::size_t>(k)];
+      found += found_[static_cast<std::size_t>(k)];
+    }
+    return found;
+  }
+
+  /// The Gauss-Newton step of `ne` (restricted to its observable directions unless the
+  /// degeneracy policy refuses a rank-deficient system), applied to T_pivot.
+  Status gauss_newton_update(const solve::NormalEquations<Scalar, 6>& ne, const solve::Options<Scalar>& inner,
+                             Isometry3<Scalar>& T_pivot) {
     if (Status s = system_.decompose(ne, inner.degeneracy_threshold); !s) return s;
     if (system_.rank() == 0 || (system_.rank() < 6 && inner.degeneracy == solve::DegeneracyPolicy::Refuse))
       return Status(StatusCode::Degenerate, "ICP normal equations are rank-deficient (the geometry does not fix all 6 DoF)");
@@ -600,6 +693,7 @@ class Icp {
   std::vector<Vector3<Scalar>> moved_, matched_;
   std::vector<Scalar> weights_;
   std::array<solve::NormalEquations<Scalar, 6>, detail::kAccumulationChunks> partial_{};
+  std::array<std::size_t, detail::kAccumulationChunks> found_{};
   solve::Summary<Scalar> inner_summary_;
   solve::detail::ScaledSystem<Scalar> system_;
 };

@@ -58,9 +58,9 @@ struct PointToPoint {
   static constexpr bool kNeedsTargetNormals = false;
   static constexpr bool kNeedsCovariances = false;
 
-  bool evaluate(const Isometry3<Scalar>& T, const Vector3<Scalar>& pivot, const CloudView<Scalar>& source, std::size_t i,
+  POSEKIT_ALWAYS_INLINE bool evaluate(const Isometry3<Scalar>& T, const Vector3<Scalar>& pivot, const CloudView<Scalar>& source, std::size_t i,
                 const CloudView<Scalar>& target, std::size_t j, Vector3<Scalar>& r, Matrix36<Scalar>* J) const {
-    const Vector3<Scalar> p = T * Vector3<Scalar>(source.points[i]);
+    const Vector3<Scalar> p = T.linear() * source.points[i] + T.translation();  // inline, unlike Isometry * vector
     r = p - target.points[j];
     if (J) *J = point_jacobian<Scalar>(p - pivot);
     return true;
@@ -77,12 +77,12 @@ struct PointToPlane {
   static constexpr bool kNeedsTargetNormals = true;
   static constexpr bool kNeedsCovariances = false;
 
-  bool evaluate(const Isometry3<Scalar>& T, const Vector3<Scalar>& pivot, const CloudView<Scalar>& source, std::size_t i,
+  POSEKIT_ALWAYS_INLINE bool evaluate(const Isometry3<Scalar>& T, const Vector3<Scalar>& pivot, const CloudView<Scalar>& source, std::size_t i,
                 const CloudView<Scalar>& target, std::size_t j, Eigen::Matrix<Scalar, 1, 1>& r,
                 Eigen::Matrix<Scalar, 1, 6>* J) const {
     const Vector3<Scalar> n = target.normals[j];
-    if (!n.allFinite()) return false;
-    const Vector3<Scalar> p = T * Vector3<Scalar>(source.points[i]);
+    if (!all_finite(n)) return false;
+    const Vector3<Scalar> p = T.linear() * source.points[i] + T.translation();  // inline, unlike Isometry * vector
     r(0) = n.dot(p - target.points[j]);
     if (J) {
       J->template leftCols<3>() = n.transpose();
@@ -107,16 +107,16 @@ struct Symmetric {
   static constexpr bool kNeedsTargetNormals = true;
   static constexpr bool kNeedsCovariances = false;
 
-  bool evaluate(const Isometry3<Scalar>& T, const Vector3<Scalar>& pivot, const CloudView<Scalar>& source, std::size_t i,
+  POSEKIT_ALWAYS_INLINE bool evaluate(const Isometry3<Scalar>& T, const Vector3<Scalar>& pivot, const CloudView<Scalar>& source, std::size_t i,
                 const CloudView<Scalar>& target, std::size_t j, Eigen::Matrix<Scalar, 1, 1>& r,
                 Eigen::Matrix<Scalar, 1, 6>* J) const {
     const Vector3<Scalar> nq = target.normals[j];
     const Vector3<Scalar> np_source = source.normals[i];
-    if (!nq.allFinite() || !np_source.allFinite()) return false;
+    if (!all_finite(nq) || !all_finite(np_source)) return false;
     Vector3<Scalar> np = T.linear() * np_source;
     if (np.dot(nq) < Scalar(0)) np = -np;
     const Vector3<Scalar> ns = np + nq;
-    const Vector3<Scalar> p = T * Vector3<Scalar>(source.points[i]);
+    const Vector3<Scalar> p = T.linear() * source.points[i] + T.translation();  // inline, unlike Isometry * vector
     const Vector3<Scalar> e = p - target.points[j];
     r(0) = e.dot(ns);
     if (J) {
@@ -139,7 +139,7 @@ struct Gicp {
   static constexpr bool kNeedsTargetNormals = false;
   static constexpr bool kNeedsCovariances = true;
 
-  bool evaluate(const Isometry3<Scalar>& T, const Vector3<Scalar>& pivot, const CloudView<Scalar>& source, std::size_t i,
+  POSEKIT_ALWAYS_INLINE bool evaluate(const Isometry3<Scalar>& T, const Vector3<Scalar>& pivot, const CloudView<Scalar>& source, std::size_t i,
                 const CloudView<Scalar>& target, std::size_t j, Vector3<Scalar>& r, Matrix36<Scalar>* J) const {
     const Matrix3<Scalar>& Cp = source.covariances[i];
     const Matrix3<Scalar>& Cq = target.covariances[j];
@@ -147,7 +147,7 @@ struct Gicp {
     const Matrix3<Scalar> C = Cq + T.linear() * Cp * T.linear().transpose();
     const Eigen::LLT<Matrix3<Scalar>> llt(C);
     if (llt.info() != Eigen::Success) return false;
-    const Vector3<Scalar> p = T * Vector3<Scalar>(source.points[i]);
+    const Vector3<Scalar> p = T.linear() * source.points[i] + T.translation();  // inline, unlike Isometry * vector
     r = llt.matrixL().solve(Vector3<Scalar>(p - target.points[j]));
     if (J) *J = llt.matrixL().solve(point_jacobian<Scalar>(p - pivot));
     return true;
