@@ -118,7 +118,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> pairs{"bun045", "bun315", "bun090"};
   std::vector<int> level_counts{3};
   double voxel = 0.001, max_distance = 0.005, anneal = 4, peer_max_distance = 0.02;
-  int max_iterations = 30, peer_iterations = 50;
+  int max_iterations = 30, peer_iterations = 50, stall = 10;
   app.add_option("--data", dir, "the stanford_bunny_scans folder")->capture_default_str();
   app.add_option("--seeds", seeds, "starts per angle")->check(CLI::Range(1, 10000))->capture_default_str();
   app.add_option("--angles", angles, "initial rotation angles (degrees)");
@@ -130,6 +130,7 @@ int main(int argc, char** argv) {
   app.add_option("--max-distance", max_distance, "finest max correspondence distance (m)")->capture_default_str();
   app.add_option("--anneal", anneal, "kernel-scale annealing factor (1: off)")->capture_default_str();
   app.add_option("--max-iterations", max_iterations, "per level")->capture_default_str();
+  app.add_option("--stall", stall, "posekit: stop after this many iterations without a new best cost")->capture_default_str();
   app.add_option("--peer-max-distance", peer_max_distance, "PCL/Open3D max correspondence distance (m)")->capture_default_str();
   app.add_option("--peer-iterations", peer_iterations, "PCL/Open3D iteration limit")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
@@ -219,6 +220,7 @@ int main(int argc, char** argv) {
               o.max_correspondence_distance = float(max_distance);
               o.max_iterations = max_iterations;
               o.anneal_factor = float(anneal);
+              o.stall_iterations = stall;
               posekit::icp::register_clouds(posekit::geometry::make_view(source.points), posekit::geometry::make_view(target.points), T,
                                             o, &report);
               }

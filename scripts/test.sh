@@ -17,7 +17,7 @@ else
   flags=(-DCMAKE_BUILD_TYPE=Release)
 fi
 cmake -S "$root" -B "$build" "${flags[@]}" -DPOSEKIT_BUILD_TESTS=ON -DPOSEKIT_BUILD_EXAMPLES=ON \
-  -DPOSEKIT_WARNINGS_AS_ERRORS=ON >/dev/null
+  -DPOSEKIT_WARNINGS_AS_ERRORS=ON -DPOSEKIT_BENCH_PEERS=OFF >/dev/null
 cmake --build "$build" -j"$(nproc)"
 cd "$build"
 OMP_NUM_THREADS=1 ctest --output-on-failure -j"$(nproc)"

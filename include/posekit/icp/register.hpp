@@ -69,6 +69,10 @@ struct RegistrationOptions {
   int anneal_iterations = 5;            ///< ... decaying to 1 over this many iterations
   Scalar rotation_tolerance = Scalar(1e-6);
   Scalar translation_tolerance = Scalar(1e-7);
+  /// icp::Options::stall_iterations per level: higher than its default 3, because while a far
+  /// start slides into place pairs keep joining and the summed cost rises (10 took bun090 from
+  /// 40 deg from 60% to 80% success, docs/icp.md).
+  int stall_iterations = 10;
   int threads = 1;
 };
 
@@ -138,6 +142,7 @@ Status validate(const RegistrationOptions<Scalar>& o) {
   if (!(o.anneal_factor >= 1) || o.anneal_iterations < 0)
     return Status(StatusCode::InvalidArgument, "RegistrationOptions: anneal_factor must be >= 1, anneal_iterations >= 0");
   if (o.threads < 0) return Status(StatusCode::InvalidArgument, "RegistrationOptions::threads must be >= 0");
+  if (o.stall_iterations < 1) return Status(StatusCode::InvalidArgument, "RegistrationOptions::stall_iterations must be >= 1");
   return Status::ok();
 }
 
@@ -182,6 +187,7 @@ Status register_clouds(const geometry::PointCloudView<Scalar>& source, const geo
     o.max_correspondence_distance = options.max_correspondence_distance * factor;
     o.rotation_tolerance = options.rotation_tolerance;
     o.translation_tolerance = options.translation_tolerance;
+    o.stall_iterations = options.stall_iterations;
     o.kernel_scale = options.adaptive_scale && options.kernel != KernelType::None ? KernelScale::Mad : KernelScale::Fixed;
     o.min_kernel_scale = options.min_kernel_scale > 0 ? options.min_kernel_scale * factor : options.voxel_size * factor / Scalar(4);
     o.anneal_factor = options.anneal_factor;
