@@ -12,6 +12,7 @@
 // 2 cm = posekit's coarsest level, and --peer-iterations, default 50) run from exactly the
 // same starts.
 #include "../examples/io/point_cloud_io.hpp"
+#include "../examples/io/icp_names.hpp"
 
 #include <posekit/core/se3.hpp>
 #include <posekit/icp/register.hpp>
@@ -138,15 +139,8 @@ int main(int argc, char** argv) {
   omp_set_num_threads(1);
 #endif
 
-  const std::map<std::string, posekit::icp::Method> methods{{"point_to_point", posekit::icp::Method::PointToPoint},
-                                                             {"point_to_plane", posekit::icp::Method::PointToPlane},
-                                                             {"symmetric", posekit::icp::Method::Symmetric},
-                                                             {"gicp", posekit::icp::Method::Gicp}};
-  const std::map<std::string, posekit::icp::KernelType> kernels{{"none", posekit::icp::KernelType::None},
-                                                                 {"huber", posekit::icp::KernelType::Huber},
-                                                                 {"tukey", posekit::icp::KernelType::Tukey},
-                                                                 {"cauchy", posekit::icp::KernelType::Cauchy},
-                                                                 {"geman_mcclure", posekit::icp::KernelType::GemanMcClure}};
+  const auto& methods = posekit_examples::icp_methods();
+  const auto& kernels = posekit_examples::icp_kernels();
   posekit_examples::PointCloudFile<float> target;
   std::string error;
   if (!posekit_examples::read_point_cloud(dir + "/bun000.ply", target, error)) {

@@ -7,6 +7,7 @@
 // --max-distance the finest-level bound is 5 voxels. Exit status: 0 on success, 1 for a bad
 // file or a failed registration, 2 for bad flags (CLI11's usage errors also exit non-zero).
 #include "io/point_cloud_io.hpp"
+#include "io/icp_names.hpp"
 
 #include <posekit/icp/register.hpp>
 
@@ -73,15 +74,8 @@ int main(int argc, char** argv) {
   bool json = false;
   app.add_option("SOURCE", source_path, "source cloud (.ply or .pcd)")->required();
   app.add_option("TARGET", target_path, "target cloud (.ply or .pcd)")->required();
-  const std::map<std::string, posekit::icp::Method> methods{{"point_to_point", posekit::icp::Method::PointToPoint},
-                                                             {"point_to_plane", posekit::icp::Method::PointToPlane},
-                                                             {"symmetric", posekit::icp::Method::Symmetric},
-                                                             {"gicp", posekit::icp::Method::Gicp}};
-  const std::map<std::string, posekit::icp::KernelType> kernels{{"none", posekit::icp::KernelType::None},
-                                                                 {"huber", posekit::icp::KernelType::Huber},
-                                                                 {"tukey", posekit::icp::KernelType::Tukey},
-                                                                 {"cauchy", posekit::icp::KernelType::Cauchy},
-                                                                 {"geman_mcclure", posekit::icp::KernelType::GemanMcClure}};
+  const auto& methods = posekit_examples::icp_methods();
+  const auto& kernels = posekit_examples::icp_kernels();
   app.add_option("--method", method_name, "error metric")->check(CLI::IsMember(methods))->capture_default_str();
   app.add_option("--kernel", kernel_name, "robust kernel (MAD-adaptive, annealed)")->check(CLI::IsMember(kernels))->capture_default_str();
   app.add_option("--max-distance", max_distance, "max correspondence distance at the finest level (default 5 voxels)")
