@@ -25,3 +25,11 @@ if(OpenMP_CXX_FOUND)
   target_link_libraries(icp_register PRIVATE OpenMP::OpenMP_CXX)
 endif()
 
+
+# depth_demo: the README's main job (a synthesised depth sequence, tracked against its ground truth).
+add_executable(depth_demo depth_demo.cpp)
+target_include_directories(depth_demo SYSTEM PRIVATE ${STB_INCLUDE_DIR})
+target_link_libraries(depth_demo PRIVATE posekit::posekit CLI11::CLI11 ${STB_LIBRARY} posekit_warnings)
+if(POSEKIT_BUILD_TESTS)
+  add_test(NAME depth_demo_runs COMMAND depth_demo --frames 40 --quiet)
+endif()

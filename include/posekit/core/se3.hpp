@@ -201,5 +201,17 @@ Scalar translation_distance(const Isometry3<Scalar>& T_a, const Isometry3<Scalar
   return (T_a.translation() - T_b.translation()).norm();
 }
 
+/// T with its rotation projected back onto SO(3) (through the normalised quaternion, in
+/// double). Eigen's Isometry inverse() transposes the linear part, so a rotation that drifted
+/// off orthonormality by rounding is amplified by chains like T_k T_{k-1}^-1 T_k (a constant
+/// velocity prediction): a tracker that composes poses frame after frame renormalises them.
+template <typename Scalar>
+Isometry3<Scalar> normalized(const Isometry3<Scalar>& T) {
+  Isometry3<Scalar> out = T;
+  out.linear() = Eigen::Quaterniond(T.linear().template cast<double>()).normalized().toRotationMatrix().template cast<Scalar>();
+  out.makeAffine();
+  return out;
+}
+
 }  // namespace se3
 }  // namespace posekit

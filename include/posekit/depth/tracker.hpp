@@ -1,0 +1,408 @@
+#pragma once
+/// \file
+/// `DepthTracker`: frame-to-model tracking of a rigid CAD model in depth images, after S0
+/// (Garrett et al. 2014) and the KinectFusion front end (Newcombe et al., ISMAR 2011).
+///
+/// Per frame:
+/// 1. the live depth (metres) is bilateral-filtered (S0 eq. 1) and reduced to a 3-level pyramid;
+///    each level gives a vertex map through the full camera model (eq. 2) and a normal map (eq. 3);
+/// 2. the model is rendered at the predicted pose T_pred (the last pose, or constant velocity)
+///    at each level's resolution (render/renderer.hpp): its visible surface points, in the
+///    predicted camera frame, are the source cloud;
+/// 3. ICP, coarse to fine (10/5/4 iterations on levels 2/1/0, as KinectFusion), aligns them to
+///    the live vertex map by projective association through the live camera (so lens
+///    distortion is honoured), the chosen metric (point-to-plane by default), a Tukey kernel,
+///    a distance gate, a normal-angle gate and S0's reprojection check (eq. 8-10: a matched
+///    model point must land within `max_pixel_shift` of the pixel it was rendered at);
+/// 4. the result T_live_ref gives T_camera_object = T_live_ref * T_pred, and a confidence:
+///    fitness (matched fraction of the visible model points), inlier RMSE and the smallest
+///    Jacobi-scaled eigenvalue of the ICP information matrix (conditioning), hence a state.
+///
+/// States: Tracking (the fit is good), Uncertain (a usable but weak fit: the pose is updated
+/// and flagged), Lost (no acceptable fit: the pose is *not* updated; the tracker keeps the last
+/// good pose and keeps trying from it). A drifting pose is never reported as Tracking: that
+/// needs the fitness, RMSE and conditioning thresholds all met.
+///
+/// The tracker owns every buffer; after the first frame (which sizes them) tracking allocates
+/// nothing. Not thread-safe; ICP threads via Options::threads (OpenMP).
+///
+///     depth::DepthTracker<camera::PinholeCamera<float>> tracker(camera);
+///     tracker.set_model(mesh.view());              // the mesh must outlive the tracker
+///     tracker.reset(T_camera_object_initial);
+///     depth::FrameReport<float> report;
+///     for (each frame) {
+///       Status s = tracker.track(depth_metres_view, report);   // report.T_camera_object, report.state
+///     }
+
+#include <posekit/depth/maps.hpp>
+#include <posekit/icp/icp.hpp>
+#include <posekit/render/renderer.hpp>
+#include <posekit/robust/kernels.hpp>
+
+#include <array>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+namespace posekit {
+namespace depth {
+
+enum class TrackingState { Tracking, Uncertain, Lost };
+
+constexpr const char* to_string(TrackingState s) noexcept {
+  switch (s) {
+    case TrackingState::Tracking: return "Tracking";
+    case TrackingState::Uncertain: return "Uncertain";
+    case TrackingState::Lost: return "Lost";
+  }
+  return "Unknown";
+}
+
+/// S0's reprojection check (eq. 8-10) as an ICP rejector: a pair is kept when the target pixel
+/// its moved source point projects to is within `max_pixel_shift` of the pixel the source
+/// point came from. `source_pixels[i]` is source point i's pixel index (v * width + u) and
+/// `width` the image width; both clouds' pixels are in the same image.
+struct ReprojectionRejector {
+  double max_pixel_shift = 20;
+  const std::int32_t* source_pixels = nullptr;
+  int width = 0;
+
+  template <typename S>
+  Status check(const icp::CloudView<S>&, const icp::CloudView<S>& target) const {
+    if (!(max_pixel_shift > 0)) return Status(StatusCode::InvalidArgument, "ReprojectionRejector::max_pixel_shift must be > 0");
+    if (source_pixels == nullptr || width <= 0 || target.width != width)
+      return Status(StatusCode::InvalidArgument, "ReprojectionRejector needs the source pixels and an organised target of their width");
+    return Status::ok();
+  }
+  template <typename S>
+  std::size_t apply(const icp::RejectionContext<S>&, icp::Correspondence<S>* pairs, std::size_t n) const {
+    const double bound2 = max_pixel_shift * max_pixel_shift;
+    return icp::detail::compact(pairs, n, [&](const icp::Correspondence<S>& c) {
+      const std::int32_t from = source_pixels[c.source];
+      const auto to = static_cast<std::int64_t>(c.target);
+      const double du = double(from % width) - double(to % width), dv = double(from / width) - double(to / width);
+      return du * du + dv * dv <= bound2;
+    });
+  }
+};
+
+template <typename Scalar>
+struct TrackerOptions {
+  static constexpr int kMaxLevels = 4;
+  int levels = 3;                                          ///< pyramid levels, 1..kMaxLevels
+  std::array<int, kMaxLevels> iterations = {4, 5, 10, 10};  ///< ICP iterations per level (0 = finest)
+  bool filter = true;                                      ///< bilateral-filter the live depth first
+  BilateralOptions<Scalar> bilateral;
+  NormalOptions<Scalar> normals;
+  Scalar downsample_max_difference = Scalar(0.03);  ///< metres (KinectFusion: 3 sigma_depth)
+  Scalar max_distance = Scalar(0.02);               ///< pair gate at level 0, metres (x1.5 per coarser level)
+  Scalar max_normal_angle = Scalar(0.5236);         ///< radians (30 degrees)
+  Scalar max_pixel_shift = Scalar(24);              ///< S0 reprojection check, level-0 pixels (halved per level)
+  Scalar kernel_threshold = Scalar(0.01);           ///< Tukey's c, metres
+  bool constant_velocity = true;                    ///< predict T_pred = V T_last (else T_last)
+  int min_model_points = 50;                        ///< fewer visible model pixels at level 0: Lost
+  Scalar min_fitness_tracking = Scalar(0.5);        ///< Tracking needs fitness >= this ...
+  Scalar max_rmse_tracking = Scalar(0.006);         ///< ... inlier RMSE <= this (metres) ...
+  Scalar min_conditioning = Scalar(0.02);           ///< ... and min normalised eigenvalue >= this
+  Scalar min_fitness_uncertain = Scalar(0.25);      ///< below: Lost
+  Scalar max_step_rotation = Scalar(0.35);          ///< a frame's correction beyond this (rad) ...
+  Scalar max_step_translation = Scalar(0.08);       ///< ... or this (m) is not believed: Lost
+  int threads = 1;
+};
+
+template <typename Scalar>
+Status validate(const TrackerOptions<Scalar>& o) {
+  if (o.levels < 1 || o.levels > TrackerOptions<Scalar>::kMaxLevels)
+    return Status(StatusCode::InvalidArgument, "DepthTracker: levels must be in [1, 4]");
+  for (int l = 0; l < o.levels; ++l)
+    if (o.iterations[static_cast<std::size_t>(l)] < 1) return Status(StatusCode::InvalidArgument, "DepthTracker: iterations must be >= 1");
+  if (!(o.max_distance > 0) || !(o.max_normal_angle > 0) || !(o.max_pixel_shift > 0) || !(o.kernel_threshold > 0) ||
+      !(o.downsample_max_difference > 0))
+    return Status(StatusCode::InvalidArgument, "DepthTracker: distances, angle, pixel shift and kernel threshold must be > 0");
+  if (!(o.min_fitness_uncertain >= 0) || !(o.min_fitness_tracking >= o.min_fitness_uncertain) || !(o.max_rmse_tracking > 0) ||
+      !(o.min_conditioning >= 0) || o.min_model_points < 6)
+    return Status(StatusCode::InvalidArgument, "DepthTracker: inconsistent confidence thresholds");
+  if (!(o.max_step_rotation > 0) || !(o.max_step_translation > 0))
+    return Status(StatusCode::InvalidArgument, "DepthTracker: max_step_* must be > 0");
+  if (o.threads < 0) return Status(StatusCode::InvalidArgument, "DepthTracker: threads must be >= 0");
+  if (Status s = validate(o.bilateral); o.filter && !s) return s;
+  return Status::ok();
+}
+
+template <typename Scalar>
+struct FrameReport {
+  Status status = Status(StatusCode::EmptyInput, "no frame tracked");
+  TrackingState state = TrackingState::Lost;
+  Isometry3<Scalar> T_camera_object = Isometry3<Scalar>::Identity();  ///< the tracker's pose after this frame
+  int iterations = 0;              ///< ICP iterations over all levels
+  std::size_t model_points = 0;    ///< visible model pixels at level 0
+  std::size_t inliers = 0;         ///< of which matched with a positive weight
+  Scalar fitness = 0;              ///< inliers / model_points
+  Scalar rmse = 0;                 ///< inlier RMSE, metres
+  Scalar conditioning = 0;         ///< smallest Jacobi-scaled eigenvalue of the information (0..6)
+  Scalar step_rotation = 0;        ///< this frame's correction of the prediction, radians
+  Scalar step_translation = 0;     ///< and metres
+};
+
+template <typename Camera_, template <typename> class Metric_ = icp::PointToPlane>
+class DepthTracker {
+ public:
+  using Camera = Camera_;
+  using Scalar = typename Camera::Scalar;
+  using Options = TrackerOptions<Scalar>;
+  using Metric = Metric_<Scalar>;
+  using Kernel = robust::Tukey<Scalar>;
+  using Rejector = icp::Rejectors<icp::NormalAngleRejector, ReprojectionRejector>;
+  using Icp = icp::Icp<Metric, icp::ProjectiveAssociation<Camera>, Kernel, solve::GaussNewton<Scalar>, Rejector>;
+  static constexpr int kMaxLevels = Options::kMaxLevels;
+
+  explicit DepthTracker(const Camera& camera, const Options& options = Options()) : camera_(camera), options_(options) {
+    status_ = camera_.validate();
+    if (status_) status_ = validate(options_);
+    if (!status_) return;
+    for (int l = 0; l < options_.levels; ++l) {
+      Level& L = levels_[static_cast<std::size_t>(l)];
+      L.camera = pyramid_camera(camera_, l);
+      if (L.camera.width() < 8 || L.camera.height() < 8) {
+        status_ = Status(StatusCode::InvalidArgument, "DepthTracker: the image is too small for this many pyramid levels");
+        return;
+      }
+      if (status_ = L.rays.build(L.camera); !status_) return;
+      icp::Options<Scalar> io;
+      io.max_iterations = options_.iterations[static_cast<std::size_t>(l)];
+      io.max_correspondence_distance = options_.max_distance * std::pow(Scalar(1.5), Scalar(l));
+      io.rotation_tolerance = Scalar(1e-5);
+      io.translation_tolerance = Scalar(1e-5);
+      io.relative_cost_tolerance = Scalar(1e-5);
+      io.threads = options_.threads;
+      Rejector rejector;
+      std::get<0>(rejector.parts).max_angle = double(options_.max_normal_angle);
+      std::get<1>(rejector.parts).max_pixel_shift = double(options_.max_pixel_shift) / double(1 << l);
+      std::get<1>(rejector.parts).width = L.camera.width();
+      icps_.emplace_back(icp::ProjectiveAssociation<Camera>(L.camera), io,
+                         Kernel(options_.kernel_threshold * std::pow(Scalar(1.5), Scalar(l))), rejector);
+      const std::size_t pixels = static_cast<std::size_t>(L.camera.width()) * static_cast<std::size_t>(L.camera.height());
+      L.source_points.reserve(pixels);
+      L.source_normals.reserve(pixels);
+      L.source_pixels.reserve(pixels);
+    }
+  }
+
+  /// Ok, or why the tracker cannot run (bad camera or options, no model, no pose).
+  const Status& status() const { return status_; }
+  const Options& options() const { return options_; }
+  const Camera& camera() const { return camera_; }
+
+  /// The model to track (its unit must be the depth's: metres). The mesh must outlive the
+  /// tracker or the next set_model. InvalidArgument etc. from MeshView::validate.
+  Status set_model(const render::MeshView<Scalar>& mesh) {
+    if (Status s = construction_status(); !s) return s;
+    if (Status s = mesh.validate(); !s) return s;
+    mesh_ = mesh;
+    has_model_ = true;
+    return Status::ok();
+  }
+
+  /// Starts (or restarts) tracking from T_camera_object; velocity is zeroed. NonFinite for a
+  /// non-finite pose, BehindCamera when the model's origin is not in front of the camera.
+  Status reset(const Isometry3<Scalar>& T_camera_object) {
+    if (Status s = construction_status(); !s) return s;
+    if (!T_camera_object.matrix().allFinite()) return Status(StatusCode::NonFinite, "DepthTracker::reset: the pose is not finite");
+    if (!(T_camera_object.translation().z() > Scalar(0)))
+      return Status(StatusCode::BehindCamera, "DepthTracker::reset: the model is behind the camera");
+    T_camera_object_ = se3::normalized(T_camera_object);
+    velocity_ = Isometry3<Scalar>::Identity();
+    has_pose_ = true;
+    tracked_ = false;
+    return Status::ok();
+  }
+
+  /// The last good pose (what reset set, or the last Tracking/Uncertain frame's).
+  const Isometry3<Scalar>& pose() const { return T_camera_object_; }
+
+  /// Tracks one frame: `depth` in metres (0 or NaN = no measurement), the camera's size.
+  /// Returns report.status: Ok when the frame was processed (whatever the state), else
+  /// SizeMismatch / EmptyInput / InvalidArgument for a bad image, or the construction /
+  /// model / pose error; the tracker's pose is then unchanged and report.state is Lost.
+  Status track(const ImageView<const Scalar>& depth, FrameReport<Scalar>& report) {
+    return track(depth, nullptr, report);
+  }
+
+  /// As above with the caller's own prediction of T_camera_object (e.g. from odometry or a 2D
+  /// tracker) instead of constant velocity.
+  Status track(const ImageView<const Scalar>& depth, const Isometry3<Scalar>& prediction, FrameReport<Scalar>& report) {
+    return track(depth, &prediction, report);
+  }
+
+  /// The level-l maps of the last frame (for overlays and tests): live vertices / normals and
+  /// the model render at the prediction.
+  const Image<Vector3<Scalar>>& live_vertices(int level = 0) const { return levels_[static_cast<std::size_t>(level)].vertices; }
+  const Image<Vector3<Scalar>>& live_normals(int level = 0) const { return levels_[static_cast<std::size_t>(level)].normals; }
+  const render::RenderMaps<Scalar>& model_render(int level = 0) const { return levels_[static_cast<std::size_t>(level)].render; }
+  const Image<Scalar>& filtered_depth() const { return levels_[0].depth; }
+
+ private:
+  struct Level {
+    Camera camera;
+    RayTable<Scalar> rays;
+    Image<Scalar> depth;
+    Image<Vector3<Scalar>> vertices;
+    Image<Vector3<Scalar>> normals;
+    render::RenderMaps<Scalar> render;
+    std::vector<Vector3<Scalar>> source_points;
+    std::vector<Vector3<Scalar>> source_normals;
+    std::vector<std::int32_t> source_pixels;
+  };
+
+  Status construction_status() const { return status_; }
+
+  Status track(const ImageView<const Scalar>& depth, const Isometry3<Scalar>* prediction, FrameReport<Scalar>& report) {
+    report = FrameReport<Scalar>{};
+    report.T_camera_object = T_camera_object_;
+    auto refuse = [&](Status s) {
+      report.status = s;
+      report.state = TrackingState::Lost;
+      return s;
+    };
+    if (Status s = construction_status(); !s) return refuse(s);
+    if (!has_model_) return refuse(Status(StatusCode::InvalidArgument, "DepthTracker: no model (call set_model)"));
+    if (!has_pose_) return refuse(Status(StatusCode::InvalidArgument, "DepthTracker: no initial pose (call reset)"));
+    if (Status s = depth.validate(); !s) return refuse(s);
+    if (depth.width() != camera_.width() || depth.height() != camera_.height())
+      return refuse(Status(StatusCode::SizeMismatch, "DepthTracker: the depth image is not the camera's size"));
+    if (prediction && !prediction->matrix().allFinite())
+      return refuse(Status(StatusCode::NonFinite, "DepthTracker: the prediction is not finite"));
+
+    // 1. Live pyramid.
+    if (Status s = live_pyramid(depth); !s) return refuse(s);
+
+    // 2-3. Render at the prediction and align, coarse to fine.
+    const Isometry3<Scalar> T_pred = se3::normalized(
+        prediction ? *prediction : (options_.constant_velocity ? Isometry3<Scalar>(velocity_ * T_camera_object_) : T_camera_object_));
+    Isometry3<Scalar> T_live_ref = Isometry3<Scalar>::Identity();
+    icp::Report<Scalar>& fine = icp_report_;
+    bool aligned = true;
+    for (int l = options_.levels - 1; l >= 0; --l) {
+      Level& L = levels_[static_cast<std::size_t>(l)];
+      if (Status s = model_source(L, T_pred); !s) return refuse(s);
+      if (l == 0) report.model_points = L.source_points.size();
+      if (L.source_points.size() < static_cast<std::size_t>(l == 0 ? options_.min_model_points : 6)) {
+        if (l > 0) continue;  // a coarse level too small to help: the finer ones decide
+        aligned = false;
+        report.status = Status(StatusCode::TooFewCorrespondences, "DepthTracker: too little of the model is visible");
+        break;
+      }
+      Icp& icp = icps_[static_cast<std::size_t>(l)];
+      icp::CloudView<Scalar> target;
+      target.points = geometry::PointCloudView<Scalar>(L.vertices.data()->data(), L.vertices.size(), 3);
+      target.normals = geometry::PointCloudView<Scalar>(L.normals.data()->data(), L.normals.size(), 3);
+      target.width = L.vertices.width();
+      target.height = L.vertices.height();
+      if (Status s = icp.set_target(target); !s) return refuse(s);
+      icp::CloudView<Scalar> source;
+      source.points = geometry::make_view(L.source_points);
+      source.normals = geometry::make_view(L.source_normals);
+      std::get<1>(icp.rejector().parts).source_pixels = L.source_pixels.data();
+      Isometry3<Scalar> T = T_live_ref;
+      icp.align(source, T, fine);
+      report.iterations += fine.iterations;
+      if (!fine.usable()) {
+        if (l > 0) continue;
+        aligned = false;
+        report.status = fine.status;
+        break;
+      }
+      T_live_ref = T;
+    }
+
+    // 4. Confidence and state.
+    report.status = aligned ? Status::ok() : report.status;
+    if (aligned) {
+      report.inliers = fine.inliers;
+      report.fitness = report.model_points ? Scalar(fine.inliers) / Scalar(report.model_points) : Scalar(0);
+      report.rmse = fine.inlier_rmse;
+      report.conditioning = fine.normalized_eigenvalues(0);
+      report.step_rotation = so3::angle(so3::log(T_live_ref.linear()));
+      report.step_translation = T_live_ref.translation().norm();
+    }
+    const bool believable = aligned && report.step_rotation <= options_.max_step_rotation &&
+                            report.step_translation <= options_.max_step_translation;
+    if (!believable || report.fitness < options_.min_fitness_uncertain) {
+      report.state = TrackingState::Lost;
+      velocity_ = Isometry3<Scalar>::Identity();  // retry from the last good pose
+      tracked_ = false;
+    } else {
+      report.state = (report.fitness >= options_.min_fitness_tracking && report.rmse <= options_.max_rmse_tracking &&
+                      report.conditioning >= options_.min_conditioning)
+                         ? TrackingState::Tracking
+                         : TrackingState::Uncertain;
+      const Isometry3<Scalar> T_new = se3::normalized(Isometry3<Scalar>(T_live_ref * T_pred));
+      // The first frame after reset() corrects the initial pose: that is not motion.
+      velocity_ = tracked_ ? se3::normalized(Isometry3<Scalar>(T_new * T_camera_object_.inverse())) : Isometry3<Scalar>::Identity();
+      tracked_ = true;
+      T_camera_object_ = T_new;
+    }
+    report.T_camera_object = T_camera_object_;
+    // A processed frame is Ok even when Lost (the state says so); report.status keeps why.
+    return Status::ok();
+  }
+
+  Status live_pyramid(const ImageView<const Scalar>& depth) {
+    Level& L0 = levels_[0];
+    if (options_.filter) {
+      if (Status s = bilateral_filter(depth, L0.depth, options_.bilateral); !s) return s;
+    } else {
+      L0.depth.resize(depth.width(), depth.height());
+      for (int y = 0; y < depth.height(); ++y)
+        for (int x = 0; x < depth.width(); ++x) L0.depth(x, y) = valid_depth(depth(x, y)) ? depth(x, y) : std::numeric_limits<Scalar>::quiet_NaN();
+    }
+    for (int l = 0; l < options_.levels; ++l) {
+      Level& L = levels_[static_cast<std::size_t>(l)];
+      if (l > 0) {
+        if (Status s = downsample_depth<Scalar>(levels_[static_cast<std::size_t>(l - 1)].depth.view(), L.depth,
+                                                options_.downsample_max_difference);
+            !s)
+          return s;
+      }
+      if (Status s = vertex_map<Scalar>(L.depth.view(), L.rays, L.vertices); !s) return s;
+      if (Status s = normal_map<Scalar>(L.vertices.view(), L.normals, options_.normals); !s) return s;
+    }
+    return Status::ok();
+  }
+
+  /// Renders the model at T_pred with level L's pinhole and gathers its visible points.
+  Status model_source(Level& L, const Isometry3<Scalar>& T_pred) {
+    if (Status s = renderer_.render(mesh_, L.camera.projection(), T_pred, L.render); !s) return s;
+    L.source_points.clear();
+    L.source_normals.clear();
+    L.source_pixels.clear();
+    const render::PixelBox& b = L.render.bounds;
+    if (b.empty()) return Status::ok();
+    const int W = L.render.depth.width();
+    for (int y = b.y0; y <= b.y1; ++y)
+      for (int x = b.x0; x <= b.x1; ++x) {
+        if (L.render.face(x, y) < 0) continue;
+        L.source_points.push_back(L.render.vertex(x, y));
+        L.source_normals.push_back(L.render.normal(x, y));
+        L.source_pixels.push_back(y * W + x);
+      }
+    return Status::ok();
+  }
+
+  Camera camera_;
+  Options options_;
+  Status status_ = Status::ok();
+  std::array<Level, kMaxLevels> levels_{};
+  std::vector<Icp> icps_;
+  render::Renderer<Scalar> renderer_;
+  render::MeshView<Scalar> mesh_{};
+  bool has_model_ = false;
+  bool has_pose_ = false;
+  bool tracked_ = false;  ///< the current pose came from a tracked frame (so velocity is motion)
+  Isometry3<Scalar> T_camera_object_ = Isometry3<Scalar>::Identity();
+  Isometry3<Scalar> velocity_ = Isometry3<Scalar>::Identity();
+  icp::Report<Scalar> icp_report_;
+};
+
+}  // namespace depth
+}  // namespace posekit

@@ -1,0 +1,250 @@
+#pragma once
+/// \file
+/// A software z-buffer rasteriser (no OpenGL): a triangle mesh under a pose T_camera_object
+/// and a pinhole camera gives depth, vertex, normal and face-id maps.
+///
+///     render::Renderer<float> renderer;
+///     render::RenderMaps<float> maps;
+///     Status s = renderer.render(mesh.view(), pinhole, T_camera_object, maps);
+///     float z = maps.depth(x, y);                // NaN where no triangle covers pixel (x, y)
+///
+/// Conventions (Foley et al., "Computer Graphics", sec. 15.4; Pineda, SIGGRAPH 1988 for the
+/// edge functions): pixel (x, y) is sampled at its centre, the point (x, y) in the pinhole's
+/// pixel coordinates; a pixel is covered when its centre is inside the projected triangle
+/// (top-left tie rule, so two triangles sharing an edge never both cover a pixel). Depth is Z
+/// along the optical axis, interpolated perspective-correctly (1/Z is affine in the image).
+/// Triangles are clipped against the plane Z = near (Sutherland-Hodgman), so a mesh that
+/// passes the camera renders its visible part; back faces ((b - a) x (c - a) pointing away
+/// from the camera) are culled unless the options say otherwise.
+///
+/// The maps (the same size as the camera image):
+/// - depth(x, y): Z of the nearest surface, NaN where none;
+/// - vertex(x, y): the camera-frame point Z * K^-1 (x, y, 1) on that surface, NaN where none
+///   (the same back-projection a depth sensor's vertex map uses, so the two align pixel for pixel);
+/// - normal(x, y): that face's unit normal in the camera frame (flat shading), NaN where none;
+/// - face(x, y): the triangle index (+ RenderOptions::face_id_offset), -1 where none.
+/// `bounds` is the covered pixels' bounding box and `covered` their count.
+///
+/// The Renderer owns its per-vertex and per-face buffers and RenderMaps its images, so
+/// rendering the same mesh frame after frame allocates nothing after the first call.
+/// Several meshes go into one set of maps with `clear = false` (a scene: part, table, occluder).
+
+#include <posekit/camera/pinhole.hpp>
+#include <posekit/core/image.hpp>
+#include <posekit/render/mesh.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+namespace posekit {
+namespace render {
+
+/// The covered pixels' bounding box [x0, x1] x [y0, y1] (inclusive); empty when x1 < x0.
+struct PixelBox {
+  int x0 = 0, y0 = 0, x1 = -1, y1 = -1;
+  bool empty() const noexcept { return x1 < x0 || y1 < y0; }
+  void add(int x, int y) noexcept {
+    if (empty()) {
+      x0 = x1 = x;
+      y0 = y1 = y;
+      return;
+    }
+    x0 = std::min(x0, x);
+    x1 = std::max(x1, x);
+    y0 = std::min(y0, y);
+    y1 = std::max(y1, y);
+  }
+  void add(const PixelBox& b) noexcept {
+    if (b.empty()) return;
+    add(b.x0, b.y0);
+    add(b.x1, b.y1);
+  }
+};
+
+template <typename Scalar>
+struct RenderMaps {
+  Image<Scalar> depth;
+  Image<Vector3<Scalar>> vertex;
+  Image<Vector3<Scalar>> normal;
+  Image<std::int32_t> face;
+  PixelBox bounds;
+  std::size_t covered = 0;
+
+  /// Sizes the images (allocating only on a size change) and clears them to "no surface".
+  void reset(int width, int height) {
+    depth.resize(width, height);
+    vertex.resize(width, height);
+    normal.resize(width, height);
+    face.resize(width, height);
+    const Scalar nan = std::numeric_limits<Scalar>::quiet_NaN();
+    depth.fill(nan);
+    vertex.fill(Vector3<Scalar>::Constant(nan));
+    normal.fill(Vector3<Scalar>::Constant(nan));
+    face.fill(-1);
+    bounds = PixelBox{};
+    covered = 0;
+  }
+};
+
+template <typename Scalar>
+struct RenderOptions {
+  Scalar near_plane = Scalar(0.01);  ///< clip plane Z = near (camera frame, mesh unit); > 0
+  Scalar far_plane = std::numeric_limits<Scalar>::infinity();  ///< fragments beyond are dropped
+  bool cull_back_faces = true;
+  bool clear = true;                 ///< false: draw over the maps' current content (z-tested)
+  std::int32_t face_id_offset = 0;   ///< added to triangle indices in the face map
+};
+
+template <typename Scalar_>
+class Renderer {
+ public:
+  using Scalar = Scalar_;
+  using Options = RenderOptions<Scalar>;
+
+  /// Renders `mesh` under T_camera_object. Ok; or EmptyInput / InvalidArgument / NonFinite for
+  /// a bad mesh, camera, options or pose, with the maps untouched. A mesh entirely outside the
+  /// view is Ok with covered == 0 (the caller decides whether that is an error).
+  Status render(const MeshView<Scalar>& mesh, const camera::Pinhole<Scalar>& camera, const Isometry3<Scalar>& T_camera_object,
+                RenderMaps<Scalar>& maps, const Options& options = Options()) {
+    if (Status s = camera.validate(); !s) return s;
+    if (Status s = mesh.validate(); !s) return s;
+    if (!(options.near_plane > 0) || !(options.far_plane > options.near_plane))
+      return Status(StatusCode::InvalidArgument, "render: need 0 < near_plane < far_plane");
+    if (!T_camera_object.matrix().allFinite()) return Status(StatusCode::NonFinite, "render: the pose is not finite");
+    if (!options.clear && (maps.depth.width() != camera.width || maps.depth.height() != camera.height))
+      return Status(StatusCode::SizeMismatch, "render: clear = false needs maps of the camera's size");
+    if (options.clear) maps.reset(camera.width, camera.height);
+
+    camera_vertices_.resize(mesh.vertex_count);
+    for (std::size_t i = 0; i < mesh.vertex_count; ++i) camera_vertices_[i] = T_camera_object * mesh.vertices[i];
+    camera_ = camera;
+    options_ = options;
+    for (std::size_t t = 0; t < mesh.triangle_count; ++t) draw_triangle(mesh.triangles[t], static_cast<std::int32_t>(t), maps);
+    return Status::ok();
+  }
+
+ private:
+  struct ClipVertex {
+    Vector3<Scalar> p;  ///< camera frame
+  };
+
+  void draw_triangle(const Triangle& tri, std::int32_t id, RenderMaps<Scalar>& maps) {
+    const Vector3<Scalar>& a = camera_vertices_[static_cast<std::size_t>(tri[0])];
+    const Vector3<Scalar>& b = camera_vertices_[static_cast<std::size_t>(tri[1])];
+    const Vector3<Scalar>& c = camera_vertices_[static_cast<std::size_t>(tri[2])];
+    Vector3<Scalar> n = (b - a).cross(c - a);
+    const Scalar len = n.norm();
+    if (!(len > Scalar(0))) return;  // degenerate triangle
+    n /= len;
+    const bool front = n.dot(a) < Scalar(0);  // the camera sits at the origin
+    if (options_.cull_back_faces && !front) return;
+    if (!front) n = -n;  // two-sided: the normal faces the camera
+    const Scalar near = options_.near_plane;
+    if (a.z() < near && b.z() < near && c.z() < near) return;
+
+    // Sutherland-Hodgman against Z >= near: a triangle becomes a polygon of at most 4 vertices.
+    std::array<Vector3<Scalar>, 4> poly;
+    int count = 0;
+    const std::array<const Vector3<Scalar>*, 3> in = {&a, &b, &c};
+    for (int k = 0; k < 3; ++k) {
+      const Vector3<Scalar>& p = *in[static_cast<std::size_t>(k)];
+      const Vector3<Scalar>& q = *in[static_cast<std::size_t>((k + 1) % 3)];
+      const bool p_in = p.z() >= near, q_in = q.z() >= near;
+      if (p_in) poly[static_cast<std::size_t>(count++)] = p;
+      if (p_in != q_in) poly[static_cast<std::size_t>(count++)] = p + (q - p) * ((near - p.z()) / (q.z() - p.z()));
+    }
+    for (int k = 1; k + 1 < count; ++k)
+      raster(poly[0], poly[static_cast<std::size_t>(k)], poly[static_cast<std::size_t>(k + 1)], n, id, maps);
+  }
+
+  /// Rasterises one triangle wholly in front of the near plane.
+  void raster(const Vector3<Scalar>& A, const Vector3<Scalar>& B, const Vector3<Scalar>& C, const Vector3<Scalar>& n,
+              std::int32_t id, RenderMaps<Scalar>& maps) {
+    const camera::Pinhole<Scalar>& K = camera_;
+    // Screen positions and 1/Z of the corners.
+    const Scalar wa = Scalar(1) / A.z(), wb = Scalar(1) / B.z(), wc = Scalar(1) / C.z();
+    const Scalar ax = K.fx * A.x() * wa + K.cx, ay = K.fy * A.y() * wa + K.cy;
+    Scalar bx = K.fx * B.x() * wb + K.cx, by = K.fy * B.y() * wb + K.cy;
+    Scalar cx = K.fx * C.x() * wc + K.cx, cy = K.fy * C.y() * wc + K.cy;
+    Scalar wB = wb, wC = wc;
+    // Orient counter-clockwise in the image (y down): the signed area must be positive.
+    Scalar area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax);
+    if (area < Scalar(0)) {
+      std::swap(bx, cx);
+      std::swap(by, cy);
+      std::swap(wB, wC);
+      area = -area;
+    }
+    if (!(area > Scalar(0)) || !std::isfinite(area)) return;
+    const Scalar xmin = std::min({ax, bx, cx}), xmax = std::max({ax, bx, cx});
+    const Scalar ymin = std::min({ay, by, cy}), ymax = std::max({ay, by, cy});
+    const int W = maps.depth.width(), H = maps.depth.height();
+    // Pixel centres inside the bounding box, clamped to the image (large coordinates of a
+    // triangle close to the near plane are clamped before the int conversion).
+    const int x0 = static_cast<int>(std::ceil(std::max(xmin, Scalar(0))));
+    const int x1 = static_cast<int>(std::floor(std::min(xmax, Scalar(W - 1))));
+    const int y0 = static_cast<int>(std::ceil(std::max(ymin, Scalar(0))));
+    const int y1 = static_cast<int>(std::floor(std::min(ymax, Scalar(H - 1))));
+    if (x0 > x1 || y0 > y1) return;
+
+    // Edge functions E_ab(p) = (b - a) x (p - a), positive inside for a counter-clockwise triangle.
+    struct Edge {
+      Scalar dx, dy, c;  // E(x, y) = dx * x + dy * y + c
+      bool top_left;
+    };
+    auto make_edge = [](Scalar px, Scalar py, Scalar qx, Scalar qy) {
+      Edge e;
+      e.dx = -(qy - py);  // coefficient of x
+      e.dy = qx - px;     // coefficient of y
+      e.c = -(e.dx * px + e.dy * py);
+      // With this winding (clockwise on screen, y down) a top edge runs in +x and a left
+      // edge runs upward (-y); pixels on them are covered, on the others not.
+      e.top_left = (qy == py && qx > px) || (qy < py);
+      return e;
+    };
+    // With a positive signed area (bx-ax)(cy-ay) - (by-ay)(cx-ax) > 0, the interior is where
+    // (q - p) x (r - p) > 0 for each edge p->q: E(r) = (qx-px)(ry-py) - (qy-py)(rx-px).
+    const Edge e0 = make_edge(bx, by, cx, cy);  // opposite A: weight of A
+    const Edge e1 = make_edge(cx, cy, ax, ay);  // opposite B
+    const Edge e2 = make_edge(ax, ay, bx, by);  // opposite C
+    const Scalar inv_area = Scalar(1) / area;
+    const Scalar far = options_.far_plane;
+    for (int y = y0; y <= y1; ++y) {
+      const Scalar fy = Scalar(y);
+      Scalar* depth_row = maps.depth.view().row(y);
+      for (int x = x0; x <= x1; ++x) {
+        const Scalar fx = Scalar(x);
+        const Scalar l0 = e0.dx * fx + e0.dy * fy + e0.c;
+        const Scalar l1 = e1.dx * fx + e1.dy * fy + e1.c;
+        const Scalar l2 = e2.dx * fx + e2.dy * fy + e2.c;
+        if (l0 < 0 || l1 < 0 || l2 < 0) continue;
+        if ((l0 == 0 && !e0.top_left) || (l1 == 0 && !e1.top_left) || (l2 == 0 && !e2.top_left)) continue;
+        const Scalar w = (l0 * wa + l1 * wB + l2 * wC) * inv_area;  // 1/Z, affine in the image
+        if (!(w > Scalar(0))) continue;
+        const Scalar z = Scalar(1) / w;
+        if (z > far) continue;
+        Scalar& zbuf = depth_row[x];
+        if (!(z < zbuf) && !std::isnan(zbuf)) continue;  // NaN: nothing drawn yet
+        if (std::isnan(zbuf)) {
+          ++maps.covered;
+          maps.bounds.add(x, y);
+        }
+        zbuf = z;
+        maps.vertex(x, y) = Vector3<Scalar>((fx - K.cx) / K.fx * z, (fy - K.cy) / K.fy * z, z);
+        maps.normal(x, y) = n;
+        maps.face(x, y) = id + options_.face_id_offset;
+      }
+    }
+  }
+
+  std::vector<Vector3<Scalar>> camera_vertices_;
+  camera::Pinhole<Scalar> camera_;
+  Options options_;
+};
+
+}  // namespace render
+}  // namespace posekit
