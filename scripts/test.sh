@@ -9,8 +9,9 @@ source "$root/scripts/packages.sh"
 bash "$root/scripts/install_deps.sh" "${POSEKIT_BUILD_PACKAGES[@]}" "${POSEKIT_EXAMPLE_PACKAGES[@]}" "${POSEKIT_TEST_PACKAGES[@]}"
 if [ "${1:-}" = "--sanitize" ]; then
   build="$root/build-sanitize"
-  # Debug keeps the asserts on; -O1 keeps Eigen-heavy tests quick to build and to run.
-  flags=(-DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-O1 -g" -DPOSEKIT_SANITIZE=ON -DPOSEKIT_BUILD_BENCH=OFF)
+  # Debug keeps the asserts on; -O1 keeps Eigen-heavy tests quick to run, and -g1 (line tables
+  # only, enough for sanitizer stack traces) halves their build time against -g.
+  flags=(-DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-O1 -g1" -DPOSEKIT_SANITIZE=ON -DPOSEKIT_BUILD_BENCH=OFF)
   export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 else
   build="$root/build-test"

@@ -11,7 +11,11 @@ add_executable(posekit_tests
   test_solve.cpp
   test_pnp.cpp
   test_geometry.cpp
-  test_icp.cpp
+  test_icp_metrics.cpp
+  test_icp_parts.cpp
+  test_icp_driver.cpp
+  test_render.cpp
+  test_depth.cpp
   $<TARGET_OBJECTS:posekit_catch_main>)
 target_link_libraries(posekit_tests PRIVATE posekit::posekit Catch2::Catch2 posekit_warnings)
 # OpenMP is optional for the library; the tests use it when present, so the thread-count

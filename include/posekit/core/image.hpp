@@ -18,6 +18,47 @@
 
 namespace posekit {
 
+/// A pixel rectangle [x0, x1] x [y0, y1] (inclusive bounds); empty when x1 < x0 or y1 < y0.
+/// Used as a bounding box (render/) and as a region of interest (depth/).
+struct PixelBox {
+  int x0 = 0, y0 = 0, x1 = -1, y1 = -1;
+
+  static PixelBox whole(int width, int height) noexcept { return PixelBox{0, 0, width - 1, height - 1}; }
+  bool empty() const noexcept { return x1 < x0 || y1 < y0; }
+  bool contains(int x, int y) const noexcept { return x >= x0 && x <= x1 && y >= y0 && y <= y1; }
+  std::size_t area() const noexcept {
+    return empty() ? 0 : static_cast<std::size_t>(x1 - x0 + 1) * static_cast<std::size_t>(y1 - y0 + 1);
+  }
+  /// Grows the box to include (x, y).
+  void add(int x, int y) noexcept {
+    if (empty()) {
+      x0 = x1 = x;
+      y0 = y1 = y;
+      return;
+    }
+    x0 = std::min(x0, x);
+    x1 = std::max(x1, x);
+    y0 = std::min(y0, y);
+    y1 = std::max(y1, y);
+  }
+  void add(const PixelBox& b) noexcept {
+    if (b.empty()) return;
+    add(b.x0, b.y0);
+    add(b.x1, b.y1);
+  }
+  /// Grown by `margin` pixels on every side and clipped to a width x height image.
+  PixelBox dilated(int margin, int width, int height) const noexcept {
+    if (empty()) return *this;
+    return PixelBox{std::max(0, x0 - margin), std::max(0, y0 - margin), std::min(width - 1, x1 + margin),
+                    std::min(height - 1, y1 + margin)};
+  }
+  /// The box at half resolution (pixel x covers x/2), clipped to a width x height image.
+  PixelBox halved(int width, int height) const noexcept {
+    if (empty()) return *this;
+    return PixelBox{x0 / 2, y0 / 2, std::min(width - 1, x1 / 2), std::min(height - 1, y1 / 2)};
+  }
+};
+
 /// A non-owning view of a row-major image. `stride` is the distance between rows in elements
 /// of T (>= width). Pixel (x, y) is column x, row y; x in [0, width), y in [0, height).
 /// A view of `T` converts implicitly to a view of `const T`.

@@ -6,8 +6,11 @@
 ///
 /// Depth images hold metres along the optical axis (Z) as float or double; a pixel is invalid
 /// when it is 0, negative or NaN. Every output image marks invalid pixels with NaN. All
-/// functions size their outputs (allocating only when the size changes) and never read
-/// outside the input.
+/// functions size their outputs (allocating only when the size changes, and then filling
+/// them with NaN) and never read outside the input. Each takes an optional region of
+/// interest (a PixelBox in output pixels): only its pixels are written, the rest of the output
+/// is left as it was (a tracker keeps it NaN), so a small object in a large image costs its
+/// own area.
 ///
 ///     depth::bilateral_filter(raw, filtered, {});                 // S0 eq. 1
 ///     depth::RayTable<float> rays;  rays.build(camera);           // once per camera
@@ -38,6 +41,26 @@ Status check_input(const ImageView<const T>& in, const char* what) {
   if (Status s = in.validate(); !s) return Status(s.code(), what);
   return Status::ok();
 }
+
+/// Sizes `out`, filling it with `fill` only when its size changes.
+template <typename T>
+void prepare_output(Image<T>& out, int width, int height, const T& fill) {
+  if (out.width() == width && out.height() == height) return;
+  out.resize(width, height);
+  out.fill(fill);
+}
+
+/// The region clipped to a width x height image (the whole image when none is given).
+inline PixelBox clip_region(const PixelBox* region, int width, int height) {
+  const PixelBox all = PixelBox::whole(width, height);
+  if (!region) return all;
+  return PixelBox{std::max(region->x0, 0), std::max(region->y0, 0), std::min(region->x1, all.x1), std::min(region->y1, all.y1)};
+}
+
+template <typename Scalar>
+inline Vector3<Scalar> nan3() {
+  return Vector3<Scalar>::Constant(std::numeric_limits<Scalar>::quiet_NaN());
+}
 }  // namespace detail
 
 template <typename Scalar>
@@ -62,23 +85,33 @@ Status validate(const BilateralOptions<Scalar>& o) {
 /// over the valid neighbours q only (invalid pixels neither contribute nor receive a value).
 /// `out` must not alias `in`. Output: same size; NaN where the input is invalid.
 template <typename Scalar>
-Status bilateral_filter(const ImageView<const Scalar>& in, Image<Scalar>& out, const BilateralOptions<Scalar>& options = {}) {
+Status bilateral_filter(const ImageView<const Scalar>& in, Image<Scalar>& out, const BilateralOptions<Scalar>& options = {},
+                        const PixelBox* region = nullptr) {
   if (Status s = detail::check_input(in, "bilateral: the depth image is empty or malformed"); !s) return s;
   if (Status s = validate(options); !s) return s;
   const int W = in.width(), H = in.height(), r = options.radius;
-  out.resize(W, H);
+  detail::prepare_output(out, W, H, std::numeric_limits<Scalar>::quiet_NaN());
+  const PixelBox roi = detail::clip_region(region, W, H);
   // Spatial weights, precomputed (at most 31 x 31).
   Scalar spatial[31 * 31];
   const Scalar inv_2ss = Scalar(-0.5) / (options.sigma_space * options.sigma_space);
   for (int dy = -r; dy <= r; ++dy)
     for (int dx = -r; dx <= r; ++dx) spatial[(dy + r) * (2 * r + 1) + dx + r] = std::exp(Scalar(dx * dx + dy * dy) * inv_2ss);
-  const Scalar inv_2sr = Scalar(-0.5) / (options.sigma_depth * options.sigma_depth);
+  // Range weights exp(-d^2 / (2 sigma_r^2)) tabulated over |d| in [0, cutoff] (linear
+  // interpolation error below 1e-3 of the weight with 256 entries).
+  constexpr int kTable = 256;
+  Scalar range[kTable + 2];
   const Scalar cutoff = options.cutoff_sigmas * options.sigma_depth;
+  const Scalar to_index = Scalar(kTable) / cutoff;
+  for (int i = 0; i <= kTable + 1; ++i) {
+    const Scalar d = Scalar(i) / to_index;
+    range[i] = std::exp(Scalar(-0.5) * d * d / (options.sigma_depth * options.sigma_depth));
+  }
   const Scalar nan = std::numeric_limits<Scalar>::quiet_NaN();
-  for (int y = 0; y < H; ++y) {
+  for (int y = roi.y0; y <= roi.y1; ++y) {
     Scalar* out_row = out.view().row(y);
     const int ya = std::max(0, y - r), yb = std::min(H - 1, y + r);
-    for (int x = 0; x < W; ++x) {
+    for (int x = roi.x0; x <= roi.x1; ++x) {
       const Scalar d0 = in(x, y);
       if (!valid_depth(d0)) {
         out_row[x] = nan;
@@ -91,9 +124,11 @@ Status bilateral_filter(const ImageView<const Scalar>& in, Image<Scalar>& out, c
         const Scalar* ws = spatial + (v - y + r) * (2 * r + 1) + r - x;
         for (int u = xa; u <= xb; ++u) {
           const Scalar d = row[u];
-          const Scalar diff = d - d0;
-          if (!valid_depth(d) || std::abs(diff) > cutoff) continue;
-          const Scalar w = ws[u] * std::exp(diff * diff * inv_2sr);
+          const Scalar a = std::abs(d - d0) * to_index;
+          if (!valid_depth(d) || !(a <= Scalar(kTable))) continue;
+          const int i = static_cast<int>(a);
+          const Scalar f = a - Scalar(i);
+          const Scalar w = ws[u] * (range[i] + f * (range[i + 1] - range[i]));
           sum += w * d;
           weight += w;
         }
@@ -135,16 +170,18 @@ class RayTable {
 /// S0 eq. 2 / KinectFusion eq. 3: V(u) = D(u) K^-1 [u, 1] (here through the full camera model,
 /// via its ray table). NaN for invalid depth. SizeMismatch when the table is not the image's size.
 template <typename Scalar>
-Status vertex_map(const ImageView<const Scalar>& depth, const RayTable<Scalar>& rays, Image<Vector3<Scalar>>& out) {
+Status vertex_map(const ImageView<const Scalar>& depth, const RayTable<Scalar>& rays, Image<Vector3<Scalar>>& out,
+                  const PixelBox* region = nullptr) {
   if (Status s = detail::check_input(depth, "vertex_map: the depth image is empty or malformed"); !s) return s;
   if (rays.width() != depth.width() || rays.height() != depth.height())
     return Status(StatusCode::SizeMismatch, "vertex_map: the ray table is not the depth image's size");
-  out.resize(depth.width(), depth.height());
-  const Vector3<Scalar> invalid = Vector3<Scalar>::Constant(std::numeric_limits<Scalar>::quiet_NaN());
-  for (int y = 0; y < depth.height(); ++y) {
+  const Vector3<Scalar> invalid = detail::nan3<Scalar>();
+  detail::prepare_output(out, depth.width(), depth.height(), invalid);
+  const PixelBox roi = detail::clip_region(region, depth.width(), depth.height());
+  for (int y = roi.y0; y <= roi.y1; ++y) {
     const Scalar* row = depth.row(y);
     Vector3<Scalar>* out_row = out.view().row(y);
-    for (int x = 0; x < depth.width(); ++x) out_row[x] = valid_depth(row[x]) ? Vector3<Scalar>(rays(x, y) * row[x]) : invalid;
+    for (int x = roi.x0; x <= roi.x1; ++x) out_row[x] = valid_depth(row[x]) ? Vector3<Scalar>(rays(x, y) * row[x]) : invalid;
   }
   return Status::ok();
 }
@@ -162,12 +199,14 @@ struct NormalOptions {
 /// direction has no valid neighbour within the jump bound. Oriented toward the camera
 /// (N . V < 0).
 template <typename Scalar>
-Status normal_map(const ImageView<const Vector3<Scalar>>& vertices, Image<Vector3<Scalar>>& out, const NormalOptions<Scalar>& options = {}) {
+Status normal_map(const ImageView<const Vector3<Scalar>>& vertices, Image<Vector3<Scalar>>& out, const NormalOptions<Scalar>& options = {},
+                  const PixelBox* region = nullptr) {
   if (Status s = detail::check_input(vertices, "normal_map: the vertex map is empty or malformed"); !s) return s;
   if (!(options.max_relative_jump > 0)) return Status(StatusCode::InvalidArgument, "normal_map: max_relative_jump must be > 0");
   const int W = vertices.width(), H = vertices.height();
-  out.resize(W, H);
-  const Vector3<Scalar> invalid = Vector3<Scalar>::Constant(std::numeric_limits<Scalar>::quiet_NaN());
+  const Vector3<Scalar> invalid = detail::nan3<Scalar>();
+  detail::prepare_output(out, W, H, invalid);
+  const PixelBox roi = detail::clip_region(region, W, H);
   auto usable = [&](const Vector3<Scalar>& v, Scalar z0) {
     return v.z() > Scalar(0) && std::abs(v.z() - z0) <= options.max_relative_jump * z0;  // NaN fails
   };
@@ -180,8 +219,8 @@ Status normal_map(const ImageView<const Vector3<Scalar>>& vertices, Image<Vector
     else return false;
     return true;
   };
-  for (int y = 0; y < H; ++y) {
-    for (int x = 0; x < W; ++x) {
+  for (int y = roi.y0; y <= roi.y1; ++y) {
+    for (int x = roi.x0; x <= roi.x1; ++x) {
       const Vector3<Scalar>& c = vertices(x, y);
       Vector3<Scalar>& n = out(x, y);
       n = invalid;
@@ -204,16 +243,18 @@ Status normal_map(const ImageView<const Vector3<Scalar>>& vertices, Image<Vector
 /// (in scan order), so foreground and background are never averaged. Output (W/2) x (H/2)
 /// (rounded down); NaN where the block has no valid pixel. `out` must not alias `in`.
 template <typename Scalar>
-Status downsample_depth(const ImageView<const Scalar>& in, Image<Scalar>& out, Scalar max_difference) {
+Status downsample_depth(const ImageView<const Scalar>& in, Image<Scalar>& out, Scalar max_difference,
+                        const PixelBox* region = nullptr) {
   if (Status s = detail::check_input(in, "downsample_depth: the depth image is empty or malformed"); !s) return s;
   if (in.width() < 2 || in.height() < 2) return Status(StatusCode::InvalidArgument, "downsample_depth: the image is smaller than 2x2");
   if (!(max_difference > 0)) return Status(StatusCode::InvalidArgument, "downsample_depth: max_difference must be > 0");
   const int W = in.width() / 2, H = in.height() / 2;
-  out.resize(W, H);
-  for (int y = 0; y < H; ++y) {
+  detail::prepare_output(out, W, H, std::numeric_limits<Scalar>::quiet_NaN());
+  const PixelBox roi = detail::clip_region(region, W, H);
+  for (int y = roi.y0; y <= roi.y1; ++y) {
     const Scalar* r0 = in.row(2 * y);
     const Scalar* r1 = in.row(2 * y + 1);
-    for (int x = 0; x < W; ++x) {
+    for (int x = roi.x0; x <= roi.x1; ++x) {
       const Scalar block[4] = {r0[2 * x], r0[2 * x + 1], r1[2 * x], r1[2 * x + 1]};
       Scalar ref = std::numeric_limits<Scalar>::quiet_NaN(), sum = 0;
       int count = 0;

@@ -107,6 +107,10 @@ struct TrackerOptions {
   Scalar min_fitness_uncertain = Scalar(0.25);      ///< below: Lost
   Scalar max_step_rotation = Scalar(0.35);          ///< a frame's correction beyond this (rad) ...
   Scalar max_step_translation = Scalar(0.08);       ///< ... or this (m) is not believed: Lost
+  /// The live maps are computed only within the model's predicted bounding box grown by this
+  /// many level-0 pixels (it must exceed the image motion the prediction misses); < 0: the
+  /// whole image.
+  int roi_margin = 40;
   int threads = 1;
 };
 
@@ -174,6 +178,7 @@ class DepthTracker {
       io.rotation_tolerance = Scalar(1e-5);
       io.translation_tolerance = Scalar(1e-5);
       io.relative_cost_tolerance = Scalar(1e-5);
+      io.stall_iterations = 10;  // pairs join as the model slides into place: a rising cost is not a stall
       io.threads = options_.threads;
       Rejector rejector;
       std::get<0>(rejector.parts).max_angle = double(options_.max_normal_angle);
@@ -252,6 +257,7 @@ class DepthTracker {
     std::vector<Vector3<Scalar>> source_points;
     std::vector<Vector3<Scalar>> source_normals;
     std::vector<std::int32_t> source_pixels;
+    PixelBox roi;  ///< where the live maps were last computed (NaN elsewhere)
   };
 
   Status construction_status() const { return status_; }
@@ -273,18 +279,20 @@ class DepthTracker {
     if (prediction && !prediction->matrix().allFinite())
       return refuse(Status(StatusCode::NonFinite, "DepthTracker: the prediction is not finite"));
 
-    // 1. Live pyramid.
-    if (Status s = live_pyramid(depth); !s) return refuse(s);
-
-    // 2-3. Render at the prediction and align, coarse to fine.
+    // 1. The model rendered at the prediction, every level.
     const Isometry3<Scalar> T_pred = se3::normalized(
         prediction ? *prediction : (options_.constant_velocity ? Isometry3<Scalar>(velocity_ * T_camera_object_) : T_camera_object_));
+    for (int l = 0; l < options_.levels; ++l)
+      if (Status s = model_source(levels_[static_cast<std::size_t>(l)], T_pred); !s) return refuse(s);
+
+    // 2. The live pyramid, within the region the model can be in.
+    if (Status s = live_pyramid(depth); !s) return refuse(s);
+
     Isometry3<Scalar> T_live_ref = Isometry3<Scalar>::Identity();
     icp::Report<Scalar>& fine = icp_report_;
     bool aligned = true;
     for (int l = options_.levels - 1; l >= 0; --l) {
       Level& L = levels_[static_cast<std::size_t>(l)];
-      if (Status s = model_source(L, T_pred); !s) return refuse(s);
       if (l == 0) report.model_points = L.source_points.size();
       if (L.source_points.size() < static_cast<std::size_t>(l == 0 ? options_.min_model_points : 6)) {
         if (l > 0) continue;  // a coarse level too small to help: the finer ones decide
@@ -347,27 +355,44 @@ class DepthTracker {
     return Status::ok();
   }
 
+  /// Fills the live maps of every level within the region of interest (the model's predicted
+  /// bounds grown by roi_margin); pixels outside it are NaN (the last frame's region is cleared).
   Status live_pyramid(const ImageView<const Scalar>& depth) {
-    Level& L0 = levels_[0];
-    if (options_.filter) {
-      if (Status s = bilateral_filter(depth, L0.depth, options_.bilateral); !s) return s;
-    } else {
-      L0.depth.resize(depth.width(), depth.height());
-      for (int y = 0; y < depth.height(); ++y)
-        for (int x = 0; x < depth.width(); ++x) L0.depth(x, y) = valid_depth(depth(x, y)) ? depth(x, y) : std::numeric_limits<Scalar>::quiet_NaN();
-    }
+    const int W = camera_.width(), H = camera_.height();
+    PixelBox roi = options_.roi_margin < 0 ? PixelBox::whole(W, H) : levels_[0].render.bounds.dilated(options_.roi_margin, W, H);
     for (int l = 0; l < options_.levels; ++l) {
       Level& L = levels_[static_cast<std::size_t>(l)];
-      if (l > 0) {
-        if (Status s = downsample_depth<Scalar>(levels_[static_cast<std::size_t>(l - 1)].depth.view(), L.depth,
-                                                options_.downsample_max_difference);
-            !s)
-          return s;
+      const int w = L.camera.width(), h = L.camera.height();
+      if (l > 0) roi = roi.halved(w, h).dilated(1, w, h);
+      clear(L.depth, L.roi, std::numeric_limits<Scalar>::quiet_NaN());
+      clear(L.vertices, L.roi, detail::nan3<Scalar>());
+      clear(L.normals, L.roi, detail::nan3<Scalar>());
+      L.roi = roi;
+      if (roi.empty()) continue;
+      if (l == 0) {
+        if (options_.filter) {
+          if (Status s = bilateral_filter(depth, L.depth, options_.bilateral, &roi); !s) return s;
+        } else {
+          detail::prepare_output(L.depth, W, H, std::numeric_limits<Scalar>::quiet_NaN());
+          for (int y = roi.y0; y <= roi.y1; ++y)
+            for (int x = roi.x0; x <= roi.x1; ++x)
+              L.depth(x, y) = valid_depth(depth(x, y)) ? depth(x, y) : std::numeric_limits<Scalar>::quiet_NaN();
+        }
+      } else if (Status s = downsample_depth<Scalar>(levels_[static_cast<std::size_t>(l - 1)].depth.view(), L.depth,
+                                                     options_.downsample_max_difference, &roi);
+                 !s) {
+        return s;
       }
-      if (Status s = vertex_map<Scalar>(L.depth.view(), L.rays, L.vertices); !s) return s;
-      if (Status s = normal_map<Scalar>(L.vertices.view(), L.normals, options_.normals); !s) return s;
+      if (Status s = vertex_map<Scalar>(L.depth.view(), L.rays, L.vertices, &roi); !s) return s;
+      if (Status s = normal_map<Scalar>(L.vertices.view(), L.normals, options_.normals, &roi); !s) return s;
     }
     return Status::ok();
+  }
+
+  template <typename T>
+  static void clear(Image<T>& image, const PixelBox& box, const T& value) {
+    if (box.empty() || image.empty()) return;
+    for (int y = box.y0; y <= box.y1; ++y) std::fill_n(image.view().row(y) + box.x0, box.x1 - box.x0 + 1, value);
   }
 
   /// Renders the model at T_pred with level L's pinhole and gathers its visible points.

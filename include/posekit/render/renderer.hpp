@@ -43,27 +43,7 @@
 namespace posekit {
 namespace render {
 
-/// The covered pixels' bounding box [x0, x1] x [y0, y1] (inclusive); empty when x1 < x0.
-struct PixelBox {
-  int x0 = 0, y0 = 0, x1 = -1, y1 = -1;
-  bool empty() const noexcept { return x1 < x0 || y1 < y0; }
-  void add(int x, int y) noexcept {
-    if (empty()) {
-      x0 = x1 = x;
-      y0 = y1 = y;
-      return;
-    }
-    x0 = std::min(x0, x);
-    x1 = std::max(x1, x);
-    y0 = std::min(y0, y);
-    y1 = std::max(y1, y);
-  }
-  void add(const PixelBox& b) noexcept {
-    if (b.empty()) return;
-    add(b.x0, b.y0);
-    add(b.x1, b.y1);
-  }
-};
+using posekit::PixelBox;
 
 template <typename Scalar>
 struct RenderMaps {
@@ -75,16 +55,31 @@ struct RenderMaps {
   std::size_t covered = 0;
 
   /// Sizes the images (allocating only on a size change) and clears them to "no surface".
+  /// Pixels outside `bounds` are kept "no surface" between renders, so when the size is
+  /// unchanged only the last render's bounds are cleared (a small part in a large image
+  /// costs its own area, not the image's). Write into the maps only inside `bounds`.
   void reset(int width, int height) {
+    const bool same_size = !depth.empty() && depth.width() == width && depth.height() == height;
     depth.resize(width, height);
     vertex.resize(width, height);
     normal.resize(width, height);
     face.resize(width, height);
     const Scalar nan = std::numeric_limits<Scalar>::quiet_NaN();
-    depth.fill(nan);
-    vertex.fill(Vector3<Scalar>::Constant(nan));
-    normal.fill(Vector3<Scalar>::Constant(nan));
-    face.fill(-1);
+    const Vector3<Scalar> nan3 = Vector3<Scalar>::Constant(nan);
+    if (!same_size) {
+      depth.fill(nan);
+      vertex.fill(nan3);
+      normal.fill(nan3);
+      face.fill(-1);
+    } else if (!bounds.empty()) {
+      for (int y = bounds.y0; y <= bounds.y1; ++y) {
+        const int n = bounds.x1 - bounds.x0 + 1;
+        std::fill_n(depth.view().row(y) + bounds.x0, n, nan);
+        std::fill_n(vertex.view().row(y) + bounds.x0, n, nan3);
+        std::fill_n(normal.view().row(y) + bounds.x0, n, nan3);
+        std::fill_n(face.view().row(y) + bounds.x0, n, std::int32_t(-1));
+      }
+    }
     bounds = PixelBox{};
     covered = 0;
   }

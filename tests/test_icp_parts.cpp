@@ -1,0 +1,168 @@
+// icp/: rejectors, projective association, user-written parts.
+#include "icp_test_support.hpp"
+
+TEST_CASE("Rejectors: distance, normal angle, trimming and their composition", "[icp][rejector]") {
+  using S = double;
+  Cloud<S> source, target;
+  for (int i = 0; i < 10; ++i) {
+    source.points.emplace_back(i, 0, 0);
+    target.points.emplace_back(i, 0, 0);
+    source.normals.emplace_back(0, 0, 1);
+    target.normals.emplace_back(i % 2 == 0 ? Vector3<S>(0, 0, 1) : Vector3<S>(0, 1, 0));  // odd ones at 90 deg
+  }
+  const CloudView<S> sv = source.view(), tv = target.view();
+  const Isometry3<S> I = Isometry3<S>::Identity();
+  const RejectionContext<S> ctx{sv, tv, I};
+  std::vector<Correspondence<S>> pairs;
+  auto fill = [&] {
+    pairs.clear();
+    for (std::size_t i = 0; i < 10; ++i) pairs.push_back({i, i, S(i) * S(0.01)});  // distance^2 grows with i
+  };
+
+  fill();
+  CHECK(MaxDistanceRejector{0.2}.apply(ctx, pairs.data(), pairs.size()) == 5);  // d^2 <= 0.04: i <= 4
+  CHECK(pairs[4].source == 4);
+
+  fill();
+  REQUIRE(NormalAngleRejector{}.check(sv, tv));
+  const std::size_t kept = NormalAngleRejector{}.apply(ctx, pairs.data(), pairs.size());
+  CHECK(kept == 5);
+  for (std::size_t k = 0; k < kept; ++k) CHECK(pairs[k].source % 2 == 0);
+
+  fill();
+  const std::size_t trimmed = TrimmedRejector{0.3}.apply(ctx, pairs.data(), pairs.size());
+  CHECK(trimmed == 3);
+  for (std::size_t k = 0; k < trimmed; ++k) CHECK(pairs[k].source < 3);
+
+  fill();
+  Rejectors<NormalAngleRejector, TrimmedRejector> both(NormalAngleRejector{}, TrimmedRejector{0.4});
+  const std::size_t n_both = both.apply(ctx, pairs.data(), pairs.size());
+  CHECK(n_both == 2);  // 5 even ones, then the best 40%: sources 0 and 2
+  for (std::size_t k = 0; k < n_both; ++k) CHECK((pairs[k].source == 0 || pairs[k].source == 2));
+
+  Cloud<S> bare;
+  bare.points = target.points;
+  CHECK(both.check(sv, bare.view()).code() == StatusCode::InvalidArgument);  // no normals
+  CHECK(TrimmedRejector{0.0}.check(sv, tv).code() == StatusCode::InvalidArgument);
+  CHECK(MaxDistanceRejector{-1}.check(sv, tv).code() == StatusCode::InvalidArgument);
+}
+
+
+TEMPLATE_TEST_CASE("Projective association finds the pixel's point; projective ICP tracks a small camera motion",
+                   "[icp][projective]", float, double) {
+  using S = TestType;
+  using Cam = camera::Camera<camera::Pinhole<S>>;
+  const Cam cam(camera::Pinhole<S>(S(160), S(160), S(79.5), S(59.5), 160, 120));
+  Cloud<S> target = render_scene<S>(cam, Isometry3<S>::Identity());
+  const Isometry3<S> T_true = pose_from<S>({S(0.01), S(-0.015), S(0.005)}, {S(0.01), S(-0.005), S(0.008)});
+  // The source frame is the moved camera: p_target = T_true p_source.
+  Cloud<S> source = render_scene<S>(cam, T_true.inverse());
+  geometry::KdTree<S> tree(geometry::make_view(target.points));
+  PrepareOptions po;
+  REQUIRE(prepare_cloud(target, tree, po));
+
+  ProjectiveAssociation<Cam> association(cam);
+  REQUIRE(association.set_target(target.view()));
+  geometry::Neighbor<S> nb;
+  const std::size_t j = 60 * 160 + 80;
+  REQUIRE(target.points[j].allFinite());
+  REQUIRE(association.find(target.points[j], S(0.01), nb));
+  CHECK(nb.index == j);
+  CHECK(nb.squared_distance == S(0));
+  CHECK_FALSE(association.find(Vector3<S>(0, 0, -1), S(1), nb));  // behind the camera
+
+  Options<S> o;
+  o.max_correspondence_distance = S(0.02);  // silhouette pairs (sphere rim to wall) are farther
+  o.max_iterations = 30;
+  Icp<PointToPlane<S>, ProjectiveAssociation<Cam>, robust::L2<S>, solve::GaussNewton<S>, NormalAngleRejector> icp(
+      association, o, robust::L2<S>{}, NormalAngleRejector{0.5, true});
+  {
+    geometry::KdTree<S> stree(geometry::make_view(source.points));
+    REQUIRE(prepare_cloud(source, stree, po));
+  }
+  REQUIRE(icp.set_target(target.view()));
+  Isometry3<S> T = Isometry3<S>::Identity();
+  const Report<S> report = icp.align(source.view(), T);
+  const auto [deg, dt] = pose_error(T, T_true);
+  INFO(to_string(report.termination) << " " << report.status.message() << " " << report.iterations << " it, " << deg << " deg, " << dt * 1000 << " mm");
+  REQUIRE(report.converged());
+  CHECK(report.iterations < 30);
+  CHECK(deg < 0.05);
+  CHECK(dt < 0.001);
+
+  Cloud<S> unorganised;
+  unorganised.points = target.points;
+  CHECK(association.set_target(unorganised.view()).code() == StatusCode::SizeMismatch);
+}
+
+namespace {
+/// A user's own association: brute-force nearest neighbour (the oracle of the kd-tree).
+template <typename S>
+struct BruteForceAssociation {
+  using Scalar = S;
+  CloudView<S> target;
+  Status set_target(const CloudView<S>& t) {
+    target = t;
+    return Status::ok();
+  }
+  bool find(const Vector3<S>& p, S max_distance, geometry::Neighbor<S>& out) const {
+    S best = max_distance * max_distance;
+    bool found = false;
+    for (std::size_t j = 0; j < target.size(); ++j) {
+      if (!target.points.valid(j)) continue;
+      const S d2 = (target.points[j] - p).squaredNorm();
+      if (d2 < best) {
+        best = d2;
+        out = {j, d2};
+        found = true;
+      }
+    }
+    return found;
+  }
+};
+/// A user's own metric: point-to-plane with the plane distance scaled by 2 (same minimiser).
+template <typename S>
+struct ScaledPointToPlane {
+  using Scalar = S;
+  static constexpr int kResidualDim = 1;
+  static constexpr bool kNeedsSourceNormals = false;
+  static constexpr bool kNeedsTargetNormals = true;
+  static constexpr bool kNeedsCovariances = false;
+  bool evaluate(const Isometry3<S>& T, const Vector3<S>& pivot, const CloudView<S>& source, std::size_t i,
+                const CloudView<S>& target, std::size_t j, Eigen::Matrix<S, 1, 1>& r, Eigen::Matrix<S, 1, 6>* J) const {
+    const Vector3<S> n = target.normals[j];
+    if (!n.allFinite()) return false;
+    const Vector3<S> p = T * Vector3<S>(source.points[i]);
+    r(0) = S(2) * n.dot(p - target.points[j]);
+    if (J) *J = S(2) * n.transpose() * point_jacobian<S>(p - pivot);
+    return true;
+  }
+};
+}  // namespace
+
+TEST_CASE("A user-written metric and a user-written association drop in", "[icp][policy]") {
+  using S = double;
+  static_assert(is_metric_v<ScaledPointToPlane<S>> && is_association_v<BruteForceAssociation<S>>);
+  static_assert(!is_metric_v<BruteForceAssociation<S>> && !is_association_v<PointToPlane<S>>);
+  std::mt19937 rng(8);
+  const Isometry3<S> T_true = pose_from<S>({0.1, 0.1, -0.1}, {0.01, 0.0, 0.02});
+  BlobPair<S> pair = make_blob_pair<S>(rng, T_true, 1500, 500, 0.0003);
+  prepare<S>(pair.target, Vector3<S>::Zero());
+  Options<S> o;
+  o.max_correspondence_distance = 0.05;
+  const Isometry3<S> start = pose_from<S>({0.1, 0, 0}, {0.01, 0, 0}) * T_true;
+
+  Icp<ScaledPointToPlane<S>, BruteForceAssociation<S>> user(o);
+  REQUIRE(user.set_target(pair.target.view()));
+  Isometry3<S> T_user = start;
+  REQUIRE(user.align(pair.source.view(), T_user).usable());
+
+  KdIcp<PointToPlane<S>> builtin(o);
+  REQUIRE(builtin.set_target(pair.target.view()));
+  Isometry3<S> T_builtin = start;
+  REQUIRE(builtin.align(pair.source.view(), T_builtin).usable());
+
+  CHECK(pose_error(T_user, T_true).first < 0.3);
+  CHECK(pose_error(T_user, T_builtin).first < 1e-6);
+  CHECK(pose_error(T_user, T_builtin).second < 1e-8);
+}
