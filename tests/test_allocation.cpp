@@ -3,6 +3,8 @@
 #include "icp_scene.hpp"
 #include "pnp_scene.hpp"
 
+#include <posekit/depth/synthetic.hpp>
+#include <posekit/depth/tracker.hpp>
 #include <posekit/geometry/kdtree.hpp>
 #include <posekit/icp/icp.hpp>
 #include <posekit/pose/pnp.hpp>
@@ -171,6 +173,30 @@ TEMPLATE_TEST_CASE("a second ICP align() allocates nothing", "[alloc][icp]", flo
   SECTION("point-to-point in closed form") {
     icp::Icp<icp::PointToPoint<S>, icp::KdTreeAssociation<S>, robust::L2<S>, icp::ClosedForm<S>> icp(options);
     check_icp_steady_state(icp, pair, start);
+  }
+}
+
+TEST_CASE("rendering and depth tracking allocate nothing after the first frame", "[alloc][depth]") {
+  using S = float;
+  depth::SyntheticSequence<S>::Options so;
+  so.frames = 40;
+  depth::SyntheticSequence<S> seq(so);
+  std::vector<Image<S>> frames(6);
+  Isometry3<S> T_gt;
+  for (int k = 0; k < 6; ++k) REQUIRE(seq.frame(12 + k, frames[std::size_t(k)], T_gt));  // the occluder is in view
+  render::Renderer<S> renderer;
+  render::RenderMaps<S> maps;
+  REQUIRE(renderer.render(seq.model().view(), seq.camera().projection(), seq.pose(12), maps));
+  CHECK(allocations_in([&] { renderer.render(seq.model().view(), seq.camera().projection(), seq.pose(13), maps); }) == 0);
+
+  depth::DepthTracker<camera::PinholeCamera<S>> tracker(seq.camera());
+  REQUIRE(tracker.set_model(seq.model().view()));
+  REQUIRE(tracker.reset(seq.pose(12)));
+  depth::FrameReport<S> report;
+  REQUIRE(tracker.track(frames[0].view(), report));
+  for (std::size_t k = 1; k < frames.size(); ++k) {
+    CHECK(allocations_in([&] { tracker.track(frames[k].view(), report); }) == 0);
+    CHECK(report.state == depth::TrackingState::Tracking);
   }
 }
 

@@ -65,8 +65,8 @@ inline Vector3<Scalar> nan3() {
 
 template <typename Scalar>
 struct BilateralOptions {
-  int radius = 3;                     ///< window half-width in pixels (7x7 by default)
-  Scalar sigma_space = Scalar(2.0);   ///< pixels (sigma_s of eq. 1)
+  int radius = 2;                     ///< window half-width in pixels (5x5 by default)
+  Scalar sigma_space = Scalar(1.5);   ///< pixels (sigma_s of eq. 1)
   Scalar sigma_depth = Scalar(0.01);  ///< metres (sigma_r of eq. 1)
   /// Neighbours farther than this many sigma_depth from the centre are excluded outright, so
   /// no weight, however small, crosses a depth discontinuity.

@@ -108,9 +108,10 @@ struct TrackerOptions {
   Scalar max_step_rotation = Scalar(0.35);          ///< a frame's correction beyond this (rad) ...
   Scalar max_step_translation = Scalar(0.08);       ///< ... or this (m) is not believed: Lost
   /// The live maps are computed only within the model's predicted bounding box grown by this
-  /// many level-0 pixels (it must exceed the image motion the prediction misses); < 0: the
-  /// whole image.
-  int roi_margin = 40;
+  /// many level-0 pixels; < 0: the whole image. Pairs farther than max_pixel_shift from their
+  /// model pixel are rejected anyway, so max_pixel_shift plus the filter's and normals'
+  /// support (4 px) loses nothing.
+  int roi_margin = 28;
   int threads = 1;
 };
 
@@ -190,6 +191,7 @@ class DepthTracker {
       L.source_points.reserve(pixels);
       L.source_normals.reserve(pixels);
       L.source_pixels.reserve(pixels);
+      icps_.back().reserve(pixels);  // the model can cover at most every pixel
     }
   }
 

@@ -56,11 +56,19 @@ class PointCloudView {
     return n;
   }
 
+  /// True when some point is valid (stops at the first).
+  bool any_valid() const noexcept {
+    for (std::size_t i = 0; i < size_; ++i)
+      if (valid(i)) return true;
+    return false;
+  }
+
   /// Ok; EmptyInput for no points or no valid point; InvalidArgument for a stride below 3.
+  /// Stops at the first valid point, so a mostly valid cloud costs O(1).
   Status validate() const noexcept {
     if (empty()) return Status(StatusCode::EmptyInput, "point cloud is empty");
     if (stride_ < 3) return Status(StatusCode::InvalidArgument, "point cloud stride is below 3 elements");
-    if (count_valid() == 0) return Status(StatusCode::EmptyInput, "point cloud has no finite point");
+    if (!any_valid()) return Status(StatusCode::EmptyInput, "point cloud has no finite point");
     return Status::ok();
   }
 

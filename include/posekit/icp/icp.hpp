@@ -314,6 +314,20 @@ class Icp {
     return target_status_;
   }
 
+  /// Sizes the per-point buffers for sources of up to n points (align() does it on demand):
+  /// a caller whose source size varies reserves the largest once, so no align() allocates.
+  void reserve(std::size_t n) {
+    if (pairs_.size() < n) pairs_.resize(n);
+    if (options_.kernel_scale == KernelScale::Mad && residuals_.size() < n) residuals_.resize(n);
+    if constexpr (detail::is_closed_form<Solver>::value) {
+      if (moved_.size() < n) {
+        moved_.resize(n);
+        matched_.resize(n);
+        weights_.resize(n);
+      }
+    }
+  }
+
   /// Registers `source` onto the target, refining T_target_source (p_target = T p_source) in
   /// place; T is written only when the Report is usable().
   Report<Scalar> align(const CloudView<Scalar>& source, Isometry3<Scalar>& T_target_source) {
@@ -328,15 +342,7 @@ class Icp {
     if (Status s = check_inputs(source, T_target_source); !s) return fail(report, Termination::InvalidInput, s);
     const int threads = detail::resolve_threads(options_.threads);
     const std::size_t n = source.size();
-    if (pairs_.size() < n) pairs_.resize(n);
-    if (options_.kernel_scale == KernelScale::Mad && residuals_.size() < n) residuals_.resize(n);
-    if constexpr (detail::is_closed_form<Solver>::value) {
-      if (moved_.size() < n) {
-        moved_.resize(n);
-        matched_.resize(n);
-        weights_.resize(n);
-      }
-    }
+    reserve(n);
 
     Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
     for (std::size_t i = 0; i < n; ++i) {
