@@ -33,3 +33,28 @@ target_link_libraries(depth_demo PRIVATE posekit::posekit CLI11::CLI11 ${STB_LIB
 if(POSEKIT_BUILD_TESTS)
   add_test(NAME depth_demo_runs COMMAND depth_demo --frames 40 --quiet)
 endif()
+
+# track_depth: a CAD model tracked through recorded RGB-D frames (16-bit PNG depth or TUM).
+find_package(tinyobjloader REQUIRED)
+add_executable(track_depth track_depth.cpp)
+target_include_directories(track_depth SYSTEM PRIVATE ${STB_INCLUDE_DIR})
+target_link_libraries(track_depth PRIVATE posekit::posekit CLI11::CLI11 nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader
+                      ${STB_LIBRARY} posekit_warnings)
+if(OpenMP_CXX_FOUND)
+  target_link_libraries(track_depth PRIVATE OpenMP::OpenMP_CXX)
+endif()
+if(POSEKIT_BUILD_TESTS)
+  add_test(NAME track_depth_missing_model COMMAND track_depth --model no_such_model.obj --depth d_%04d.png
+           --intrinsics "500 500 320 240" --init "0 0 0.5 0 0 0 1" --poses /dev/null)
+  set_tests_properties(track_depth_missing_model PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME track_depth_missing_model_message COMMAND track_depth --model no_such_model.obj --depth d_%04d.png
+           --intrinsics "500 500 320 240" --init "0 0 0.5 0 0 0 1" --poses /dev/null)
+  set_tests_properties(track_depth_missing_model_message PROPERTIES PASS_REGULAR_EXPRESSION "no_such_model.obj")
+  set(POSEKIT_RBT ${PROJECT_SOURCE_DIR}/../shared/data/visp_rbt_rgbd_sequence)
+  if(EXISTS ${POSEKIT_RBT}/models/dragon/dragon.obj)
+    add_test(NAME track_depth_dragon_runs COMMAND track_depth --model ${POSEKIT_RBT}/models/dragon/dragon.obj
+             --depth ${POSEKIT_RBT}/depth/depth_image_%04d.png --depth-scale 0.001
+             --intrinsics "607.178466796875 607.2342529296875 321.39129638671875 241.91822814941406"
+             --first 0 --last 9 --init ${POSEKIT_RBT}/init/dragon.json --poses track_depth_dragon.txt)
+  endif()
+endif()

@@ -30,10 +30,15 @@ catch_discover_tests(posekit_tests)
 # examples' point-cloud reader.
 find_path(LZF_INCLUDE_DIR liblzf/lzf.h REQUIRED)
 find_library(LZF_LIBRARY lzf REQUIRED)
-add_executable(posekit_data_tests test_icp_data.cpp $<TARGET_OBJECTS:posekit_catch_main>)
-target_include_directories(posekit_data_tests SYSTEM PRIVATE ${LZF_INCLUDE_DIR})
+find_path(STB_INCLUDE_DIR stb/stb_image.h REQUIRED)
+find_library(STB_LIBRARY stb REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(tinyobjloader REQUIRED)
+add_executable(posekit_data_tests test_icp_data.cpp test_depth_data.cpp $<TARGET_OBJECTS:posekit_catch_main>)
+target_include_directories(posekit_data_tests SYSTEM PRIVATE ${LZF_INCLUDE_DIR} ${STB_INCLUDE_DIR})
 target_compile_definitions(posekit_data_tests PRIVATE "POSEKIT_SHARED_DATA=\"${PROJECT_SOURCE_DIR}/../shared/data\"")
-target_link_libraries(posekit_data_tests PRIVATE posekit::posekit Catch2::Catch2 ${LZF_LIBRARY} posekit_warnings)
+target_link_libraries(posekit_data_tests PRIVATE posekit::posekit Catch2::Catch2 ${LZF_LIBRARY} ${STB_LIBRARY}
+                      nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader posekit_warnings)
 catch_discover_tests(posekit_data_tests TEST_PREFIX "data: ")
 
 # Steady-state allocation checks replace the global operator new: a binary of their own.

@@ -11,7 +11,7 @@
 ///    predicted camera frame, are the source cloud;
 /// 3. ICP, coarse to fine (10/5/4 iterations on levels 2/1/0, as KinectFusion), aligns them to
 ///    the live vertex map by projective association through the live camera (so lens
-///    distortion is honoured), the chosen metric (point-to-plane by default), a Tukey kernel,
+///    distortion is honoured), the chosen metric, a Tukey kernel,
 ///    a distance gate, a normal-angle gate and S0's reprojection check (eq. 8-10: a matched
 ///    model point must land within `max_pixel_shift` of the pixel it was rendered at);
 /// 4. the result T_live_ref gives T_camera_object = T_live_ref * T_pred, and a confidence:
@@ -22,6 +22,12 @@
 /// and flagged), Lost (no acceptable fit: the pose is *not* updated; the tracker keeps the last
 /// good pose and keeps trying from it). A drifting pose is never reported as Tracking: that
 /// needs the fitness, RMSE and conditioning thresholds all met.
+///
+/// The metric is a template parameter. S0 and KinectFusion use point-to-plane
+/// (`icp::PointToPlane`); the default is the symmetric metric (Rusinkiewicz 2019,
+/// `icp::Symmetric`), which uses the model's normals too and measured better here: on the
+/// synthetic sequence 0.048 vs 0.070 deg median error, and on the real visp_rbt_rgbd_sequence
+/// cube 26 vs 36 mm 90th-percentile error (docs/depth.md).
 ///
 /// The tracker owns every buffer; after the first frame (which sizes them) tracking allocates
 /// nothing. Not thread-safe; ICP threads via Options::threads (OpenMP).
@@ -95,7 +101,7 @@ struct TrackerOptions {
   BilateralOptions<Scalar> bilateral;
   NormalOptions<Scalar> normals;
   Scalar downsample_max_difference = Scalar(0.03);  ///< metres (KinectFusion: 3 sigma_depth)
-  Scalar max_distance = Scalar(0.02);               ///< pair gate at level 0, metres (x1.5 per coarser level)
+  Scalar max_distance = Scalar(0.02);               ///< pair gate at level 0, metres (x2 per coarser level)
   Scalar max_normal_angle = Scalar(0.5236);         ///< radians (30 degrees)
   Scalar max_pixel_shift = Scalar(24);              ///< S0 reprojection check, level-0 pixels (halved per level)
   Scalar kernel_threshold = Scalar(0.01);           ///< Tukey's c, metres
@@ -146,10 +152,10 @@ struct FrameReport {
   Scalar rmse = 0;                 ///< inlier RMSE, metres
   Scalar conditioning = 0;         ///< smallest Jacobi-scaled eigenvalue of the information (0..6)
   Scalar step_rotation = 0;        ///< this frame's correction of the prediction, radians
-  Scalar step_translation = 0;     ///< and metres
+  Scalar step_translation = 0;     ///< and metres (at the model's origin)
 };
 
-template <typename Camera_, template <typename> class Metric_ = icp::PointToPlane>
+template <typename Camera_, template <typename> class Metric_ = icp::Symmetric>
 class DepthTracker {
  public:
   using Camera = Camera_;
@@ -175,7 +181,7 @@ class DepthTracker {
       if (status_ = L.rays.build(L.camera); !status_) return;
       icp::Options<Scalar> io;
       io.max_iterations = options_.iterations[static_cast<std::size_t>(l)];
-      io.max_correspondence_distance = options_.max_distance * std::pow(Scalar(1.5), Scalar(l));
+      io.max_correspondence_distance = options_.max_distance * std::pow(Scalar(2), Scalar(l));
       io.rotation_tolerance = Scalar(1e-5);
       io.translation_tolerance = Scalar(1e-5);
       io.relative_cost_tolerance = Scalar(1e-5);
@@ -186,7 +192,7 @@ class DepthTracker {
       std::get<1>(rejector.parts).max_pixel_shift = double(options_.max_pixel_shift) / double(1 << l);
       std::get<1>(rejector.parts).width = L.camera.width();
       icps_.emplace_back(icp::ProjectiveAssociation<Camera>(L.camera), io,
-                         Kernel(options_.kernel_threshold * std::pow(Scalar(1.5), Scalar(l))), rejector);
+                         Kernel(options_.kernel_threshold * std::pow(Scalar(2), Scalar(l))), rejector);
       const std::size_t pixels = static_cast<std::size_t>(L.camera.width()) * static_cast<std::size_t>(L.camera.height());
       L.source_points.reserve(pixels);
       L.source_normals.reserve(pixels);
@@ -333,7 +339,9 @@ class DepthTracker {
       report.rmse = fine.inlier_rmse;
       report.conditioning = fine.normalized_eigenvalues(0);
       report.step_rotation = so3::angle(so3::log(T_live_ref.linear()));
-      report.step_translation = T_live_ref.translation().norm();
+      // How far the correction moves the model's origin (not the camera's, which a rotation
+      // about the model would swing by its distance).
+      report.step_translation = (T_live_ref * T_pred.translation() - T_pred.translation()).norm();
     }
     const bool believable = aligned && report.step_rotation <= options_.max_step_rotation &&
                             report.step_translation <= options_.max_step_translation;

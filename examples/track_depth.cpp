@@ -1,0 +1,191 @@
+// track_depth: track a CAD model through a recorded RGB-D sequence with posekit's depth
+// tracker (depth/tracker.hpp), from an initial pose.
+//
+//   track_depth --model dragon.obj --depth dir/depth_image_%04d.png --color dir/color_image_%04d.jpg
+//       --depth-scale 0.001 --intrinsics "607.18 607.23 321.39 241.92" --first 0 --last 98
+//       --init init/dragon.json --poses poses.txt [--csv frames.csv] [--overlay DIR] [--every K]
+//   track_depth --model m.obj --tum DIR --intrinsics "fx fy cx cy" --init POSE --poses out.txt
+//
+// --poses writes "frame tx ty tz qx qy qz qw" (cMo: object to camera, metres) per frame,
+// --csv one row per frame (frame, ms, iterations, model_points, inliers, fitness, residual_mm,
+// conditioning, step_deg, step_mm, state), --overlay PNGs of the model's silhouette and crease edges at the
+// tracked pose over the colour image (green Tracking, yellow Uncertain, red Lost).
+// POSE: a file with a 4x4 JSON cMo (row-major), a ViSP .pos file (tx ty tz theta-u), or the
+// string "tx ty tz qx qy qz qw". Exit 0 on success, 1 for a file or data error (the message
+// names the file), 105-ish for a usage error (CLI11).
+
+#include <posekit/depth/tracker.hpp>
+
+#include "io/mesh_io.hpp"
+#include "io/rgbd_io.hpp"
+
+#include <CLI/CLI.hpp>
+#include <stb/stb_image_write.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+using Scalar = float;
+using Camera = posekit::camera::PinholeCamera<Scalar>;
+
+int fail(const std::string& message) {
+  std::fprintf(stderr, "track_depth: %s\n", message.c_str());
+  return 1;
+}
+
+/// The model's silhouette and crease edges (neighbouring pixels whose faces differ by > 30
+/// degrees) at the tracked pose, drawn over the colour image.
+void draw_model(std::vector<unsigned char>& rgb, int W, int H, const posekit::render::RenderMaps<Scalar>& maps,
+                posekit::depth::TrackingState state) {
+  const unsigned char colour[3][3] = {{40, 230, 40}, {250, 210, 30}, {240, 40, 40}};
+  const unsigned char* c = colour[static_cast<int>(state)];
+  if (maps.bounds.empty()) return;
+  for (int y = maps.bounds.y0; y <= maps.bounds.y1; ++y)
+    for (int x = maps.bounds.x0; x <= maps.bounds.x1; ++x) {
+      if (maps.face(x, y) < 0 || x >= W || y >= H) continue;
+      bool edge = false;
+      for (int k = 0; k < 4 && !edge; ++k) {
+        const int u = x + (k == 0) - (k == 1), v = y + (k == 2) - (k == 3);
+        if (u < 0 || v < 0 || u >= maps.face.width() || v >= maps.face.height() || maps.face(u, v) < 0) edge = true;
+        else if (maps.normal(x, y).dot(maps.normal(u, v)) < 0.866f) edge = true;
+      }
+      if (!edge) continue;
+      unsigned char* p = &rgb[static_cast<std::size_t>(3 * (y * W + x))];
+      p[0] = c[0];
+      p[1] = c[1];
+      p[2] = c[2];
+    }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Track a CAD model (.obj/.ply, metres) through an RGB-D sequence with posekit's depth tracker"};
+  std::string model_path, depth_pattern, color_pattern, tum_dir, intrinsics_text, init_spec, poses_path, csv_path, overlay_dir;
+  float depth_scale = 0.001f;
+  int first = 0, last = -1, every = 10, threads = 1;
+  bool no_velocity = false;
+  app.add_option("--model", model_path, "the object's mesh (.obj or .ply), in metres")->required();
+  auto* depth_opt = app.add_option("--depth", depth_pattern, "depth frames: printf pattern of 16-bit PNGs, e.g. dir/depth_%04d.png");
+  app.add_option("--color", color_pattern, "colour frames (printf pattern, JPG/PNG), for --overlay");
+  auto* tum_opt = app.add_option("--tum", tum_dir, "a TUM RGB-D folder (depth.txt, rgb.txt) instead of --depth/--color");
+  depth_opt->excludes(tum_opt);
+  app.add_option("--depth-scale", depth_scale, "metres per depth unit (0.001 for millimetres; TUM: 0.0002)")->check(CLI::PositiveNumber);
+  app.add_option("--intrinsics", intrinsics_text, "\"fx fy cx cy\" of the depth camera (registered to colour)")->required();
+  app.add_option("--first", first, "first frame index")->check(CLI::NonNegativeNumber);
+  app.add_option("--last", last, "last frame index (inclusive; default: until a frame is missing)");
+  app.add_option("--init", init_spec, "initial cMo: 4x4 JSON file, ViSP .pos file, or \"tx ty tz qx qy qz qw\"")->required();
+  app.add_option("--poses", poses_path, "write one line per frame: frame tx ty tz qx qy qz qw (cMo)")->required();
+  app.add_option("--csv", csv_path, "write per-frame figures (CSV)");
+  app.add_option("--overlay", overlay_dir, "write overlay PNGs into this directory (must exist)");
+  app.add_option("--every", every, "overlay every K frames")->check(CLI::PositiveNumber);
+  app.add_option("--threads", threads, "ICP threads (OpenMP; 1 = serial)")->check(CLI::NonNegativeNumber);
+  app.add_flag("--no-velocity", no_velocity, "predict the last pose instead of constant velocity");
+  CLI11_PARSE(app, argc, argv);
+  if (depth_pattern.empty() && tum_dir.empty()) return fail("give --depth PATTERN or --tum DIR");
+  if (!depth_pattern.empty() && !posekit_examples::valid_pattern(depth_pattern))
+    return fail("--depth " + depth_pattern + ": needs exactly one integer conversion such as %04d");
+  if (!color_pattern.empty() && !posekit_examples::valid_pattern(color_pattern))
+    return fail("--color " + color_pattern + ": needs exactly one integer conversion such as %04d");
+
+  std::istringstream in(intrinsics_text);
+  float fx = 0, fy = 0, cx = 0, cy = 0;
+  if (!(in >> fx >> fy >> cx >> cy) || !(fx > 0) || !(fy > 0)) return fail("--intrinsics \"" + intrinsics_text + "\": expected \"fx fy cx cy\" with fx, fy > 0");
+  posekit::render::Mesh<Scalar> mesh;
+  std::string error;
+  if (!posekit_examples::read_mesh(model_path, mesh, error)) return fail(error);
+  posekit::Isometry3<double> T_init;
+  if (!posekit_examples::parse_pose(init_spec, T_init, error)) return fail("--init " + error);
+
+  std::vector<posekit_examples::TumFrame> tum;
+  if (!tum_dir.empty()) {
+    if (!posekit_examples::read_tum(tum_dir, tum, error)) return fail(error);
+    if (last < 0 || last >= int(tum.size())) last = int(tum.size()) - 1;
+  }
+  auto depth_path = [&](int k) { return tum.empty() ? posekit_examples::format_frame(depth_pattern, k) : tum[std::size_t(k)].depth; };
+  auto color_path = [&](int k) {
+    return tum.empty() ? (color_pattern.empty() ? std::string() : posekit_examples::format_frame(color_pattern, k)) : tum[std::size_t(k)].rgb;
+  };
+
+  posekit::Image<Scalar> depth;
+  if (!posekit_examples::read_depth(depth_path(first), depth_scale, depth, error)) return fail(error);
+  const Camera camera(posekit::camera::Pinhole<Scalar>(fx, fy, cx, cy, depth.width(), depth.height()));
+  posekit::depth::TrackerOptions<Scalar> options;
+  options.constant_velocity = !no_velocity;
+  options.threads = threads;
+  posekit::depth::DepthTracker<Camera> tracker(camera, options);
+  if (posekit::Status s = tracker.status(); !s) return fail(std::string("tracker: ") + s.message());
+  if (posekit::Status s = tracker.set_model(mesh.view()); !s) return fail(model_path + ": " + s.message());
+  if (posekit::Status s = tracker.reset(T_init.cast<Scalar>()); !s) return fail("--init: " + std::string(s.message()));
+
+  std::ofstream poses(poses_path);
+  if (!poses) return fail(poses_path + ": cannot write");
+  std::ofstream csv;
+  if (!csv_path.empty()) {
+    csv.open(csv_path);
+    if (!csv) return fail(csv_path + ": cannot write");
+    csv << "frame,ms,iterations,model_points,inliers,fitness,residual_mm,conditioning,step_deg,step_mm,state\n";
+  }
+  posekit::depth::FrameReport<Scalar> report;
+  posekit::render::Renderer<Scalar> renderer;
+  posekit::render::RenderMaps<Scalar> maps;
+  std::vector<unsigned char> rgb;
+  std::vector<double> ms;
+  int counts[3] = {0, 0, 0}, frames = 0;
+  for (int k = first; last < 0 || k <= last; ++k) {
+    if (k != first) {
+      const std::string path = depth_path(k);
+      if (last < 0 && !std::ifstream(path)) break;  // the end of an open-ended sequence
+      if (!posekit_examples::read_depth(path, depth_scale, depth, error)) return fail(error);
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    const posekit::Status s = tracker.track(depth.view(), report);
+    const double t_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    if (!s) return fail(depth_path(k) + ": " + s.message());
+    ms.push_back(t_ms);
+    ++counts[static_cast<int>(report.state)];
+    ++frames;
+    poses << posekit_examples::pose_line(k, report.T_camera_object.cast<double>()) << "\n";
+    if (csv.is_open()) {
+      char row[256];
+      std::snprintf(row, sizeof row, "%d,%.3f,%d,%zu,%zu,%.4f,%.3f,%.4f,%.3f,%.2f,%s\n", k, t_ms, report.iterations, report.model_points,
+                    report.inliers, double(report.fitness), double(report.rmse) * 1000, double(report.conditioning),
+                    double(report.step_rotation) * 180 / posekit::kPi, double(report.step_translation) * 1000,
+                    posekit::depth::to_string(report.state));
+      csv << row;
+    }
+    if (!overlay_dir.empty() && (k - first) % every == 0) {
+      int w = 0, h = 0;
+      const std::string cpath = color_path(k);
+      if (cpath.empty() || !posekit_examples::read_rgb(cpath, rgb, w, h, error)) {  // no colour: the depth in grey
+        if (!cpath.empty()) return fail(error);
+        w = depth.width();
+        h = depth.height();
+        rgb.assign(static_cast<std::size_t>(w * h * 3), 0);
+        for (int i = 0; i < w * h; ++i)
+          rgb[std::size_t(3 * i)] = rgb[std::size_t(3 * i + 1)] = rgb[std::size_t(3 * i + 2)] =
+              static_cast<unsigned char>(depth.data()[i] > 0 ? std::max(0.0f, 255 - depth.data()[i] * 150) : 0);
+      }
+      renderer.render(mesh.view(), camera.projection(), report.T_camera_object, maps);
+      draw_model(rgb, w, h, maps, report.state);
+      char name[64];
+      std::snprintf(name, sizeof name, "/track_%04d.png", k);
+      if (!stbi_write_png((overlay_dir + name).c_str(), w, h, 3, rgb.data(), w * 3))
+        return fail(overlay_dir + name + ": cannot write (does the directory exist?)");
+    }
+    if (frames % 25 == 0) std::fprintf(stderr, "track_depth: frame %d, %s, %.1f ms\n", k, posekit::depth::to_string(report.state), t_ms);
+  }
+  if (frames == 0) return fail(depth_path(first) + ": no frames");
+  std::sort(ms.begin(), ms.end());
+  std::printf("%d frames: Tracking %d, Uncertain %d, Lost %d; median %.2f ms per frame (filter + pyramid + render + ICP, %d thread%s)\n",
+              frames, counts[0], counts[1], counts[2], ms[ms.size() / 2], threads, threads == 1 ? "" : "s");
+  std::printf("poses in %s\n", poses_path.c_str());
+  return 0;
+}
