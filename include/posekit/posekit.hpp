@@ -40,3 +40,10 @@
 #include <posekit/icp/rejectors.hpp>
 
 #include <posekit/pose/pnp.hpp>
+
+#include <posekit/render/mesh.hpp>
+#include <posekit/render/renderer.hpp>
+
+#include <posekit/depth/maps.hpp>
+#include <posekit/depth/synthetic.hpp>
+#include <posekit/depth/tracker.hpp>

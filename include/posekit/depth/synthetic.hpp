@@ -66,7 +66,7 @@ class SyntheticSequence {
   /// Ground truth T_camera_object of frame k: a smooth tumble (up to ~25 degrees about each
   /// axis) and sway (+-6 cm) around a point `distance` in front of the camera.
   Isometry3<Scalar> pose(int k) const {
-    const Scalar t = Scalar(2 * M_PI) * Scalar(k) / Scalar(options_.frames > 1 ? options_.frames : 1);
+    const Scalar t = Scalar(2 * kPi) * Scalar(k) / Scalar(options_.frames > 1 ? options_.frames : 1);
     Vector6<Scalar> xi;  // translation first, rotation second (core/se3.hpp)
     xi << Scalar(0.06) * std::sin(t), Scalar(0.04) * std::sin(2 * t), Scalar(0.05) * std::sin(t + Scalar(1)),
         Scalar(0.35) * std::sin(t + Scalar(0.5)), Scalar(0.45) * std::sin(t), Scalar(0.3) * std::sin(2 * t);
@@ -74,7 +74,7 @@ class SyntheticSequence {
     // it tumbles about its own middle, which sways around the point `distance` ahead.
     Isometry3<Scalar> T = Isometry3<Scalar>::Identity();
     T.linear() = so3::exp(Vector3<Scalar>(xi.template tail<3>())) *
-                 (Eigen::AngleAxis<Scalar>(Scalar(M_PI), Vector3<Scalar>::UnitX()) *
+                 (Eigen::AngleAxis<Scalar>(Scalar(kPi), Vector3<Scalar>::UnitX()) *
                   Eigen::AngleAxis<Scalar>(Scalar(-0.6), Vector3<Scalar>::UnitX()))
                      .toRotationMatrix();
     T.translation() = Vector3<Scalar>(0, 0, options_.distance) + xi.template head<3>();

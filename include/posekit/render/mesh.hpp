@@ -89,7 +89,7 @@ Mesh<Scalar> make_cylinder(Scalar radius, Scalar height, int segments = 32) {
   segments = segments < 3 ? 3 : segments;
   const Scalar h = height / Scalar(2);
   for (int i = 0; i < segments; ++i) {
-    const Scalar a = Scalar(2 * M_PI) * Scalar(i) / Scalar(segments);
+    const Scalar a = Scalar(2 * kPi) * Scalar(i) / Scalar(segments);
     m.vertices.emplace_back(radius * std::cos(a), radius * std::sin(a), -h);
     m.vertices.emplace_back(radius * std::cos(a), radius * std::sin(a), h);
   }
