@@ -312,3 +312,29 @@ TEST_CASE("DepthTracker: bad input gives a named Status and leaves the pose unch
   CHECK(broken.status().code() == StatusCode::InvalidArgument);
   CHECK(broken.set_model(seq.model().view()).code() == StatusCode::InvalidArgument);
 }
+
+TEST_CASE("identify_models ranks the true model first (S0's object identification)", "[depth][tracker]") {
+  using S = float;
+  SyntheticSequence<S> seq;
+  Image<S> depth;
+  Isometry3<S> T_gt;
+  REQUIRE(seq.frame(5, depth, T_gt));
+  // Candidates: a plain plate of the bracket's footprint, the bracket, a cylinder of its size.
+  const render::Mesh<S> plate = render::make_box<S>(Vector3<S>(S(0.12), S(0.08), S(0.02)));
+  const render::Mesh<S> cylinder = render::make_cylinder<S>(S(0.05), S(0.06), 32);
+  const render::MeshView<S> candidates[3] = {plate.view(), seq.model().view(), cylinder.view()};
+  DepthTracker<camera::PinholeCamera<S>> tracker(seq.camera());
+  Isometry3<S> start = T_gt;
+  start.translation() += Vector3<S>(S(0.005), 0, S(-0.005));
+  std::vector<ModelScore<S>> scores;
+  REQUIRE(identify_models(tracker, candidates, 3, start, depth.view(), scores));
+  REQUIRE(scores.size() == 3);
+  CHECK(scores[0].model == 1);
+  CHECK(scores[0].state == TrackingState::Tracking);
+  CHECK(scores[0].fitness > scores[1].fitness + S(0.1));
+  CHECK(rotation_error_deg(scores[0].T_camera_object, T_gt) < S(0.5));
+  // The tracker is left on the winner, at its refined pose.
+  CHECK(tracker.pose().isApprox(scores[0].T_camera_object));
+  CHECK(identify_models(tracker, candidates, 0, start, depth.view(), scores).code() == StatusCode::EmptyInput);
+  CHECK(scores.empty());
+}

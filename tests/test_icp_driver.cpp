@@ -46,17 +46,20 @@ TEMPLATE_TEST_CASE("The Report: exact data gives fitness 1, RMSE 0 and a full-ra
   for (std::size_t k = 1; k < report.cost_history.size(); ++k) CHECK(report.cost_history[k] <= report.cost_history[k - 1] * S(1.0001));
 }
 
-TEST_CASE("Results do not depend on the thread count", "[icp][threads]") {
+namespace {
+/// Aligns the same pair with 1 and with 2 threads: the iterations and the pose, bit for bit,
+/// must agree (the accumulation sums fixed chunks in a fixed order).
+template <typename IcpType>
+void check_thread_independence(unsigned seed, Options<double> o) {
   using S = double;
-  std::mt19937 rng(17);
+  std::mt19937 rng(seed);
   const Isometry3<S> T_true = pose_from<S>({0.2, -0.1, 0.1}, {0.01, 0.02, 0.0});
   BlobPair<S> pair = prepared_pair<S>(rng, T_true);
-  Options<S> o;
   o.max_correspondence_distance = 0.05;
   Isometry3<S> T1 = pose_from<S>({0.1, 0, 0}, {0, 0, 0.01}) * T_true, T2 = T1;
-  KdIcp<Gicp<S>> serial(o);
+  IcpType serial(o);
   o.threads = 2;
-  KdIcp<Gicp<S>> parallel(o);
+  IcpType parallel(o);
   REQUIRE(serial.set_target(pair.target.view()));
   REQUIRE(parallel.set_target(pair.target.view()));
   const Report<S> r1 = serial.align(pair.source.view(), T1);
@@ -65,27 +68,16 @@ TEST_CASE("Results do not depend on the thread count", "[icp][threads]") {
   CHECK(r1.iterations == r2.iterations);
   CHECK(std::memcmp(T1.matrix().data(), T2.matrix().data(), sizeof(S) * 16) == 0);
 }
+}  // namespace
+
+TEST_CASE("Results do not depend on the thread count", "[icp][threads]") {
+  check_thread_independence<KdIcp<Gicp<double>>>(17, Options<double>());
+}
 
 TEST_CASE("The general path (with a rejector) also does not depend on the thread count", "[icp][threads]") {
-  using S = double;
-  std::mt19937 rng(18);
-  const Isometry3<S> T_true = pose_from<S>({0.2, -0.1, 0.1}, {0.01, 0.02, 0.0});
-  BlobPair<S> pair = prepared_pair<S>(rng, T_true);
-  Options<S> o;
-  o.max_correspondence_distance = 0.05;
+  Options<double> o;
   o.kernel_scale = KernelScale::Mad;
-  Isometry3<S> T1 = pose_from<S>({0.1, 0, 0}, {0, 0, 0.01}) * T_true, T2 = T1;
-  using Trimmed = KdIcp<PointToPlane<S>, robust::Tukey<S>, solve::GaussNewton<S>, TrimmedRejector>;
-  Trimmed serial(o);
-  o.threads = 2;
-  Trimmed parallel(o);
-  REQUIRE(serial.set_target(pair.target.view()));
-  REQUIRE(parallel.set_target(pair.target.view()));
-  const Report<S> r1 = serial.align(pair.source.view(), T1);
-  const Report<S> r2 = parallel.align(pair.source.view(), T2);
-  REQUIRE(r1.usable());
-  CHECK(r1.iterations == r2.iterations);
-  CHECK(std::memcmp(T1.matrix().data(), T2.matrix().data(), sizeof(S) * 16) == 0);
+  check_thread_independence<KdIcp<PointToPlane<double>, robust::Tukey<double>, solve::GaussNewton<double>, TrimmedRejector>>(18, o);
 }
 
 TEMPLATE_TEST_CASE("The one-pass iteration (no rejector, fixed scale) equals associate-then-linearise", "[icp][fused]", float,

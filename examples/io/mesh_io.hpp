@@ -20,6 +20,19 @@
 
 namespace posekit_examples {
 
+namespace detail {
+/// Validates a mesh just read and moves it into `mesh`; false with `error` naming the file.
+template <typename Scalar>
+bool adopt(posekit::render::Mesh<Scalar>&& out, const std::string& path, posekit::render::Mesh<Scalar>& mesh, std::string& error) {
+  if (posekit::Status s = out.view().validate(); !s) {
+    error = path + ": " + s.message();
+    return false;
+  }
+  mesh = std::move(out);
+  return true;
+}
+}  // namespace detail
+
 /// Reads `path` (.obj) into `mesh`; false with `error` set (file and problem) otherwise.
 template <typename Scalar>
 bool read_obj(const std::string& path, posekit::render::Mesh<Scalar>& mesh, std::string& error) {
@@ -46,12 +59,7 @@ bool read_obj(const std::string& path, posekit::render::Mesh<Scalar>& mesh, std:
       offset += fv;
     }
   }
-  if (posekit::Status s = out.view().validate(); !s) {
-    error = path + ": " + s.message();
-    return false;
-  }
-  mesh = std::move(out);
-  return true;
+  return detail::adopt(std::move(out), path, mesh, error);
 }
 
 /// Reads an ASCII or binary PLY mesh (vertex x y z as float/double, face vertex_indices as a
@@ -166,12 +174,7 @@ bool read_ply_mesh(const std::string& path, posekit::render::Mesh<Scalar>& mesh,
     }
     for (int k = 1; k + 1 < int(count); ++k) out.triangles.emplace_back(idx[0], idx[k], idx[k + 1]);
   }
-  if (posekit::Status s = out.view().validate(); !s) {
-    error = path + ": " + s.message();
-    return false;
-  }
-  mesh = std::move(out);
-  return true;
+  return detail::adopt(std::move(out), path, mesh, error);
 }
 
 /// .obj or .ply by extension.

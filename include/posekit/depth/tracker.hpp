@@ -45,6 +45,7 @@
 #include <posekit/render/renderer.hpp>
 #include <posekit/robust/kernels.hpp>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
@@ -438,6 +439,50 @@ class DepthTracker {
   Isometry3<Scalar> velocity_ = Isometry3<Scalar>::Identity();
   icp::Report<Scalar> icp_report_;
 };
+
+/// One candidate's result in identify_models.
+template <typename Scalar>
+struct ModelScore {
+  std::size_t model = 0;  ///< index into the candidates
+  TrackingState state = TrackingState::Lost;
+  Scalar fitness = 0;     ///< matched fraction of the model's visible pixels
+  Scalar rmse = 0;        ///< inlier RMSE, metres
+  Isometry3<Scalar> T_camera_object = Isometry3<Scalar>::Identity();  ///< the refined pose
+};
+
+/// S0's object identification: which of several reference models is the object at
+/// T_camera_object in this depth frame? Each candidate is tracked on the frame from that pose
+/// (set_model, reset, track) and `scores` is filled best first: by fitness, ties by RMSE.
+/// The tracker is left with the best model at its refined pose, ready to track the next
+/// frame. EmptyInput for no candidates; a candidate's bad mesh or a bad frame returns its Status
+/// (scores cleared). `scores` allocates (this is a one-off step, not the tracking loop).
+template <typename Tracker>
+Status identify_models(Tracker& tracker, const render::MeshView<typename Tracker::Scalar>* models, std::size_t count,
+                       const Isometry3<typename Tracker::Scalar>& T_camera_object,
+                       const ImageView<const typename Tracker::Scalar>& depth,
+                       std::vector<ModelScore<typename Tracker::Scalar>>& scores) {
+  using Scalar = typename Tracker::Scalar;
+  scores.clear();
+  if (models == nullptr || count == 0) return Status(StatusCode::EmptyInput, "identify_models: no candidate models");
+  FrameReport<Scalar> report;
+  for (std::size_t i = 0; i < count; ++i) {
+    Status s = tracker.set_model(models[i]);
+    if (s) s = tracker.reset(T_camera_object);
+    if (s) s = tracker.track(depth, report);
+    if (!s) {
+      scores.clear();
+      return s;
+    }
+    scores.push_back(ModelScore<Scalar>{i, report.state, report.fitness, report.rmse, report.T_camera_object});
+  }
+  std::stable_sort(scores.begin(), scores.end(), [](const ModelScore<Scalar>& a, const ModelScore<Scalar>& b) {
+    return a.fitness > b.fitness || (a.fitness == b.fitness && a.rmse < b.rmse);
+  });
+  const ModelScore<Scalar>& best = scores.front();
+  tracker.set_model(models[best.model]);
+  tracker.reset(best.state == TrackingState::Lost ? T_camera_object : best.T_camera_object);
+  return Status::ok();
+}
 
 }  // namespace depth
 }  // namespace posekit
