@@ -20,7 +20,10 @@ namespace posekit_test {
 
 struct RbtRun {
   std::string error;                     ///< non-empty when the data could not be read
-  std::vector<double> rot_deg, trans_m;  ///< per frame, against the board's ground truth
+  std::vector<double> rot_deg, trans_m;  ///< per frame, against the board's ground truth (gMo fitted, as ViSP)
+  /// Against cMo_k = grid[k] inverse(grid[0]) cMo_0 (gMo from the initial pose): independent of
+  /// what the tracker did, so the fair reference for "was a frame called Tracking wrong?".
+  std::vector<double> rot_init_deg, trans_init_m;
   int tracking = 0, uncertain = 0, lost = 0;
   std::vector<bool> tracked;             ///< per frame: reported Tracking
   std::vector<double> ms;
@@ -93,6 +96,9 @@ RbtRun run_rbt(const std::string& dir, const std::string& object, const posekit:
     const posekit::Isometry3<double> gt = cMg(k) * gMo, &est = estimates[std::size_t(k)];
     run.rot_deg.push_back(posekit::se3::rotation_distance(est, gt) * 180 / posekit::kPi);
     run.trans_m.push_back((est.translation() - gt.translation()).norm());
+    const posekit::Isometry3<double> gt_init = cMg(k) * cMg(0).inverse() * cMo0;
+    run.rot_init_deg.push_back(posekit::se3::rotation_distance(est, gt_init) * 180 / posekit::kPi);
+    run.trans_init_m.push_back((est.translation() - gt_init.translation()).norm());
   }
   run.tracked = tracked;
   return run;

@@ -31,6 +31,8 @@ TEST_CASE("Depth tracking of the real cube: 99 frames, within ViSP's 3 cm / 10 d
 
 TEST_CASE("Depth tracking never calls a wrong pose Tracking (real cube and dragon)", "[data][depth]") {
   if (!have_rbt()) return;
+  // Known limit (docs/depth.md): with a looser normal gate (45 deg) the dragon turns ~30 deg in
+  // place on 8 frames that are still called Tracking; depth alone barely tells that rotation.
   for (const char* object : {"cube", "dragon"}) {
     const posekit_test::RbtRun run = posekit_test::run_rbt(kRbt, object);
     REQUIRE(run.error.empty());
@@ -40,8 +42,8 @@ TEST_CASE("Depth tracking never calls a wrong pose Tracking (real cube and drago
     for (std::size_t k = 0; k < run.tracked.size(); ++k) {
       if (!run.tracked[k]) continue;
       CAPTURE(object, k);
-      CHECK(run.trans_m[k] < 0.05);  // the board's ground truth is good to 1-3 cm
-      CHECK(run.rot_deg[k] < 10.0);
+      CHECK(run.trans_init_m[k] < 0.05);  // the board's ground truth is good to 1-3 cm, the initial pose to ~2 cm
+      CHECK(run.rot_init_deg[k] < 10.0);
     }
   }
 }

@@ -15,13 +15,15 @@
 ///    a distance gate, a normal-angle gate and S0's reprojection check (eq. 8-10: a matched
 ///    model point must land within `max_pixel_shift` of the pixel it was rendered at);
 /// 4. the result T_live_ref gives T_camera_object = T_live_ref * T_pred, and a confidence:
-///    fitness (matched fraction of the visible model points), inlier RMSE and the smallest
-///    Jacobi-scaled eigenvalue of the ICP information matrix (conditioning), hence a state.
+///    fitness (matched fraction of the visible model points), inlier RMSE, the smallest
+///    Jacobi-scaled eigenvalue of the ICP information matrix (conditioning) and a free-space
+///    check (the fraction of model points the sensor saw through), hence a state.
 ///
 /// States: Tracking (the fit is good), Uncertain (a usable but weak fit: the pose is updated
 /// and flagged), Lost (no acceptable fit: the pose is *not* updated; the tracker keeps the last
-/// good pose and keeps trying from it). A drifting pose is never reported as Tracking: that
-/// needs the fitness, RMSE and conditioning thresholds all met.
+/// good pose and keeps trying from it). Tracking needs the fitness, RMSE, conditioning and
+/// see-through thresholds all met, so a model that slid onto its surroundings is not called
+/// Tracking; a compact shape turned in place can still fit depth alone (docs/depth.md).
 ///
 /// The metric is a template parameter. S0 and KinectFusion use point-to-plane
 /// (`icp::PointToPlane`); the default is the symmetric metric (Rusinkiewicz 2019,
@@ -112,6 +114,9 @@ struct TrackerOptions {
   Scalar max_rmse_tracking = Scalar(0.006);         ///< ... inlier RMSE <= this (metres) ...
   Scalar min_conditioning = Scalar(0.02);           ///< ... and min normalised eigenvalue >= this
   Scalar min_fitness_uncertain = Scalar(0.25);      ///< below: Lost
+  Scalar see_through_gap = Scalar(0.02);            ///< metres: live depth this far behind the model is "seen through"
+  Scalar max_see_through = Scalar(0.1);             ///< Tracking needs at most this fraction seen through ...
+  Scalar max_see_through_uncertain = Scalar(0.3);   ///< ... and above this it is Lost
   Scalar max_step_rotation = Scalar(0.35);          ///< a frame's correction beyond this (rad) ...
   Scalar max_step_translation = Scalar(0.08);       ///< ... or this (m) is not believed: Lost
   /// The live maps are computed only within the model's predicted bounding box grown by this
@@ -134,6 +139,8 @@ Status validate(const TrackerOptions<Scalar>& o) {
   if (!(o.min_fitness_uncertain >= 0) || !(o.min_fitness_tracking >= o.min_fitness_uncertain) || !(o.max_rmse_tracking > 0) ||
       !(o.min_conditioning >= 0) || o.min_model_points < 6)
     return Status(StatusCode::InvalidArgument, "DepthTracker: inconsistent confidence thresholds");
+  if (!(o.see_through_gap > 0) || !(o.max_see_through >= 0) || !(o.max_see_through_uncertain >= o.max_see_through))
+    return Status(StatusCode::InvalidArgument, "DepthTracker: see-through gap must be > 0 and 0 <= max_see_through <= max_see_through_uncertain");
   if (!(o.max_step_rotation > 0) || !(o.max_step_translation > 0))
     return Status(StatusCode::InvalidArgument, "DepthTracker: max_step_* must be > 0");
   if (o.threads < 0) return Status(StatusCode::InvalidArgument, "DepthTracker: threads must be >= 0");
@@ -154,6 +161,7 @@ struct FrameReport {
   Scalar conditioning = 0;         ///< smallest Jacobi-scaled eigenvalue of the information (0..6)
   Scalar step_rotation = 0;        ///< this frame's correction of the prediction, radians
   Scalar step_translation = 0;     ///< and metres (at the model's origin)
+  Scalar see_through = 0;          ///< fraction of model points with the sensor's surface clearly behind them
 };
 
 template <typename Camera_, template <typename> class Metric_ = icp::Symmetric>
@@ -343,16 +351,18 @@ class DepthTracker {
       // How far the correction moves the model's origin (not the camera's, which a rotation
       // about the model would swing by its distance).
       report.step_translation = (T_live_ref * T_pred.translation() - T_pred.translation()).norm();
+      report.see_through = see_through_fraction(levels_[0], T_live_ref);
     }
     const bool believable = aligned && report.step_rotation <= options_.max_step_rotation &&
-                            report.step_translation <= options_.max_step_translation;
+                            report.step_translation <= options_.max_step_translation &&
+                            report.see_through <= options_.max_see_through_uncertain;
     if (!believable || report.fitness < options_.min_fitness_uncertain) {
       report.state = TrackingState::Lost;
       velocity_ = Isometry3<Scalar>::Identity();  // retry from the last good pose
       tracked_ = false;
     } else {
       report.state = (report.fitness >= options_.min_fitness_tracking && report.rmse <= options_.max_rmse_tracking &&
-                      report.conditioning >= options_.min_conditioning)
+                      report.conditioning >= options_.min_conditioning && report.see_through <= options_.max_see_through)
                          ? TrackingState::Tracking
                          : TrackingState::Uncertain;
       const Isometry3<Scalar> T_new = se3::normalized(Isometry3<Scalar>(T_live_ref * T_pred));
@@ -404,6 +414,29 @@ class DepthTracker {
   static void clear(Image<T>& image, const PixelBox& box, const T& value) {
     if (box.empty() || image.empty()) return;
     for (int y = box.y0; y <= box.y1; ++y) std::fill_n(image.view().row(y) + box.x0, box.x1 - box.x0 + 1, value);
+  }
+
+  /// Free-space check: the fraction of the visible model points (moved by T_live_ref) where the
+  /// sensor measured a surface clearly *behind* the model (live depth > model depth +
+  /// see_through_gap), i.e. it saw through where the model should be. An occluder only ever
+  /// makes the live depth nearer, so this stays near 0 for a correct pose, occluded or not,
+  /// and grows when the model has slid off the object onto its surroundings.
+  Scalar see_through_fraction(const Level& L, const Isometry3<Scalar>& T_live_ref) const {
+    std::size_t measured = 0, behind = 0;
+    const Matrix3<Scalar> R = T_live_ref.linear();
+    const Vector3<Scalar> t = T_live_ref.translation();
+    for (const Vector3<Scalar>& p_ref : L.source_points) {
+      const Vector3<Scalar> p = R * p_ref + t;
+      Vector2<Scalar> pixel;
+      if (!L.camera.project(p, pixel)) continue;
+      const int u = std::min(static_cast<int>(pixel.x() + Scalar(0.5)), L.depth.width() - 1);
+      const int v = std::min(static_cast<int>(pixel.y() + Scalar(0.5)), L.depth.height() - 1);
+      const Scalar z = L.depth(u, v);
+      if (!valid_depth(z)) continue;
+      ++measured;
+      behind += z > p.z() + options_.see_through_gap;
+    }
+    return measured ? Scalar(behind) / Scalar(measured) : Scalar(0);
   }
 
   /// Renders the model at T_pred with level L's pinhole and gathers its visible points.
