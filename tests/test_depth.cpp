@@ -3,6 +3,7 @@
 #include "support.hpp"
 
 #include <posekit/depth/maps.hpp>
+#include <posekit/depth/odometry.hpp>
 #include <posekit/depth/synthetic.hpp>
 #include <posekit/depth/tracker.hpp>
 
@@ -337,4 +338,67 @@ TEST_CASE("identify_models ranks the true model first (S0's object identificatio
   CHECK(tracker.pose().isApprox(scores[0].T_camera_object));
   CHECK(identify_models(tracker, candidates, 0, start, depth.view(), scores).code() == StatusCode::EmptyInput);
   CHECK(scores.empty());
+}
+
+TEST_CASE("FrameToFrameTracker follows a moving camera through a static scene (no model)", "[depth][odometry]") {
+  using S = float;
+  // The scene: the bracket and a box on a wall, seen by a camera that pans and slides.
+  const render::Mesh<S> part = render::make_bracket<S>();
+  const render::Mesh<S> box = render::make_box<S>(Vector3<S>(S(0.1), S(0.15), S(0.1)));
+  const render::Mesh<S> wall = render::make_box<S>(Vector3<S>(S(4), S(3), S(0.02)));
+  auto at = [](const Vector3<S>& axis_angle, const Vector3<S>& t) {
+    Isometry3<S> T = Isometry3<S>::Identity();
+    T.linear() = so3::exp(axis_angle);
+    T.translation() = t;
+    return T;
+  };
+  const Isometry3<S> T_world_part = at(Vector3<S>(S(2.4), 0, 0), Vector3<S>(S(-0.05), 0, S(0.6)));
+  const Isometry3<S> T_world_box = at(Vector3<S>(0, S(0.5), 0), Vector3<S>(S(0.15), S(0.05), S(0.7)));
+  const Isometry3<S> T_world_wall = at(Vector3<S>::Zero(), Vector3<S>(0, 0, S(1.0)));
+  auto T_camera_world = [&](int k) {  // camera k's pose; frame 0 is the world
+    return at(Vector3<S>(S(0.004) * S(k), S(-0.006) * S(k), S(0.002) * S(k)), Vector3<S>(S(0.003) * S(k), S(-0.002) * S(k), S(0.002) * S(k)));
+  };
+  const camera::PinholeCamera<S> cam(camera::Pinhole<S>(S(525), S(525), S(319.5), S(239.5), 640, 480));
+  render::Renderer<S> renderer;
+  render::RenderMaps<S> maps;
+  Image<S> depth(640, 480);
+  auto frame = [&](int k) {
+    const Isometry3<S> T = T_camera_world(k);
+    REQUIRE(renderer.render(part.view(), cam.projection(), T * T_world_part, maps));
+    render::RenderOptions<S> more;
+    more.clear = false;
+    REQUIRE(renderer.render(box.view(), cam.projection(), T * T_world_box, maps, more));
+    REQUIRE(renderer.render(wall.view(), cam.projection(), T * T_world_wall, maps, more));
+    for (int y = 0; y < 480; ++y)
+      for (int x = 0; x < 640; ++x) depth(x, y) = std::isnan(maps.depth(x, y)) ? S(0) : maps.depth(x, y);
+  };
+  FrameToFrameTracker<camera::PinholeCamera<S>> odometry(cam);
+  REQUIRE(odometry.status());
+  REQUIRE(odometry.reset());
+  OdometryReport<S> report;
+  frame(0);
+  REQUIRE(odometry.track(depth.view(), report));
+  CHECK(report.reference_only);
+  for (int k = 1; k <= 12; ++k) {
+    frame(k);
+    REQUIRE(odometry.track(depth.view(), report));
+    CHECK(report.state == TrackingState::Tracking);
+  }
+  // After 12 frames (5.4 deg, 5 cm of motion) the accumulated pose is within 0.2 deg / 2 mm.
+  CHECK(rotation_error_deg(report.T_camera_world, T_camera_world(12)) < S(0.2));
+  CHECK((report.T_camera_world.translation() - T_camera_world(12).translation()).norm() < S(0.002));
+  // A blank frame is Lost, and neither the pose nor the reference moves.
+  const Isometry3<S> before = odometry.pose();
+  Image<S> blank(640, 480, S(0));
+  REQUIRE(odometry.track(blank.view(), report));
+  CHECK(report.state == TrackingState::Lost);
+  CHECK(odometry.pose().isApprox(before));
+  frame(13);
+  REQUIRE(odometry.track(depth.view(), report));
+  CHECK(report.state == TrackingState::Tracking);
+  CHECK(rotation_error_deg(report.T_camera_world, T_camera_world(13)) < S(0.2));
+  // Bad input.
+  Image<S> small(320, 240, S(1));
+  CHECK(odometry.track(small.view(), report).code() == StatusCode::SizeMismatch);
+  CHECK(odometry.pose().isApprox(report.T_camera_world));
 }

@@ -45,5 +45,7 @@
 #include <posekit/render/renderer.hpp>
 
 #include <posekit/depth/maps.hpp>
+#include <posekit/depth/odometry.hpp>
+#include <posekit/depth/pyramid.hpp>
 #include <posekit/depth/synthetic.hpp>
 #include <posekit/depth/tracker.hpp>

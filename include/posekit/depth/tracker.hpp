@@ -43,6 +43,7 @@
 ///     }
 
 #include <posekit/depth/maps.hpp>
+#include <posekit/depth/pyramid.hpp>
 #include <posekit/icp/icp.hpp>
 #include <posekit/render/renderer.hpp>
 #include <posekit/robust/kernels.hpp>
@@ -148,6 +149,40 @@ Status validate(const TrackerOptions<Scalar>& o) {
   return Status::ok();
 }
 
+/// The live pyramid's part of the tracker options.
+template <typename Scalar>
+PyramidOptions<Scalar> pyramid_options(const TrackerOptions<Scalar>& o) {
+  PyramidOptions<Scalar> p;
+  p.levels = o.levels;
+  p.filter = o.filter;
+  p.bilateral = o.bilateral;
+  p.normals = o.normals;
+  p.downsample_max_difference = o.downsample_max_difference;
+  return p;
+}
+
+namespace detail {
+/// The ICP of pyramid level l: projective association through that level's camera, gates and
+/// kernel doubled per coarser level, the pixel gate halved, KinectFusion's iteration counts.
+template <typename Icp, typename Camera, typename Scalar = typename Camera::Scalar>
+Icp make_level_icp(const Camera& level_camera, const TrackerOptions<Scalar>& options, int l) {
+  icp::Options<Scalar> io;
+  io.max_iterations = options.iterations[static_cast<std::size_t>(l)];
+  io.max_correspondence_distance = options.max_distance * std::pow(Scalar(2), Scalar(l));
+  io.rotation_tolerance = Scalar(1e-5);
+  io.translation_tolerance = Scalar(1e-5);
+  io.relative_cost_tolerance = Scalar(1e-5);
+  io.stall_iterations = 10;  // pairs join as the model slides into place: a rising cost is not a stall
+  io.threads = options.threads;
+  typename Icp::Rejector rejector;
+  std::get<0>(rejector.parts).max_angle = double(options.max_normal_angle);
+  std::get<1>(rejector.parts).max_pixel_shift = double(options.max_pixel_shift) / double(1 << l);
+  std::get<1>(rejector.parts).width = level_camera.width();
+  return Icp(typename Icp::Association(level_camera), io, typename Icp::Kernel(options.kernel_threshold * std::pow(Scalar(2), Scalar(l))),
+             rejector);
+}
+}  // namespace detail
+
 template <typename Scalar>
 struct FrameReport {
   Status status = Status(StatusCode::EmptyInput, "no frame tracked");
@@ -180,29 +215,11 @@ class DepthTracker {
     status_ = camera_.validate();
     if (status_) status_ = validate(options_);
     if (!status_) return;
+    if (status_ = live_.configure(camera_, pyramid_options(options_)); !status_) return;
     for (int l = 0; l < options_.levels; ++l) {
       Level& L = levels_[static_cast<std::size_t>(l)];
-      L.camera = pyramid_camera(camera_, l);
-      if (L.camera.width() < 8 || L.camera.height() < 8) {
-        status_ = Status(StatusCode::InvalidArgument, "DepthTracker: the image is too small for this many pyramid levels");
-        return;
-      }
-      if (status_ = L.rays.build(L.camera); !status_) return;
-      icp::Options<Scalar> io;
-      io.max_iterations = options_.iterations[static_cast<std::size_t>(l)];
-      io.max_correspondence_distance = options_.max_distance * std::pow(Scalar(2), Scalar(l));
-      io.rotation_tolerance = Scalar(1e-5);
-      io.translation_tolerance = Scalar(1e-5);
-      io.relative_cost_tolerance = Scalar(1e-5);
-      io.stall_iterations = 10;  // pairs join as the model slides into place: a rising cost is not a stall
-      io.threads = options_.threads;
-      Rejector rejector;
-      std::get<0>(rejector.parts).max_angle = double(options_.max_normal_angle);
-      std::get<1>(rejector.parts).max_pixel_shift = double(options_.max_pixel_shift) / double(1 << l);
-      std::get<1>(rejector.parts).width = L.camera.width();
-      icps_.emplace_back(icp::ProjectiveAssociation<Camera>(L.camera), io,
-                         Kernel(options_.kernel_threshold * std::pow(Scalar(2), Scalar(l))), rejector);
-      const std::size_t pixels = static_cast<std::size_t>(L.camera.width()) * static_cast<std::size_t>(L.camera.height());
+      icps_.push_back(detail::make_level_icp<Icp>(live_.camera(l), options_, l));
+      const std::size_t pixels = static_cast<std::size_t>(live_.camera(l).width()) * static_cast<std::size_t>(live_.camera(l).height());
       L.source_points.reserve(pixels);
       L.source_normals.reserve(pixels);
       L.source_pixels.reserve(pixels);
@@ -258,23 +275,17 @@ class DepthTracker {
 
   /// The level-l maps of the last frame (for overlays and tests): live vertices / normals and
   /// the model render at the prediction.
-  const Image<Vector3<Scalar>>& live_vertices(int level = 0) const { return levels_[static_cast<std::size_t>(level)].vertices; }
-  const Image<Vector3<Scalar>>& live_normals(int level = 0) const { return levels_[static_cast<std::size_t>(level)].normals; }
+  const Image<Vector3<Scalar>>& live_vertices(int level = 0) const { return live_.vertices(level); }
+  const Image<Vector3<Scalar>>& live_normals(int level = 0) const { return live_.normals(level); }
   const render::RenderMaps<Scalar>& model_render(int level = 0) const { return levels_[static_cast<std::size_t>(level)].render; }
-  const Image<Scalar>& filtered_depth() const { return levels_[0].depth; }
+  const Image<Scalar>& filtered_depth() const { return live_.depth(0); }
 
  private:
-  struct Level {
-    Camera camera;
-    RayTable<Scalar> rays;
-    Image<Scalar> depth;
-    Image<Vector3<Scalar>> vertices;
-    Image<Vector3<Scalar>> normals;
+  struct Level {  ///< the model side of one pyramid level (the live side is live_)
     render::RenderMaps<Scalar> render;
     std::vector<Vector3<Scalar>> source_points;
     std::vector<Vector3<Scalar>> source_normals;
     std::vector<std::int32_t> source_pixels;
-    PixelBox roi;  ///< where the live maps were last computed (NaN elsewhere)
   };
 
   Status construction_status() const { return status_; }
@@ -300,10 +311,12 @@ class DepthTracker {
     const Isometry3<Scalar> T_pred = se3::normalized(
         prediction ? *prediction : (options_.constant_velocity ? Isometry3<Scalar>(velocity_ * T_camera_object_) : T_camera_object_));
     for (int l = 0; l < options_.levels; ++l)
-      if (Status s = model_source(levels_[static_cast<std::size_t>(l)], T_pred); !s) return refuse(s);
+      if (Status s = model_source(l, T_pred); !s) return refuse(s);
 
     // 2. The live pyramid, within the region the model can be in.
-    if (Status s = live_pyramid(depth); !s) return refuse(s);
+    const int W = camera_.width(), H = camera_.height();
+    const PixelBox roi = options_.roi_margin < 0 ? PixelBox::whole(W, H) : levels_[0].render.bounds.dilated(options_.roi_margin, W, H);
+    if (Status s = live_.compute(depth, &roi); !s) return refuse(s);
 
     Isometry3<Scalar> T_live_ref = Isometry3<Scalar>::Identity();
     icp::Report<Scalar>& fine = icp_report_;
@@ -318,12 +331,7 @@ class DepthTracker {
         break;
       }
       Icp& icp = icps_[static_cast<std::size_t>(l)];
-      icp::CloudView<Scalar> target;
-      target.points = geometry::PointCloudView<Scalar>(L.vertices.data()->data(), L.vertices.size(), 3);
-      target.normals = geometry::PointCloudView<Scalar>(L.normals.data()->data(), L.normals.size(), 3);
-      target.width = L.vertices.width();
-      target.height = L.vertices.height();
-      if (Status s = icp.set_target(target); !s) return refuse(s);
+      if (Status s = icp.set_target(live_.cloud(l)); !s) return refuse(s);
       icp::CloudView<Scalar> source;
       source.points = geometry::make_view(L.source_points);
       source.normals = geometry::make_view(L.source_normals);
@@ -376,46 +384,6 @@ class DepthTracker {
     return Status::ok();
   }
 
-  /// Fills the live maps of every level within the region of interest (the model's predicted
-  /// bounds grown by roi_margin); pixels outside it are NaN (the last frame's region is cleared).
-  Status live_pyramid(const ImageView<const Scalar>& depth) {
-    const int W = camera_.width(), H = camera_.height();
-    PixelBox roi = options_.roi_margin < 0 ? PixelBox::whole(W, H) : levels_[0].render.bounds.dilated(options_.roi_margin, W, H);
-    for (int l = 0; l < options_.levels; ++l) {
-      Level& L = levels_[static_cast<std::size_t>(l)];
-      const int w = L.camera.width(), h = L.camera.height();
-      if (l > 0) roi = roi.halved(w, h).dilated(1, w, h);
-      clear(L.depth, L.roi, std::numeric_limits<Scalar>::quiet_NaN());
-      clear(L.vertices, L.roi, detail::nan3<Scalar>());
-      clear(L.normals, L.roi, detail::nan3<Scalar>());
-      L.roi = roi;
-      if (roi.empty()) continue;
-      if (l == 0) {
-        if (options_.filter) {
-          if (Status s = bilateral_filter(depth, L.depth, options_.bilateral, &roi); !s) return s;
-        } else {
-          detail::prepare_output(L.depth, W, H, std::numeric_limits<Scalar>::quiet_NaN());
-          for (int y = roi.y0; y <= roi.y1; ++y)
-            for (int x = roi.x0; x <= roi.x1; ++x)
-              L.depth(x, y) = valid_depth(depth(x, y)) ? depth(x, y) : std::numeric_limits<Scalar>::quiet_NaN();
-        }
-      } else if (Status s = downsample_depth<Scalar>(levels_[static_cast<std::size_t>(l - 1)].depth.view(), L.depth,
-                                                     options_.downsample_max_difference, &roi);
-                 !s) {
-        return s;
-      }
-      if (Status s = vertex_map<Scalar>(L.depth.view(), L.rays, L.vertices, &roi); !s) return s;
-      if (Status s = normal_map<Scalar>(L.vertices.view(), L.normals, options_.normals, &roi); !s) return s;
-    }
-    return Status::ok();
-  }
-
-  template <typename T>
-  static void clear(Image<T>& image, const PixelBox& box, const T& value) {
-    if (box.empty() || image.empty()) return;
-    for (int y = box.y0; y <= box.y1; ++y) std::fill_n(image.view().row(y) + box.x0, box.x1 - box.x0 + 1, value);
-  }
-
   /// Free-space check: the fraction of the visible model points (moved by T_live_ref) where the
   /// sensor measured a surface clearly *behind* the model (live depth > model depth +
   /// see_through_gap), i.e. it saw through where the model should be. An occluder only ever
@@ -428,10 +396,11 @@ class DepthTracker {
     for (const Vector3<Scalar>& p_ref : L.source_points) {
       const Vector3<Scalar> p = R * p_ref + t;
       Vector2<Scalar> pixel;
-      if (!L.camera.project(p, pixel)) continue;
-      const int u = std::min(static_cast<int>(pixel.x() + Scalar(0.5)), L.depth.width() - 1);
-      const int v = std::min(static_cast<int>(pixel.y() + Scalar(0.5)), L.depth.height() - 1);
-      const Scalar z = L.depth(u, v);
+      if (!live_.camera(0).project(p, pixel)) continue;
+      const Image<Scalar>& live_depth = live_.depth(0);
+      const int u = std::min(static_cast<int>(pixel.x() + Scalar(0.5)), live_depth.width() - 1);
+      const int v = std::min(static_cast<int>(pixel.y() + Scalar(0.5)), live_depth.height() - 1);
+      const Scalar z = live_depth(u, v);
       if (!valid_depth(z)) continue;
       ++measured;
       behind += z > p.z() + options_.see_through_gap;
@@ -439,9 +408,10 @@ class DepthTracker {
     return measured ? Scalar(behind) / Scalar(measured) : Scalar(0);
   }
 
-  /// Renders the model at T_pred with level L's pinhole and gathers its visible points.
-  Status model_source(Level& L, const Isometry3<Scalar>& T_pred) {
-    if (Status s = renderer_.render(mesh_, L.camera.projection(), T_pred, L.render); !s) return s;
+  /// Renders the model at T_pred with level l's pinhole and gathers its visible points.
+  Status model_source(int l, const Isometry3<Scalar>& T_pred) {
+    Level& L = levels_[static_cast<std::size_t>(l)];
+    if (Status s = renderer_.render(mesh_, live_.camera(l).projection(), T_pred, L.render); !s) return s;
     L.source_points.clear();
     L.source_normals.clear();
     L.source_pixels.clear();
@@ -461,6 +431,7 @@ class DepthTracker {
   Camera camera_;
   Options options_;
   Status status_ = Status::ok();
+  LivePyramid<Camera> live_;
   std::array<Level, kMaxLevels> levels_{};
   std::vector<Icp> icps_;
   render::Renderer<Scalar> renderer_;
