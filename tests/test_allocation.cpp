@@ -3,6 +3,7 @@
 #include "icp_scene.hpp"
 #include "pnp_scene.hpp"
 
+#include <posekit/depth/odometry.hpp>
 #include <posekit/depth/synthetic.hpp>
 #include <posekit/depth/tracker.hpp>
 #include <posekit/geometry/kdtree.hpp>
@@ -198,6 +199,15 @@ TEST_CASE("rendering and depth tracking allocate nothing after the first frame",
     CHECK(allocations_in([&] { tracker.track(frames[k].view(), report); }) == 0);
     CHECK(report.state == depth::TrackingState::Tracking);
   }
+
+  // Frame-to-frame odometry over the same frames (the part moves against the wall, so the
+  // scene is not rigid; what matters here is that processing them allocates nothing).
+  depth::FrameToFrameTracker<camera::PinholeCamera<S>> odometry(seq.camera());
+  REQUIRE(odometry.reset());
+  depth::OdometryReport<S> odo;
+  REQUIRE(odometry.track(frames[0].view(), odo));
+  REQUIRE(odometry.track(frames[1].view(), odo));
+  for (std::size_t k = 2; k < frames.size(); ++k) CHECK(allocations_in([&] { odometry.track(frames[k].view(), odo); }) == 0);
 }
 
 TEST_CASE("the allocation counter sees allocations", "[alloc]") {
