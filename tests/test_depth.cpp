@@ -384,7 +384,7 @@ TEST_CASE("FrameToFrameTracker follows a moving camera through a static scene (n
     REQUIRE(odometry.track(depth.view(), report));
     CHECK(report.state == TrackingState::Tracking);
   }
-  // After 12 frames (5.4 deg, 5 cm of motion) the accumulated pose is within 0.2 deg / 2 mm.
+  // After 12 frames (5.1 deg, 5 cm of motion) the accumulated pose is within 0.2 deg / 2 mm.
   CHECK(rotation_error_deg(report.T_camera_world, T_camera_world(12)) < S(0.2));
   CHECK((report.T_camera_world.translation() - T_camera_world(12).translation()).norm() < S(0.002));
   // A blank frame is Lost, and neither the pose nor the reference moves.
