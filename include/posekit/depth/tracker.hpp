@@ -28,7 +28,7 @@
 /// The metric is a template parameter. S0 and KinectFusion use point-to-plane
 /// (`icp::PointToPlane`); the default is the symmetric metric (Rusinkiewicz 2019,
 /// `icp::Symmetric`), which uses the model's normals too and measured better here: on the
-/// synthetic sequence 0.048 vs 0.070 deg median error, and on the real visp_rbt_rgbd_sequence
+/// synthetic sequence 0.048 vs 0.054 deg median error, and on the real visp_rbt_rgbd_sequence
 /// cube 26 vs 36 mm 90th-percentile error (docs/depth.md).
 ///
 /// The tracker owns every buffer; after the first frame (which sizes them) tracking allocates
