@@ -106,20 +106,12 @@ class FrameToFrameTracker {
         report.status = Status(StatusCode::TooFewCorrespondences, "FrameToFrameTracker: too few valid depth pixels");
         break;
       }
-      icp::CloudView<Scalar> source;
-      source.points = geometry::make_view(L.points);
-      source.normals = geometry::make_view(L.normals);
-      std::get<1>(icp.rejector().parts).source_pixels = L.pixels.data();
-      Isometry3<Scalar> T = T_cur_ref;
-      icp.align(source, T, fine);
-      report.iterations += fine.iterations;
-      if (!fine.usable()) {
+      if (!detail::align_level(icp, L.points, L.normals, L.pixels, T_cur_ref, fine, report.iterations)) {
         if (l > 0) continue;
         aligned = false;
         report.status = fine.status;
         break;
       }
-      T_cur_ref = T;
     }
     if (aligned) {
       report.status = Status::ok();

@@ -181,6 +181,21 @@ Icp make_level_icp(const Camera& level_camera, const TrackerOptions<Scalar>& opt
   return Icp(typename Icp::Association(level_camera), io, typename Icp::Kernel(options.kernel_threshold * std::pow(Scalar(2), Scalar(l))),
              rejector);
 }
+
+/// One pyramid level's ICP: the source points (with normals, and the pixels the reprojection
+/// gate compares against) aligned to the target already set, from T. T is written only when
+/// the Report is usable (as Icp::align); `iterations` accumulates. True when usable.
+template <typename Icp, typename Scalar>
+bool align_level(Icp& icp, const std::vector<Vector3<Scalar>>& points, const std::vector<Vector3<Scalar>>& normals,
+                 const std::vector<std::int32_t>& pixels, Isometry3<Scalar>& T, icp::Report<Scalar>& report, int& iterations) {
+  icp::CloudView<Scalar> source;
+  source.points = geometry::make_view(points);
+  source.normals = geometry::make_view(normals);
+  std::get<1>(icp.rejector().parts).source_pixels = pixels.data();
+  icp.align(source, T, report);
+  iterations += report.iterations;
+  return report.usable();
+}
 }  // namespace detail
 
 template <typename Scalar>
@@ -332,20 +347,12 @@ class DepthTracker {
       }
       Icp& icp = icps_[static_cast<std::size_t>(l)];
       if (Status s = icp.set_target(live_.cloud(l)); !s) return refuse(s);
-      icp::CloudView<Scalar> source;
-      source.points = geometry::make_view(L.source_points);
-      source.normals = geometry::make_view(L.source_normals);
-      std::get<1>(icp.rejector().parts).source_pixels = L.source_pixels.data();
-      Isometry3<Scalar> T = T_live_ref;
-      icp.align(source, T, fine);
-      report.iterations += fine.iterations;
-      if (!fine.usable()) {
+      if (!detail::align_level(icp, L.source_points, L.source_normals, L.source_pixels, T_live_ref, fine, report.iterations)) {
         if (l > 0) continue;
         aligned = false;
         report.status = fine.status;
         break;
       }
-      T_live_ref = T;
     }
 
     // 4. Confidence and state.
