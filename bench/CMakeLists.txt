@@ -16,6 +16,12 @@ if(CLI11_FOUND AND LZF_INCLUDE_DIR AND LZF_LIBRARY)
   target_link_libraries(icp_basin PRIVATE posekit::posekit CLI11::CLI11 ${LZF_LIBRARY} posekit_warnings)
 endif()
 
+add_executable(bench_edge bench_edge.cpp)
+target_link_libraries(bench_edge PRIVATE posekit::posekit benchmark::benchmark posekit_warnings)
+if(POSEKIT_BUILD_TESTS)
+  add_test(NAME bench_edge_smoke COMMAND bench_edge --benchmark_min_time=0.001)
+endif()
+
 add_executable(bench_icp bench_icp.cpp)
 target_link_libraries(bench_icp PRIVATE posekit::posekit benchmark::benchmark posekit_warnings)
 target_include_directories(bench_icp PRIVATE ${PROJECT_SOURCE_DIR}/tests)

@@ -16,6 +16,7 @@ add_executable(posekit_tests
   test_icp_driver.cpp
   test_render.cpp
   test_depth.cpp
+  test_edge.cpp
   $<TARGET_OBJECTS:posekit_catch_main>)
 target_link_libraries(posekit_tests PRIVATE posekit::posekit Catch2::Catch2 posekit_warnings)
 # OpenMP is optional for the library; the tests use it when present, so the thread-count

@@ -6,6 +6,8 @@
 #include <posekit/depth/odometry.hpp>
 #include <posekit/depth/synthetic.hpp>
 #include <posekit/depth/tracker.hpp>
+#include <posekit/edge/synthetic.hpp>
+#include <posekit/edge/tracker.hpp>
 #include <posekit/geometry/kdtree.hpp>
 #include <posekit/icp/icp.hpp>
 #include <posekit/pose/pnp.hpp>
@@ -208,6 +210,32 @@ TEST_CASE("rendering and depth tracking allocate nothing after the first frame",
   REQUIRE(odometry.track(frames[0].view(), odo));
   REQUIRE(odometry.track(frames[1].view(), odo));
   for (std::size_t k = 2; k < frames.size(); ++k) CHECK(allocations_in([&] { odometry.track(frames[k].view(), odo); }) == 0);
+}
+
+TEST_CASE("edge tracking allocates nothing after the first frame", "[alloc][edge]") {
+  using S = float;
+  const camera::Pinhole<S> cam(S(600), S(600), S(319.5), S(239.5), 640, 480);
+  const auto mesh = render::make_bracket<S>();
+  Isometry3<S> T = Isometry3<S>::Identity();
+  T.linear() = so3::exp(Vector3<S>(S(-2.2), S(0.5), S(0.3)));
+  T.translation() = Vector3<S>(S(0.005), S(0.01), S(0.45));
+  std::vector<Image<std::uint8_t>> frames(4);
+  edge::SceneOptions<S> scene;
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    Isometry3<S> Tk = T;
+    Tk.translation().x() += S(0.002) * S(k);  // the part slides 2 mm per frame
+    scene.seed = unsigned(k + 1);
+    REQUIRE(edge::render_scene(mesh.view(), cam, Tk, scene, frames[k]));
+  }
+  edge::EdgeTracker<camera::Pinhole<S>> tracker(cam);
+  REQUIRE(tracker.set_model(mesh.view()));
+  REQUIRE(tracker.reset(T));
+  edge::EdgeFrameReport<S> report;
+  REQUIRE(tracker.track(ImageView<const std::uint8_t>(frames[0].view()), report));
+  for (std::size_t k = 1; k < frames.size(); ++k) {
+    CHECK(allocations_in([&] { tracker.track(ImageView<const std::uint8_t>(frames[k].view()), report); }) == 0);
+    CHECK(report.state == TrackingState::Tracking);
+  }
 }
 
 TEST_CASE("the allocation counter sees allocations", "[alloc]") {

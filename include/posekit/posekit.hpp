@@ -7,6 +7,7 @@
 #include <posekit/core/se3.hpp>
 #include <posekit/core/so3.hpp>
 #include <posekit/core/status.hpp>
+#include <posekit/core/tracking_state.hpp>
 #include <posekit/core/traits.hpp>
 #include <posekit/core/types.hpp>
 

@@ -137,5 +137,28 @@ using PinholeCamera = Camera<Pinhole<Scalar>, NoDistortion<Scalar>>;
 template <typename Scalar>
 using BrownConradyCamera = Camera<Pinhole<Scalar>, BrownConrady<Scalar>>;
 
+/// The pinhole of image-pyramid level `level` (half resolution per level): focal lengths
+/// halve and the centre maps as c' = (c + 0.5) / 2 - 0.5 (pixel centres at integers, so level-l
+/// pixel x averages level-(l-1) pixels 2x and 2x + 1). Image size halves, rounded down.
+template <typename Scalar>
+Pinhole<Scalar> pyramid_camera(Pinhole<Scalar> p, int level) {
+  for (int l = 0; l < level; ++l) {
+    p.fx /= Scalar(2);
+    p.fy /= Scalar(2);
+    p.cx = (p.cx + Scalar(0.5)) / Scalar(2) - Scalar(0.5);
+    p.cy = (p.cy + Scalar(0.5)) / Scalar(2) - Scalar(0.5);
+    p.width /= 2;
+    p.height /= 2;
+  }
+  return p;
+}
+
+/// The same for a composed camera: the projection scales, the distortion (on normalised
+/// coordinates) is unchanged.
+template <typename Projection, typename Distortion>
+Camera<Projection, Distortion> pyramid_camera(const Camera<Projection, Distortion>& camera, int level) {
+  return Camera<Projection, Distortion>(pyramid_camera(camera.projection(), level), camera.distortion());
+}
+
 }  // namespace camera
 }  // namespace posekit

@@ -271,23 +271,8 @@ Status downsample_depth(const ImageView<const Scalar>& in, Image<Scalar>& out, S
   return Status::ok();
 }
 
-/// The camera of pyramid level `level` (half resolution per level): focal lengths halve and
-/// the centre maps as c' = (c + 0.5) / 2 - 0.5 (pixel centres at integers); distortion acts on
-/// normalised coordinates and is unchanged. Image size halves, rounded down as downsample_depth.
-template <typename Projection, typename Distortion>
-camera::Camera<Projection, Distortion> pyramid_camera(const camera::Camera<Projection, Distortion>& camera, int level) {
-  using Scalar = typename Projection::Scalar;
-  Projection p = camera.projection();
-  for (int l = 0; l < level; ++l) {
-    p.fx /= Scalar(2);
-    p.fy /= Scalar(2);
-    p.cx = (p.cx + Scalar(0.5)) / Scalar(2) - Scalar(0.5);
-    p.cy = (p.cy + Scalar(0.5)) / Scalar(2) - Scalar(0.5);
-    p.width /= 2;
-    p.height /= 2;
-  }
-  return camera::Camera<Projection, Distortion>(p, camera.distortion());
-}
+/// pyramid_camera lives in camera/camera.hpp (the edge tracker's pyramid uses it too).
+using camera::pyramid_camera;
 
 }  // namespace depth
 }  // namespace posekit

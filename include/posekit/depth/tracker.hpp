@@ -42,6 +42,7 @@
 ///       Status s = tracker.track(depth_metres_view, report);   // report.T_camera_object, report.state
 ///     }
 
+#include <posekit/core/tracking_state.hpp>
 #include <posekit/depth/maps.hpp>
 #include <posekit/depth/pyramid.hpp>
 #include <posekit/icp/icp.hpp>
@@ -57,16 +58,8 @@
 namespace posekit {
 namespace depth {
 
-enum class TrackingState { Tracking, Uncertain, Lost };
-
-constexpr const char* to_string(TrackingState s) noexcept {
-  switch (s) {
-    case TrackingState::Tracking: return "Tracking";
-    case TrackingState::Uncertain: return "Uncertain";
-    case TrackingState::Lost: return "Lost";
-  }
-  return "Unknown";
-}
+using posekit::TrackingState;  // core/tracking_state.hpp, shared with edge/
+using posekit::to_string;
 
 /// S0's reprojection check (eq. 8-10) as an ICP rejector: a pair is kept when the target pixel
 /// its moved source point projects to is within `max_pixel_shift` of the pixel the source

@@ -1,0 +1,212 @@
+#pragma once
+/// \file
+/// Model edges for edge tracking (S1 sec. 3): the 3D segments of a triangle mesh that can
+/// show up as image edges.
+///
+///     edge::EdgeModel<double> model;
+///     Status s = model.build(mesh.view());                 // once: welds, finds creases
+///     model.classify(T_camera_object);                     // per pose: which edges are candidates
+///
+/// An edge shared by two triangles is a **crease** when the angle between their normals
+/// exceeds `EdgeModelOptions::crease_angle` (a box's twelve edges; not the diagonals that
+/// split its faces into triangles, nor the facets of a finely tessellated cylinder). At a pose
+/// an edge is a **candidate** when
+/// - it is a crease and at least one of its faces is front-facing, or
+/// - its two faces face opposite ways, i.e. it lies on the contour generator (a smooth
+///   surface's silhouette, Drummond & Cipolla 2002 sec. 3.1), or
+/// - it borders only one triangle (an open mesh), or more than two (non-manifold): always.
+/// Being a candidate is not being visible: another part of the model may hide it. That test
+/// needs the rendered depth (control_points.hpp, Drummond & Cipolla's hidden-line removal by
+/// z-buffer), so concave and multi-part models work.
+///
+/// Vertices are welded by position before edges are found (a mesh read from OBJ repeats a
+/// vertex for every face that uses it with another normal), so a crease is found whatever the
+/// file's vertex sharing. Building allocates; classify() does not.
+
+#include <posekit/core/status.hpp>
+#include <posekit/core/types.hpp>
+#include <posekit/render/mesh.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <utility>
+#include <vector>
+
+namespace posekit {
+namespace edge {
+
+template <typename Scalar>
+struct EdgeModelOptions {
+  /// Faces meeting at more than this angle (radians) make a crease edge. ViSP's polygon models
+  /// keep every face outline; 30 deg keeps a box's edges and drops a 32-gon cylinder's facets.
+  Scalar crease_angle = Scalar(0.5236);
+  /// Vertices closer than this fraction of the bounding-box diagonal are welded.
+  Scalar weld_tolerance = Scalar(1e-6);
+};
+
+/// One model edge: two welded vertex indices and its (up to two) adjacent triangles.
+struct ModelEdge {
+  std::int32_t a = -1, b = -1;          ///< indices into EdgeModel::vertices()
+  std::int32_t face0 = -1, face1 = -1;  ///< adjacent triangles (mesh indices), -1 for none
+  bool crease = false;                  ///< dihedral angle above the threshold, or not two faces
+  bool always = false;                  ///< boundary or non-manifold: a candidate at every pose
+};
+
+template <typename Scalar_>
+class EdgeModel {
+ public:
+  using Scalar = Scalar_;
+  static_assert(is_supported_scalar_v<Scalar>, "posekit::edge::EdgeModel<Scalar>: Scalar must be float or double");
+
+  /// Welds the vertices, collects the edges of every non-degenerate triangle, and marks the
+  /// creases. Ok, the mesh's own validate() Status, InvalidArgument for bad options, or
+  /// Degenerate when no triangle has an area. On failure the model is left unchanged.
+  Status build(const render::MeshView<Scalar>& mesh, const EdgeModelOptions<Scalar>& options = {}) {
+    if (const Status s = mesh.validate(); !s) return s;
+    if (!(options.crease_angle >= 0) || !(options.weld_tolerance >= 0))
+      return Status(StatusCode::InvalidArgument, "EdgeModelOptions: crease_angle and weld_tolerance must be >= 0");
+    std::vector<std::int32_t> weld;
+    std::vector<Vector3<Scalar>> vertices;
+    weld_vertices(mesh, options.weld_tolerance, weld, vertices);
+
+    std::vector<Vector3<Scalar>> normals(mesh.triangle_count, Vector3<Scalar>::Zero());
+    struct Half { std::int32_t lo, hi, face; };
+    std::vector<Half> halves;
+    halves.reserve(3 * mesh.triangle_count);
+    for (std::size_t t = 0; t < mesh.triangle_count; ++t) {
+      const render::Triangle& tri = mesh.triangles[t];
+      const std::int32_t w[3] = {weld[static_cast<std::size_t>(tri[0])], weld[static_cast<std::size_t>(tri[1])],
+                                 weld[static_cast<std::size_t>(tri[2])]};
+      const Vector3<Scalar>& A = vertices[static_cast<std::size_t>(w[0])];
+      const Vector3<Scalar> n = (vertices[static_cast<std::size_t>(w[1])] - A).cross(vertices[static_cast<std::size_t>(w[2])] - A);
+      const Scalar len = n.norm();
+      if (!(len > 0) || w[0] == w[1] || w[1] == w[2] || w[0] == w[2]) continue;  // degenerate: no edges, no facing
+      normals[t] = n / len;
+      for (int k = 0; k < 3; ++k) {
+        const std::int32_t i = w[k], j = w[(k + 1) % 3];
+        halves.push_back(Half{std::min(i, j), std::max(i, j), static_cast<std::int32_t>(t)});
+      }
+    }
+    if (halves.empty()) return Status(StatusCode::Degenerate, "EdgeModel: every triangle of the mesh is degenerate");
+    std::sort(halves.begin(), halves.end(), [](const Half& x, const Half& y) {
+      return x.lo != y.lo ? x.lo < y.lo : (x.hi != y.hi ? x.hi < y.hi : x.face < y.face);
+    });
+
+    const Scalar cos_crease = std::cos(options.crease_angle);
+    std::vector<ModelEdge> edges;
+    for (std::size_t i = 0; i < halves.size();) {
+      std::size_t j = i + 1;
+      while (j < halves.size() && halves[j].lo == halves[i].lo && halves[j].hi == halves[i].hi) ++j;
+      ModelEdge e;
+      e.a = halves[i].lo;
+      e.b = halves[i].hi;
+      e.face0 = halves[i].face;
+      if (j - i == 2) {
+        e.face1 = halves[i + 1].face;
+        const Scalar c = normals[static_cast<std::size_t>(e.face0)].dot(normals[static_cast<std::size_t>(e.face1)]);
+        e.crease = c < cos_crease;
+      } else {
+        e.crease = true;
+        e.always = true;  // a boundary (1 face) or non-manifold (3+) edge
+      }
+      edges.push_back(e);
+      i = j;
+    }
+    vertices_ = std::move(vertices);
+    edges_ = std::move(edges);
+    face_normals_ = std::move(normals);
+    face_front_.assign(face_normals_.size(), 0);
+    candidate_.assign(edges_.size(), 0);
+    crease_count_ = static_cast<std::size_t>(std::count_if(edges_.begin(), edges_.end(), [](const ModelEdge& e) { return e.crease; }));
+    return Status::ok();
+  }
+
+  /// Marks the candidate edges at a pose (see the file comment). A face is front-facing when
+  /// its outward normal points toward the camera centre: n_c . p_c < 0 for a point p_c of it
+  /// in the camera frame. Allocates nothing; returns the number of candidates.
+  std::size_t classify(const Isometry3<Scalar>& T_camera_object) {
+    const Matrix3<Scalar> R = T_camera_object.linear();
+    // Camera centre in the object frame: facing is n . (v - c) < 0 with v any vertex of the face.
+    const Vector3<Scalar> c = -R.transpose() * T_camera_object.translation();
+    for (std::size_t e = 0; e < edges_.size(); ++e) candidate_[e] = 0;
+    std::fill(face_front_.begin(), face_front_.end(), std::int8_t(0));
+    for (const ModelEdge& e : edges_) {
+      for (const std::int32_t f : {e.face0, e.face1}) {
+        if (f < 0) continue;
+        const auto fi = static_cast<std::size_t>(f);
+        face_front_[fi] = face_normals_[fi].dot(vertices_[static_cast<std::size_t>(e.a)] - c) < 0 ? 1 : 0;
+      }
+    }
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < edges_.size(); ++i) {
+      const ModelEdge& e = edges_[i];
+      bool keep;
+      if (e.always) {
+        keep = true;
+      } else {
+        const bool f0 = face_front_[static_cast<std::size_t>(e.face0)] != 0;
+        const bool f1 = face_front_[static_cast<std::size_t>(e.face1)] != 0;
+        keep = f0 != f1 || (e.crease && (f0 || f1));
+      }
+      candidate_[i] = keep ? 1 : 0;
+      n += keep ? 1 : 0;
+    }
+    return n;
+  }
+
+  bool empty() const noexcept { return edges_.empty(); }
+  const std::vector<Vector3<Scalar>>& vertices() const noexcept { return vertices_; }
+  const std::vector<ModelEdge>& edges() const noexcept { return edges_; }
+  /// Unit outward normal of each mesh triangle (zero for a degenerate one).
+  const std::vector<Vector3<Scalar>>& face_normals() const noexcept { return face_normals_; }
+  /// After classify(): whether edge i is a candidate at that pose.
+  bool candidate(std::size_t i) const noexcept { return candidate_[i] != 0; }
+  std::size_t crease_count() const noexcept { return crease_count_; }
+
+ private:
+  static void weld_vertices(const render::MeshView<Scalar>& mesh, Scalar tolerance, std::vector<std::int32_t>& weld,
+                            std::vector<Vector3<Scalar>>& out) {
+    Vector3<Scalar> lo = mesh.vertices[0], hi = mesh.vertices[0];
+    for (std::size_t i = 1; i < mesh.vertex_count; ++i) {
+      lo = lo.cwiseMin(mesh.vertices[i]);
+      hi = hi.cwiseMax(mesh.vertices[i]);
+    }
+    const Scalar eps = tolerance * (hi - lo).norm();
+    // Sort by x, then weld each vertex to the first earlier one within eps (a sweep over the
+    // window |x_i - x_j| <= eps): O(n log n) for any sane mesh.
+    std::vector<std::int32_t> order(mesh.vertex_count);
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<std::int32_t>(i);
+    std::sort(order.begin(), order.end(), [&](std::int32_t x, std::int32_t y) {
+      return mesh.vertices[static_cast<std::size_t>(x)].x() < mesh.vertices[static_cast<std::size_t>(y)].x();
+    });
+    weld.assign(mesh.vertex_count, -1);
+    out.clear();
+    for (std::size_t k = 0; k < order.size(); ++k) {
+      const auto i = static_cast<std::size_t>(order[k]);
+      const Vector3<Scalar>& p = mesh.vertices[i];
+      for (std::size_t m = k; m-- > 0;) {
+        const auto j = static_cast<std::size_t>(order[m]);
+        if (p.x() - mesh.vertices[j].x() > eps) break;
+        if ((mesh.vertices[j] - p).squaredNorm() <= eps * eps) {
+          weld[i] = weld[j];
+          break;
+        }
+      }
+      if (weld[i] < 0) {
+        weld[i] = static_cast<std::int32_t>(out.size());
+        out.push_back(p);
+      }
+    }
+  }
+
+  std::vector<Vector3<Scalar>> vertices_;
+  std::vector<ModelEdge> edges_;
+  std::vector<Vector3<Scalar>> face_normals_;
+  std::vector<std::int8_t> face_front_;
+  std::vector<std::int8_t> candidate_;
+  std::size_t crease_count_ = 0;
+};
+
+}  // namespace edge
+}  // namespace posekit

@@ -1,0 +1,230 @@
+#pragma once
+/// \file
+/// The moving-edge search (S1 sec. 3.1): from each control point, a 1D search along its edge
+/// normal for intensity edges, on the image gradient.
+///
+///     edge::GradientImage<float> gradient;
+///     gradient.reset(grey);                                 // a new frame
+///     gradient.ensure(grey, box);                           // Sobel, only inside `box`
+///     edge::search_edges(gradient, points, options, measurements);
+///
+/// **Gradient.** The 3x3 Sobel operator scaled by 1/8, so g = (dI/dx, dI/dy) in grey levels
+/// per pixel (a step of height h between two pixels peaks at about h/2). It is computed only
+/// inside the boxes asked for (the model's neighbourhood), and reused for every search of
+/// the frame.
+///
+/// **Search.** At q_k = p + k n, k = -R .. R, the directional derivative g_n(k) = g(q_k) . n
+/// is read by bilinear interpolation. A local maximum of |g_n| at k that is at least
+/// `threshold` is an edge candidate, refined to sub-pixel by a parabola through k - 1, k, k + 1.
+/// Optionally (Wang et al. 2015) a candidate is kept only when the gradient is nearly parallel
+/// to the edge normal: |g_n| >= cos(max_direction_angle) |g|, which rejects texture edges
+/// crossing the model edge at an angle.
+/// - max_hypotheses = 1: RAPiD's choice, the candidate nearest to the control point
+///   (Harris & Stennett 1990).
+/// - max_hypotheses = K > 1: the K strongest candidates are all kept as hypotheses; the robust
+///   solve picks among them at every iteration (Vacchetti et al. 2004; robust/multi_hypothesis.hpp).
+///
+/// A measurement stores each hypothesis as its signed offset d along the normal (pixels), so
+/// the matched image point is m' = p + d n. Nothing is allocated when `out` has capacity for
+/// one measurement per control point and the gradient's image size is unchanged.
+
+#include <posekit/core/image.hpp>
+#include <posekit/core/status.hpp>
+#include <posekit/edge/control_points.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+namespace posekit {
+namespace edge {
+
+/// Hypotheses a measurement can hold (SearchOptions::max_hypotheses <= this).
+inline constexpr int kMaxHypotheses = 4;
+/// Largest search range (pixels either side).
+inline constexpr int kMaxSearchRange = 48;
+
+template <typename Scalar>
+struct SearchOptions {
+  int range = 8;                    ///< pixels searched either side of the control point (ViSP's "range")
+  Scalar threshold = Scalar(8);     ///< minimum |dI/dn|, grey levels per pixel
+  int max_hypotheses = kMaxHypotheses;  ///< 1: RAPiD's nearest maximum; K: the K strongest maxima
+  /// Keep a maximum only when the gradient is within this angle (radians) of the edge normal;
+  /// >= pi/2 disables the test.
+  Scalar max_direction_angle = Scalar(0.6);
+};
+
+template <typename Scalar>
+Status validate(const SearchOptions<Scalar>& o) {
+  if (o.range < 1 || o.range > kMaxSearchRange)
+    return Status(StatusCode::InvalidArgument, "SearchOptions::range must be in [1, 48]");
+  if (o.max_hypotheses < 1 || o.max_hypotheses > kMaxHypotheses)
+    return Status(StatusCode::InvalidArgument, "SearchOptions::max_hypotheses must be in [1, 4]");
+  if (!(o.threshold >= 0) || !(o.max_direction_angle >= 0))
+    return Status(StatusCode::InvalidArgument, "SearchOptions: threshold and max_direction_angle must be >= 0");
+  return Status::ok();
+}
+
+/// The edges found along one control point's normal.
+template <typename Scalar>
+struct EdgeMeasurement {
+  std::int32_t point = -1;  ///< index of the control point
+  int count = 0;            ///< hypotheses found, 0 .. kMaxHypotheses
+  std::array<Scalar, kMaxHypotheses> offset{};    ///< signed distance along the normal, pixels
+  std::array<Scalar, kMaxHypotheses> strength{};  ///< |g_n| there
+};
+
+/// The image gradient, computed on demand inside boxes (Sobel / 8).
+template <typename Scalar_>
+class GradientImage {
+ public:
+  using Scalar = Scalar_;
+
+  /// Starts a new image: forgets what was computed (allocates only on a size change).
+  template <typename Pixel>
+  Status reset(const ImageView<const Pixel>& image) {
+    if (const Status s = image.validate(); !s) return s;
+    if (image.width() < 3 || image.height() < 3)
+      return Status(StatusCode::EmptyInput, "GradientImage: the image is smaller than 3x3");
+    if (gradient_.width() != image.width() || gradient_.height() != image.height())
+      gradient_.resize(image.width(), image.height());
+    computed_ = PixelBox{};
+    return Status::ok();
+  }
+
+  /// Makes sure the gradient is known inside `box` (clipped to the image's interior). Call
+  /// reset() with the same image first.
+  template <typename Pixel>
+  void ensure(const ImageView<const Pixel>& image, PixelBox box) {
+    box = box.dilated(0, gradient_.width(), gradient_.height());
+    box.x0 = std::max(box.x0, 1);
+    box.y0 = std::max(box.y0, 1);
+    box.x1 = std::min(box.x1, gradient_.width() - 2);
+    box.y1 = std::min(box.y1, gradient_.height() - 2);
+    if (box.empty()) return;
+    if (!computed_.empty() && computed_.contains(box.x0, box.y0) && computed_.contains(box.x1, box.y1)) return;
+    // The known region stays one rectangle: the bounding box of the old one and `box`; only
+    // its pixels outside the old rectangle are computed.
+    const PixelBox old = computed_;
+    PixelBox target = box;
+    if (!old.empty()) target.add(old);
+    for (int y = target.y0; y <= target.y1; ++y) {
+      const Pixel* r0 = image.row(y - 1);
+      const Pixel* r1 = image.row(y);
+      const Pixel* r2 = image.row(y + 1);
+      Vector2<Scalar>* g = gradient_.view().row(y);
+      const bool row_known = !old.empty() && y >= old.y0 && y <= old.y1;
+      for (int x = target.x0; x <= target.x1; ++x) {
+        if (row_known && x >= old.x0 && x <= old.x1) {
+          x = old.x1;
+          continue;
+        }
+        const Scalar a = Scalar(r0[x - 1]), b = Scalar(r0[x]), c = Scalar(r0[x + 1]);
+        const Scalar d = Scalar(r1[x - 1]), f = Scalar(r1[x + 1]);
+        const Scalar h = Scalar(r2[x - 1]), i = Scalar(r2[x]), j = Scalar(r2[x + 1]);
+        g[x] = Vector2<Scalar>(((c - a) + Scalar(2) * (f - d) + (j - h)) * Scalar(0.125),
+                               ((h - a) + Scalar(2) * (i - b) + (j - c)) * Scalar(0.125));
+      }
+    }
+    computed_ = target;
+  }
+
+  /// Bilinear gradient at a sub-pixel position; zero outside the computed box.
+  Vector2<Scalar> at(Scalar x, Scalar y) const {
+    const Scalar fx = std::floor(x), fy = std::floor(y);
+    const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
+    if (computed_.empty() || x0 < computed_.x0 || y0 < computed_.y0 || x0 + 1 > computed_.x1 || y0 + 1 > computed_.y1)
+      return Vector2<Scalar>::Zero();
+    const Scalar ax = x - fx, ay = y - fy;
+    const Vector2<Scalar>* r0 = gradient_.view().row(y0);
+    const Vector2<Scalar>* r1 = gradient_.view().row(y0 + 1);
+    return (Scalar(1) - ay) * ((Scalar(1) - ax) * r0[x0] + ax * r0[x0 + 1]) +
+           ay * ((Scalar(1) - ax) * r1[x0] + ax * r1[x0 + 1]);
+  }
+
+  const PixelBox& computed() const noexcept { return computed_; }
+  const Image<Vector2<Scalar>>& image() const noexcept { return gradient_; }
+
+ private:
+  Image<Vector2<Scalar>> gradient_;
+  PixelBox computed_;
+};
+
+/// Adds a candidate to a measurement keeping at most `max` of them: with max == 1 the nearest
+/// to the control point (RAPiD), otherwise the strongest.
+template <typename Scalar>
+void insert_hypothesis(EdgeMeasurement<Scalar>& m, Scalar offset, Scalar strength, int max) {
+  if (max == 1) {
+    if (m.count == 0 || std::abs(offset) < std::abs(m.offset[0])) {
+      m.offset[0] = offset;
+      m.strength[0] = strength;
+      m.count = 1;
+    }
+    return;
+  }
+  int pos = m.count;
+  while (pos > 0 && m.strength[static_cast<std::size_t>(pos - 1)] < strength) --pos;
+  if (pos >= max) return;
+  const int last = std::min(m.count, max - 1);
+  for (int j = last; j > pos; --j) {
+    m.offset[static_cast<std::size_t>(j)] = m.offset[static_cast<std::size_t>(j - 1)];
+    m.strength[static_cast<std::size_t>(j)] = m.strength[static_cast<std::size_t>(j - 1)];
+  }
+  m.offset[static_cast<std::size_t>(pos)] = offset;
+  m.strength[static_cast<std::size_t>(pos)] = strength;
+  m.count = std::min(m.count + 1, max);
+}
+
+/// The pixel box a set of control points searches in, `range` + 2 pixels around them.
+template <typename Scalar>
+PixelBox search_box(const std::vector<ControlPoint<Scalar>>& points, int range, int width, int height) {
+  PixelBox box;
+  for (const auto& p : points)
+    box.add(static_cast<int>(std::floor(p.pixel.x())), static_cast<int>(std::floor(p.pixel.y())));
+  return box.empty() ? box : box.dilated(range + 2, width, height);
+}
+
+/// Searches along the normal of every control point (see the file comment); `out` gets one
+/// measurement per control point with at least one hypothesis. The gradient must cover
+/// search_box(points, options.range, ...). Ok, or InvalidArgument for bad options.
+template <typename Scalar>
+Status search_edges(const GradientImage<Scalar>& gradient, const std::vector<ControlPoint<Scalar>>& points,
+                    const SearchOptions<Scalar>& options, std::vector<EdgeMeasurement<Scalar>>& out) {
+  if (const Status s = validate(options); !s) return s;
+  out.clear();
+  const int R = options.range;
+  const Scalar cos_max = std::cos(std::min(options.max_direction_angle, Scalar(1.5707963267948966)));
+  const bool check_direction = options.max_direction_angle < Scalar(1.5707963267948966);
+  std::array<Scalar, 2 * kMaxSearchRange + 3> g_n{};   // |g . n| at k = -R-1 .. R+1
+  std::array<bool, 2 * kMaxSearchRange + 3> aligned{};
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const ControlPoint<Scalar>& cp = points[i];
+    for (int k = -R - 1; k <= R + 1; ++k) {
+      const Vector2<Scalar> q = cp.pixel + Scalar(k) * cp.normal;
+      const Vector2<Scalar> g = gradient.at(q.x(), q.y());
+      const Scalar d = std::abs(g.dot(cp.normal));
+      g_n[static_cast<std::size_t>(k + R + 1)] = d;
+      aligned[static_cast<std::size_t>(k + R + 1)] = !check_direction || d >= cos_max * g.norm();
+    }
+    EdgeMeasurement<Scalar> m;
+    m.point = static_cast<std::int32_t>(i);
+    for (int k = -R; k <= R; ++k) {
+      const auto j = static_cast<std::size_t>(k + R + 1);
+      const Scalar b = g_n[j];
+      if (b < options.threshold || !aligned[j]) continue;
+      const Scalar a = g_n[j - 1], c = g_n[j + 1];
+      if (!(b >= a && b > c)) continue;
+      const Scalar curvature = a - Scalar(2) * b + c;
+      const Scalar sub = curvature < 0 ? Scalar(0.5) * (a - c) / curvature : Scalar(0);
+      const Scalar offset = Scalar(k) + std::clamp(sub, Scalar(-0.5), Scalar(0.5));
+      insert_hypothesis(m, offset, b, options.max_hypotheses);
+    }
+    if (m.count > 0) out.push_back(m);
+  }
+  return Status::ok();
+}
+
+}  // namespace edge
+}  // namespace posekit

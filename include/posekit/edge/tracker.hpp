@@ -1,0 +1,346 @@
+#pragma once
+/// \file
+/// `EdgeTracker`: model-based edge tracking of a rigid object in grey images, the RAPiD family
+/// (S1; Harris & Stennett 1990; Drummond & Cipolla 2002; Vacchetti et al. 2004), composed from
+/// the parts of edge/:
+///
+///     edge::EdgeTracker<camera::Pinhole<double>> tracker(camera);
+///     tracker.set_model(mesh.view());                 // edges + creases, once
+///     tracker.reset(T_camera_object);                 // the first frame's pose
+///     edge::EdgeFrameReport<double> report;
+///     tracker.track(grey_view, report);               // every frame; report.state says how it went
+///
+/// Per frame:
+/// 1. predict T (constant velocity V T_last, or the caller's prior);
+/// 2. once on each coarser pyramid level (2x2 means; `levels` = 3 by default), then
+///    `searches` times at full resolution (S1's "alternate search and solve"):
+///    a. candidate edges at T (model.hpp) and the model's z-buffer at T (render/), for
+///       hidden-edge removal;
+///    b. control points every `points.step` pixels on the visible edges (control_points.hpp);
+///    c. 1D search along each normal on the Sobel gradient, keeping up to K hypotheses
+///       (search.hpp);
+///    d. robust IRLS on the edge distances (problem.hpp): `Solver` (Gauss-Newton by default)
+///       with `Kernel` (Tukey by default) at the MAD scale, the multi-hypothesis estimator
+///       choosing each point's hypothesis at every iteration;
+/// 3. confidence: the fraction of control points matched (chosen hypothesis within
+///    `match_distance` pixels) and their RMS residual, giving Tracking / Uncertain / Lost. When
+///    Lost the tracker keeps its last good pose and says so.
+///
+/// RAPiD itself is `EdgeTracker<Camera, robust::L2<S>>` with `search.max_hypotheses = 1`,
+/// `searches = 1` and one Gauss-Newton iteration (rapid_options()).
+/// The tracker owns its buffers: after the first frame, tracking allocates nothing.
+
+#include <posekit/camera/camera.hpp>
+#include <posekit/core/image.hpp>
+#include <posekit/core/se3.hpp>
+#include <posekit/core/status.hpp>
+#include <posekit/core/tracking_state.hpp>
+#include <posekit/edge/control_points.hpp>
+#include <posekit/edge/model.hpp>
+#include <posekit/edge/problem.hpp>
+#include <posekit/edge/search.hpp>
+#include <posekit/render/renderer.hpp>
+#include <posekit/robust/kernels.hpp>
+#include <posekit/solve/gauss_newton.hpp>
+#include <posekit/solve/irls.hpp>
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+namespace posekit {
+namespace edge {
+
+/// Pyramid levels the tracker can use.
+inline constexpr int kMaxLevels = 3;
+
+template <typename Scalar>
+struct EdgeTrackerOptions {
+  EdgeModelOptions<Scalar> model;
+  ControlPointOptions<Scalar> points;
+  SearchOptions<Scalar> search;
+  /// Image-pyramid levels (1 = full resolution only). Each coarser level runs one
+  /// search-and-solve round first, reaching 2^l times search.range full-resolution pixels.
+  int levels = 3;
+  int searches = 2;  ///< search-and-solve rounds at full resolution
+  /// Each round's solve: IRLS rounds (scale re-estimated by MAD, floor min_scale pixels) of a
+  /// few solver iterations.
+  solve::Options<Scalar> solver = [] {
+    solve::Options<Scalar> o;
+    o.max_iterations = 3;
+    o.record_cost_history = false;  // keeps the frame allocation-free
+    return o;
+  }();
+  solve::IrlsOptions<Scalar> irls{3, Scalar(0.5), Scalar(0.05)};
+  bool constant_velocity = true;           ///< predict V T_last (else T_last)
+  Scalar match_distance = Scalar(2);       ///< pixels: a control point is matched within this
+  std::size_t min_points = 12;             ///< fewer visible control points: Lost
+  Scalar min_matched_tracking = Scalar(0.5);    ///< matched / control points for Tracking
+  Scalar min_matched_uncertain = Scalar(0.25);  ///< below this: Lost
+  Scalar max_rms_tracking = Scalar(1.5);        ///< pixels: matched RMS residual for Tracking
+  Scalar max_step_rotation = Scalar(0.35);      ///< radians: a larger correction of the prediction is not believed
+  Scalar max_step_translation = Scalar(0.08);   ///< model units, at the model's origin
+  Scalar render_near_plane = Scalar(0.01);      ///< z-buffer near plane (model units)
+};
+
+template <typename Scalar>
+Status validate(const EdgeTrackerOptions<Scalar>& o) {
+  if (const Status s = validate(o.points); !s) return s;
+  if (const Status s = validate(o.search); !s) return s;
+  if (const Status s = solve::validate(o.solver); !s) return s;
+  if (o.searches < 1) return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions::searches must be >= 1");
+  if (o.levels < 1 || o.levels > kMaxLevels)
+    return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions::levels must be in [1, 3]");
+  if (o.irls.max_rounds < 1 || !(o.irls.min_scale > 0))
+    return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions::irls needs max_rounds >= 1 and min_scale > 0");
+  if (!(o.match_distance > 0) || !(o.min_matched_uncertain >= 0) || !(o.min_matched_tracking >= o.min_matched_uncertain) ||
+      !(o.max_rms_tracking > 0) || !(o.max_step_rotation > 0) || !(o.max_step_translation > 0) || !(o.render_near_plane > 0))
+    return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions: thresholds out of range");
+  return Status::ok();
+}
+
+/// RAPiD (Harris & Stennett 1990) as options: the nearest edge only, one search, one linear
+/// least-squares step. Use with robust::L2 as the tracker's Kernel.
+template <typename Scalar>
+EdgeTrackerOptions<Scalar> rapid_options() {
+  EdgeTrackerOptions<Scalar> o;
+  o.search.max_hypotheses = 1;
+  o.levels = 1;
+  o.searches = 1;
+  o.solver.max_iterations = 1;
+  o.irls.max_rounds = 1;
+  return o;
+}
+
+template <typename Scalar>
+struct EdgeFrameReport {
+  Status status = Status(StatusCode::EmptyInput, "no frame tracked");
+  TrackingState state = TrackingState::Lost;
+  Isometry3<Scalar> T_camera_object = Isometry3<Scalar>::Identity();  ///< the tracker's pose after this frame
+  std::size_t points = 0;    ///< control points of the last search
+  std::size_t measured = 0;  ///< of which found at least one edge
+  std::size_t matched = 0;   ///< of which matched within match_distance at the final pose
+  Scalar fitness = 0;        ///< matched / points
+  Scalar residual = 0;       ///< RMS of the matched points' distances, pixels
+  Scalar scale = 0;          ///< last robust scale (MAD), pixels
+  int searches = 0;          ///< search-and-solve rounds run
+  int iterations = 0;        ///< solver iterations over all rounds
+  Scalar step_rotation = 0;     ///< this frame's correction of the prediction, radians
+  Scalar step_translation = 0;  ///< and at the model's origin, model units
+  /// Why the last search-and-solve round stopped early (Ok when every round ran), e.g.
+  /// TooFewCorrespondences when too little of the model was visible.
+  Status reason = Status::ok();
+};
+
+template <typename Camera_, typename Kernel_ = robust::Tukey<typename Camera_::Scalar>,
+          typename Solver_ = solve::GaussNewton<typename Camera_::Scalar>>
+class EdgeTracker {
+ public:
+  using Camera = Camera_;
+  using Scalar = typename Camera::Scalar;
+  using Kernel = Kernel_;
+  using Solver = Solver_;
+  using Options = EdgeTrackerOptions<Scalar>;
+  static_assert(robust::is_kernel_v<Kernel>, "posekit::edge::EdgeTracker: Kernel must provide Scalar, rho(s), "
+                                             "weight(s) and d2rho(s) (see robust/kernels.hpp)");
+
+  explicit EdgeTracker(const Camera& camera, const Options& options = Options(), const Kernel& kernel = Kernel())
+      : camera_(camera), options_(options), solver_(options.solver), problem_(camera, kernel) {
+    status_ = camera_.validate();
+    if (status_) status_ = validate(options_);
+    for (int l = 0; l < kMaxLevels; ++l) levels_[static_cast<std::size_t>(l)].camera = camera::pyramid_camera(camera_, l);
+    points_.reserve(options_.points.max_points);
+    measurements_.reserve(options_.points.max_points);
+    problem_.reserve(options_.points.max_points);
+  }
+
+  /// Ok, or why the tracker cannot run (bad camera or options).
+  const Status& status() const { return status_; }
+
+  /// Takes a copy of the mesh (for the z-buffer) and builds its edge model. The mesh's
+  /// validate() Status, or the edge model's; on failure the previous model is kept.
+  Status set_model(const render::MeshView<Scalar>& mesh) {
+    if (!status_) return status_;
+    EdgeModel<Scalar> model;
+    if (const Status s = model.build(mesh, options_.model); !s) return s;
+    model_ = std::move(model);
+    mesh_.vertices.assign(mesh.vertices, mesh.vertices + mesh.vertex_count);
+    mesh_.triangles.assign(mesh.triangles, mesh.triangles + mesh.triangle_count);
+    has_model_ = true;
+    return Status::ok();
+  }
+
+  /// Starts (or restarts) tracking from T_camera_object; velocity is zeroed. NonFinite for a
+  /// non-finite pose, BehindCamera when the model's origin is not in front of the camera.
+  Status reset(const Isometry3<Scalar>& T_camera_object) {
+    if (!status_) return status_;
+    if (!T_camera_object.matrix().allFinite()) return Status(StatusCode::NonFinite, "EdgeTracker::reset: the pose is not finite");
+    if (!(T_camera_object.translation().z() > Scalar(0)))
+      return Status(StatusCode::BehindCamera, "EdgeTracker::reset: the model is behind the camera");
+    T_camera_object_ = se3::normalized(T_camera_object);
+    velocity_ = Isometry3<Scalar>::Identity();
+    has_pose_ = true;
+    tracked_ = false;
+    return Status::ok();
+  }
+
+  const Isometry3<Scalar>& pose() const { return T_camera_object_; }
+  const EdgeModel<Scalar>& model() const { return model_; }
+  /// The last search's control points and measurements (for overlays and tests).
+  const std::vector<ControlPoint<Scalar>>& control_points() const { return points_; }
+  const std::vector<EdgeMeasurement<Scalar>>& measurements() const { return measurements_; }
+  const Options& options() const { return options_; }
+
+  /// Tracks one grey frame (the camera's size). Returns report.status: Ok when the frame was
+  /// processed (whatever the state), else the reason it could not be (no model, no pose, an
+  /// empty or wrongly sized image); the pose is then unchanged and report.state is Lost.
+  template <typename Pixel>
+  Status track(const ImageView<const Pixel>& image, EdgeFrameReport<Scalar>& report, const Isometry3<Scalar>* prior = nullptr) {
+    report = EdgeFrameReport<Scalar>();
+    report.T_camera_object = T_camera_object_;
+    report.status = check_frame(image);
+    if (!report.status) return report.status;
+    if (prior != nullptr && !prior->matrix().allFinite())
+      return report.status = Status(StatusCode::NonFinite, "EdgeTracker::track: the prior is not finite");
+    const Isometry3<Scalar> T_pred =
+        prior ? *prior : (options_.constant_velocity ? Isometry3<Scalar>(velocity_ * T_camera_object_) : T_camera_object_);
+
+    Isometry3<Scalar> T = T_pred;
+    bool solved = false;
+    Status why = Status::ok();
+    if (Status s = levels_[0].gradient.reset(image); !s) return report.status = s;
+    for (int l = 1; l < options_.levels; ++l) {
+      downsample(image, l);
+      Level& L = levels_[static_cast<std::size_t>(l)];
+      if (Status s = L.gradient.reset(ImageView<const Scalar>(L.image.view())); !s) return report.status = s;
+    }
+    const int rounds = options_.levels - 1 + options_.searches;
+    for (int round = 0; round < rounds && why; ++round) {
+      const int level = std::max(options_.levels - 1 - round, 0);
+      why = level == 0 ? measure(levels_[0], image, T)
+                       : measure(levels_[static_cast<std::size_t>(level)], ImageView<const Scalar>(levels_[static_cast<std::size_t>(level)].image.view()), T);
+      if (!why) break;
+      ++report.searches;
+      report.points = points_.size();
+      report.measured = measurements_.size();
+      problem_.set_camera(levels_[static_cast<std::size_t>(level)].camera);
+      problem_.set(points_, measurements_);
+      const auto summary = solve::irls(solver_, problem_, T, options_.irls);
+      report.iterations += summary.rounds > 0 ? summary.last.iterations : 0;
+      report.scale = summary.final_scale;
+      if (!summary.usable()) {
+        why = summary.status;
+        break;
+      }
+      solved = level == 0;  // the confidence below is measured at full resolution
+    }
+    if (solved) {
+      report.matched = problem_.count_matched(T, options_.match_distance, &report.residual);
+      report.fitness = report.points ? Scalar(report.matched) / Scalar(report.points) : Scalar(0);
+      const Isometry3<Scalar> correction = T * T_pred.inverse();
+      report.step_rotation = so3::angle(so3::log(Matrix3<Scalar>(correction.linear())));
+      report.step_translation = (correction * T_pred.translation() - T_pred.translation()).norm();
+    }
+    const bool believable = solved && report.step_rotation <= options_.max_step_rotation &&
+                            report.step_translation <= options_.max_step_translation;
+    if (!believable || report.fitness < options_.min_matched_uncertain) {
+      report.state = TrackingState::Lost;
+      velocity_ = Isometry3<Scalar>::Identity();  // retry from the last good pose
+      tracked_ = false;
+      if (!why && report.points < options_.min_points) why = Status(StatusCode::TooFewCorrespondences, "too few visible control points");
+    } else {
+      report.state = report.fitness >= options_.min_matched_tracking && report.residual <= options_.max_rms_tracking
+                         ? TrackingState::Tracking
+                         : TrackingState::Uncertain;
+      const Isometry3<Scalar> T_new = se3::normalized(T);
+      velocity_ = tracked_ ? se3::normalized(Isometry3<Scalar>(T_new * T_camera_object_.inverse())) : Isometry3<Scalar>::Identity();
+      tracked_ = true;
+      T_camera_object_ = T_new;
+    }
+    report.T_camera_object = T_camera_object_;
+    report.reason = why;
+    return report.status;  // Ok: the frame was processed; the state says how it went
+  }
+
+ private:
+  template <typename Pixel>
+  Status check_frame(const ImageView<const Pixel>& image) const {
+    if (!status_) return status_;
+    if (!has_model_) return Status(StatusCode::InvalidArgument, "EdgeTracker::track: no model (call set_model)");
+    if (!has_pose_) return Status(StatusCode::InvalidArgument, "EdgeTracker::track: no pose (call reset)");
+    if (const Status s = image.validate(); !s) return s;
+    const auto& pinhole = detail::pinhole_of(camera_);
+    if (image.width() != pinhole.width || image.height() != pinhole.height)
+      return Status(StatusCode::SizeMismatch, "EdgeTracker::track: the image is not the camera's size");
+    return Status::ok();
+  }
+
+  struct Level {
+    Camera camera;
+    Image<Scalar> image;  ///< levels > 0: the 2x2-mean downsampled frame
+    render::RenderMaps<Scalar> maps;
+    GradientImage<Scalar> gradient;
+  };
+
+  /// Level l's image: 2x2 means of level l - 1 (of `full` for l = 1).
+  template <typename Pixel>
+  void downsample(const ImageView<const Pixel>& full, int l) {
+    Level& L = levels_[static_cast<std::size_t>(l)];
+    const auto& pinhole = detail::pinhole_of(L.camera);
+    L.image.resize(pinhole.width, pinhole.height);
+    if (l == 1) {
+      for (int y = 0; y < pinhole.height; ++y) {
+        const Pixel* r0 = full.row(2 * y);
+        const Pixel* r1 = full.row(2 * y + 1);
+        Scalar* out = L.image.view().row(y);
+        for (int x = 0; x < pinhole.width; ++x)
+          out[x] = Scalar(0.25) * (Scalar(r0[2 * x]) + Scalar(r0[2 * x + 1]) + Scalar(r1[2 * x]) + Scalar(r1[2 * x + 1]));
+      }
+      return;
+    }
+    const ImageView<const Scalar> in(levels_[static_cast<std::size_t>(l - 1)].image.view());
+    for (int y = 0; y < pinhole.height; ++y) {
+      const Scalar* r0 = in.row(2 * y);
+      const Scalar* r1 = in.row(2 * y + 1);
+      Scalar* out = L.image.view().row(y);
+      for (int x = 0; x < pinhole.width; ++x) out[x] = Scalar(0.25) * (r0[2 * x] + r0[2 * x + 1] + r1[2 * x] + r1[2 * x + 1]);
+    }
+  }
+
+  /// Steps 2a-2c at pose T on one pyramid level: visible control points and their edge
+  /// hypotheses (the level's gradient is computed on first use in the frame).
+  template <typename Pixel>
+  Status measure(Level& L, const ImageView<const Pixel>& image, const Isometry3<Scalar>& T) {
+    points_.clear();
+    measurements_.clear();
+    if (!(T.translation().z() > Scalar(0))) return Status(StatusCode::BehindCamera, "the model is behind the camera");
+    model_.classify(T);
+    render::RenderOptions<Scalar> ro;
+    ro.near_plane = options_.render_near_plane;
+    const auto& pinhole = detail::pinhole_of(L.camera);
+    if (const Status s = renderer_.render(mesh_.view(), pinhole, T, L.maps, ro); !s) return s;
+    if (const Status s = sample_control_points(model_, L.camera, T, L.maps, options_.points, points_); !s) return s;
+    if (points_.size() < options_.min_points)
+      return Status(StatusCode::TooFewCorrespondences, "too few visible control points");
+    L.gradient.ensure(image, search_box(points_, options_.search.range, pinhole.width, pinhole.height));
+    return search_edges(L.gradient, points_, options_.search, measurements_);
+  }
+
+  Camera camera_;
+  Options options_;
+  Solver solver_;
+  EdgeProblem<Camera, Kernel> problem_;
+  Status status_;
+  EdgeModel<Scalar> model_;
+  render::Mesh<Scalar> mesh_;
+  render::Renderer<Scalar> renderer_;
+  std::array<Level, kMaxLevels> levels_;
+  std::vector<ControlPoint<Scalar>> points_;
+  std::vector<EdgeMeasurement<Scalar>> measurements_;
+  Isometry3<Scalar> T_camera_object_ = Isometry3<Scalar>::Identity();
+  Isometry3<Scalar> velocity_ = Isometry3<Scalar>::Identity();
+  bool has_model_ = false, has_pose_ = false, tracked_ = false;
+};
+
+}  // namespace edge
+}  // namespace posekit

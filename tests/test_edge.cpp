@@ -1,0 +1,441 @@
+// edge/: model edges (creases, silhouettes, welding), hidden-edge removal, the 1D search,
+// the edge residual's Jacobian against finite differences, the tracker's convergence on
+// synthetic frames, multi-hypothesis Tukey against RAPiD with a distractor, and bad input.
+#include "support.hpp"
+
+#include <posekit/camera/camera.hpp>
+#include <posekit/camera/distortion.hpp>
+#include <posekit/edge/control_points.hpp>
+#include <posekit/edge/model.hpp>
+#include <posekit/edge/problem.hpp>
+#include <posekit/edge/search.hpp>
+#include <posekit/edge/synthetic.hpp>
+#include <posekit/edge/tracker.hpp>
+#include <posekit/render/mesh.hpp>
+
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <random>
+
+using namespace posekit;
+using namespace posekit::edge;
+using namespace posekit_test;
+
+namespace {
+template <typename S>
+camera::Pinhole<S> edge_camera() {
+  return camera::Pinhole<S>(S(600), S(600), S(319.5), S(239.5), 640, 480);
+}
+
+template <typename S>
+Isometry3<S> look_pose(const Vector3<S>& rotation_vector, const Vector3<S>& t) {
+  Isometry3<S> T = Isometry3<S>::Identity();
+  T.linear() = so3::exp(rotation_vector);
+  T.translation() = t;
+  return T;
+}
+
+/// A 10 x 7 x 5 cm box seen at 40 cm with three faces visible.
+template <typename S>
+Isometry3<S> box_pose() {
+  return look_pose<S>(Vector3<S>(S(0.5), S(-0.6), S(0.2)), Vector3<S>(S(0.01), S(-0.005), S(0.4)));
+}
+
+template <typename S>
+double rotation_error_deg(const Isometry3<S>& A, const Isometry3<S>& B) {
+  return static_cast<double>(so3::angle(so3::log(Matrix3<S>(A.linear() * B.linear().transpose())))) * 180.0 / 3.14159265358979;
+}
+template <typename S>
+double translation_error_mm(const Isometry3<S>& A, const Isometry3<S>& B) {
+  return static_cast<double>((A.translation() - B.translation()).norm()) * 1000.0;
+}
+
+/// The box with every face's vertices repeated (as an OBJ with per-face normals gives it).
+template <typename S>
+render::Mesh<S> unwelded(const render::Mesh<S>& m) {
+  render::Mesh<S> out;
+  for (const auto& t : m.triangles) {
+    const auto base = static_cast<std::int32_t>(out.vertices.size());
+    for (int k = 0; k < 3; ++k) out.vertices.push_back(m.vertices[static_cast<std::size_t>(t[k])]);
+    out.triangles.emplace_back(base, base + 1, base + 2);
+  }
+  return out;
+}
+}  // namespace
+
+TEMPLATE_TEST_CASE("edge model: a box has 12 creases; 9 are candidates with three faces in view", "[edge]", float, double) {
+  using S = TestType;
+  const auto box = render::make_box<S>(Vector3<S>(S(0.1), S(0.07), S(0.05)));
+  for (const auto& mesh : {box, unwelded(box)}) {
+    EdgeModel<S> model;
+    REQUIRE(model.build(mesh.view()));
+    CHECK(model.vertices().size() == 8);  // welded
+    CHECK(model.edges().size() == 18);    // 12 creases + 6 face diagonals
+    CHECK(model.crease_count() == 12);
+    CHECK(model.classify(box_pose<S>()) == 9);
+    // Face-on, one face visible: only its 4 edges.
+    CHECK(model.classify(look_pose<S>(Vector3<S>::Zero(), Vector3<S>(0, 0, S(0.4)))) == 4);
+  }
+}
+
+TEMPLATE_TEST_CASE("edge model: a cylinder's sides show only on its silhouette", "[edge]", float, double) {
+  using S = TestType;
+  const int segments = 32;
+  const auto cylinder = render::make_cylinder<S>(S(0.03), S(0.08), segments);
+  EdgeModel<S> model;
+  REQUIRE(model.build(cylinder.view()));
+  CHECK(model.crease_count() == std::size_t(2 * segments));  // the two rims; facets are smooth
+  // Seen from the side (camera on -y of the object, axis z vertical in the image): both rims
+  // face front/back once each, and exactly 2 side edges are on the contour generator.
+  // Tilted 20 deg so that one cap is in view: its whole rim (32) and the near half of the other (16).
+  const Isometry3<S> T = look_pose<S>(Vector3<S>(S(-1.2217), 0, 0), Vector3<S>(0, 0, S(0.4)));
+  model.classify(T);
+  std::size_t side = 0, rim = 0;
+  for (std::size_t i = 0; i < model.edges().size(); ++i) {
+    if (!model.candidate(i)) continue;
+    (model.edges()[i].crease ? rim : side) += 1;
+  }
+  CHECK(side == 2);
+  CHECK(rim == std::size_t(segments + segments / 2));
+}
+
+TEMPLATE_TEST_CASE("edge model: bad meshes give a Status", "[edge]", float, double) {
+  using S = TestType;
+  EdgeModel<S> model;
+  CHECK(model.build(render::MeshView<S>{}).code() == StatusCode::EmptyInput);
+  render::Mesh<S> flat;
+  flat.vertices = {Vector3<S>::Zero(), Vector3<S>::Zero(), Vector3<S>::Zero()};
+  flat.triangles = {render::Triangle(0, 1, 2)};
+  CHECK(model.build(flat.view()).code() == StatusCode::Degenerate);
+  CHECK(model.empty());
+}
+
+TEMPLATE_TEST_CASE("control points: evenly spaced, on the projected edges, normals perpendicular", "[edge]", float, double) {
+  using S = TestType;
+  const auto cam = edge_camera<S>();
+  const auto box = render::make_box<S>(Vector3<S>(S(0.1), S(0.07), S(0.05)));
+  EdgeModel<S> model;
+  REQUIRE(model.build(box.view()));
+  const Isometry3<S> T = box_pose<S>();
+  model.classify(T);
+  render::Renderer<S> renderer;
+  render::RenderMaps<S> maps;
+  REQUIRE(renderer.render(box.view(), cam, T, maps));
+  ControlPointOptions<S> options;
+  std::vector<ControlPoint<S>> points;
+  REQUIRE(sample_control_points(model, cam, T, maps, options, points));
+  REQUIRE(points.size() > 100);
+  for (const auto& p : points) {
+    const auto& e = model.edges()[static_cast<std::size_t>(p.edge)];
+    Vector2<S> a = Vector2<S>::Zero(), b = Vector2<S>::Zero(), u = Vector2<S>::Zero();
+    REQUIRE(cam.project(T * model.vertices()[static_cast<std::size_t>(e.a)], a));
+    REQUIRE(cam.project(T * model.vertices()[static_cast<std::size_t>(e.b)], b));
+    REQUIRE(cam.project(T * p.point_object, u));
+    CHECK((u - p.pixel).norm() < S(1e-3));
+    const Vector2<S> d = (b - a).normalized();
+    CHECK(std::abs(d.dot(p.normal)) < S(1e-3));           // normal perpendicular to the edge
+    CHECK(std::abs((u - a).dot(p.normal)) < S(2e-3));     // on the projected line
+  }
+  // Consecutive points of one edge are `step` pixels apart (up to the rounding of n).
+  for (std::size_t i = 1; i < points.size(); ++i)
+    if (points[i].edge == points[i - 1].edge) {
+      const S gap = (points[i].pixel - points[i - 1].pixel).norm();
+      CHECK(gap >= options.step * S(0.85));
+      CHECK(gap <= options.step * S(1.25));
+    }
+}
+
+TEMPLATE_TEST_CASE("control points: edges hidden by another part of the model are removed (z-buffer)", "[edge]", float, double) {
+  using S = TestType;
+  const auto cam = edge_camera<S>();
+  // Two parts: a large plate behind, a small box in front of its centre. The plate's edges are
+  // all visible; the small box hides the middle of nothing... so put a tall wall in front of
+  // the plate's lower half instead: the plate's lower edge is hidden behind it.
+  render::Mesh<S> scene;
+  Isometry3<S> at = Isometry3<S>::Identity();
+  at.translation() = Vector3<S>(0, 0, S(0.05));
+  scene.append(render::make_box<S>(Vector3<S>(S(0.12), S(0.10), S(0.01))), at);  // plate, 5 cm behind the origin
+  at.translation() = Vector3<S>(0, S(0.04), S(-0.02));
+  scene.append(render::make_box<S>(Vector3<S>(S(0.2), S(0.06), S(0.01))), at);   // wall, covering y in [0.01, 0.07]
+  EdgeModel<S> model;
+  REQUIRE(model.build(scene.view()));
+  const Isometry3<S> T = look_pose<S>(Vector3<S>::Zero(), Vector3<S>(0, 0, S(0.4)));
+  model.classify(T);
+  render::Renderer<S> renderer;
+  render::RenderMaps<S> maps;
+  REQUIRE(renderer.render(scene.view(), cam, T, maps));
+  std::vector<ControlPoint<S>> points;
+  REQUIRE(sample_control_points(model, cam, T, maps, ControlPointOptions<S>(), points));
+  std::size_t plate_points = 0;
+  for (const auto& p : points) {
+    const Vector3<S>& X = p.point_object;
+    if (X.z() < S(0.04)) continue;  // the wall's own edges
+    ++plate_points;
+    // A plate point is visible only outside the wall's image (its front face at Z = 0.375 m),
+    // with 1 px of slack.
+    const S v_top = cam.cy + cam.fy * S(0.01) / S(0.375), u_half = cam.fx * S(0.1) / S(0.375);
+    const bool behind_wall = p.pixel.y() > v_top + 1 && std::abs(p.pixel.x() - cam.cx) < u_half - 1;
+    INFO("plate point " << X.transpose() << " at pixel " << p.pixel.transpose());
+    CHECK_FALSE(behind_wall);
+  }
+  // The plate's top edge (y = -0.05) and the upper parts of its sides remain.
+  CHECK(plate_points > 40);
+  // Without the z-buffer (an empty render), the hidden points would come back.
+  render::RenderMaps<S> empty;
+  empty.reset(cam.width, cam.height);
+  std::vector<ControlPoint<S>> all;
+  REQUIRE(sample_control_points(model, cam, T, empty, ControlPointOptions<S>(), all));
+  CHECK(all.size() > points.size() + 20);
+}
+
+TEMPLATE_TEST_CASE("edge residual: analytic Jacobian matches finite differences", "[edge]", float, double) {
+  using S = TestType;
+  std::mt19937 rng(7);
+  ControlPoint<S> cp;
+  cp.point_object = Vector3<S>(S(0.03), S(-0.02), S(0.01));
+  cp.pixel = Vector2<S>(S(330), S(250));
+  cp.normal = Vector2<S>(S(0.6), S(0.8));
+  const auto pinhole = edge_camera<S>();
+  const camera::Camera<camera::Pinhole<S>, camera::BrownConrady<S>> distorted(
+      pinhole, camera::BrownConrady<S>(S(-0.2), S(0.05), S(0.001), S(-0.002), S(0)));
+  for (int trial = 0; trial < 5; ++trial) {
+    Isometry3<S> T = random_pose<S>(rng, 0.5, 0.05);
+    T.translation().z() += S(0.4);
+    auto check = [&](const auto& cam) {
+      S r = 0;
+      Eigen::Matrix<S, 1, 6> J;
+      REQUIRE(edge_residual(cam, cp, T, S(1.5), r, &J));
+      const auto numeric = numeric_pose_jacobian<1, S>(
+          [&](const Isometry3<S>& Tp) {
+            S rp = 0;
+            edge_residual(cam, cp, Tp, S(1.5), rp);
+            return Eigen::Matrix<S, 1, 1>(rp);
+          },
+          T);
+      CHECK(relative_error(J, numeric) < 20 * Tol<S>::jacobian);
+    };
+    check(pinhole);
+    check(distorted);
+  }
+  Isometry3<S> behind = Isometry3<S>::Identity();
+  behind.translation().z() = S(-1);
+  S r = 0;
+  CHECK(edge_residual(pinhole, cp, behind, S(0), r).code() == StatusCode::BehindCamera);
+}
+
+TEMPLATE_TEST_CASE("search: sub-pixel edge, nearest vs strongest hypotheses, direction check", "[edge]", float, double) {
+  using S = TestType;
+  // Vertical steps: 200 -> 40 at x = 100.8 (anti-aliased), and a weaker 150 -> 200 at x = 94.5.
+  Image<std::uint8_t> img(200, 100);
+  for (int y = 0; y < 100; ++y)
+    for (int x = 0; x < 200; ++x) {
+      // pixel 101 covers [100.5, 101.5]: 30% of it is left of the edge at 100.8
+      const double v = x < 95 ? 150.0 : x <= 100 ? 200.0 : x == 101 ? 0.3 * 200.0 + 0.7 * 40.0 : 40.0;
+      img(x, y) = static_cast<std::uint8_t>(std::lround(v));
+    }
+  GradientImage<S> gradient;
+  REQUIRE(gradient.reset(ImageView<const std::uint8_t>(img.view())));
+  gradient.ensure(ImageView<const std::uint8_t>(img.view()), PixelBox::whole(200, 100));
+  ControlPoint<S> cp;
+  cp.pixel = Vector2<S>(S(98), S(50));
+  cp.normal = Vector2<S>(S(1), S(0));
+  std::vector<ControlPoint<S>> points{cp};
+  std::vector<EdgeMeasurement<S>> found;
+  SearchOptions<S> options;
+  REQUIRE(search_edges(gradient, points, options, found));
+  REQUIRE(found.size() == 1);
+  REQUIRE(found[0].count == 2);
+  CHECK(found[0].offset[0] == Approx(2.8).margin(0.2));   // strongest first: the 160 step at 100.8
+  CHECK(found[0].offset[1] == Approx(-3.5).margin(0.2));  // the 50 step at 94.5
+  options.max_hypotheses = 1;                              // RAPiD: the nearest maximum
+  cp.pixel.x() = S(96);
+  points = {cp};
+  REQUIRE(search_edges(gradient, points, options, found));
+  REQUIRE(found.size() == 1);
+  CHECK(found[0].count == 1);
+  CHECK(found[0].offset[0] == Approx(-1.5).margin(0.2));
+  // With the normal at 60 deg to the gradient, the direction check rejects both edges.
+  options.max_hypotheses = 4;
+  points[0].normal = Vector2<S>(S(0.5), S(0.8660254));
+  REQUIRE(search_edges(gradient, points, options, found));
+  CHECK(found.empty());
+  options.max_direction_angle = S(2);  // disabled
+  REQUIRE(search_edges(gradient, points, options, found));
+  CHECK(found.size() == 1);
+  options.range = 0;
+  CHECK(search_edges(gradient, points, options, found).code() == StatusCode::InvalidArgument);
+}
+
+namespace {
+/// The synthetic scene of the tracker tests: the bracket (concave, multi-part, with a round
+/// boss) over a checkered background, noise 2 grey levels.
+template <typename S>
+struct EdgeScene {
+  using Scalar = S;
+  camera::Pinhole<S> camera = edge_camera<S>();
+  render::Mesh<S> mesh = render::make_bracket<S>();
+  Isometry3<S> T_true = look_pose<S>(Vector3<S>(S(-2.2), S(0.5), S(0.3)), Vector3<S>(S(0.005), S(0.01), S(0.45)));
+  SceneOptions<S> options;
+  Image<std::uint8_t> frame;
+  void render() { REQUIRE(render_scene(mesh.view(), camera, T_true, options, frame)); }
+};
+
+template <typename S>
+Isometry3<S> perturbed(const Isometry3<S>& T, std::mt19937& rng, double degrees, double metres) {
+  Vector6<S> xi;
+  xi.template head<3>() = random_unit<S>(rng) * S(metres);
+  xi.template tail<3>() = random_unit<S>(rng) * S(degrees * 3.14159265358979 / 180.0);
+  // Rotate about the model's origin (not the camera's): T' = T exp(xi).
+  return Isometry3<S>(T * se3::exp(xi));
+}
+}  // namespace
+
+namespace {
+/// Tracks the scene's frame from `trials` perturbed starts (the same frame three times: each
+/// track() is one frame's coarse-to-fine search-and-solve); counts the starts that end under
+/// 0.5 deg / 2 mm and Tracking.
+template <typename Tracker, typename S = typename Tracker::Scalar>
+int converged_starts(const EdgeScene<S>& scene, const EdgeTrackerOptions<S>& options, double degrees, double metres,
+                     int trials, unsigned seed) {
+  std::mt19937 rng(seed);
+  int converged = 0;
+  for (int trial = 0; trial < trials; ++trial) {
+    Tracker tracker(scene.camera, options);
+    REQUIRE(tracker.set_model(scene.mesh.view()));
+    REQUIRE(tracker.reset(perturbed(scene.T_true, rng, degrees, metres)));
+    EdgeFrameReport<S> report;
+    for (int k = 0; k < 3; ++k) REQUIRE(tracker.track(ImageView<const std::uint8_t>(scene.frame.view()), report));
+    const double rot = rotation_error_deg(tracker.pose(), scene.T_true);
+    const double trans = translation_error_mm(tracker.pose(), scene.T_true);
+    CHECK(report.points > 150);
+    if (rot < 0.5 && trans < 2.0 && report.state == TrackingState::Tracking) ++converged;
+    else WARN("start " << trial << " (" << degrees << " deg, " << metres * 1000 << " mm): ended " << rot << " deg, " << trans
+                       << " mm, " << to_string(report.state) << ", fitness " << report.fitness);
+  }
+  return converged;
+}
+
+template <typename S>
+EdgeScene<S> cluttered_scene() {
+  EdgeScene<S> scene;
+  // Distractor lines on the background and an occluding bar across part of the bracket.
+  scene.options.lines = {{Vector2<S>(S(100), S(60)), Vector2<S>(S(560), S(420)), S(2), S(40)},
+                         {Vector2<S>(S(80), S(380)), Vector2<S>(S(600), S(330)), S(3), S(200)}};
+  scene.options.occluders = {{Vector2<S>(S(250), S(0)), Vector2<S>(S(300), S(480)), S(14), S(70)}};
+  scene.render();
+  return scene;
+}
+
+template <typename S>
+EdgeTrackerOptions<S> static_frame_options() {
+  EdgeTrackerOptions<S> options;
+  options.constant_velocity = false;  // the same frame again is no motion
+  return options;
+}
+}  // namespace
+
+TEMPLATE_TEST_CASE("edge tracker: converges to under 0.5 deg / 2 mm on cluttered, occluded synthetic frames",
+                   "[edge][tracker]", float, double) {
+  using S = TestType;
+  const EdgeScene<S> scene = cluttered_scene<S>();
+  using Tracker = EdgeTracker<camera::Pinhole<S>>;
+  // 3 deg / 5 mm (about 7 px of image motion) and 5 deg / 1 cm (up to ~20 px). Not every
+  // start converges yet: the rest end in a wrong local minimum (docs/edge.md has the rates
+  // measured over 40 starts). These bounds are regression guards at the measured level, not
+  // the goal of "every 5 deg / 1 cm start".
+  CHECK(converged_starts<Tracker>(scene, static_frame_options<S>(), 3.0, 0.005, 8, 11) >= 7);
+  CHECK(converged_starts<Tracker>(scene, static_frame_options<S>(), 5.0, 0.01, 8, 12) >= 5);
+}
+
+TEMPLATE_TEST_CASE("edge tracker: multi-hypothesis Tukey succeeds where RAPiD is pulled by distractor edges",
+                   "[edge][tracker]", float, double) {
+  using S = TestType;
+  EdgeScene<S> scene;
+  // Distractors: a dark line parallel to two of the visible outline edges, 4 px outside them
+  // (a shadow, a printed border). For points predicted outside the object the nearest edge is
+  // then the distractor; the other edges have none, so no single pose explains all of them.
+  scene.render();
+  const Image<std::uint8_t> clean = scene.frame;
+  {
+    EdgeModel<S> model;
+    REQUIRE(model.build(scene.mesh.view()));
+    model.classify(scene.T_true);
+    render::Renderer<S> renderer;
+    render::RenderMaps<S> maps;
+    REQUIRE(renderer.render(scene.mesh.view(), scene.camera, scene.T_true, maps));
+    for (std::size_t i = 0; i < model.edges().size(); ++i) {
+      const ModelEdge& e = model.edges()[i];
+      if (!model.candidate(i) || !e.crease) continue;
+      Vector2<S> a = Vector2<S>::Zero(), b = Vector2<S>::Zero();
+      if (!scene.camera.project(scene.T_true * model.vertices()[static_cast<std::size_t>(e.a)], a) ||
+          !scene.camera.project(scene.T_true * model.vertices()[static_cast<std::size_t>(e.b)], b))
+        continue;
+      const Vector2<S> d = (b - a).normalized(), n(-d.y(), d.x());
+      for (const S side : {S(1), S(-1)}) {
+        const Vector2<S> probe = S(0.5) * (a + b) + side * S(5) * n;
+        const int x = static_cast<int>(std::lround(probe.x())), y = static_cast<int>(std::lround(probe.y()));
+        if (x < 0 || y < 0 || x >= scene.camera.width || y >= scene.camera.height || std::isfinite(maps.depth(x, y))) continue;
+        if (scene.options.lines.size() < 2 && (b - a).norm() > S(60))
+          scene.options.lines.push_back({a + side * S(4) * n, b + side * S(4) * n, S(2), S(20)});  // outside: on the background
+      }
+    }
+  }
+  REQUIRE(scene.options.lines.size() == 2);
+  scene.render();
+  CHECK(scene.frame.data()[0] == clean.data()[0]);  // same noise seed: only the lines differ
+  using Robust = EdgeTracker<camera::Pinhole<S>>;
+  using Rapid = EdgeTracker<camera::Pinhole<S>, robust::L2<S>>;
+  EdgeTrackerOptions<S> rapid = rapid_options<S>();
+  rapid.constant_velocity = false;
+  const int robust_ok = converged_starts<Robust>(scene, static_frame_options<S>(), 3.0, 0.005, 8, 21);
+  const int rapid_ok = converged_starts<Rapid>(scene, rapid, 3.0, 0.005, 8, 21);
+  INFO("multi-hypothesis Tukey " << robust_ok << "/8, RAPiD " << rapid_ok << "/8");
+  // Measured: Tukey 8/8, RAPiD 3/8 (float and double).
+  CHECK(robust_ok == 8);
+  CHECK(rapid_ok <= 4);
+}
+
+TEMPLATE_TEST_CASE("edge tracker: bad input gives a Status and leaves the pose unchanged", "[edge][tracker]", float, double) {
+  using S = TestType;
+  EdgeScene<S> scene;
+  scene.render();
+  const ImageView<const std::uint8_t> frame(scene.frame.view());
+  EdgeTracker<camera::Pinhole<S>> tracker(scene.camera);
+  EdgeFrameReport<S> report;
+  CHECK(tracker.track(frame, report).code() == StatusCode::InvalidArgument);  // no model
+  REQUIRE(tracker.set_model(scene.mesh.view()));
+  CHECK(tracker.track(frame, report).code() == StatusCode::InvalidArgument);  // no pose
+  Isometry3<S> behind = scene.T_true;
+  behind.translation().z() = S(-0.4);
+  CHECK(tracker.reset(behind).code() == StatusCode::BehindCamera);
+  Isometry3<S> nan_pose = scene.T_true;
+  nan_pose.translation().x() = std::numeric_limits<S>::quiet_NaN();
+  CHECK(tracker.reset(nan_pose).code() == StatusCode::NonFinite);
+  REQUIRE(tracker.reset(scene.T_true));
+  CHECK(tracker.track(ImageView<const std::uint8_t>(), report).code() == StatusCode::EmptyInput);
+  Image<std::uint8_t> small(320, 240);
+  CHECK(tracker.track(ImageView<const std::uint8_t>(small.view()), report).code() == StatusCode::SizeMismatch);
+  CHECK(tracker.pose().isApprox(se3::normalized(scene.T_true)));
+  // The model entirely outside the image: processed, Lost, pose kept.
+  Isometry3<S> away = scene.T_true;
+  away.translation().x() = S(2);
+  REQUIRE(tracker.reset(away));
+  REQUIRE(tracker.track(frame, report));
+  CHECK(report.state == TrackingState::Lost);
+  CHECK(report.points == 0);
+  CHECK(report.reason.code() == StatusCode::TooFewCorrespondences);
+  CHECK(tracker.pose().isApprox(se3::normalized(away)));
+  // A blank image: no edges, Lost, pose kept.
+  Image<std::uint8_t> blank(640, 480, 128);
+  REQUIRE(tracker.reset(scene.T_true));
+  REQUIRE(tracker.track(ImageView<const std::uint8_t>(blank.view()), report));
+  CHECK(report.state == TrackingState::Lost);
+  CHECK(tracker.pose().isApprox(se3::normalized(scene.T_true)));
+  // Bad options: the tracker says so.
+  EdgeTrackerOptions<S> bad;
+  bad.search.range = 0;
+  EdgeTracker<camera::Pinhole<S>> broken(scene.camera, bad);
+  CHECK(broken.status().code() == StatusCode::InvalidArgument);
+  CHECK(broken.set_model(scene.mesh.view()).code() == StatusCode::InvalidArgument);
+}
