@@ -5,7 +5,8 @@
 // - the budget configuration: one full-resolution search with ~500 control points and
 //   3 IRLS iterations (multi-hypothesis Tukey),
 // - RAPiD (nearest edge, least squares, one step) as the baseline of the ratios,
-// and the stages: the z-buffer render, control-point sampling, gradient + search.
+// and the stages: the z-buffer render (all maps, and depth only as the tracker draws it),
+// control-point sampling, gradient + search.
 #include <posekit/edge/synthetic.hpp>
 #include <posekit/edge/tracker.hpp>
 
@@ -103,12 +104,16 @@ void BM_EdgeStages(benchmark::State& state) {
   const Isometry3<S>& T = sc.poses[0];
   posekit::edge::ControlPointOptions<S> cpo;
   posekit::edge::SearchOptions<S> so;
+  posekit::render::RenderOptions<S> depth_only;
+  depth_only.depth_only = true;
   model.classify(T);
   renderer.render(sc.mesh.view(), sc.camera, T, maps);
   posekit::edge::sample_control_points(model, sc.camera, T, maps, cpo, points);
   for (auto _ : state) {
     if (stage == 0) {
       renderer.render(sc.mesh.view(), sc.camera, T, maps);
+    } else if (stage == 3) {
+      renderer.render(sc.mesh.view(), sc.camera, T, maps, depth_only);
     } else if (stage == 1) {
       model.classify(T);
       posekit::edge::sample_control_points(model, sc.camera, T, maps, cpo, points);
@@ -127,6 +132,8 @@ void BM_EdgeStages(benchmark::State& state) {
 BENCHMARK(BM_EdgeFrame_Rapid)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_EdgeFrame_Default)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_EdgeFrame_Budget500)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_EdgeStages)->Arg(0)->Arg(1)->Arg(2)->ArgNames({"stage(render,sample,search)"})->Unit(benchmark::kMillisecond);
+// stage 0: z-buffer render (all maps); 3: depth-only render (what the tracker draws);
+// 1: candidate edges + control-point sampling; 2: gradient + search.
+BENCHMARK(BM_EdgeStages)->Arg(0)->Arg(3)->Arg(1)->Arg(2)->ArgNames({"stage"})->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();

@@ -34,6 +34,28 @@ if(POSEKIT_BUILD_TESTS)
   add_test(NAME depth_demo_runs COMMAND depth_demo --frames 40 --quiet)
 endif()
 
+# track_edges: a model (.cao/.obj/.ply) tracked through a video by its edges.
+find_package(tinyobjloader REQUIRED)
+add_executable(track_edges track_edges.cpp)
+target_include_directories(track_edges SYSTEM PRIVATE ${STB_INCLUDE_DIR})
+target_link_libraries(track_edges PRIVATE posekit::posekit CLI11::CLI11 nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader
+                      ${STB_LIBRARY} posekit_warnings)
+if(POSEKIT_BUILD_TESTS)
+  add_test(NAME track_edges_missing_model COMMAND track_edges --model no_such_model.cao --frames f_%04d.png
+           --intrinsics "500 500 320 240" --init "0 0 0.5 0 0 0 1" --poses /dev/null)
+  set_tests_properties(track_edges_missing_model PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME track_edges_missing_model_message COMMAND track_edges --model no_such_model.cao --frames f_%04d.png
+           --intrinsics "500 500 320 240" --init "0 0 0.5 0 0 0 1" --poses /dev/null)
+  set_tests_properties(track_edges_missing_model_message PROPERTIES PASS_REGULAR_EXPRESSION "no_such_model.cao")
+  set(POSEKIT_TEABOX ${PROJECT_SOURCE_DIR}/../shared/data/visp_teabox_mono)
+  if(EXISTS ${POSEKIT_TEABOX}/teabox.cao)
+    add_test(NAME track_edges_teabox_runs COMMAND track_edges --model ${POSEKIT_TEABOX}/teabox.cao
+             --frames ${POSEKIT_TEABOX}/frames/frame_%04d.png --first 0 --last 9
+             --intrinsics "839.21470 839.44555 325.66776 243.69727" --init ${POSEKIT_TEABOX}/teabox_frame0_DERIVED.0.pos
+             --poses track_edges_teabox.txt)
+  endif()
+endif()
+
 # track_depth: a CAD model tracked through recorded RGB-D frames (16-bit PNG depth or TUM).
 find_package(tinyobjloader REQUIRED)
 add_executable(track_depth track_depth.cpp)

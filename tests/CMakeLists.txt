@@ -35,7 +35,7 @@ find_path(STB_INCLUDE_DIR stb/stb_image.h REQUIRED)
 find_library(STB_LIBRARY stb REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(tinyobjloader REQUIRED)
-add_executable(posekit_data_tests test_icp_data.cpp test_depth_data.cpp $<TARGET_OBJECTS:posekit_catch_main>)
+add_executable(posekit_data_tests test_icp_data.cpp test_depth_data.cpp test_edge_data.cpp $<TARGET_OBJECTS:posekit_catch_main>)
 target_include_directories(posekit_data_tests SYSTEM PRIVATE ${LZF_INCLUDE_DIR} ${STB_INCLUDE_DIR})
 target_compile_definitions(posekit_data_tests PRIVATE "POSEKIT_SHARED_DATA=\"${PROJECT_SOURCE_DIR}/../shared/data\"")
 target_link_libraries(posekit_data_tests PRIVATE posekit::posekit Catch2::Catch2 ${LZF_LIBRARY} ${STB_LIBRARY}
@@ -60,7 +60,7 @@ add_test(NAME consumer_add_subdirectory
           -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
 
 # Policy contracts: a user's part that does not fit fails to compile with one sentence.
-foreach(case IN ITEMS PROBLEM KERNEL DISTORTION)
+foreach(case IN ITEMS PROBLEM KERNEL EDGE_KERNEL DISTORTION)
   add_test(NAME contract_${case}
     COMMAND ${CMAKE_CXX_COMPILER} -std=c++17 -fsyntax-only -DPOSEKIT_BROKEN_${case}
             -I${PROJECT_SOURCE_DIR}/include
@@ -73,5 +73,7 @@ set_tests_properties(contract_PROBLEM PROPERTIES PASS_REGULAR_EXPRESSION
   "the Problem must provide `using Scalar = float\\|double;` and `Status linearize")
 set_tests_properties(contract_KERNEL PROPERTIES PASS_REGULAR_EXPRESSION
   "Kernel must provide Scalar, rho\\(s\\), weight\\(s\\) and d2rho\\(s\\)")
+set_tests_properties(contract_EDGE_KERNEL PROPERTIES PASS_REGULAR_EXPRESSION
+  "EdgeTracker: Kernel must provide Scalar, rho\\(s\\), weight\\(s\\) and d2rho\\(s\\)")
 set_tests_properties(contract_DISTORTION PROPERTIES PASS_REGULAR_EXPRESSION
   "the Distortion policy needs Scalar, validate\\(\\), distort")

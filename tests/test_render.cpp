@@ -202,6 +202,38 @@ TEMPLATE_TEST_CASE("render: meshes compose into one scene with clear = false; re
   CHECK(covered == maps.covered);
 }
 
+TEMPLATE_TEST_CASE("render: depth_only draws the same depth and leaves the other maps empty", "[render]", float, double) {
+  using S = TestType;
+  const auto K = test_camera<S>();
+  const Mesh<S> part = make_bracket<S>();
+  Isometry3<S> T = pose_at<S>(Vector3<S>(S(0.01), 0, S(0.5)), so3::exp(Vector3<S>(S(-2.2), S(0.5), S(0.3))));
+  Renderer<S> renderer;
+  RenderMaps<S> full, depth;
+  REQUIRE(renderer.render(part.view(), K, T, full));
+  RenderOptions<S> depth_only;
+  depth_only.depth_only = true;
+  for (int pass = 0; pass < 2; ++pass) {  // the second pass reuses the maps (clears only the last bounds)
+    T.translation().x() += S(0.005) * S(pass);
+    REQUIRE(renderer.render(part.view(), K, T, full));
+    REQUIRE(renderer.render(part.view(), K, T, depth, depth_only));
+    CHECK(depth.covered == full.covered);
+    CHECK(depth.vertex.empty());
+    CHECK(depth.normal.empty());
+    CHECK(depth.face.empty());
+    std::size_t differ = 0;
+    for (int y = 0; y < K.height; ++y)
+      for (int x = 0; x < K.width; ++x) {
+        const S a = full.depth(x, y), b = depth.depth(x, y);
+        differ += (std::isnan(a) != std::isnan(b)) || (!std::isnan(a) && a != b);
+      }
+    CHECK(differ == 0);
+  }
+  // Drawing a full render over depth-only maps is refused, not half-done.
+  RenderOptions<S> over;
+  over.clear = false;
+  CHECK(renderer.render(part.view(), K, T, depth, over).code() == StatusCode::SizeMismatch);
+}
+
 TEST_CASE("render: procedural meshes are closed and wound outward", "[render]") {
   for (const Mesh<double>& m : {make_box<double>(Vector3<double>(1, 2, 3)), make_cylinder<double>(0.5, 1.0, 16), make_bracket<double>()}) {
     REQUIRE(m.view().validate());

@@ -50,3 +50,9 @@
 #include <posekit/depth/pyramid.hpp>
 #include <posekit/depth/synthetic.hpp>
 #include <posekit/depth/tracker.hpp>
+#include <posekit/edge/control_points.hpp>
+#include <posekit/edge/model.hpp>
+#include <posekit/edge/problem.hpp>
+#include <posekit/edge/search.hpp>
+#include <posekit/edge/synthetic.hpp>
+#include <posekit/edge/tracker.hpp>

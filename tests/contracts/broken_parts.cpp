@@ -25,6 +25,10 @@ int main() {
 #elif defined(POSEKIT_BROKEN_KERNEL)
   posekit::solve::NormalEquations<double, 6> ne;
   ne.add_robust(NotAKernel{}, posekit::RowVector6<double>::Ones(), Eigen::Matrix<double, 1, 1>(1.0));
+#elif defined(POSEKIT_BROKEN_EDGE_KERNEL)
+  using Camera = posekit::camera::Pinhole<double>;
+  posekit::edge::EdgeTracker<Camera, NotAKernel> tracker(Camera(500, 500, 320, 240, 640, 480));
+  (void)tracker;
 #elif defined(POSEKIT_BROKEN_DISTORTION)
   posekit::camera::Camera<posekit::camera::Pinhole<double>, NotADistortion<double>> camera;
   (void)camera;

@@ -88,20 +88,48 @@ Scalar depth_at(const render::RenderMaps<Scalar>& maps, const Vector2<Scalar>& q
   if (x < 0 || y < 0 || x >= maps.depth.width() || y >= maps.depth.height()) return std::numeric_limits<Scalar>::quiet_NaN();
   return maps.depth(x, y);
 }
+
+template <typename CameraModel, typename Scalar>
+Status sample(const EdgeModel<Scalar>& model, const CameraModel& camera, const Isometry3<Scalar>& T_camera_object,
+              const render::RenderMaps<Scalar>* maps, const ControlPointOptions<Scalar>& options,
+              std::vector<ControlPoint<Scalar>>& out, const camera::Pinhole<Scalar>* maps_camera);
 }  // namespace detail
 
 /// Samples the control points of every candidate edge of `model` (classify() it at
-/// T_camera_object first) that the model's own depth map `maps` (rendered at the same pose)
-/// shows as visible. `out` is cleared first. Ok (possibly with no points: the caller decides),
-/// or InvalidArgument for bad options, SizeMismatch when the maps are not the camera's size.
+/// T_camera_object first) that the model's own depth map `maps` shows as visible. The maps
+/// are rendered through `maps_camera` (default: the camera's pinhole) at T_camera_object or
+/// near it: the side test tolerates a few pixels of pose difference, so a tracker can render
+/// once per frame and sample at every pyramid level and iteration. `out` is cleared first. Ok
+/// (possibly with no points: the caller decides), or InvalidArgument for bad options,
+/// SizeMismatch when the maps are not maps_camera's size.
 template <typename CameraModel, typename Scalar = typename CameraModel::Scalar>
 Status sample_control_points(const EdgeModel<Scalar>& model, const CameraModel& camera,
                              const Isometry3<Scalar>& T_camera_object, const render::RenderMaps<Scalar>& maps,
-                             const ControlPointOptions<Scalar>& options, std::vector<ControlPoint<Scalar>>& out) {
+                             const ControlPointOptions<Scalar>& options, std::vector<ControlPoint<Scalar>>& out,
+                             const camera::Pinhole<Scalar>* maps_camera = nullptr) {
+  return detail::sample(model, camera, T_camera_object, &maps, options, out, maps_camera);
+}
+
+/// As above without the z-buffer: every point of a candidate edge is kept. Exact for a convex
+/// model (EdgeModel::convex()), where facing alone decides visibility.
+template <typename CameraModel, typename Scalar = typename CameraModel::Scalar>
+Status sample_control_points(const EdgeModel<Scalar>& model, const CameraModel& camera,
+                             const Isometry3<Scalar>& T_camera_object, const ControlPointOptions<Scalar>& options,
+                             std::vector<ControlPoint<Scalar>>& out) {
+  return detail::sample(model, camera, T_camera_object, static_cast<const render::RenderMaps<Scalar>*>(nullptr), options, out,
+                        static_cast<const camera::Pinhole<Scalar>*>(nullptr));
+}
+
+namespace detail {
+template <typename CameraModel, typename Scalar>
+Status sample(const EdgeModel<Scalar>& model, const CameraModel& camera, const Isometry3<Scalar>& T_camera_object,
+              const render::RenderMaps<Scalar>* maps, const ControlPointOptions<Scalar>& options,
+              std::vector<ControlPoint<Scalar>>& out, const camera::Pinhole<Scalar>* maps_camera) {
   if (const Status s = validate(options); !s) return s;
-  const auto& pinhole = detail::pinhole_of(camera);
-  if (maps.depth.width() != pinhole.width || maps.depth.height() != pinhole.height)
-    return Status(StatusCode::SizeMismatch, "sample_control_points: the depth map is not the camera's size");
+  const camera::Pinhole<Scalar>& pinhole = detail::pinhole_of(camera);
+  const camera::Pinhole<Scalar>& depth_camera = maps_camera ? *maps_camera : pinhole;
+  if (maps && (maps->depth.width() != depth_camera.width || maps->depth.height() != depth_camera.height))
+    return Status(StatusCode::SizeMismatch, "sample_control_points: the depth map is not its camera's size");
   out.clear();
   const Scalar x_lo = Scalar(options.border), y_lo = Scalar(options.border);
   const Scalar x_hi = Scalar(pinhole.width - 1 - options.border), y_hi = Scalar(pinhole.height - 1 - options.border);
@@ -140,14 +168,16 @@ Status sample_control_points(const EdgeModel<Scalar>& model, const CameraModel& 
       const Scalar tn = tangent.norm();
       if (!(tn > 0)) continue;
       const Vector2<Scalar> normal(-tangent.y() / tn, tangent.x() / tn);
-      // Hidden-edge test in the pinhole render (see the file comment).
-      Vector2<Scalar> q = pixel;
-      if (!pinhole.project_unbounded(P, q)) continue;
-      const Scalar z_min = P.z() * (Scalar(1) - options.depth_tolerance);
-      const Scalar d1 = detail::depth_at(maps, Vector2<Scalar>(q + options.side_offset * normal));
-      const Scalar d2 = detail::depth_at(maps, Vector2<Scalar>(q - options.side_offset * normal));
-      const bool visible = !(d1 < z_min) || !(d2 < z_min);  // NaN (no surface) counts as visible
-      if (!visible) continue;
+      if (maps) {  // hidden-edge test in the pinhole render (see the file comment)
+        Vector2<Scalar> q = pixel;
+        if (!depth_camera.project_unbounded(P, q)) continue;
+        const Scalar z_min = P.z() * (Scalar(1) - options.depth_tolerance);
+        const Scalar side = options.side_offset * depth_camera.fx / pinhole.fx;  // in the depth map's pixels
+        const Scalar d1 = detail::depth_at(*maps, Vector2<Scalar>(q + side * normal));
+        const Scalar d2 = detail::depth_at(*maps, Vector2<Scalar>(q - side * normal));
+        const bool visible = !(d1 < z_min) || !(d2 < z_min);  // NaN (no surface) counts as visible
+        if (!visible) continue;
+      }
       ControlPoint<Scalar> cp;
       cp.point_object = A_o + (ta + t * (tb - ta)) * (B_o - A_o);
       cp.pixel = pixel;
@@ -158,6 +188,7 @@ Status sample_control_points(const EdgeModel<Scalar>& model, const CameraModel& 
   }
   return Status::ok();
 }
+}  // namespace detail
 
 }  // namespace edge
 }  // namespace posekit

@@ -41,6 +41,13 @@ struct EdgeModelOptions {
   /// Faces meeting at more than this angle (radians) make a crease edge. ViSP's polygon models
   /// keep every face outline; 30 deg keeps a box's edges and drops a 32-gon cylinder's facets.
   Scalar crease_angle = Scalar(0.5236);
+  /// A face seen at more than this angle (radians) between its normal and the line of sight
+  /// counts as not front-facing, so the edges only it would show are dropped: at grazing
+  /// angles a face's two long edges project within a few pixels of each other and confuse
+  /// the search (ViSP's "angle_disappear", 75 deg in its example settings). The default pi/2
+  /// is the pure back-face test: on visp_mbt_cube 75 deg dropped a face the edges still
+  /// needed, leaving one quad (more Lost frames).
+  Scalar max_face_angle = Scalar(1.5707964);
   /// Vertices closer than this fraction of the bounding-box diagonal are welded.
   Scalar weld_tolerance = Scalar(1e-6);
 };
@@ -64,8 +71,10 @@ class EdgeModel {
   /// Degenerate when no triangle has an area. On failure the model is left unchanged.
   Status build(const render::MeshView<Scalar>& mesh, const EdgeModelOptions<Scalar>& options = {}) {
     if (const Status s = mesh.validate(); !s) return s;
-    if (!(options.crease_angle >= 0) || !(options.weld_tolerance >= 0))
-      return Status(StatusCode::InvalidArgument, "EdgeModelOptions: crease_angle and weld_tolerance must be >= 0");
+    if (!(options.crease_angle >= 0) || !(options.weld_tolerance >= 0) || !(options.max_face_angle > 0) ||
+        !(options.max_face_angle <= Scalar(1.5707964)))
+      return Status(StatusCode::InvalidArgument,
+                    "EdgeModelOptions: crease_angle and weld_tolerance must be >= 0, max_face_angle in (0, pi/2]");
     std::vector<std::int32_t> weld;
     std::vector<Vector3<Scalar>> vertices;
     weld_vertices(mesh, options.weld_tolerance, weld, vertices);
@@ -117,14 +126,22 @@ class EdgeModel {
     edges_ = std::move(edges);
     face_normals_ = std::move(normals);
     face_front_.assign(face_normals_.size(), 0);
+    cos_face_ = std::cos(options.max_face_angle);
     candidate_.assign(edges_.size(), 0);
     crease_count_ = static_cast<std::size_t>(std::count_if(edges_.begin(), edges_.end(), [](const ModelEdge& e) { return e.crease; }));
+    convex_ = is_convex(mesh);
     return Status::ok();
   }
 
+  /// True when the mesh is a closed convex solid: no vertex lies in front of any face's plane
+  /// (by more than 1e-6 of the bounding-box diagonal) and every edge has two faces. Then the
+  /// front-facing test alone decides visibility exactly and no z-buffer is needed.
+  bool convex() const noexcept { return convex_; }
+
   /// Marks the candidate edges at a pose (see the file comment). A face is front-facing when
-  /// its outward normal points toward the camera centre: n_c . p_c < 0 for a point p_c of it
-  /// in the camera frame. Allocates nothing; returns the number of candidates.
+  /// its outward normal points toward the camera centre, within max_face_angle of the line of
+  /// sight: n . (c - v) > cos(max_face_angle) |c - v| for a vertex v of it and the camera
+  /// centre c (object frame). Allocates nothing; returns the number of candidates.
   std::size_t classify(const Isometry3<Scalar>& T_camera_object) {
     const Matrix3<Scalar> R = T_camera_object.linear();
     // Camera centre in the object frame: facing is n . (v - c) < 0 with v any vertex of the face.
@@ -135,7 +152,8 @@ class EdgeModel {
       for (const std::int32_t f : {e.face0, e.face1}) {
         if (f < 0) continue;
         const auto fi = static_cast<std::size_t>(f);
-        face_front_[fi] = face_normals_[fi].dot(vertices_[static_cast<std::size_t>(e.a)] - c) < 0 ? 1 : 0;
+        const Vector3<Scalar> sight = vertices_[static_cast<std::size_t>(e.a)] - c;  // camera centre -> face
+        face_front_[fi] = face_normals_[fi].dot(sight) < -cos_face_ * sight.norm() ? 1 : 0;
       }
     }
     std::size_t n = 0;
@@ -165,6 +183,25 @@ class EdgeModel {
   std::size_t crease_count() const noexcept { return crease_count_; }
 
  private:
+  bool is_convex(const render::MeshView<Scalar>& mesh) const {
+    for (const ModelEdge& e : edges_)
+      if (e.always) return false;  // open or non-manifold
+    Vector3<Scalar> lo = vertices_[0], hi = vertices_[0];
+    for (const auto& v : vertices_) {
+      lo = lo.cwiseMin(v);
+      hi = hi.cwiseMax(v);
+    }
+    const Scalar eps = Scalar(1e-6) * (hi - lo).norm();
+    for (std::size_t t = 0; t < mesh.triangle_count; ++t) {
+      const Vector3<Scalar>& n = face_normals_[t];
+      if (n.isZero()) continue;
+      const Vector3<Scalar>& a = mesh.vertices[static_cast<std::size_t>(mesh.triangles[t][0])];
+      for (const auto& v : vertices_)
+        if (n.dot(v - a) > eps) return false;
+    }
+    return true;
+  }
+
   static void weld_vertices(const render::MeshView<Scalar>& mesh, Scalar tolerance, std::vector<std::int32_t>& weld,
                             std::vector<Vector3<Scalar>>& out) {
     Vector3<Scalar> lo = mesh.vertices[0], hi = mesh.vertices[0];
@@ -206,6 +243,8 @@ class EdgeModel {
   std::vector<std::int8_t> face_front_;
   std::vector<std::int8_t> candidate_;
   std::size_t crease_count_ = 0;
+  Scalar cos_face_ = 0;
+  bool convex_ = false;
 };
 
 }  // namespace edge

@@ -54,6 +54,20 @@ struct SearchOptions {
   /// Keep a maximum only when the gradient is within this angle (radians) of the edge normal;
   /// >= pi/2 disables the test.
   Scalar max_direction_angle = Scalar(0.6);
+  /// With a known per-edge contrast c (EdgeAppearance::strength), keep only maxima with
+  /// |g_n| in [(1 - t) c, (1 + t) c] (ViSP's mu1 = mu2 = 0.5). <= 0 disables the test.
+  Scalar contrast_tolerance = Scalar(0);
+};
+
+/// What each model edge looked like in the last well-tracked frame (index = model edge):
+/// the sign of its contrast along the normal (+1 / -1, 0 unknown) and its typical strength
+/// |g_n| (0 unknown). The tracker learns it; search_edges uses it to skip texture edges of
+/// the wrong sign or a very different contrast (the moving-edge likelihood test of ViSP,
+/// Bouthemy 1989, kept per edge rather than per site, since control points are resampled).
+template <typename Scalar>
+struct EdgeAppearance {
+  std::vector<std::int8_t> sign;
+  std::vector<Scalar> strength;
 };
 
 template <typename Scalar>
@@ -74,6 +88,7 @@ struct EdgeMeasurement {
   int count = 0;            ///< hypotheses found, 0 .. kMaxHypotheses
   std::array<Scalar, kMaxHypotheses> offset{};    ///< signed distance along the normal, pixels
   std::array<Scalar, kMaxHypotheses> strength{};  ///< |g_n| there
+  std::array<std::int8_t, kMaxHypotheses> sign{};  ///< sign of g_n there (the edge's polarity along n)
 };
 
 /// The image gradient, computed on demand inside boxes (Sobel / 8).
@@ -155,11 +170,12 @@ class GradientImage {
 /// Adds a candidate to a measurement keeping at most `max` of them: with max == 1 the nearest
 /// to the control point (RAPiD), otherwise the strongest.
 template <typename Scalar>
-void insert_hypothesis(EdgeMeasurement<Scalar>& m, Scalar offset, Scalar strength, int max) {
+void insert_hypothesis(EdgeMeasurement<Scalar>& m, Scalar offset, Scalar strength, std::int8_t sign, int max) {
   if (max == 1) {
     if (m.count == 0 || std::abs(offset) < std::abs(m.offset[0])) {
       m.offset[0] = offset;
       m.strength[0] = strength;
+      m.sign[0] = sign;
       m.count = 1;
     }
     return;
@@ -171,9 +187,11 @@ void insert_hypothesis(EdgeMeasurement<Scalar>& m, Scalar offset, Scalar strengt
   for (int j = last; j > pos; --j) {
     m.offset[static_cast<std::size_t>(j)] = m.offset[static_cast<std::size_t>(j - 1)];
     m.strength[static_cast<std::size_t>(j)] = m.strength[static_cast<std::size_t>(j - 1)];
+    m.sign[static_cast<std::size_t>(j)] = m.sign[static_cast<std::size_t>(j - 1)];
   }
   m.offset[static_cast<std::size_t>(pos)] = offset;
   m.strength[static_cast<std::size_t>(pos)] = strength;
+  m.sign[static_cast<std::size_t>(pos)] = sign;
   m.count = std::min(m.count + 1, max);
 }
 
@@ -188,10 +206,14 @@ PixelBox search_box(const std::vector<ControlPoint<Scalar>>& points, int range, 
 
 /// Searches along the normal of every control point (see the file comment); `out` gets one
 /// measurement per control point with at least one hypothesis. The gradient must cover
-/// search_box(points, options.range, ...). Ok, or InvalidArgument for bad options.
+/// search_box(points, options.range, ...). With `appearance` (see EdgeAppearance), maxima of
+/// the other sign, or of a contrast outside options.contrast_tolerance, are skipped: a texture
+/// edge next to the model edge is then rarely a candidate. Ok, or InvalidArgument for bad
+/// options.
 template <typename Scalar>
 Status search_edges(const GradientImage<Scalar>& gradient, const std::vector<ControlPoint<Scalar>>& points,
-                    const SearchOptions<Scalar>& options, std::vector<EdgeMeasurement<Scalar>>& out) {
+                    const SearchOptions<Scalar>& options, std::vector<EdgeMeasurement<Scalar>>& out,
+                    const EdgeAppearance<Scalar>* appearance = nullptr) {
   if (const Status s = validate(options); !s) return s;
   out.clear();
   const int R = options.range;
@@ -199,14 +221,23 @@ Status search_edges(const GradientImage<Scalar>& gradient, const std::vector<Con
   const bool check_direction = options.max_direction_angle < Scalar(1.5707963267948966);
   std::array<Scalar, 2 * kMaxSearchRange + 3> g_n{};   // |g . n| at k = -R-1 .. R+1
   std::array<bool, 2 * kMaxSearchRange + 3> aligned{};
+  std::array<std::int8_t, 2 * kMaxSearchRange + 3> sign{};
   for (std::size_t i = 0; i < points.size(); ++i) {
     const ControlPoint<Scalar>& cp = points[i];
+    const bool known = appearance && cp.edge >= 0 && static_cast<std::size_t>(cp.edge) < appearance->sign.size() &&
+                       static_cast<std::size_t>(cp.edge) < appearance->strength.size();
+    const std::int8_t expected = known ? appearance->sign[static_cast<std::size_t>(cp.edge)] : std::int8_t(0);
+    const Scalar c = known && options.contrast_tolerance > 0 ? appearance->strength[static_cast<std::size_t>(cp.edge)] : Scalar(0);
+    const Scalar c_lo = c * (Scalar(1) - options.contrast_tolerance), c_hi = c * (Scalar(1) + options.contrast_tolerance);
     for (int k = -R - 1; k <= R + 1; ++k) {
       const Vector2<Scalar> q = cp.pixel + Scalar(k) * cp.normal;
       const Vector2<Scalar> g = gradient.at(q.x(), q.y());
-      const Scalar d = std::abs(g.dot(cp.normal));
-      g_n[static_cast<std::size_t>(k + R + 1)] = d;
-      aligned[static_cast<std::size_t>(k + R + 1)] = !check_direction || d >= cos_max * g.norm();
+      const Scalar signed_d = g.dot(cp.normal);
+      const Scalar d = std::abs(signed_d);
+      const auto j = static_cast<std::size_t>(k + R + 1);
+      g_n[j] = d;
+      sign[j] = signed_d < 0 ? std::int8_t(-1) : std::int8_t(1);
+      aligned[j] = (!check_direction || d >= cos_max * g.norm()) && (expected == 0 || sign[j] == expected);
     }
     EdgeMeasurement<Scalar> m;
     m.point = static_cast<std::int32_t>(i);
@@ -214,12 +245,14 @@ Status search_edges(const GradientImage<Scalar>& gradient, const std::vector<Con
       const auto j = static_cast<std::size_t>(k + R + 1);
       const Scalar b = g_n[j];
       if (b < options.threshold || !aligned[j]) continue;
-      const Scalar a = g_n[j - 1], c = g_n[j + 1];
-      if (!(b >= a && b > c)) continue;
-      const Scalar curvature = a - Scalar(2) * b + c;
-      const Scalar sub = curvature < 0 ? Scalar(0.5) * (a - c) / curvature : Scalar(0);
+      const Scalar a = g_n[j - 1];
+      const Scalar cn = g_n[j + 1];
+      if (!(b >= a && b > cn)) continue;
+      if (c > 0 && (b < c_lo || b > c_hi)) continue;
+      const Scalar curvature = a - Scalar(2) * b + cn;
+      const Scalar sub = curvature < 0 ? Scalar(0.5) * (a - cn) / curvature : Scalar(0);
       const Scalar offset = Scalar(k) + std::clamp(sub, Scalar(-0.5), Scalar(0.5));
-      insert_hypothesis(m, offset, b, options.max_hypotheses);
+      insert_hypothesis(m, offset, b, sign[j], options.max_hypotheses);
     }
     if (m.count > 0) out.push_back(m);
   }

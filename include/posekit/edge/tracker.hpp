@@ -14,8 +14,9 @@
 /// 1. predict T (constant velocity V T_last, or the caller's prior);
 /// 2. once on each coarser pyramid level (2x2 means; `levels` = 3 by default), then
 ///    `searches` times at full resolution (S1's "alternate search and solve"):
-///    a. candidate edges at T (model.hpp) and the model's z-buffer at T (render/), for
-///       hidden-edge removal;
+///    a. candidate edges at T (model.hpp) and, unless the model is convex (then facing alone
+///       decides), the model's z-buffer (render/, depth only, drawn at the prediction and again
+///       before the first full-resolution round), for hidden-edge removal;
 ///    b. control points every `points.step` pixels on the visible edges (control_points.hpp);
 ///    c. 1D search along each normal on the Sobel gradient, keeping up to K hypotheses
 ///       (search.hpp);
@@ -44,6 +45,7 @@
 #include <posekit/solve/gauss_newton.hpp>
 #include <posekit/solve/irls.hpp>
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <vector>
@@ -73,6 +75,10 @@ struct EdgeTrackerOptions {
   }();
   solve::IrlsOptions<Scalar> irls{3, Scalar(0.5), Scalar(0.05)};
   bool constant_velocity = true;           ///< predict V T_last (else T_last)
+  /// Remember each model edge's contrast (sign along its normal and typical strength) from the
+  /// last Tracking frame and search only for edges like it (search.contrast_tolerance; ViSP's
+  /// moving-edge contrast test): texture edges inside the faces pull the outline in less.
+  bool use_appearance = true;
   Scalar match_distance = Scalar(2);       ///< pixels: a control point is matched within this
   std::size_t min_points = 12;             ///< fewer visible control points: Lost
   Scalar min_matched_tracking = Scalar(0.5);    ///< matched / control points for Tracking
@@ -81,6 +87,12 @@ struct EdgeTrackerOptions {
   Scalar max_step_rotation = Scalar(0.35);      ///< radians: a larger correction of the prediction is not believed
   Scalar max_step_translation = Scalar(0.08);   ///< model units, at the model's origin
   Scalar render_near_plane = Scalar(0.01);      ///< z-buffer near plane (model units)
+  /// Pyramid level of the z-buffer for hidden edges: 0 draws it at full resolution, 1 at half
+  /// (a quarter of the pixels: the default frame goes from 1.55 to 1.11 ms on bench_edge). 0 is
+  /// the default because visp_mbt_cube's hardest stretch (frames 100-125, a fast turn of a
+  /// symmetric cube) is tracked at 0 and lost at 1: one control point of difference at frame
+  /// 98 grows into a different outcome, a sign of how little margin that stretch has.
+  int visibility_level = 0;
 };
 
 template <typename Scalar>
@@ -89,6 +101,8 @@ Status validate(const EdgeTrackerOptions<Scalar>& o) {
   if (const Status s = validate(o.search); !s) return s;
   if (const Status s = solve::validate(o.solver); !s) return s;
   if (o.searches < 1) return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions::searches must be >= 1");
+  if (o.visibility_level < 0 || o.visibility_level >= kMaxLevels)
+    return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions::visibility_level must be in [0, 2]");
   if (o.levels < 1 || o.levels > kMaxLevels)
     return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions::levels must be in [1, 3]");
   if (o.irls.max_rounds < 1 || !(o.irls.min_scale > 0))
@@ -164,6 +178,11 @@ class EdgeTracker {
     EdgeModel<Scalar> model;
     if (const Status s = model.build(mesh, options_.model); !s) return s;
     model_ = std::move(model);
+    appearance_.sign.assign(model_.edges().size(), 0);
+    appearance_.strength.assign(model_.edges().size(), Scalar(0));
+    polarity_sum_.assign(model_.edges().size(), 0);
+    polarity_count_.assign(model_.edges().size(), 0);
+    strength_sum_.assign(model_.edges().size(), Scalar(0));
     mesh_.vertices.assign(mesh.vertices, mesh.vertices + mesh.vertex_count);
     mesh_.triangles.assign(mesh.triangles, mesh.triangles + mesh.triangle_count);
     has_model_ = true;
@@ -181,6 +200,7 @@ class EdgeTracker {
     velocity_ = Isometry3<Scalar>::Identity();
     has_pose_ = true;
     tracked_ = false;
+    forget_appearance();
     return Status::ok();
   }
 
@@ -217,6 +237,10 @@ class EdgeTracker {
     const int rounds = options_.levels - 1 + options_.searches;
     for (int round = 0; round < rounds && why; ++round) {
       const int level = std::max(options_.levels - 1 - round, 0);
+      // The z-buffer for hidden edges: at the prediction, and again at the coarse levels'
+      // result before the first full-resolution round.
+      if (!model_.convex() && (round == 0 || (level == 0 && round == options_.levels - 1))) why = render(T);
+      if (!why) break;
       why = level == 0 ? measure(levels_[0], image, T)
                        : measure(levels_[static_cast<std::size_t>(level)], ImageView<const Scalar>(levels_[static_cast<std::size_t>(level)].image.view()), T);
       if (!why) break;
@@ -247,6 +271,7 @@ class EdgeTracker {
       report.state = TrackingState::Lost;
       velocity_ = Isometry3<Scalar>::Identity();  // retry from the last good pose
       tracked_ = false;
+      forget_appearance();  // and with no contrast assumption
       if (!why && report.points < options_.min_points) why = Status(StatusCode::TooFewCorrespondences, "too few visible control points");
     } else {
       report.state = report.fitness >= options_.min_matched_tracking && report.residual <= options_.max_rms_tracking
@@ -256,6 +281,7 @@ class EdgeTracker {
       velocity_ = tracked_ ? se3::normalized(Isometry3<Scalar>(T_new * T_camera_object_.inverse())) : Isometry3<Scalar>::Identity();
       tracked_ = true;
       T_camera_object_ = T_new;
+      if (options_.use_appearance && report.state == TrackingState::Tracking) learn_appearance(T_new);
     }
     report.T_camera_object = T_camera_object_;
     report.reason = why;
@@ -278,7 +304,6 @@ class EdgeTracker {
   struct Level {
     Camera camera;
     Image<Scalar> image;  ///< levels > 0: the 2x2-mean downsampled frame
-    render::RenderMaps<Scalar> maps;
     GradientImage<Scalar> gradient;
   };
 
@@ -307,6 +332,20 @@ class EdgeTracker {
     }
   }
 
+  const camera::Pinhole<Scalar>& visibility_camera() const {
+    return detail::pinhole_of(levels_[static_cast<std::size_t>(options_.visibility_level)].camera);
+  }
+
+  /// The model's z-buffer at T, at pyramid level visibility_level (for hidden-edge removal at
+  /// every level).
+  Status render(const Isometry3<Scalar>& T) {
+    if (!(T.translation().z() > Scalar(0))) return Status(StatusCode::BehindCamera, "the model is behind the camera");
+    render::RenderOptions<Scalar> ro;
+    ro.near_plane = options_.render_near_plane;
+    ro.depth_only = true;  // the hidden-edge test reads depth only
+    return renderer_.render(mesh_.view(), visibility_camera(), T, maps_, ro);
+  }
+
   /// Steps 2a-2c at pose T on one pyramid level: visible control points and their edge
   /// hypotheses (the level's gradient is computed on first use in the frame).
   template <typename Pixel>
@@ -315,15 +354,47 @@ class EdgeTracker {
     measurements_.clear();
     if (!(T.translation().z() > Scalar(0))) return Status(StatusCode::BehindCamera, "the model is behind the camera");
     model_.classify(T);
-    render::RenderOptions<Scalar> ro;
-    ro.near_plane = options_.render_near_plane;
     const auto& pinhole = detail::pinhole_of(L.camera);
-    if (const Status s = renderer_.render(mesh_.view(), pinhole, T, L.maps, ro); !s) return s;
-    if (const Status s = sample_control_points(model_, L.camera, T, L.maps, options_.points, points_); !s) return s;
+    // A convex model needs no z-buffer: facing decides visibility exactly.
+    const Status sampled = model_.convex() ? sample_control_points(model_, L.camera, T, options_.points, points_)
+                                           : sample_control_points(model_, L.camera, T, maps_, options_.points, points_, &visibility_camera());
+    if (!sampled) return sampled;
     if (points_.size() < options_.min_points)
       return Status(StatusCode::TooFewCorrespondences, "too few visible control points");
     L.gradient.ensure(image, search_box(points_, options_.search.range, pinhole.width, pinhole.height));
-    return search_edges(L.gradient, points_, options_.search, measurements_);
+    return search_edges(L.gradient, points_, options_.search, measurements_, options_.use_appearance ? &appearance_ : nullptr);
+  }
+
+  void forget_appearance() {
+    std::fill(appearance_.sign.begin(), appearance_.sign.end(), std::int8_t(0));
+    std::fill(appearance_.strength.begin(), appearance_.strength.end(), Scalar(0));
+  }
+
+  /// Each model edge's appearance at T from the matched points (nearest hypothesis within
+  /// match_distance), when it has at least 3: the sign shared by at least 80 percent of them
+  /// (else unknown) and their mean strength |g_n|.
+  void learn_appearance(const Isometry3<Scalar>& T) {
+    std::fill(polarity_sum_.begin(), polarity_sum_.end(), 0);
+    std::fill(polarity_count_.begin(), polarity_count_.end(), 0);
+    std::fill(strength_sum_.begin(), strength_sum_.end(), Scalar(0));
+    for (const EdgeMeasurement<Scalar>& m : measurements_) {
+      const ControlPoint<Scalar>& cp = points_[static_cast<std::size_t>(m.point)];
+      Scalar base = 0;
+      if (!edge_residual(levels_[0].camera, cp, T, Scalar(0), base)) continue;
+      int best = 0;
+      for (int j = 1; j < m.count; ++j)
+        if (std::abs(base - m.offset[static_cast<std::size_t>(j)]) < std::abs(base - m.offset[static_cast<std::size_t>(best)])) best = j;
+      if (!(std::abs(base - m.offset[static_cast<std::size_t>(best)]) <= options_.match_distance)) continue;
+      const auto e = static_cast<std::size_t>(cp.edge);
+      polarity_sum_[e] += m.sign[static_cast<std::size_t>(best)];
+      polarity_count_[e] += 1;
+      strength_sum_[e] += m.strength[static_cast<std::size_t>(best)];
+    }
+    for (std::size_t e = 0; e < appearance_.sign.size(); ++e) {
+      const int n = polarity_count_[e], sum = polarity_sum_[e];
+      appearance_.sign[e] = n >= 3 && 5 * sum >= 3 * n ? std::int8_t(1) : n >= 3 && 5 * sum <= -3 * n ? std::int8_t(-1) : std::int8_t(0);
+      appearance_.strength[e] = n >= 3 ? strength_sum_[e] / Scalar(n) : Scalar(0);
+    }
   }
 
   Camera camera_;
@@ -335,6 +406,10 @@ class EdgeTracker {
   render::Mesh<Scalar> mesh_;
   render::Renderer<Scalar> renderer_;
   std::array<Level, kMaxLevels> levels_;
+  render::RenderMaps<Scalar> maps_;  ///< the model's z-buffer (at visibility_level)
+  EdgeAppearance<Scalar> appearance_;  ///< per model edge: contrast sign and strength, 0 unknown
+  std::vector<int> polarity_sum_, polarity_count_;
+  std::vector<Scalar> strength_sum_;
   std::vector<ControlPoint<Scalar>> points_;
   std::vector<EdgeMeasurement<Scalar>> measurements_;
   Isometry3<Scalar> T_camera_object_ = Isometry3<Scalar>::Identity();

@@ -58,14 +58,23 @@ struct RenderMaps {
   /// Pixels outside `bounds` are kept "no surface" between renders, so when the size is
   /// unchanged only the last render's bounds are cleared (a small part in a large image
   /// costs its own area, not the image's). Write into the maps only inside `bounds`.
-  void reset(int width, int height) {
-    const bool same_size = !depth.empty() && depth.width() == width && depth.height() == height;
+  /// With `depth_only` only the depth map is kept; vertex, normal and face are emptied (0 x 0),
+  /// so nothing stale can be read from them.
+  void reset(int width, int height, bool depth_only = false) {
+    const bool same_size = !depth.empty() && depth.width() == width && depth.height() == height && depth_only == depth_only_;
+    depth_only_ = depth_only;
     depth.resize(width, height);
-    vertex.resize(width, height);
-    normal.resize(width, height);
-    face.resize(width, height);
     const Scalar nan = std::numeric_limits<Scalar>::quiet_NaN();
     const Vector3<Scalar> nan3 = Vector3<Scalar>::Constant(nan);
+    if (depth_only) {
+      vertex.resize(0, 0);
+      normal.resize(0, 0);
+      face.resize(0, 0);
+    } else {
+      vertex.resize(width, height);
+      normal.resize(width, height);
+      face.resize(width, height);
+    }
     if (!same_size) {
       depth.fill(nan);
       vertex.fill(nan3);
@@ -75,6 +84,7 @@ struct RenderMaps {
       for (int y = bounds.y0; y <= bounds.y1; ++y) {
         const int n = bounds.x1 - bounds.x0 + 1;
         std::fill_n(depth.view().row(y) + bounds.x0, n, nan);
+        if (depth_only) continue;
         std::fill_n(vertex.view().row(y) + bounds.x0, n, nan3);
         std::fill_n(normal.view().row(y) + bounds.x0, n, nan3);
         std::fill_n(face.view().row(y) + bounds.x0, n, std::int32_t(-1));
@@ -83,6 +93,11 @@ struct RenderMaps {
     bounds = PixelBox{};
     covered = 0;
   }
+
+  bool depth_only() const noexcept { return depth_only_; }
+
+ private:
+  bool depth_only_ = false;
 };
 
 template <typename Scalar>
@@ -91,6 +106,9 @@ struct RenderOptions {
   Scalar far_plane = std::numeric_limits<Scalar>::infinity();  ///< fragments beyond are dropped
   bool cull_back_faces = true;
   bool clear = true;                 ///< false: draw over the maps' current content (z-tested)
+  /// Draw only the depth map (the edge tracker's hidden-edge test needs no more); vertex,
+  /// normal and face maps are left empty. About 3x less memory traffic per covered pixel.
+  bool depth_only = false;
   std::int32_t face_id_offset = 0;   ///< added to triangle indices in the face map
 };
 
@@ -110,9 +128,10 @@ class Renderer {
     if (!(options.near_plane > 0) || !(options.far_plane > options.near_plane))
       return Status(StatusCode::InvalidArgument, "render: need 0 < near_plane < far_plane");
     if (!T_camera_object.matrix().allFinite()) return Status(StatusCode::NonFinite, "render: the pose is not finite");
-    if (!options.clear && (maps.depth.width() != camera.width || maps.depth.height() != camera.height))
-      return Status(StatusCode::SizeMismatch, "render: clear = false needs maps of the camera's size");
-    if (options.clear) maps.reset(camera.width, camera.height);
+    if (!options.clear && (maps.depth.width() != camera.width || maps.depth.height() != camera.height ||
+                           maps.depth_only() != options.depth_only))
+      return Status(StatusCode::SizeMismatch, "render: clear = false needs maps of the camera's size and the same depth_only");
+    if (options.clear) maps.reset(camera.width, camera.height, options.depth_only);
 
     camera_vertices_.resize(mesh.vertex_count);
     for (std::size_t i = 0; i < mesh.vertex_count; ++i) camera_vertices_[i] = T_camera_object * mesh.vertices[i];
@@ -211,7 +230,23 @@ class Renderer {
     for (int y = y0; y <= y1; ++y) {
       const Scalar fy = Scalar(y);
       Scalar* depth_row = maps.depth.view().row(y);
-      for (int x = x0; x <= x1; ++x) {
+      // The row's span: each edge function is affine in x, so l_i >= 0 bounds x on one side.
+      // The bounds are widened by a pixel and every pixel in the span still gets the exact
+      // test below (coverage and the top-left rule are unchanged); pixels outside are skipped.
+      int xs = x0, xe = x1;
+      for (const Edge* e : {&e0, &e1, &e2}) {
+        const Scalar rest = e->dy * fy + e->c;
+        if (e->dx > 0) {
+          const Scalar lo = -rest / e->dx;  // l >= 0 for x >= lo
+          if (lo > Scalar(x1)) xs = x1 + 1;
+          else if (lo > Scalar(xs)) xs = std::max(xs, static_cast<int>(std::floor(lo)) - 1);
+        } else if (e->dx < 0) {
+          const Scalar hi = -rest / e->dx;  // l >= 0 for x <= hi
+          if (hi < Scalar(x0)) xe = x0 - 1;
+          else if (hi < Scalar(xe)) xe = std::min(xe, static_cast<int>(std::ceil(hi)) + 1);
+        }
+      }
+      for (int x = xs; x <= xe; ++x) {
         const Scalar fx = Scalar(x);
         const Scalar l0 = e0.dx * fx + e0.dy * fy + e0.c;
         const Scalar l1 = e1.dx * fx + e1.dy * fy + e1.c;
@@ -229,6 +264,7 @@ class Renderer {
           maps.bounds.add(x, y);
         }
         zbuf = z;
+        if (options_.depth_only) continue;
         maps.vertex(x, y) = Vector3<Scalar>((fx - K.cx) / K.fx * z, (fy - K.cy) / K.fy * z, z);
         maps.normal(x, y) = n;
         maps.face(x, y) = id + options_.face_id_offset;

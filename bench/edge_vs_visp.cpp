@@ -1,0 +1,208 @@
+// edge_vs_visp: posekit's EdgeTracker and ViSP's vpMbGenericTracker (edge features only, the
+// settings .xml shipped with the data) on the same frames from the same initial pose, in one
+// run, one thread. Prints per-frame and median ms of both, their ratio, and how far apart the
+// two poses are (rotation deg, translation mm at the model origin). Built only when Debian's
+// libvisp-dev is installed (optional; never needed by the library or its tests).
+//
+//   edge_vs_visp --model teabox.cao --xml teabox.xml --frames frames/frame_%04d.png
+//       --intrinsics "fx fy cx cy" --init teabox.0.pos [--first 0] [--last 38] [--csv out.csv]
+//       [--overlay DIR --every K]
+
+#include <posekit/edge/tracker.hpp>
+
+#include "../examples/io/cao_io.hpp"
+#include "../examples/io/rgbd_io.hpp"
+
+#include <CLI/CLI.hpp>
+#include <stb/stb_image.h>
+#include <stb/stb_image_write.h>
+#include <visp3/core/vpCameraParameters.h>
+#include <visp3/core/vpHomogeneousMatrix.h>
+#include <visp3/core/vpImage.h>
+#include <visp3/mbt/vpMbGenericTracker.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+using Scalar = float;
+
+bool read_grey(const std::string& path, posekit::Image<std::uint8_t>& grey) {
+  int w = 0, h = 0, c = 0;
+  unsigned char* p = stbi_load(path.c_str(), &w, &h, &c, 1);
+  if (!p) return false;
+  grey.resize(w, h);
+  std::copy(p, p + std::size_t(w) * std::size_t(h), grey.data());
+  stbi_image_free(p);
+  return true;
+}
+
+vpHomogeneousMatrix to_visp(const posekit::Isometry3<double>& T) {
+  vpHomogeneousMatrix M;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) M[r][c] = T.linear()(r, c);
+    M[r][3] = T.translation()(r);
+  }
+  return M;
+}
+
+posekit::Isometry3<double> from_visp(const vpHomogeneousMatrix& M) {
+  posekit::Isometry3<double> T = posekit::Isometry3<double>::Identity();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) T.linear()(r, c) = M[r][c];
+    T.translation()(r) = M[r][3];
+  }
+  return T;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"posekit's EdgeTracker against ViSP's edge tracker on the same frames"};
+  std::string model, xml, pattern, intrinsics_text, init_spec, csv_path, overlay_dir;
+  int every = 10;
+  int first = 0, last = -1;
+  app.add_option("--model", model, "ViSP .cao model")->required();
+  app.add_option("--xml", xml, "ViSP tracker settings (.xml)")->required();
+  app.add_option("--frames", pattern, "printf pattern of the frames")->required();
+  app.add_option("--intrinsics", intrinsics_text, "\"fx fy cx cy\"")->required();
+  app.add_option("--init", init_spec, "initial cMo (.pos, JSON or \"tx ty tz qx qy qz qw\")")->required();
+  app.add_option("--first", first);
+  app.add_option("--last", last);
+  app.add_option("--csv", csv_path, "per-frame ms of both and the pose difference");
+  app.add_option("--overlay", overlay_dir, "write PNGs of both poses' visible edges (posekit green, ViSP magenta)");
+  app.add_option("--every", every, "overlay every K frames");
+  CLI11_PARSE(app, argc, argv);
+
+  std::istringstream in(intrinsics_text);
+  double fx = 0, fy = 0, cx = 0, cy = 0;
+  if (!(in >> fx >> fy >> cx >> cy)) {
+    std::fprintf(stderr, "edge_vs_visp: --intrinsics \"%s\": expected \"fx fy cx cy\"\n", intrinsics_text.c_str());
+    return 1;
+  }
+  std::string error;
+  posekit::render::Mesh<Scalar> mesh;
+  if (!posekit_examples::read_cao(model, mesh, error)) {
+    std::fprintf(stderr, "edge_vs_visp: %s\n", error.c_str());
+    return 1;
+  }
+  posekit::Isometry3<double> T_init;
+  if (!posekit_examples::parse_pose(init_spec, T_init, error)) {
+    std::fprintf(stderr, "edge_vs_visp: --init %s\n", error.c_str());
+    return 1;
+  }
+  posekit::Image<std::uint8_t> grey;
+  if (!read_grey(posekit_examples::format_frame(pattern, first), grey)) {
+    std::fprintf(stderr, "edge_vs_visp: %s: cannot read\n", posekit_examples::format_frame(pattern, first).c_str());
+    return 1;
+  }
+
+  const posekit::camera::Pinhole<Scalar> camera(Scalar(fx), Scalar(fy), Scalar(cx), Scalar(cy), grey.width(), grey.height());
+  posekit::edge::EdgeTracker<posekit::camera::Pinhole<Scalar>> ours(camera);
+  ours.set_model(mesh.view());
+  ours.reset(T_init.cast<Scalar>());
+
+  vpMbGenericTracker visp(1, vpMbGenericTracker::EDGE_TRACKER);
+  visp.loadConfigFile(xml);
+  visp.setCameraParameters(vpCameraParameters(fx, fy, cx, cy));
+  visp.loadModel(model);
+  visp.setDisplayFeatures(false);
+  vpImage<unsigned char> I(static_cast<unsigned int>(grey.height()), static_cast<unsigned int>(grey.width()));
+  auto to_vp = [&] { std::copy(grey.data(), grey.data() + grey.size(), I.bitmap); };
+  to_vp();
+  visp.initFromPose(I, to_visp(T_init));
+
+  posekit::edge::EdgeModel<Scalar> edges;
+  edges.build(mesh.view());
+  posekit::render::Renderer<Scalar> renderer;
+  posekit::render::RenderMaps<Scalar> maps;
+  std::vector<posekit::edge::ControlPoint<Scalar>> points;
+  std::ofstream csv;
+  if (!csv_path.empty()) {
+    csv.open(csv_path);
+    csv << "frame,posekit_ms,visp_ms,diff_deg,diff_mm,posekit_state\n";
+  }
+  std::vector<double> ms_ours, ms_visp, diff_deg, diff_mm;
+  int counts[3] = {0, 0, 0};
+  posekit::edge::EdgeFrameReport<Scalar> report;
+  for (int k = first; last < 0 || k <= last; ++k) {
+    if (k != first) {
+      const std::string path = posekit_examples::format_frame(pattern, k);
+      if (!read_grey(path, grey)) {
+        if (last < 0) break;
+        std::fprintf(stderr, "edge_vs_visp: %s: cannot read\n", path.c_str());
+        return 1;
+      }
+      to_vp();
+    }
+    auto t0 = std::chrono::steady_clock::now();
+    ours.track(posekit::ImageView<const std::uint8_t>(grey.view()), report);
+    auto t1 = std::chrono::steady_clock::now();
+    try {
+      visp.track(I);
+    } catch (const vpException& e) {
+      std::fprintf(stderr, "edge_vs_visp: ViSP failed at frame %d: %s\n", k, e.getMessage());
+      break;
+    }
+    auto t2 = std::chrono::steady_clock::now();
+    ms_ours.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+    ms_visp.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());
+    ++counts[static_cast<int>(report.state)];
+    vpHomogeneousMatrix cMo;
+    visp.getPose(cMo);
+    const posekit::Isometry3<double> A = ours.pose().cast<double>(), B = from_visp(cMo);
+    const double deg = posekit::so3::angle(posekit::so3::log(Eigen::Matrix3d(A.linear() * B.linear().transpose()))) * 180 / posekit::kPi;
+    const double mm = (A.translation() - B.translation()).norm() * 1000;
+    diff_deg.push_back(deg);
+    diff_mm.push_back(mm);
+    if (!overlay_dir.empty() && (k - first) % every == 0) {
+      std::vector<unsigned char> rgb(grey.size() * 3);
+      for (std::size_t i = 0; i < grey.size(); ++i) rgb[3 * i] = rgb[3 * i + 1] = rgb[3 * i + 2] = grey.data()[i];
+      const unsigned char colours[2][3] = {{40, 230, 40}, {230, 40, 230}};
+      for (int which = 0; which < 2; ++which) {
+        const posekit::Isometry3<Scalar> T = (which == 0 ? A : B).cast<Scalar>();
+        edges.classify(T);
+        renderer.render(mesh.view(), camera, T, maps);
+        posekit::edge::ControlPointOptions<Scalar> dense;
+        dense.step = 1;
+        dense.border = 0;
+        dense.max_points = 100000;
+        posekit::edge::sample_control_points(edges, camera, T, maps, dense, points);
+        for (const auto& p : points) {
+          const int x = int(std::lround(p.pixel.x())), y = int(std::lround(p.pixel.y()));
+          if (x < 0 || y < 0 || x >= grey.width() || y >= grey.height()) continue;
+          std::copy(colours[which], colours[which] + 3, &rgb[3 * (std::size_t(y) * std::size_t(grey.width()) + std::size_t(x))]);
+        }
+      }
+      char name[64];
+      std::snprintf(name, sizeof name, "/compare_%04d.png", k);
+      stbi_write_png((overlay_dir + name).c_str(), grey.width(), grey.height(), 3, rgb.data(), grey.width() * 3);
+    }
+    if (csv.is_open()) {
+      char row[160];
+      std::snprintf(row, sizeof row, "%d,%.3f,%.3f,%.3f,%.2f,%s\n", k, ms_ours.back(), ms_visp.back(), deg, mm, posekit::to_string(report.state));
+      csv << row;
+    }
+  }
+  const double mo = median(ms_ours), mv = median(ms_visp);
+  std::vector<double> sorted_deg = diff_deg, sorted_mm = diff_mm;
+  std::sort(sorted_deg.begin(), sorted_deg.end());
+  std::sort(sorted_mm.begin(), sorted_mm.end());
+  const std::size_t n = diff_deg.size(), p90 = n ? std::min(n - 1, n * 9 / 10) : 0;
+  std::printf("%zu frames; posekit: Tracking %d, Uncertain %d, Lost %d\n", n, counts[0], counts[1], counts[2]);
+  std::printf("median ms per frame: posekit %.3f, ViSP %.3f, ratio posekit/ViSP %.2f\n", mo, mv, mv > 0 ? mo / mv : 0.0);
+  if (n)
+    std::printf("posekit vs ViSP pose: median %.2f deg / %.1f mm, p90 %.2f deg / %.1f mm, max %.2f deg / %.1f mm\n", sorted_deg[n / 2],
+                sorted_mm[n / 2], sorted_deg[p90], sorted_mm[p90], sorted_deg.back(), sorted_mm.back());
+  return 0;
+}

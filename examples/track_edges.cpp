@@ -1,0 +1,245 @@
+// track_edges: track a rigid object through a grey or colour video with posekit's edge tracker
+// (edge/tracker.hpp: model edges, z-buffer hidden-edge removal, moving-edge search,
+// multi-hypothesis Tukey IRLS), from an initial pose.
+//
+//   track_edges --model teabox.cao --frames frames/frame_%04d.png --first 0 --last 38
+//       --intrinsics "839.2147 839.44555 325.66776 243.69727" --init teabox.0.pos --poses poses.txt
+//       [--csv frames.csv] [--overlay DIR] [--every K] [--rapid]
+//
+// --model: a ViSP .cao (faces, lines, cylinders, circles; load() includes), .obj or .ply, in
+// metres. --poses writes "frame tx ty tz qx qy qz qw" (cMo: object to camera, metres) for
+// every frame, the first included (its pose is the init refined on that frame). --csv writes
+// frame, ms, points, matched, fitness, residual (px), scale (px), step_deg, step_mm (the
+// correction of the prediction), state. --overlay writes PNGs
+// with the visible model edges at the tracked pose (green Tracking, yellow Uncertain, red Lost)
+// and the matched edge points (blue). POSE: a ViSP .pos file (tx ty tz theta-u), a 4x4 JSON cMo
+// or "tx ty tz qx qy qz qw". Exit 0 on success, 1 for a file or data error (the message names
+// the file), CLI11's code for a usage error.
+
+#include <posekit/edge/tracker.hpp>
+
+#include "io/cao_io.hpp"
+#include "io/mesh_io.hpp"
+#include "io/rgbd_io.hpp"
+
+#include <CLI/CLI.hpp>
+#include <stb/stb_image.h>
+#include <stb/stb_image_write.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+using Scalar = float;
+using Camera = posekit::camera::Pinhole<Scalar>;
+
+int fail(const std::string& message) {
+  std::fprintf(stderr, "track_edges: %s\n", message.c_str());
+  return 1;
+}
+
+bool read_grey(const std::string& path, posekit::Image<std::uint8_t>& grey, std::string& error) {
+  int w = 0, h = 0, channels = 0;
+  unsigned char* p = stbi_load(path.c_str(), &w, &h, &channels, 1);
+  if (!p) {
+    error = path + ": cannot read the frame (" + std::string(stbi_failure_reason() ? stbi_failure_reason() : "unknown") + ")";
+    return false;
+  }
+  grey.resize(w, h);
+  std::copy(p, p + static_cast<std::size_t>(w) * static_cast<std::size_t>(h), grey.data());
+  stbi_image_free(p);
+  return true;
+}
+
+bool ends_with(const std::string& s, const char* ext) {
+  const std::size_t n = std::strlen(ext);
+  return s.size() >= n && std::equal(s.end() - static_cast<std::ptrdiff_t>(n), s.end(), ext,
+                                     [](char a, char b) { return std::tolower(static_cast<unsigned char>(a)) == b; });
+}
+
+struct Overlay {
+  posekit::edge::EdgeModel<Scalar> model;
+  posekit::render::Renderer<Scalar> renderer;
+  posekit::render::RenderMaps<Scalar> maps;
+  std::vector<posekit::edge::ControlPoint<Scalar>> dense;
+
+  /// The frame in grey, the visible model edges at T in the state's colour, matched points blue.
+  template <typename Tracker>
+  void draw(const posekit::Image<std::uint8_t>& grey, const posekit::render::Mesh<Scalar>& mesh, const Camera& camera,
+            const Tracker& tracker, posekit::TrackingState state, std::vector<unsigned char>& rgb) {
+    const int W = grey.width(), H = grey.height();
+    rgb.resize(static_cast<std::size_t>(W * H * 3));
+    for (int i = 0; i < W * H; ++i) rgb[std::size_t(3 * i)] = rgb[std::size_t(3 * i + 1)] = rgb[std::size_t(3 * i + 2)] = grey.data()[i];
+    auto put = [&](const posekit::Vector2<Scalar>& q, const unsigned char* c, int radius) {
+      const int x0 = int(std::lround(q.x())), y0 = int(std::lround(q.y()));
+      for (int y = y0 - radius; y <= y0 + radius; ++y)
+        for (int x = x0 - radius; x <= x0 + radius; ++x) {
+          if (x < 0 || y < 0 || x >= W || y >= H) continue;
+          unsigned char* p = &rgb[static_cast<std::size_t>(3 * (y * W + x))];
+          p[0] = c[0];
+          p[1] = c[1];
+          p[2] = c[2];
+        }
+    };
+    const unsigned char colour[3][3] = {{40, 230, 40}, {250, 210, 30}, {240, 40, 40}};
+    const unsigned char blue[3] = {40, 120, 255};
+    const posekit::Isometry3<Scalar>& T = tracker.pose();
+    model.classify(T);
+    renderer.render(mesh.view(), camera, T, maps);
+    posekit::edge::ControlPointOptions<Scalar> dense_options;
+    dense_options.step = 1;
+    dense_options.border = 0;
+    dense_options.max_points = 200000;
+    posekit::edge::sample_control_points(model, camera, T, maps, dense_options, dense);
+    for (const auto& p : dense) put(p.pixel, colour[static_cast<int>(state)], 0);
+    // Matched points of the last search: the nearest hypothesis of each control point.
+    const auto& points = tracker.control_points();
+    for (const auto& m : tracker.measurements()) {
+      const auto& cp = points[static_cast<std::size_t>(m.point)];
+      Scalar base = 0;
+      if (!posekit::edge::edge_residual(camera, cp, T, Scalar(0), base)) continue;
+      int best = 0;
+      for (int j = 1; j < m.count; ++j)
+        if (std::abs(base - m.offset[std::size_t(j)]) < std::abs(base - m.offset[std::size_t(best)])) best = j;
+      if (std::abs(base - m.offset[std::size_t(best)]) > tracker.options().match_distance) continue;
+      put(posekit::Vector2<Scalar>(cp.pixel + m.offset[std::size_t(best)] * cp.normal), blue, 1);
+    }
+  }
+};
+
+template <typename Tracker>
+int run(Tracker& tracker, const posekit::render::Mesh<Scalar>& mesh, const Camera& camera, posekit::Image<std::uint8_t>& grey,
+        const std::string& pattern, int first, int last, const std::string& poses_path, const std::string& csv_path,
+        const std::string& overlay_dir, int every) {
+  std::ofstream poses(poses_path);
+  if (!poses) return fail(poses_path + ": cannot write");
+  std::ofstream csv;
+  if (!csv_path.empty()) {
+    csv.open(csv_path);
+    if (!csv) return fail(csv_path + ": cannot write");
+    csv << "frame,ms,points,matched,fitness,residual,scale,step_deg,step_mm,state\n";
+  }
+  Overlay overlay;
+  if (!overlay_dir.empty()) overlay.model.build(mesh.view());
+  posekit::edge::EdgeFrameReport<Scalar> report;
+  std::vector<unsigned char> rgb;
+  std::vector<double> ms;
+  int counts[3] = {0, 0, 0}, frames = 0;
+  std::string error;
+  for (int k = first; last < 0 || k <= last; ++k) {
+    const std::string path = posekit_examples::format_frame(pattern, k);
+    if (k != first) {
+      if (last < 0 && !std::ifstream(path)) break;  // the end of an open-ended sequence
+      if (!read_grey(path, grey, error)) return fail(error);
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    const posekit::Status s = tracker.track(posekit::ImageView<const std::uint8_t>(grey.view()), report);
+    const double t_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    if (!s) return fail(path + ": " + s.message());
+    ms.push_back(t_ms);
+    ++counts[static_cast<int>(report.state)];
+    ++frames;
+    poses << posekit_examples::pose_line(k, report.T_camera_object.template cast<double>()) << "\n";
+    if (csv.is_open()) {
+      char row[256];
+      std::snprintf(row, sizeof row, "%d,%.3f,%zu,%zu,%.4f,%.3f,%.3f,%.3f,%.2f,%s\n", k, t_ms, report.points, report.matched,
+                    double(report.fitness), double(report.residual), double(report.scale),
+                    double(report.step_rotation) * 180 / posekit::kPi, double(report.step_translation) * 1000,
+                    posekit::to_string(report.state));
+      csv << row;
+    }
+    if (!overlay_dir.empty() && (k - first) % every == 0) {
+      overlay.draw(grey, mesh, camera, tracker, report.state, rgb);
+      char name[64];
+      std::snprintf(name, sizeof name, "/edges_%04d.png", k);
+      if (!stbi_write_png((overlay_dir + name).c_str(), grey.width(), grey.height(), 3, rgb.data(), grey.width() * 3))
+        return fail(overlay_dir + name + ": cannot write (does the directory exist?)");
+    }
+    if (frames % 50 == 0) std::fprintf(stderr, "track_edges: frame %d, %s, %.2f ms\n", k, posekit::to_string(report.state), t_ms);
+  }
+  if (frames == 0) return fail(posekit_examples::format_frame(pattern, first) + ": no frames");
+  std::sort(ms.begin(), ms.end());
+  std::printf("%d frames: Tracking %d, Uncertain %d, Lost %d; median %.2f ms per frame (one thread)\n", frames, counts[0], counts[1],
+              counts[2], ms[ms.size() / 2]);
+  std::printf("poses in %s\n", poses_path.c_str());
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Track a rigid object (ViSP .cao, .obj or .ply model, metres) through a video with posekit's edge tracker"};
+  std::string model_path, pattern, intrinsics_text, init_spec, poses_path, csv_path, overlay_dir;
+  int first = 0, last = -1, every = 10, range = 8, hypotheses = 4, levels = 3;
+  float threshold = 8, step = 6, contrast = 0.0f;
+  bool rapid = false, no_velocity = false;
+  app.add_option("--model", model_path, "the object's model: .cao (ViSP), .obj or .ply, in metres")->required();
+  app.add_option("--frames", pattern, "frames: printf pattern of grey or colour PNG/JPG, e.g. dir/frame_%04d.png")->required();
+  app.add_option("--first", first, "first frame index")->check(CLI::NonNegativeNumber);
+  app.add_option("--last", last, "last frame index (inclusive; default: until a frame is missing)");
+  app.add_option("--intrinsics", intrinsics_text, "\"fx fy cx cy\" (pixels, no distortion)")->required();
+  app.add_option("--init", init_spec, "the first frame's cMo: ViSP .pos file, 4x4 JSON file, or \"tx ty tz qx qy qz qw\"")->required();
+  app.add_option("--poses", poses_path, "write one line per frame: frame tx ty tz qx qy qz qw (cMo)")->required();
+  app.add_option("--csv", csv_path, "write per-frame figures (CSV)");
+  app.add_option("--overlay", overlay_dir, "write overlay PNGs into this directory (must exist)");
+  app.add_option("--every", every, "overlay every K frames")->check(CLI::PositiveNumber);
+  app.add_option("--range", range, "moving-edge search range, pixels either side")->check(CLI::Range(1, 48));
+  app.add_option("--threshold", threshold, "minimum edge strength, grey levels per pixel")->check(CLI::NonNegativeNumber);
+  app.add_option("--step", step, "pixels between control points")->check(CLI::PositiveNumber);
+  app.add_option("--contrast-tolerance", contrast, "keep edges whose contrast is within this fraction of the model edge's last one (<= 0: off)");
+  app.add_option("--hypotheses", hypotheses, "edge hypotheses per control point (1 = nearest only)")->check(CLI::Range(1, 4));
+  app.add_option("--levels", levels, "image-pyramid levels (coarse-to-fine)")->check(CLI::Range(1, 3));
+  app.add_flag("--rapid", rapid, "the RAPiD baseline: nearest edge, least squares, one step per frame");
+  app.add_flag("--no-velocity", no_velocity, "predict the last pose instead of constant velocity");
+  CLI11_PARSE(app, argc, argv);
+  if (!posekit_examples::valid_pattern(pattern)) return fail("--frames " + pattern + ": needs exactly one integer conversion such as %04d");
+
+  std::istringstream in(intrinsics_text);
+  float fx = 0, fy = 0, cx = 0, cy = 0;
+  if (!(in >> fx >> fy >> cx >> cy) || !(fx > 0) || !(fy > 0))
+    return fail("--intrinsics \"" + intrinsics_text + "\": expected \"fx fy cx cy\" with fx, fy > 0");
+  posekit::render::Mesh<Scalar> mesh;
+  std::string error;
+  if (ends_with(model_path, ".cao")) {
+    posekit_examples::CaoInfo info;
+    if (!posekit_examples::read_cao(model_path, mesh, error, &info)) return fail(error);
+    if (info.free_lines > 0)
+      std::fprintf(stderr, "track_edges: %s: %d line(s) belong to no face and are not tracked\n", model_path.c_str(), info.free_lines);
+  } else if (!posekit_examples::read_mesh(model_path, mesh, error)) {
+    return fail(error);
+  }
+  posekit::Isometry3<double> T_init;
+  if (!posekit_examples::parse_pose(init_spec, T_init, error)) return fail("--init " + error);
+  posekit::Image<std::uint8_t> grey;
+  if (!read_grey(posekit_examples::format_frame(pattern, first), grey, error)) return fail(error);
+  const Camera camera(fx, fy, cx, cy, grey.width(), grey.height());
+
+  posekit::edge::EdgeTrackerOptions<Scalar> options = rapid ? posekit::edge::rapid_options<Scalar>() : posekit::edge::EdgeTrackerOptions<Scalar>();
+  options.constant_velocity = !no_velocity;
+  options.search.range = range;
+  options.search.threshold = threshold;
+  options.points.step = step;
+  options.search.contrast_tolerance = contrast;
+  if (!rapid) {
+    options.search.max_hypotheses = hypotheses;
+    options.levels = levels;
+  }
+  auto start = [&](auto& tracker) -> int {
+    if (posekit::Status s = tracker.status(); !s) return fail(std::string("tracker: ") + s.message());
+    if (posekit::Status s = tracker.set_model(mesh.view()); !s) return fail(model_path + ": " + s.message());
+    if (posekit::Status s = tracker.reset(T_init.cast<Scalar>()); !s) return fail("--init: " + std::string(s.message()));
+    return run(tracker, mesh, camera, grey, pattern, first, last, poses_path, csv_path, overlay_dir, every);
+  };
+  if (rapid) {
+    posekit::edge::EdgeTracker<Camera, posekit::robust::L2<Scalar>> tracker(camera, options);
+    return start(tracker);
+  }
+  posekit::edge::EdgeTracker<Camera> tracker(camera, options);
+  return start(tracker);
+}
