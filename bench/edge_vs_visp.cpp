@@ -32,15 +32,6 @@
 namespace {
 using Scalar = float;
 
-bool read_grey(const std::string& path, posekit::Image<std::uint8_t>& grey) {
-  int w = 0, h = 0, c = 0;
-  unsigned char* p = stbi_load(path.c_str(), &w, &h, &c, 1);
-  if (!p) return false;
-  grey.resize(w, h);
-  std::copy(p, p + std::size_t(w) * std::size_t(h), grey.data());
-  stbi_image_free(p);
-  return true;
-}
 
 vpHomogeneousMatrix to_visp(const posekit::Isometry3<double>& T) {
   vpHomogeneousMatrix M;
@@ -102,7 +93,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   posekit::Image<std::uint8_t> grey;
-  if (!read_grey(posekit_examples::format_frame(pattern, first), grey)) {
+  if (!posekit_examples::read_grey(posekit_examples::format_frame(pattern, first), grey, error)) {
     std::fprintf(stderr, "edge_vs_visp: %s: cannot read\n", posekit_examples::format_frame(pattern, first).c_str());
     return 1;
   }
@@ -138,7 +129,7 @@ int main(int argc, char** argv) {
   for (int k = first; last < 0 || k <= last; ++k) {
     if (k != first) {
       const std::string path = posekit_examples::format_frame(pattern, k);
-      if (!read_grey(path, grey)) {
+      if (!posekit_examples::read_grey(path, grey, error)) {
         if (last < 0) break;
         std::fprintf(stderr, "edge_vs_visp: %s: cannot read\n", path.c_str());
         return 1;

@@ -23,7 +23,6 @@
 #include "io/rgbd_io.hpp"
 
 #include <CLI/CLI.hpp>
-#include <stb/stb_image.h>
 #include <stb/stb_image_write.h>
 
 #include <algorithm>
@@ -42,19 +41,6 @@ using Camera = posekit::camera::Pinhole<Scalar>;
 int fail(const std::string& message) {
   std::fprintf(stderr, "track_edges: %s\n", message.c_str());
   return 1;
-}
-
-bool read_grey(const std::string& path, posekit::Image<std::uint8_t>& grey, std::string& error) {
-  int w = 0, h = 0, channels = 0;
-  unsigned char* p = stbi_load(path.c_str(), &w, &h, &channels, 1);
-  if (!p) {
-    error = path + ": cannot read the frame (" + std::string(stbi_failure_reason() ? stbi_failure_reason() : "unknown") + ")";
-    return false;
-  }
-  grey.resize(w, h);
-  std::copy(p, p + static_cast<std::size_t>(w) * static_cast<std::size_t>(h), grey.data());
-  stbi_image_free(p);
-  return true;
 }
 
 bool ends_with(const std::string& s, const char* ext) {
@@ -136,7 +122,7 @@ int run(Tracker& tracker, const posekit::render::Mesh<Scalar>& mesh, const Camer
     const std::string path = posekit_examples::format_frame(pattern, k);
     if (k != first) {
       if (last < 0 && !std::ifstream(path)) break;  // the end of an open-ended sequence
-      if (!read_grey(path, grey, error)) return fail(error);
+      if (!posekit_examples::read_grey(path, grey, error)) return fail(error);
     }
     const auto t0 = std::chrono::steady_clock::now();
     const posekit::Status s = tracker.track(posekit::ImageView<const std::uint8_t>(grey.view()), report);
@@ -178,7 +164,7 @@ int main(int argc, char** argv) {
   std::string model_path, pattern, intrinsics_text, init_spec, poses_path, csv_path, overlay_dir;
   int first = 0, last = -1, every = 10, range = 8, hypotheses = 4, levels = 3;
   float threshold = 8, step = 6, contrast = 0.0f;
-  bool rapid = false, no_velocity = false;
+  bool rapid = false, no_velocity = false, primitives = false;
   app.add_option("--model", model_path, "the object's model: .cao (ViSP), .obj or .ply, in metres")->required();
   app.add_option("--frames", pattern, "frames: printf pattern of grey or colour PNG/JPG, e.g. dir/frame_%04d.png")->required();
   app.add_option("--first", first, "first frame index")->check(CLI::NonNegativeNumber);
@@ -196,6 +182,7 @@ int main(int argc, char** argv) {
   app.add_option("--hypotheses", hypotheses, "edge hypotheses per control point (1 = nearest only)")->check(CLI::Range(1, 4));
   app.add_option("--levels", levels, "image-pyramid levels (coarse-to-fine)")->check(CLI::Range(1, 3));
   app.add_flag("--rapid", rapid, "the RAPiD baseline: nearest edge, least squares, one step per frame");
+  app.add_flag("--primitives", primitives, "edge primitives: RANSAC one image line per model edge (Armstrong & Zisserman)");
   app.add_flag("--no-velocity", no_velocity, "predict the last pose instead of constant velocity");
   CLI11_PARSE(app, argc, argv);
   if (!posekit_examples::valid_pattern(pattern)) return fail("--frames " + pattern + ": needs exactly one integer conversion such as %04d");
@@ -217,7 +204,7 @@ int main(int argc, char** argv) {
   posekit::Isometry3<double> T_init;
   if (!posekit_examples::parse_pose(init_spec, T_init, error)) return fail("--init " + error);
   posekit::Image<std::uint8_t> grey;
-  if (!read_grey(posekit_examples::format_frame(pattern, first), grey, error)) return fail(error);
+  if (!posekit_examples::read_grey(posekit_examples::format_frame(pattern, first), grey, error)) return fail(error);
   const Camera camera(fx, fy, cx, cy, grey.width(), grey.height());
 
   posekit::edge::EdgeTrackerOptions<Scalar> options = rapid ? posekit::edge::rapid_options<Scalar>() : posekit::edge::EdgeTrackerOptions<Scalar>();
@@ -226,6 +213,7 @@ int main(int argc, char** argv) {
   options.search.threshold = threshold;
   options.points.step = step;
   options.search.contrast_tolerance = contrast;
+  options.primitives.enabled = primitives;
   if (!rapid) {
     options.search.max_hypotheses = hypotheses;
     options.levels = levels;

@@ -7,6 +7,7 @@
 #include <posekit/camera/distortion.hpp>
 #include <posekit/edge/control_points.hpp>
 #include <posekit/edge/model.hpp>
+#include <posekit/edge/primitives.hpp>
 #include <posekit/edge/problem.hpp>
 #include <posekit/edge/search.hpp>
 #include <posekit/edge/synthetic.hpp>
@@ -438,4 +439,62 @@ TEMPLATE_TEST_CASE("edge tracker: bad input gives a Status and leaves the pose u
   EdgeTracker<camera::Pinhole<S>> broken(scene.camera, bad);
   CHECK(broken.status().code() == StatusCode::InvalidArgument);
   CHECK(broken.set_model(scene.mesh.view()).code() == StatusCode::InvalidArgument);
+}
+
+TEMPLATE_TEST_CASE("edge primitives: RANSAC keeps each edge's collinear hypotheses and drops edges no line explains",
+                   "[edge]", float, double) {
+  using S = TestType;
+  std::vector<ControlPoint<S>> points;
+  std::vector<EdgeMeasurement<S>> found;
+  auto add = [&](std::int32_t edge, const Vector2<S>& pixel, const Vector2<S>& normal, std::initializer_list<S> offsets) {
+    ControlPoint<S> cp;
+    cp.pixel = pixel;
+    cp.normal = normal;
+    cp.edge = edge;
+    points.push_back(cp);
+    EdgeMeasurement<S> m;
+    m.point = std::int32_t(points.size() - 1);
+    for (const S d : offsets) {
+      m.offset[std::size_t(m.count)] = d;
+      m.strength[std::size_t(m.count)] = S(20);
+      m.sign[std::size_t(m.count)] = 1;
+      ++m.count;
+    }
+    found.push_back(m);
+  };
+  // Edge 0: 16 points on y = 100, the image edge at y = 102 (offset 2); most also see a
+  // distractor at a varying offset; 3 see only the distractor.
+  for (int i = 0; i < 16; ++i) {
+    const Vector2<S> p(S(100 + 6 * i), S(100));
+    if (i % 5 == 4) add(0, p, Vector2<S>(0, 1), {S(-4) - S(i % 3)});
+    else add(0, p, Vector2<S>(0, 1), {S(-3) + S(i % 4), S(2) + S(0.1) * S(i % 3 - 1)});
+  }
+  // Edge 1: 8 points whose matches scatter (texture): no line explains half of them.
+  const S scatter[8] = {S(-6), S(5), S(-1), S(7), S(-7), S(3), S(-4), S(6)};
+  for (int i = 0; i < 8; ++i) add(1, Vector2<S>(S(300), S(100 + 7 * i)), Vector2<S>(1, 0), {scatter[i]});
+  // Edge 2: 3 points, fewer than min_points: left as they are.
+  for (int i = 0; i < 3; ++i) add(2, Vector2<S>(S(400 + 6 * i), S(300)), Vector2<S>(0, 1), {S(1), S(-5)});
+
+  const auto dropped = fit_edge_primitives(points, found, PrimitiveOptions<S>());
+  REQUIRE(dropped);
+  CHECK(*dropped == 1);
+  std::size_t edge0 = 0, edge2 = 0;
+  for (const auto& m : found) {
+    const auto& cp = points[std::size_t(m.point)];
+    CHECK(cp.edge != 1);
+    if (cp.edge == 0) {
+      ++edge0;
+      REQUIRE(m.count == 1);
+      CHECK(std::abs(m.offset[0] - S(2)) < S(0.2));  // the hypothesis on the line
+    }
+    if (cp.edge == 2) {
+      ++edge2;
+      CHECK(m.count == 2);
+    }
+  }
+  CHECK(edge0 == 13);  // the 3 distractor-only points lost their measurement
+  CHECK(edge2 == 3);
+  PrimitiveOptions<S> bad;
+  bad.inlier_distance = 0;
+  CHECK(fit_edge_primitives(points, found, bad).status().code() == StatusCode::InvalidArgument);
 }

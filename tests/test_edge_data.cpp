@@ -10,7 +10,6 @@
 #include <posekit/edge/tracker.hpp>
 
 #include <catch2/catch.hpp>
-#include <stb/stb_image.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -27,15 +26,6 @@ bool have(const std::string& file) {
   return false;
 }
 
-bool read_grey(const std::string& path, posekit::Image<std::uint8_t>& grey) {
-  int w = 0, h = 0, c = 0;
-  unsigned char* p = stbi_load(path.c_str(), &w, &h, &c, 1);
-  if (!p) return false;
-  grey.resize(w, h);
-  std::copy(p, p + std::size_t(w) * std::size_t(h), grey.data());
-  stbi_image_free(p);
-  return true;
-}
 
 using Tracker = posekit::edge::EdgeTracker<posekit::camera::Pinhole<float>>;
 
@@ -58,7 +48,7 @@ Run track(const std::string& model, const std::string& pattern, int first, int l
   posekit::edge::EdgeFrameReport<float> report;
   for (int k = first; k <= last; ++k) {
     const std::string path = posekit_examples::format_frame(pattern, k);
-    REQUIRE(read_grey(path, grey));
+    REQUIRE(posekit_examples::read_grey(path, grey, error));
     REQUIRE(tracker.track(posekit::ImageView<const std::uint8_t>(grey.view()), report));
     run.states.push_back(report.state);
     run.poses.push_back(report.T_camera_object.cast<double>());

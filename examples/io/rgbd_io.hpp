@@ -13,6 +13,7 @@
 
 #include <cctype>
 #include <cmath>
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -69,6 +70,20 @@ inline bool read_rgb(const std::string& path, std::vector<unsigned char>& rgb, i
     return false;
   }
   rgb.assign(p, p + static_cast<std::size_t>(width) * static_cast<std::size_t>(height) * 3);
+  stbi_image_free(p);
+  return true;
+}
+
+/// An 8-bit grey image (grey or colour PNG/JPG, converted to grey by stb).
+inline bool read_grey(const std::string& path, posekit::Image<std::uint8_t>& grey, std::string& error) {
+  int w = 0, h = 0, channels = 0;
+  unsigned char* p = stbi_load(path.c_str(), &w, &h, &channels, 1);
+  if (!p) {
+    error = path + ": cannot read the frame (" + std::string(stbi_failure_reason() ? stbi_failure_reason() : "unknown") + ")";
+    return false;
+  }
+  grey.resize(w, h);
+  std::copy(p, p + static_cast<std::size_t>(w) * static_cast<std::size_t>(h), grey.data());
   stbi_image_free(p);
   return true;
 }

@@ -52,6 +52,7 @@
 #include <posekit/depth/tracker.hpp>
 #include <posekit/edge/control_points.hpp>
 #include <posekit/edge/model.hpp>
+#include <posekit/edge/primitives.hpp>
 #include <posekit/edge/problem.hpp>
 #include <posekit/edge/search.hpp>
 #include <posekit/edge/synthetic.hpp>

@@ -19,7 +19,8 @@
 ///       before the first full-resolution round), for hidden-edge removal;
 ///    b. control points every `points.step` pixels on the visible edges (control_points.hpp);
 ///    c. 1D search along each normal on the Sobel gradient, keeping up to K hypotheses
-///       (search.hpp);
+///       (search.hpp), then optionally edge primitives: per model edge, RANSAC keeps the
+///       hypotheses on one image line and drops edges no line explains (primitives.hpp);
 ///    d. robust IRLS on the edge distances (problem.hpp): `Solver` (Gauss-Newton by default)
 ///       with `Kernel` (Tukey by default) at the MAD scale, the multi-hypothesis estimator
 ///       choosing each point's hypothesis at every iteration;
@@ -38,6 +39,7 @@
 #include <posekit/core/tracking_state.hpp>
 #include <posekit/edge/control_points.hpp>
 #include <posekit/edge/model.hpp>
+#include <posekit/edge/primitives.hpp>
 #include <posekit/edge/problem.hpp>
 #include <posekit/edge/search.hpp>
 #include <posekit/render/renderer.hpp>
@@ -61,6 +63,14 @@ struct EdgeTrackerOptions {
   EdgeModelOptions<Scalar> model;
   ControlPointOptions<Scalar> points;
   SearchOptions<Scalar> search;
+  /// Edge primitives (RANSAC line per model edge). Off by default: on the synthetic bracket, the
+  /// real tea box and the cube they made results worse (docs/edge.md); parallel distractor
+  /// lines are collinear too, and RANSAC may pick them.
+  PrimitiveOptions<Scalar> primitives = [] {
+    PrimitiveOptions<Scalar> p;
+    p.enabled = false;
+    return p;
+  }();
   /// Image-pyramid levels (1 = full resolution only). Each coarser level runs one
   /// search-and-solve round first, reaching 2^l times search.range full-resolution pixels.
   int levels = 3;
@@ -99,6 +109,7 @@ template <typename Scalar>
 Status validate(const EdgeTrackerOptions<Scalar>& o) {
   if (const Status s = validate(o.points); !s) return s;
   if (const Status s = validate(o.search); !s) return s;
+  if (const Status s = validate(o.primitives); !s) return s;
   if (const Status s = solve::validate(o.solver); !s) return s;
   if (o.searches < 1) return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions::searches must be >= 1");
   if (o.visibility_level < 0 || o.visibility_level >= kMaxLevels)
@@ -362,7 +373,12 @@ class EdgeTracker {
     if (points_.size() < options_.min_points)
       return Status(StatusCode::TooFewCorrespondences, "too few visible control points");
     L.gradient.ensure(image, search_box(points_, options_.search.range, pinhole.width, pinhole.height));
-    return search_edges(L.gradient, points_, options_.search, measurements_, options_.use_appearance ? &appearance_ : nullptr);
+    if (const Status s = search_edges(L.gradient, points_, options_.search, measurements_, options_.use_appearance ? &appearance_ : nullptr);
+        !s)
+      return s;
+    if (!options_.primitives.enabled) return Status::ok();
+    const Result<std::size_t> fitted = fit_edge_primitives(points_, measurements_, options_.primitives);
+    return fitted ? Status::ok() : fitted.status();
   }
 
   void forget_appearance() {
