@@ -90,9 +90,7 @@ struct Overlay {
       const auto& cp = points[static_cast<std::size_t>(m.point)];
       Scalar base = 0;
       if (!posekit::edge::edge_residual(camera, cp, T, Scalar(0), base)) continue;
-      int best = 0;
-      for (int j = 1; j < m.count; ++j)
-        if (std::abs(base - m.offset[std::size_t(j)]) < std::abs(base - m.offset[std::size_t(best)])) best = j;
+      const int best = posekit::edge::nearest_hypothesis(m, base);
       if (std::abs(base - m.offset[std::size_t(best)]) > tracker.options().match_distance) continue;
       put(posekit::Vector2<Scalar>(cp.pixel + m.offset[std::size_t(best)] * cp.normal), blue, 1);
     }

@@ -132,9 +132,7 @@ class EdgeProblem {
     for (const EdgeMeasurement<Scalar>& m : *measurements_) {
       Scalar base;
       if (!edge_residual(camera_, (*points_)[static_cast<std::size_t>(m.point)], T, Scalar(0), base)) continue;
-      Scalar best = std::abs(base - m.offset[0]);
-      for (int j = 1; j < m.count; ++j) best = std::min(best, std::abs(base - m.offset[static_cast<std::size_t>(j)]));
-      residuals_[n++] = best;
+      residuals_[n++] = std::abs(base - m.offset[static_cast<std::size_t>(nearest_hypothesis(m, base))]);
     }
     return n;
   }

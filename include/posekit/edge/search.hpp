@@ -91,6 +91,16 @@ struct EdgeMeasurement {
   std::array<std::int8_t, kMaxHypotheses> sign{};  ///< sign of g_n there (the edge's polarity along n)
 };
 
+/// The hypothesis of `m` nearest to a predicted distance `base` = n . (pi(T X) - p): the index
+/// j minimising |base - offset_j| (the first among equals). Requires m.count >= 1.
+template <typename Scalar>
+int nearest_hypothesis(const EdgeMeasurement<Scalar>& m, Scalar base) {
+  int best = 0;
+  for (int j = 1; j < m.count; ++j)
+    if (std::abs(base - m.offset[static_cast<std::size_t>(j)]) < std::abs(base - m.offset[static_cast<std::size_t>(best)])) best = j;
+  return best;
+}
+
 /// The image gradient, computed on demand inside boxes (Sobel / 8).
 template <typename Scalar_>
 class GradientImage {

@@ -324,22 +324,19 @@ class EdgeTracker {
     Level& L = levels_[static_cast<std::size_t>(l)];
     const auto& pinhole = detail::pinhole_of(L.camera);
     L.image.resize(pinhole.width, pinhole.height);
-    if (l == 1) {
-      for (int y = 0; y < pinhole.height; ++y) {
-        const Pixel* r0 = full.row(2 * y);
-        const Pixel* r1 = full.row(2 * y + 1);
-        Scalar* out = L.image.view().row(y);
-        for (int x = 0; x < pinhole.width; ++x)
-          out[x] = Scalar(0.25) * (Scalar(r0[2 * x]) + Scalar(r0[2 * x + 1]) + Scalar(r1[2 * x]) + Scalar(r1[2 * x + 1]));
-      }
-      return;
-    }
-    const ImageView<const Scalar> in(levels_[static_cast<std::size_t>(l - 1)].image.view());
-    for (int y = 0; y < pinhole.height; ++y) {
-      const Scalar* r0 = in.row(2 * y);
-      const Scalar* r1 = in.row(2 * y + 1);
-      Scalar* out = L.image.view().row(y);
-      for (int x = 0; x < pinhole.width; ++x) out[x] = Scalar(0.25) * (r0[2 * x] + r0[2 * x + 1] + r1[2 * x] + r1[2 * x + 1]);
+    if (l == 1) mean_2x2(full, L.image);
+    else mean_2x2(ImageView<const Scalar>(levels_[static_cast<std::size_t>(l - 1)].image.view()), L.image);
+  }
+
+  /// out(x, y) = mean of in's pixels (2x, 2y) .. (2x + 1, 2y + 1); `out` is already sized.
+  template <typename Pixel>
+  static void mean_2x2(const ImageView<const Pixel>& in, Image<Scalar>& out) {
+    for (int y = 0; y < out.height(); ++y) {
+      const Pixel* r0 = in.row(2 * y);
+      const Pixel* r1 = in.row(2 * y + 1);
+      Scalar* o = out.view().row(y);
+      for (int x = 0; x < out.width(); ++x)
+        o[x] = Scalar(0.25) * (Scalar(r0[2 * x]) + Scalar(r0[2 * x + 1]) + Scalar(r1[2 * x]) + Scalar(r1[2 * x + 1]));
     }
   }
 
@@ -397,9 +394,7 @@ class EdgeTracker {
       const ControlPoint<Scalar>& cp = points_[static_cast<std::size_t>(m.point)];
       Scalar base = 0;
       if (!edge_residual(levels_[0].camera, cp, T, Scalar(0), base)) continue;
-      int best = 0;
-      for (int j = 1; j < m.count; ++j)
-        if (std::abs(base - m.offset[static_cast<std::size_t>(j)]) < std::abs(base - m.offset[static_cast<std::size_t>(best)])) best = j;
+      const int best = nearest_hypothesis(m, base);
       if (!(std::abs(base - m.offset[static_cast<std::size_t>(best)]) <= options_.match_distance)) continue;
       const auto e = static_cast<std::size_t>(cp.edge);
       polarity_sum_[e] += m.sign[static_cast<std::size_t>(best)];
