@@ -60,7 +60,7 @@ double median(std::vector<double> v) {
 
 int main(int argc, char** argv) {
   CLI::App app{"posekit's EdgeTracker against ViSP's edge tracker on the same frames"};
-  std::string model, xml, pattern, intrinsics_text, init_spec, csv_path, overlay_dir;
+  std::string model, xml, pattern, intrinsics_text, init_spec, csv_path, overlay_dir, visp_poses_path;
   int every = 10;
   int first = 0, last = -1;
   app.add_option("--model", model, "ViSP .cao model")->required();
@@ -73,6 +73,7 @@ int main(int argc, char** argv) {
   app.add_option("--csv", csv_path, "per-frame ms of both and the pose difference");
   app.add_option("--overlay", overlay_dir, "write PNGs of both poses' visible edges (posekit green, ViSP magenta)");
   app.add_option("--every", every, "overlay every K frames");
+  app.add_option("--visp-poses", visp_poses_path, "write ViSP's pose per frame: frame tx ty tz qx qy qz qw (cMo), as track_edges --poses");
   CLI11_PARSE(app, argc, argv);
 
   std::istringstream in(intrinsics_text);
@@ -123,6 +124,14 @@ int main(int argc, char** argv) {
     csv.open(csv_path);
     csv << "frame,posekit_ms,visp_ms,diff_deg,diff_mm,posekit_state\n";
   }
+  std::ofstream visp_poses;
+  if (!visp_poses_path.empty()) {
+    visp_poses.open(visp_poses_path);
+    if (!visp_poses) {
+      std::fprintf(stderr, "edge_vs_visp: --visp-poses %s: cannot write\n", visp_poses_path.c_str());
+      return 1;
+    }
+  }
   std::vector<double> ms_ours, ms_visp, diff_deg, diff_mm;
   int counts[3] = {0, 0, 0};
   posekit::edge::EdgeFrameReport<Scalar> report;
@@ -154,6 +163,13 @@ int main(int argc, char** argv) {
     const posekit::Isometry3<double> A = ours.pose().cast<double>(), B = from_visp(cMo);
     const double deg = posekit::so3::angle(posekit::so3::log(Eigen::Matrix3d(A.linear() * B.linear().transpose()))) * 180 / posekit::kPi;
     const double mm = (A.translation() - B.translation()).norm() * 1000;
+    if (visp_poses.is_open()) {
+      const Eigen::Quaterniond q(B.linear());
+      char row[200];
+      std::snprintf(row, sizeof row, "%d %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", k, B.translation().x(), B.translation().y(),
+                    B.translation().z(), q.x(), q.y(), q.z(), q.w());
+      visp_poses << row;
+    }
     diff_deg.push_back(deg);
     diff_mm.push_back(mm);
     if (!overlay_dir.empty() && (k - first) % every == 0) {

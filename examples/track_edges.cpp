@@ -161,7 +161,7 @@ int main(int argc, char** argv) {
   CLI::App app{"Track a rigid object (ViSP .cao, .obj or .ply model, metres) through a video with posekit's edge tracker"};
   std::string model_path, pattern, intrinsics_text, init_spec, poses_path, csv_path, overlay_dir;
   int first = 0, last = -1, every = 10, range = 8, hypotheses = 4, levels = 3;
-  float threshold = 8, step = 6, contrast = 0.0f;
+  float threshold = 8, step = 6, contrast = 0.0f, face_angle = 90.0f, appear_angle = 90.0f, max_scale = 0.0f, coarse_below = -1.0f;
   bool rapid = false, no_velocity = false, primitives = false;
   app.add_option("--model", model_path, "the object's model: .cao (ViSP), .obj or .ply, in metres")->required();
   app.add_option("--frames", pattern, "frames: printf pattern of grey or colour PNG/JPG, e.g. dir/frame_%04d.png")->required();
@@ -177,6 +177,12 @@ int main(int argc, char** argv) {
   app.add_option("--threshold", threshold, "minimum edge strength, grey levels per pixel")->check(CLI::NonNegativeNumber);
   app.add_option("--step", step, "pixels between control points")->check(CLI::PositiveNumber);
   app.add_option("--contrast-tolerance", contrast, "keep edges whose contrast is within this fraction of the model edge's last one (<= 0: off)");
+  app.add_option("--max-face-angle", face_angle, "degrees: faces seen more obliquely count as hidden (ViSP's angle_disappear; 90: back-face test only)")
+      ->check(CLI::Range(1.0f, 90.0f));
+  app.add_option("--appear-face-angle", appear_angle, "degrees: a hidden face reappears only within this angle (ViSP's angle_appear; default: --max-face-angle)")
+      ->check(CLI::Range(1.0f, 90.0f));
+  app.add_option("--max-scale", max_scale, "pixels: cap of the robust (MAD) scale (<= 0: none)");
+  app.add_option("--coarse-below", coarse_below, "run the coarse pyramid levels only when full resolution matches less than this fraction (<= 0: always)");
   app.add_option("--hypotheses", hypotheses, "edge hypotheses per control point (1 = nearest only)")->check(CLI::Range(1, 4));
   app.add_option("--levels", levels, "image-pyramid levels (coarse-to-fine)")->check(CLI::Range(1, 3));
   app.add_flag("--rapid", rapid, "the RAPiD baseline: nearest edge, least squares, one step per frame");
@@ -211,6 +217,10 @@ int main(int argc, char** argv) {
   options.search.threshold = threshold;
   options.points.step = step;
   options.search.contrast_tolerance = contrast;
+  if (max_scale > 0) options.irls.max_scale = max_scale;
+  if (coarse_below >= 0) options.coarse_below_fitness = coarse_below;
+  options.model.max_face_angle = std::min(face_angle * float(posekit::kPi) / 180.0f, 1.5707964f);
+  options.model.appear_face_angle = std::min(std::min(appear_angle, face_angle) * float(posekit::kPi) / 180.0f, 1.5707964f);
   options.primitives.enabled = primitives;
   if (!rapid) {
     options.search.max_hypotheses = hypotheses;

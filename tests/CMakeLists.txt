@@ -25,7 +25,9 @@ find_package(OpenMP)
 if(OpenMP_CXX_FOUND)
   target_link_libraries(posekit_tests PRIVATE OpenMP::OpenMP_CXX)
 endif()
-catch_discover_tests(posekit_tests)
+# -w NoTests: a ctest entry whose name matches no test case (e.g. a name cut at a ';') fails
+# instead of passing with nothing run.
+catch_discover_tests(posekit_tests EXTRA_ARGS -w NoTests)
 
 # Real data (../shared/data beside the repo; each case says when it is absent) and the
 # examples' point-cloud reader.
@@ -40,12 +42,12 @@ target_include_directories(posekit_data_tests SYSTEM PRIVATE ${LZF_INCLUDE_DIR} 
 target_compile_definitions(posekit_data_tests PRIVATE "POSEKIT_SHARED_DATA=\"${PROJECT_SOURCE_DIR}/../shared/data\"")
 target_link_libraries(posekit_data_tests PRIVATE posekit::posekit Catch2::Catch2 ${LZF_LIBRARY} ${STB_LIBRARY}
                       nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader posekit_warnings)
-catch_discover_tests(posekit_data_tests TEST_PREFIX "data: ")
+catch_discover_tests(posekit_data_tests TEST_PREFIX "data: " EXTRA_ARGS -w NoTests)
 
 # Steady-state allocation checks replace the global operator new: a binary of their own.
 add_executable(posekit_alloc_tests test_allocation.cpp $<TARGET_OBJECTS:posekit_catch_main>)
 target_link_libraries(posekit_alloc_tests PRIVATE posekit::posekit Catch2::Catch2 posekit_warnings)
-catch_discover_tests(posekit_alloc_tests TEST_PREFIX "alloc: ")
+catch_discover_tests(posekit_alloc_tests TEST_PREFIX "alloc: " EXTRA_ARGS -w NoTests)
 
 # A separate project consumes posekit (1) through its installed package config and (2) through
 # add_subdirectory. Each builds and runs a small program.

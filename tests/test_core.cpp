@@ -180,7 +180,7 @@ TEMPLATE_TEST_CASE("se3 transform_point Jacobian matches finite differences", "[
   }
 }
 
-TEMPLATE_TEST_CASE("se3 retract and local are inverse; distances", "[core][se3]", float, double) {
+TEMPLATE_TEST_CASE("se3 retract and local are inverse, and distances", "[core][se3]", float, double) {
   using S = TestType;
   std::mt19937 rng(8);
   const Isometry3<S> A = random_pose<S>(rng), B = random_pose<S>(rng, 2.5);

@@ -65,7 +65,7 @@ render::Mesh<S> unwelded(const render::Mesh<S>& m) {
 }
 }  // namespace
 
-TEMPLATE_TEST_CASE("edge model: a box has 12 creases; 9 are candidates with three faces in view", "[edge]", float, double) {
+TEMPLATE_TEST_CASE("edge model: a box has 12 creases, 9 of them candidates with three faces in view", "[edge]", float, double) {
   using S = TestType;
   const auto box = render::make_box<S>(Vector3<S>(S(0.1), S(0.07), S(0.05)));
   for (const auto& mesh : {box, unwelded(box)}) {
@@ -78,6 +78,31 @@ TEMPLATE_TEST_CASE("edge model: a box has 12 creases; 9 are candidates with thre
     // Face-on, one face visible: only its 4 edges.
     CHECK(model.classify(look_pose<S>(Vector3<S>::Zero(), Vector3<S>(0, 0, S(0.4)))) == 4);
   }
+}
+
+TEMPLATE_TEST_CASE("edge model: a face near the grazing limit keeps its last facing (appear/disappear hysteresis)", "[edge]",
+                   float, double) {
+  using S = TestType;
+  const auto box = render::make_box<S>(Vector3<S>(S(0.1), S(0.1), S(0.1)));
+  // 1 m in front, turned by `deg` about y: the -z face is seen face-on and the side face at
+  // about 90 - deg degrees (a few degrees either way across its vertices).
+  auto at = [](double deg) {
+    return look_pose<S>(Vector3<S>(0, S(deg * 3.14159265358979 / 180.0), 0), Vector3<S>(0, 0, S(1)));
+  };
+  EdgeModelOptions<S> options;
+  options.max_face_angle = S(85 * 3.14159265358979 / 180.0);
+  options.appear_face_angle = S(70 * 3.14159265358979 / 180.0);
+  EdgeModel<S> model;
+  REQUIRE(model.build(box.view(), options));
+  CHECK(model.classify(at(30)) == 7);  // two faces: 4 + 3 edges
+  CHECK(model.classify(at(12)) == 7);  // side at ~78 deg: it was in view and stays
+  CHECK(model.classify(at(1)) == 4);   // ~89 deg: gone
+  CHECK(model.classify(at(12)) == 4);  // ~78 deg: not back until under 70 deg
+  CHECK(model.classify(at(25)) == 7);  // ~65 deg: back
+  model.reset_visibility();
+  CHECK(model.classify(at(12)) == 7);  // a fresh start uses the disappear angle
+  options.appear_face_angle = S(1.6);
+  CHECK(EdgeModel<S>().build(box.view(), options).code() == StatusCode::InvalidArgument);  // above max_face_angle
 }
 
 TEMPLATE_TEST_CASE("edge model: a cylinder's sides show only on its silhouette", "[edge]", float, double) {
@@ -134,6 +159,11 @@ TEMPLATE_TEST_CASE("control points: evenly spaced, on the projected edges, norma
     REQUIRE(cam.project(T * model.vertices()[static_cast<std::size_t>(e.b)], b));
     REQUIRE(cam.project(T * p.point_object, u));
     CHECK((u - p.pixel).norm() < S(1e-3));
+    const Vector3<S>& A = model.vertices()[static_cast<std::size_t>(e.a)];
+    const Vector3<S>& B = model.vertices()[static_cast<std::size_t>(e.b)];
+    CHECK(p.edge_t >= S(0));
+    CHECK(p.edge_t <= S(1));
+    CHECK((A + p.edge_t * (B - A) - p.point_object).norm() < S(1e-5));  // where on its edge
     const Vector2<S> d = (b - a).normalized();
     CHECK(std::abs(d.dot(p.normal)) < S(1e-3));           // normal perpendicular to the edge
     CHECK(std::abs((u - a).dot(p.normal)) < S(2e-3));     // on the projected line
@@ -268,6 +298,59 @@ TEMPLATE_TEST_CASE("search: sub-pixel edge, nearest vs strongest hypotheses, dir
   CHECK(search_edges(gradient, points, options, found).code() == StatusCode::InvalidArgument);
 }
 
+TEMPLATE_TEST_CASE("search: the contrast memory is kept per site along an edge (sign and strength)", "[edge]", float, double) {
+  using S = TestType;
+  // One vertical edge at x = 100 whose contrast flips halfway down: bright -> dark in the
+  // top half (g_x < 0), dark -> bright in the bottom half (g_x > 0), as a crease between two
+  // printed faces can.
+  Image<std::uint8_t> img(200, 100);
+  for (int y = 0; y < 100; ++y)
+    for (int x = 0; x < 200; ++x) img(x, y) = static_cast<std::uint8_t>((x < 100) == (y < 50) ? 200 : 40);
+  GradientImage<S> gradient;
+  REQUIRE(gradient.reset(ImageView<const std::uint8_t>(img.view())));
+  gradient.ensure(ImageView<const std::uint8_t>(img.view()), PixelBox::whole(200, 100));
+  // Model edge 0 runs down the image; two control points at a quarter and three quarters.
+  ControlPoint<S> top, bottom;
+  top.pixel = Vector2<S>(S(98), S(25));
+  bottom.pixel = Vector2<S>(S(98), S(75));
+  top.normal = bottom.normal = Vector2<S>(S(1), S(0));
+  top.edge = bottom.edge = 0;
+  top.edge_t = S(0.25);
+  bottom.edge_t = S(0.75);
+  const std::vector<ControlPoint<S>> points{top, bottom};
+  EdgeAppearance<S> appearance;
+  appearance.reset(1);
+  REQUIRE(appearance.site(top) >= 0);
+  REQUIRE(appearance.site(top) != appearance.site(bottom));
+  CHECK(appearance.site(ControlPoint<S>()) == -1);  // no edge: no site
+  SearchOptions<S> options;
+  std::vector<EdgeMeasurement<S>> found;
+  REQUIRE(search_edges(gradient, points, options, found, &appearance));  // nothing known: both found
+  REQUIRE(found.size() == 2);
+  CHECK(found[0].sign[0] == -1);
+  CHECK(found[1].sign[0] == 1);
+  const S strength = found[0].strength[0];
+  // The memory learnt (one sign per site): both still found. A single sign per edge could
+  // keep only one of them.
+  appearance.sign[std::size_t(appearance.site(top))] = -1;
+  appearance.sign[std::size_t(appearance.site(bottom))] = 1;
+  REQUIRE(search_edges(gradient, points, options, found, &appearance));
+  CHECK(found.size() == 2);
+  // Swapped: each site now expects the other polarity and finds nothing.
+  appearance.sign[std::size_t(appearance.site(top))] = 1;
+  appearance.sign[std::size_t(appearance.site(bottom))] = -1;
+  REQUIRE(search_edges(gradient, points, options, found, &appearance));
+  CHECK(found.empty());
+  // Strength: with contrast_tolerance 0.5, a site that remembers 3x the contrast rejects it.
+  appearance.forget();
+  options.contrast_tolerance = S(0.5);
+  appearance.strength[std::size_t(appearance.site(top))] = strength;
+  appearance.strength[std::size_t(appearance.site(bottom))] = S(3) * strength;
+  REQUIRE(search_edges(gradient, points, options, found, &appearance));
+  REQUIRE(found.size() == 1);
+  CHECK(found[0].point == 0);
+}
+
 namespace {
 /// The synthetic scene of the tracker tests: the bracket (concave, multi-part, with a round
 /// boss) over a checkered background, noise 2 grey levels.
@@ -395,6 +478,43 @@ TEMPLATE_TEST_CASE("edge tracker: multi-hypothesis Tukey succeeds where RAPiD is
   // Measured: Tukey 8/8, RAPiD 3/8 (float and double).
   CHECK(robust_ok == 8);
   CHECK(rapid_ok <= 4);
+}
+
+TEMPLATE_TEST_CASE("edge tracker: coarse levels run only when full resolution matches too little", "[edge][tracker]", float,
+                   double) {
+  using S = TestType;
+  EdgeScene<S> scene = cluttered_scene<S>();
+  const EdgeTrackerOptions<S> options = static_frame_options<S>();  // 3 levels, 2 full-resolution searches
+  EdgeTracker<camera::Pinhole<S>> tracker(scene.camera, options);
+  REQUIRE(tracker.set_model(scene.mesh.view()));
+  REQUIRE(tracker.reset(scene.T_true));
+  EdgeFrameReport<S> report;
+  REQUIRE(tracker.track(ImageView<const std::uint8_t>(scene.frame.view()), report));
+  CHECK(report.searches == 4);  // after reset(): always coarse-to-fine (2 coarse + 2 full)
+  REQUIRE(tracker.track(ImageView<const std::uint8_t>(scene.frame.view()), report));
+  CHECK(report.searches == 2);  // well matched at full resolution: no coarse pass
+  CHECK(report.state == TrackingState::Tracking);
+  // The object jumps ~2 cm sideways (~27 px, beyond the full-resolution reach of 8 px): the
+  // full-resolution pass matches little, the coarse-to-fine pass from the same prediction
+  // finds it.
+  const Isometry3<S> before = scene.T_true;
+  scene.T_true.translation().x() += S(0.02);
+  scene.render();
+  EdgeTracker<camera::Pinhole<S>> fine_only(scene.camera, [&] {
+    EdgeTrackerOptions<S> o = options;
+    o.levels = 1;
+    return o;
+  }());
+  REQUIRE(fine_only.set_model(scene.mesh.view()));
+  REQUIRE(fine_only.reset(before));
+  EdgeFrameReport<S> fine_report;
+  REQUIRE(fine_only.track(ImageView<const std::uint8_t>(scene.frame.view()), fine_report));
+  CHECK(translation_error_mm(fine_only.pose(), scene.T_true) > 5.0);  // out of reach at full resolution
+  REQUIRE(tracker.track(ImageView<const std::uint8_t>(scene.frame.view()), report));
+  CHECK(report.searches == 2 + 4);
+  CHECK(rotation_error_deg(tracker.pose(), scene.T_true) < 0.5);
+  CHECK(translation_error_mm(tracker.pose(), scene.T_true) < 2.0);
+  CHECK(report.state == TrackingState::Tracking);
 }
 
 TEMPLATE_TEST_CASE("edge tracker: bad input gives a Status and leaves the pose unchanged", "[edge][tracker]", float, double) {

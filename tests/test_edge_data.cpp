@@ -113,7 +113,7 @@ TEST_CASE("Edge tracking of the real tea box: all 39 frames Tracking", "[data][e
   CHECK(run.tracking == 39);
 }
 
-TEST_CASE("Edge tracking of the real cube: 218 frames; the first 100 all Tracking, every loss recovered", "[data][edge]") {
+TEST_CASE("Edge tracking of the real cube: 218 frames, the first 140 all Tracking, at most 2 Lost", "[data][edge]") {
   const std::string dir = kData + "/visp_mbt_cube";
   if (!have(dir + "/cube.cao")) return;
   posekit::Isometry3<double> T0;
@@ -128,17 +128,16 @@ TEST_CASE("Edge tracking of the real cube: 218 frames; the first 100 all Trackin
   }
   WARN("real cube: Tracking " << run.tracking << ", Uncertain " << run.uncertain << ", Lost " << run.lost << "; longest loss "
                               << longest_loss << " frames");
-  // Measured: 177 / 30 / 11, longest loss 3 frames, first non-Tracking frame 110. NOT a
-  // success: overlays show the pose misaligned from ~105 and shrunk inside the cube from ~170
-  // while still called Tracking (docs/edge.md). Frames
-  // 100-125 (a fast turn of the symmetric cube) have little margin: small changes elsewhere
-  // give anything from 214 / 2 / 2 to far worse (docs/edge.md). Not yet "without loss".
-  for (std::size_t k = 0; k < 100; ++k) {
+  // Measured: 203 / 15 / 0, frames 0-139 all Tracking and within 4 px (mean corner
+  // distance) of ViSP's pose. NOT a success yet: from frame 140 (a face turning edge-on, the
+  // cube's shadow beside it) the pose is misaligned on 63 frames, 48 of them still called
+  // Tracking (docs/edge.md). These bounds guard the measured level.
+  for (std::size_t k = 0; k < 140; ++k) {
     CAPTURE(k);
     CHECK(run.states[k] == posekit::TrackingState::Tracking);
   }
-  CHECK(run.lost <= 15);
-  CHECK(longest_loss <= 4);
+  CHECK(run.lost <= 2);
+  CHECK(longest_loss <= 2);
 }
 
 TEST_CASE("ViSP .cao reader: points, lines, faces, cylinders, load(), and errors that name the file", "[data][edge][io]") {

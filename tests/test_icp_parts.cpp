@@ -48,7 +48,7 @@ TEST_CASE("Rejectors: distance, normal angle, trimming and their composition", "
 }
 
 
-TEMPLATE_TEST_CASE("Projective association finds the pixel's point; projective ICP tracks a small camera motion",
+TEMPLATE_TEST_CASE("Projective association finds the pixel's point, and projective ICP tracks a small camera motion",
                    "[icp][projective]", float, double) {
   using S = TestType;
   using Cam = camera::Camera<camera::Pinhole<S>>;

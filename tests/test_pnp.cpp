@@ -98,6 +98,27 @@ TEST_CASE("PnP: Gauss-Newton IRLS works too, while plain least squares is pulled
   Isometry3<double> T_l2 = start;
   REQUIRE(solve::LevenbergMarquardt<double>{}.solve(l2, T_l2).usable());
   CHECK(se3::rotation_distance(T_l2, scene.T_camera_object) > 1e-3);  // the bias the kernel removes
+
+  // max_scale caps the MAD scale of this far start (about 260 px) and the solve still
+  // converges; a cap that makes every residual an outlier fails with a Status and leaves the
+  // pose alone, as does a cap below the floor.
+  REQUIRE(report.initial_scale > 100.0);
+  irls_options.max_scale = 100.0;
+  Isometry3<double> T_capped = start;
+  const auto capped = solve::irls(solve::GaussNewton<double>{}, tukey, T_capped, irls_options);
+  INFO("uncapped initial scale " << report.initial_scale << ", capped: " << capped.status.message());
+  REQUIRE(capped.usable());
+  CHECK(capped.initial_scale == 100.0);
+  CHECK(se3::rotation_distance(T_capped, scene.T_camera_object) < 1e-6);
+  irls_options.max_scale = 3.0;
+  Isometry3<double> T_tight = start;
+  const auto tight = solve::irls(solve::GaussNewton<double>{}, tukey, T_tight, irls_options);
+  CHECK_FALSE(tight.usable());
+  CHECK(T_tight.isApprox(start));
+  irls_options.max_scale = 0.25;
+  Isometry3<double> T_bad = start;
+  CHECK(solve::irls(solve::GaussNewton<double>{}, tukey, T_bad, irls_options).status.code() == StatusCode::InvalidArgument);
+  CHECK(T_bad.isApprox(start));
 }
 
 TEST_CASE("PnP with a distorted camera and pixel noise stays within the noise", "[pnp]") {

@@ -176,7 +176,7 @@ TEMPLATE_TEST_CASE("render: a mesh across the image border renders exactly its v
   CHECK(differ <= 2);
 }
 
-TEMPLATE_TEST_CASE("render: meshes compose into one scene with clear = false; reset clears the last bounds", "[render]", float, double) {
+TEMPLATE_TEST_CASE("render: meshes compose into one scene with clear = false, and reset clears the last bounds", "[render]", float, double) {
   using S = TestType;
   const auto K = test_camera<S>();
   const Mesh<S> near_box = make_box<S>(Vector3<S>(S(0.1), S(0.1), S(0.1)));

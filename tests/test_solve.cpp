@@ -202,7 +202,7 @@ TEST_CASE("with noise, GN and LM reach the closed-form least-squares optimum (Um
   }
 }
 
-TEMPLATE_TEST_CASE("point-to-plane on one plane: rank 3 detected; subspace step or refusal", "[solve][degenerate]",
+TEMPLATE_TEST_CASE("point-to-plane on one plane: rank 3 detected, then a subspace step or a refusal", "[solve][degenerate]",
                    float, double) {
   using S = TestType;
   std::mt19937 rng(33);

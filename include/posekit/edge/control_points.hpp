@@ -51,6 +51,7 @@ struct ControlPoint {
   Vector2<Scalar> pixel = Vector2<Scalar>::Zero();         ///< its projection at the sampling pose
   Vector2<Scalar> normal = Vector2<Scalar>::Zero();        ///< unit normal of the projected edge there
   std::int32_t edge = -1;                                  ///< index into EdgeModel::edges()
+  Scalar edge_t = 0;  ///< where on that edge: point_object = A + edge_t (B - A), in [0, 1]
 };
 
 template <typename Scalar>
@@ -179,7 +180,8 @@ Status sample(const EdgeModel<Scalar>& model, const CameraModel& camera, const I
         if (!visible) continue;
       }
       ControlPoint<Scalar> cp;
-      cp.point_object = A_o + (ta + t * (tb - ta)) * (B_o - A_o);
+      cp.edge_t = ta + t * (tb - ta);
+      cp.point_object = A_o + cp.edge_t * (B_o - A_o);
       cp.pixel = pixel;
       cp.normal = normal;
       cp.edge = static_cast<std::int32_t>(e);

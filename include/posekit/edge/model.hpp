@@ -48,6 +48,10 @@ struct EdgeModelOptions {
   /// is the pure back-face test: on visp_mbt_cube 75 deg dropped a face the edges still
   /// needed, leaving one quad (more Lost frames).
   Scalar max_face_angle = Scalar(1.5707964);
+  /// Hysteresis (ViSP's "angle_appear"): a face that was not front-facing at the previous
+  /// classify() becomes so only within this angle (<= max_face_angle), so a face near the
+  /// limit does not flicker in and out from frame to frame. Equal to max_face_angle: none.
+  Scalar appear_face_angle = Scalar(1.5707964);
   /// Vertices closer than this fraction of the bounding-box diagonal are welded.
   Scalar weld_tolerance = Scalar(1e-6);
 };
@@ -72,9 +76,11 @@ class EdgeModel {
   Status build(const render::MeshView<Scalar>& mesh, const EdgeModelOptions<Scalar>& options = {}) {
     if (const Status s = mesh.validate(); !s) return s;
     if (!(options.crease_angle >= 0) || !(options.weld_tolerance >= 0) || !(options.max_face_angle > 0) ||
-        !(options.max_face_angle <= Scalar(1.5707964)))
+        !(options.max_face_angle <= Scalar(1.5707964)) || !(options.appear_face_angle > 0) ||
+        !(options.appear_face_angle <= options.max_face_angle))
       return Status(StatusCode::InvalidArgument,
-                    "EdgeModelOptions: crease_angle and weld_tolerance must be >= 0, max_face_angle in (0, pi/2]");
+                    "EdgeModelOptions: crease_angle and weld_tolerance must be >= 0, max_face_angle in (0, pi/2], "
+                    "appear_face_angle in (0, max_face_angle]");
     std::vector<std::int32_t> weld;
     std::vector<Vector3<Scalar>> vertices;
     weld_vertices(mesh, options.weld_tolerance, weld, vertices);
@@ -127,6 +133,8 @@ class EdgeModel {
     face_normals_ = std::move(normals);
     face_front_.assign(face_normals_.size(), 0);
     cos_face_ = std::cos(options.max_face_angle);
+    cos_appear_ = std::cos(options.appear_face_angle);
+    was_front_.assign(face_normals_.size(), 1);
     candidate_.assign(edges_.size(), 0);
     crease_count_ = static_cast<std::size_t>(std::count_if(edges_.begin(), edges_.end(), [](const ModelEdge& e) { return e.crease; }));
     convex_ = is_convex(mesh);
@@ -153,7 +161,8 @@ class EdgeModel {
         if (f < 0) continue;
         const auto fi = static_cast<std::size_t>(f);
         const Vector3<Scalar> sight = vertices_[static_cast<std::size_t>(e.a)] - c;  // camera centre -> face
-        face_front_[fi] = face_normals_[fi].dot(sight) < -cos_face_ * sight.norm() ? 1 : 0;
+        const Scalar cos_limit = was_front_[fi] ? cos_face_ : cos_appear_;
+        face_front_[fi] = face_normals_[fi].dot(sight) < -cos_limit * sight.norm() ? 1 : 0;
       }
     }
     std::size_t n = 0;
@@ -170,8 +179,13 @@ class EdgeModel {
       candidate_[i] = keep ? 1 : 0;
       n += keep ? 1 : 0;
     }
+    was_front_ = face_front_;  // same size: no allocation
     return n;
   }
+
+  /// Forgets the previous pose's facing (see EdgeModelOptions::appear_face_angle): the next
+  /// classify() treats every face as having been front-facing.
+  void reset_visibility() { std::fill(was_front_.begin(), was_front_.end(), std::int8_t(1)); }
 
   bool empty() const noexcept { return edges_.empty(); }
   const std::vector<Vector3<Scalar>>& vertices() const noexcept { return vertices_; }
@@ -243,7 +257,8 @@ class EdgeModel {
   std::vector<std::int8_t> face_front_;
   std::vector<std::int8_t> candidate_;
   std::size_t crease_count_ = 0;
-  Scalar cos_face_ = 0;
+  Scalar cos_face_ = 0, cos_appear_ = 0;
+  std::vector<std::int8_t> was_front_;  ///< face_front_ of the previous classify() (hysteresis)
   bool convex_ = false;
 };
 

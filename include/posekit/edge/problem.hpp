@@ -112,17 +112,23 @@ class EdgeProblem {
 
   /// Measurements whose nearest hypothesis lies within `max_distance` pixels at T (for a
   /// kernel whose rho grows with |l|, as every posekit kernel, that is the chosen hypothesis),
-  /// and the RMS of those distances in pixels.
-  std::size_t count_matched(const Isometry3<Scalar>& T_camera_object, Scalar max_distance, Scalar* rms = nullptr) {
+  /// and the RMS of those distances in pixels. `score`, if given, gets the soft count
+  /// sum (1 - (l / max_distance)^2)^2 over the matched (Tukey's weight at a fixed scale): it
+  /// prefers a tighter fit among poses that match about as many points.
+  std::size_t count_matched(const Isometry3<Scalar>& T_camera_object, Scalar max_distance, Scalar* rms = nullptr,
+                            Scalar* score = nullptr) {
     std::size_t matched = 0;
-    Scalar sum = 0;
+    Scalar sum = 0, soft = 0;
     const std::size_t n = (points_ && measurements_) ? nearest_residuals(T_camera_object) : 0;
     for (std::size_t i = 0; i < n; ++i) {
       if (!(residuals_[i] <= max_distance)) continue;
       ++matched;
       sum += residuals_[i] * residuals_[i];
+      const Scalar u = residuals_[i] / max_distance;
+      soft += (Scalar(1) - u * u) * (Scalar(1) - u * u);
     }
     if (rms) *rms = matched > 0 ? std::sqrt(sum / Scalar(matched)) : Scalar(0);
+    if (score) *score = soft;
     return matched;
   }
 

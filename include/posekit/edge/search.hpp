@@ -34,6 +34,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cstddef>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -54,20 +55,40 @@ struct SearchOptions {
   /// Keep a maximum only when the gradient is within this angle (radians) of the edge normal;
   /// >= pi/2 disables the test.
   Scalar max_direction_angle = Scalar(0.6);
-  /// With a known per-edge contrast c (EdgeAppearance::strength), keep only maxima with
+  /// With a known contrast c at the site (EdgeAppearance::strength), keep only maxima with
   /// |g_n| in [(1 - t) c, (1 + t) c] (ViSP's mu1 = mu2 = 0.5). <= 0 disables the test.
   Scalar contrast_tolerance = Scalar(0);
 };
 
-/// What each model edge looked like in the last well-tracked frame (index = model edge):
-/// the sign of its contrast along the normal (+1 / -1, 0 unknown) and its typical strength
-/// |g_n| (0 unknown). The tracker learns it; search_edges uses it to skip texture edges of
-/// the wrong sign or a very different contrast (the moving-edge likelihood test of ViSP,
-/// Bouthemy 1989, kept per edge rather than per site, since control points are resampled).
+/// What the model's edges looked like in the last well-tracked frames, kept per site: each
+/// model edge is cut into kBins equal stretches of its 3D segment (ControlPoint::edge_t), and
+/// each stretch remembers the sign of its contrast along the edge normal (+1 / -1, 0 unknown)
+/// and its strength |g_n| (0 unknown). Sites are fixed on the object, so the memory survives
+/// the resampling of control points at every frame and pose. The tracker learns it;
+/// search_edges uses it to skip texture edges of the wrong sign or a very different contrast:
+/// the moving-edge likelihood test of ViSP (Bouthemy 1989; Marchand et al. 2005), whose sites
+/// persist along the edge in the same way.
 template <typename Scalar>
 struct EdgeAppearance {
-  std::vector<std::int8_t> sign;
-  std::vector<Scalar> strength;
+  static constexpr int kBins = 16;  ///< stretches per model edge
+  std::vector<std::int8_t> sign;    ///< per stretch, index edge * kBins + bin
+  std::vector<Scalar> strength;     ///< per stretch, |g_n|
+
+  /// Forgets everything and sizes the memory for `edges` model edges.
+  void reset(std::size_t edges) {
+    sign.assign(edges * kBins, 0);
+    strength.assign(edges * kBins, Scalar(0));
+  }
+  void forget() {
+    std::fill(sign.begin(), sign.end(), std::int8_t(0));
+    std::fill(strength.begin(), strength.end(), Scalar(0));
+  }
+  /// The stretch of a control point, or -1 when the memory does not cover its edge.
+  std::ptrdiff_t site(const ControlPoint<Scalar>& cp) const {
+    if (cp.edge < 0 || static_cast<std::size_t>(cp.edge + 1) * kBins > sign.size() || sign.size() != strength.size()) return -1;
+    const int bin = std::clamp(static_cast<int>(cp.edge_t * Scalar(kBins)), 0, kBins - 1);
+    return static_cast<std::ptrdiff_t>(cp.edge) * kBins + bin;
+  }
 };
 
 template <typename Scalar>
@@ -234,10 +255,9 @@ Status search_edges(const GradientImage<Scalar>& gradient, const std::vector<Con
   std::array<std::int8_t, 2 * kMaxSearchRange + 3> sign{};
   for (std::size_t i = 0; i < points.size(); ++i) {
     const ControlPoint<Scalar>& cp = points[i];
-    const bool known = appearance && cp.edge >= 0 && static_cast<std::size_t>(cp.edge) < appearance->sign.size() &&
-                       static_cast<std::size_t>(cp.edge) < appearance->strength.size();
-    const std::int8_t expected = known ? appearance->sign[static_cast<std::size_t>(cp.edge)] : std::int8_t(0);
-    const Scalar c = known && options.contrast_tolerance > 0 ? appearance->strength[static_cast<std::size_t>(cp.edge)] : Scalar(0);
+    const std::ptrdiff_t site = appearance ? appearance->site(cp) : -1;
+    const std::int8_t expected = site >= 0 ? appearance->sign[static_cast<std::size_t>(site)] : std::int8_t(0);
+    const Scalar c = site >= 0 && options.contrast_tolerance > 0 ? appearance->strength[static_cast<std::size_t>(site)] : Scalar(0);
     const Scalar c_lo = c * (Scalar(1) - options.contrast_tolerance), c_hi = c * (Scalar(1) + options.contrast_tolerance);
     for (int k = -R - 1; k <= R + 1; ++k) {
       const Vector2<Scalar> q = cp.pixel + Scalar(k) * cp.normal;

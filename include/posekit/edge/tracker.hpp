@@ -12,15 +12,21 @@
 ///
 /// Per frame:
 /// 1. predict T (constant velocity V T_last, or the caller's prior);
-/// 2. once on each coarser pyramid level (2x2 means; `levels` = 3 by default), then
-///    `searches` times at full resolution (S1's "alternate search and solve"):
+/// 2. `searches` search-and-solve rounds at full resolution (S1's "alternate search and
+///    solve"). When they matched fewer than `coarse_below_fitness` of the control points (and
+///    always on the first frame after reset() or a loss), a coarse-to-fine pass from the same
+///    prediction: one round on each coarser pyramid level (2x2 means; `levels` = 3), then
+///    `searches` at full resolution; the pass with the larger soft matched count is kept.
+///    Coarse levels reach 2^l times further, and so reach more texture edges too: on ordinary
+///    frames they only cost time and risk. Each round:
 ///    a. candidate edges at T (model.hpp) and, unless the model is convex (then facing alone
 ///       decides), the model's z-buffer (render/, depth only, drawn at the prediction and again
 ///       before the first full-resolution round), for hidden-edge removal;
 ///    b. control points every `points.step` pixels on the visible edges (control_points.hpp);
-///    c. 1D search along each normal on the Sobel gradient, keeping up to K hypotheses
-///       (search.hpp), then optionally edge primitives: per model edge, RANSAC keeps the
-///       hypotheses on one image line and drops edges no line explains (primitives.hpp);
+///    c. 1D search along each normal on the Sobel gradient, keeping up to K hypotheses of the
+///       contrast each site of the model edge last showed (search.hpp, EdgeAppearance), then
+///       optionally edge primitives: per model edge, RANSAC keeps the hypotheses on one image
+///       line and drops edges no line explains (primitives.hpp);
 ///    d. robust IRLS on the edge distances (problem.hpp): `Solver` (Gauss-Newton by default)
 ///       with `Kernel` (Tukey by default) at the MAD scale, the multi-hypothesis estimator
 ///       choosing each point's hypothesis at every iteration;
@@ -75,6 +81,11 @@ struct EdgeTrackerOptions {
   /// search-and-solve round first, reaching 2^l times search.range full-resolution pixels.
   int levels = 3;
   int searches = 2;  ///< search-and-solve rounds at full resolution
+  /// Coarse levels on demand: the frame is first tracked at full resolution only, and the
+  /// coarse-to-fine pass runs (from the same prediction) only when that matched fewer than
+  /// this fraction of the control points; the pass that matched more is kept. <= 0 always
+  /// runs coarse-to-fine.
+  Scalar coarse_below_fitness = Scalar(0.6);
   /// Each round's solve: IRLS rounds (scale re-estimated by MAD, floor min_scale pixels) of a
   /// few solver iterations.
   solve::Options<Scalar> solver = [] {
@@ -98,10 +109,9 @@ struct EdgeTrackerOptions {
   Scalar max_step_translation = Scalar(0.08);   ///< model units, at the model's origin
   Scalar render_near_plane = Scalar(0.01);      ///< z-buffer near plane (model units)
   /// Pyramid level of the z-buffer for hidden edges: 0 draws it at full resolution, 1 at half
-  /// (a quarter of the pixels: the default frame goes from 1.55 to 1.11 ms on bench_edge). 0 is
-  /// the default because visp_mbt_cube's hardest stretch (frames 100-125, a fast turn of a
-  /// symmetric cube) is tracked at 0 and lost at 1: one control point of difference at frame
-  /// 98 grows into a different outcome, a sign of how little margin that stretch has.
+  /// (a quarter of the pixels, the hidden-edge boundaries within a pixel). The synthetic
+  /// bracket's basin is the same at both (docs/edge.md); 0 stays the default, the exact one.
+  /// Convex models draw no z-buffer at all.
   int visibility_level = 0;
 };
 
@@ -111,13 +121,15 @@ Status validate(const EdgeTrackerOptions<Scalar>& o) {
   if (const Status s = validate(o.search); !s) return s;
   if (const Status s = validate(o.primitives); !s) return s;
   if (const Status s = solve::validate(o.solver); !s) return s;
+  if (!(o.coarse_below_fitness <= 1))
+    return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions::coarse_below_fitness must be <= 1 (<= 0: always coarse-to-fine)");
   if (o.searches < 1) return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions::searches must be >= 1");
   if (o.visibility_level < 0 || o.visibility_level >= kMaxLevels)
     return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions::visibility_level must be in [0, 2]");
   if (o.levels < 1 || o.levels > kMaxLevels)
     return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions::levels must be in [1, 3]");
-  if (o.irls.max_rounds < 1 || !(o.irls.min_scale > 0))
-    return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions::irls needs max_rounds >= 1 and min_scale > 0");
+  if (o.irls.max_rounds < 1 || !(o.irls.min_scale > 0) || !(o.irls.max_scale >= o.irls.min_scale))
+    return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions::irls needs max_rounds >= 1 and 0 < min_scale <= max_scale");
   if (!(o.match_distance > 0) || !(o.min_matched_uncertain >= 0) || !(o.min_matched_tracking >= o.min_matched_uncertain) ||
       !(o.max_rms_tracking > 0) || !(o.max_step_rotation > 0) || !(o.max_step_translation > 0) || !(o.render_near_plane > 0))
     return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions: thresholds out of range");
@@ -174,8 +186,8 @@ class EdgeTracker {
     status_ = camera_.validate();
     if (status_) status_ = validate(options_);
     for (int l = 0; l < kMaxLevels; ++l) levels_[static_cast<std::size_t>(l)].camera = camera::pyramid_camera(camera_, l);
-    points_.reserve(options_.points.max_points);
-    measurements_.reserve(options_.points.max_points);
+    for (auto* v : {&points_, &other_points_}) v->reserve(options_.points.max_points);
+    for (auto* v : {&measurements_, &other_measurements_}) v->reserve(options_.points.max_points);
     problem_.reserve(options_.points.max_points);
   }
 
@@ -189,11 +201,7 @@ class EdgeTracker {
     EdgeModel<Scalar> model;
     if (const Status s = model.build(mesh, options_.model); !s) return s;
     model_ = std::move(model);
-    appearance_.sign.assign(model_.edges().size(), 0);
-    appearance_.strength.assign(model_.edges().size(), Scalar(0));
-    polarity_sum_.assign(model_.edges().size(), 0);
-    polarity_count_.assign(model_.edges().size(), 0);
-    strength_sum_.assign(model_.edges().size(), Scalar(0));
+    appearance_.reset(model_.edges().size());
     mesh_.vertices.assign(mesh.vertices, mesh.vertices + mesh.vertex_count);
     mesh_.triangles.assign(mesh.triangles, mesh.triangles + mesh.triangle_count);
     has_model_ = true;
@@ -212,6 +220,7 @@ class EdgeTracker {
     has_pose_ = true;
     tracked_ = false;
     forget_appearance();
+    model_.reset_visibility();
     return Status::ok();
   }
 
@@ -236,42 +245,44 @@ class EdgeTracker {
     const Isometry3<Scalar> T_pred =
         prior ? *prior : (options_.constant_velocity ? Isometry3<Scalar>(velocity_ * T_camera_object_) : T_camera_object_);
 
-    Isometry3<Scalar> T = T_pred;
-    bool solved = false;
-    Status why = Status::ok();
     if (Status s = levels_[0].gradient.reset(image); !s) return report.status = s;
-    for (int l = 1; l < options_.levels; ++l) {
-      downsample(image, l);
-      Level& L = levels_[static_cast<std::size_t>(l)];
-      if (Status s = L.gradient.reset(ImageView<const Scalar>(L.image.view())); !s) return report.status = s;
-    }
-    const int rounds = options_.levels - 1 + options_.searches;
-    for (int round = 0; round < rounds && why; ++round) {
-      const int level = std::max(options_.levels - 1 - round, 0);
-      // The z-buffer for hidden edges: at the prediction, and again at the coarse levels'
-      // result before the first full-resolution round.
-      if (!model_.convex() && (round == 0 || (level == 0 && round == options_.levels - 1))) why = render(T);
-      if (!why) break;
-      why = level == 0 ? measure(levels_[0], image, T)
-                       : measure(levels_[static_cast<std::size_t>(level)], ImageView<const Scalar>(levels_[static_cast<std::size_t>(level)].image.view()), T);
-      if (!why) break;
-      ++report.searches;
-      report.points = points_.size();
-      report.measured = measurements_.size();
-      problem_.set_camera(levels_[static_cast<std::size_t>(level)].camera);
-      problem_.set(points_, measurements_);
-      const auto summary = solve::irls(solver_, problem_, T, options_.irls);
-      report.iterations += summary.rounds > 0 ? summary.last.iterations : 0;
-      report.scale = summary.final_scale;
-      if (!summary.usable()) {
-        why = summary.status;
-        break;
+    for (Level& L : levels_) L.frame_ready = false;
+    // Full resolution first; the coarse levels (wider reach, and more texture edges within it)
+    // only when that matched too little, keeping whichever pass matched more.
+    // The first frame after reset() or a loss always runs coarse-to-fine: its start is the
+    // least certain.
+    const bool on_demand = options_.levels > 1 && options_.coarse_below_fitness > 0 && tracked_;
+    Pass pass = run_pass(image, T_pred, on_demand ? 1 : options_.levels);
+    // (Not when no search could run: too few visible points or bad options stay so.)
+    if (on_demand && (pass.solved ? pass.fitness < options_.coarse_below_fitness : pass.searches > 0)) {
+      std::swap(points_, other_points_);
+      std::swap(measurements_, other_measurements_);
+      Pass coarse = run_pass(image, T_pred, options_.levels);
+      coarse.searches += pass.searches;
+      coarse.iterations += pass.iterations;
+      if (coarse.solved && (!pass.solved || coarse.score > pass.score)) {
+        pass = coarse;
+      } else {
+        pass.searches = coarse.searches;
+        pass.iterations = coarse.iterations;
+        std::swap(points_, other_points_);
+        std::swap(measurements_, other_measurements_);
+        problem_.set_camera(levels_[0].camera);
+        problem_.set(points_, measurements_);
       }
-      solved = level == 0;  // the confidence below is measured at full resolution
     }
+    const Isometry3<Scalar> T = pass.T;
+    const bool solved = pass.solved;
+    const Status why = pass.why;
+    report.searches = pass.searches;
+    report.iterations = pass.iterations;
+    report.scale = pass.scale;
+    report.points = points_.size();
+    report.measured = measurements_.size();
     if (solved) {
-      report.matched = problem_.count_matched(T, options_.match_distance, &report.residual);
-      report.fitness = report.points ? Scalar(report.matched) / Scalar(report.points) : Scalar(0);
+      report.matched = pass.matched;
+      report.residual = pass.residual;
+      report.fitness = pass.fitness;
       const Isometry3<Scalar> correction = T * T_pred.inverse();
       report.step_rotation = so3::angle(so3::log(Matrix3<Scalar>(correction.linear())));
       report.step_translation = (correction * T_pred.translation() - T_pred.translation()).norm();
@@ -283,7 +294,7 @@ class EdgeTracker {
       velocity_ = Isometry3<Scalar>::Identity();  // retry from the last good pose
       tracked_ = false;
       forget_appearance();  // and with no contrast assumption
-      if (!why && report.points < options_.min_points) why = Status(StatusCode::TooFewCorrespondences, "too few visible control points");
+      if (!why && report.points < options_.min_points) report.reason = Status(StatusCode::TooFewCorrespondences, "too few visible control points");
     } else {
       report.state = report.fitness >= options_.min_matched_tracking && report.residual <= options_.max_rms_tracking
                          ? TrackingState::Tracking
@@ -295,11 +306,68 @@ class EdgeTracker {
       if (options_.use_appearance && report.state == TrackingState::Tracking) learn_appearance(T_new);
     }
     report.T_camera_object = T_camera_object_;
-    report.reason = why;
+    if (report.reason) report.reason = why;
     return report.status;  // Ok: the frame was processed; the state says how it went
   }
 
  private:
+  /// One coarse-to-fine run from a start pose (see track()).
+  struct Pass {
+    Isometry3<Scalar> T = Isometry3<Scalar>::Identity();
+    bool solved = false;  ///< the last round was a full-resolution solve
+    Status why = Status::ok();
+    int searches = 0, iterations = 0;
+    Scalar scale = 0, residual = 0, fitness = 0;
+    Scalar score = 0;  ///< soft matched count (EdgeProblem::count_matched), compares passes
+    std::size_t matched = 0;
+  };
+
+  /// Step 2 from T_start with `levels` pyramid levels: one round per coarser level, then
+  /// options.searches at full resolution; the full-resolution confidence when solved.
+  template <typename Pixel>
+  Pass run_pass(const ImageView<const Pixel>& image, const Isometry3<Scalar>& T_start, int levels) {
+    Pass pass;
+    pass.T = T_start;
+    for (int l = 1; l < levels; ++l) {
+      if (levels_[static_cast<std::size_t>(l)].frame_ready) continue;
+      downsample(image, l);
+      Level& L = levels_[static_cast<std::size_t>(l)];
+      if (Status s = L.gradient.reset(ImageView<const Scalar>(L.image.view())); !s) {
+        pass.why = s;
+        return pass;
+      }
+      L.frame_ready = true;
+    }
+    const int rounds = levels - 1 + options_.searches;
+    for (int round = 0; round < rounds && pass.why; ++round) {
+      const int level = std::max(levels - 1 - round, 0);
+      // The z-buffer for hidden edges: at the start pose, and again at the coarse levels'
+      // result before the first full-resolution round.
+      if (!model_.convex() && (round == 0 || (level == 0 && round == levels - 1))) pass.why = render(pass.T);
+      if (!pass.why) break;
+      Level& L = levels_[static_cast<std::size_t>(level)];
+      pass.why = level == 0 ? measure(L, image, pass.T) : measure(L, ImageView<const Scalar>(L.image.view()), pass.T);
+      if (!pass.why) break;
+      ++pass.searches;
+      problem_.set_camera(L.camera);
+      problem_.set(points_, measurements_);
+      const auto summary = solve::irls(solver_, problem_, pass.T, options_.irls);
+      pass.iterations += summary.rounds > 0 ? summary.last.iterations : 0;
+      pass.scale = summary.final_scale;
+      if (!summary.usable()) {
+        pass.why = summary.status;
+        pass.solved = false;
+        break;
+      }
+      pass.solved = level == 0;  // the confidence below is measured at full resolution
+    }
+    if (pass.solved) {
+      pass.matched = problem_.count_matched(pass.T, options_.match_distance, &pass.residual, &pass.score);
+      pass.fitness = points_.empty() ? Scalar(0) : Scalar(pass.matched) / Scalar(points_.size());
+    }
+    return pass;
+  }
+
   template <typename Pixel>
   Status check_frame(const ImageView<const Pixel>& image) const {
     if (!status_) return status_;
@@ -316,6 +384,7 @@ class EdgeTracker {
     Camera camera;
     Image<Scalar> image;  ///< levels > 0: the 2x2-mean downsampled frame
     GradientImage<Scalar> gradient;
+    bool frame_ready = false;  ///< levels > 0: image and gradient reset for this frame
   };
 
   /// Level l's image: 2x2 means of level l - 1 (of `full` for l = 1).
@@ -378,33 +447,22 @@ class EdgeTracker {
     return fitted ? Status::ok() : fitted.status();
   }
 
-  void forget_appearance() {
-    std::fill(appearance_.sign.begin(), appearance_.sign.end(), std::int8_t(0));
-    std::fill(appearance_.strength.begin(), appearance_.strength.end(), Scalar(0));
-  }
+  void forget_appearance() { appearance_.forget(); }
 
-  /// Each model edge's appearance at T from the matched points (nearest hypothesis within
-  /// match_distance), when it has at least 3: the sign shared by at least 80 percent of them
-  /// (else unknown) and their mean strength |g_n|.
+  /// Each site's appearance at T from the matched points (nearest hypothesis within
+  /// match_distance): the sign and strength |g_n| of that hypothesis. Sites with no matched
+  /// point this frame keep what they had (an occluded stretch keeps its memory).
   void learn_appearance(const Isometry3<Scalar>& T) {
-    std::fill(polarity_sum_.begin(), polarity_sum_.end(), 0);
-    std::fill(polarity_count_.begin(), polarity_count_.end(), 0);
-    std::fill(strength_sum_.begin(), strength_sum_.end(), Scalar(0));
     for (const EdgeMeasurement<Scalar>& m : measurements_) {
       const ControlPoint<Scalar>& cp = points_[static_cast<std::size_t>(m.point)];
+      const std::ptrdiff_t site = appearance_.site(cp);
+      if (site < 0) continue;
       Scalar base = 0;
       if (!edge_residual(levels_[0].camera, cp, T, Scalar(0), base)) continue;
       const int best = nearest_hypothesis(m, base);
       if (!(std::abs(base - m.offset[static_cast<std::size_t>(best)]) <= options_.match_distance)) continue;
-      const auto e = static_cast<std::size_t>(cp.edge);
-      polarity_sum_[e] += m.sign[static_cast<std::size_t>(best)];
-      polarity_count_[e] += 1;
-      strength_sum_[e] += m.strength[static_cast<std::size_t>(best)];
-    }
-    for (std::size_t e = 0; e < appearance_.sign.size(); ++e) {
-      const int n = polarity_count_[e], sum = polarity_sum_[e];
-      appearance_.sign[e] = n >= 3 && 5 * sum >= 3 * n ? std::int8_t(1) : n >= 3 && 5 * sum <= -3 * n ? std::int8_t(-1) : std::int8_t(0);
-      appearance_.strength[e] = n >= 3 ? strength_sum_[e] / Scalar(n) : Scalar(0);
+      appearance_.sign[static_cast<std::size_t>(site)] = m.sign[static_cast<std::size_t>(best)];
+      appearance_.strength[static_cast<std::size_t>(site)] = m.strength[static_cast<std::size_t>(best)];
     }
   }
 
@@ -418,11 +476,9 @@ class EdgeTracker {
   render::Renderer<Scalar> renderer_;
   std::array<Level, kMaxLevels> levels_;
   render::RenderMaps<Scalar> maps_;  ///< the model's z-buffer (at visibility_level)
-  EdgeAppearance<Scalar> appearance_;  ///< per model edge: contrast sign and strength, 0 unknown
-  std::vector<int> polarity_sum_, polarity_count_;
-  std::vector<Scalar> strength_sum_;
-  std::vector<ControlPoint<Scalar>> points_;
-  std::vector<EdgeMeasurement<Scalar>> measurements_;
+  EdgeAppearance<Scalar> appearance_;  ///< per site: contrast sign and strength, 0 unknown
+  std::vector<ControlPoint<Scalar>> points_, other_points_;  ///< the kept pass's, and the other's
+  std::vector<EdgeMeasurement<Scalar>> measurements_, other_measurements_;
   Isometry3<Scalar> T_camera_object_ = Isometry3<Scalar>::Identity();
   Isometry3<Scalar> velocity_ = Isometry3<Scalar>::Identity();
   bool has_model_ = false, has_pose_ = false, tracked_ = false;

@@ -21,6 +21,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace posekit {
 namespace solve {
@@ -32,6 +33,9 @@ struct IrlsOptions {
   Scalar min_scale = Scalar(0);
   /// Stop when the scale changes by at most this fraction between rounds.
   Scalar scale_tolerance = Scalar(0.01);
+  /// Upper bound of the scale: a far-off start or a pose drifting onto clutter inflates the
+  /// MAD scale, and with it the kernel's reach; this caps it. Default: no bound.
+  Scalar max_scale = std::numeric_limits<Scalar>::infinity();
 };
 
 template <typename Scalar>
@@ -55,6 +59,10 @@ IrlsSummary<Scalar> irls(const Solver& solver, Problem& problem, Isometry3<Scala
                 "posekit::solve::irls: the Problem must provide linearize(T, ne), "
                 "Result<Scalar> estimate_scale(T) and set_scale(Scalar) (see solve/problem.hpp)");
   IrlsSummary<Scalar> report;
+  if (!(options.max_scale >= options.min_scale) || !(options.min_scale >= 0)) {
+    report.status = Status(StatusCode::InvalidArgument, "IrlsOptions: need 0 <= min_scale <= max_scale");
+    return report;
+  }
   Isometry3<Scalar> T = T_inout;
   Scalar previous = 0;
   for (int round = 0; round < options.max_rounds; ++round) {
@@ -63,7 +71,7 @@ IrlsSummary<Scalar> irls(const Solver& solver, Problem& problem, Isometry3<Scala
       report.status = estimated.status();
       return report;
     }
-    const Scalar sigma = std::max(*estimated, options.min_scale);
+    const Scalar sigma = std::min(std::max(*estimated, options.min_scale), options.max_scale);
     if (!(sigma > Scalar(0)) || !std::isfinite(sigma)) {
       report.status = Status(StatusCode::Degenerate, "IRLS scale is zero; set IrlsOptions::min_scale");
       return report;
