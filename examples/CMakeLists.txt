@@ -79,4 +79,21 @@ if(POSEKIT_BUILD_TESTS)
              --intrinsics "607.178466796875 607.2342529296875 321.39129638671875 241.91822814941406"
              --first 0 --last 9 --init ${POSEKIT_RBT}/init/dragon.json --poses track_depth_dragon.txt)
   endif()
+  # The castle: a .cao model, a separate depth camera with inverse Brown-Conrady distortion and
+  # depth-to-colour extrinsics, overlays through the colour camera.
+  set(POSEKIT_CASTLE ${PROJECT_SOURCE_DIR}/../shared/data/visp_castel_rgbd)
+  if(EXISTS ${POSEKIT_CASTLE}/chateau.cao)
+    add_test(NAME track_depth_castle_runs COMMAND track_depth --model ${POSEKIT_CASTLE}/chateau.cao
+             --depth ${POSEKIT_CASTLE}/depth/depth_image_%04d.png --color ${POSEKIT_CASTLE}/images/image_%04d.png
+             --depth-scale 0.000124986647 --intrinsics "476.0536193848 476.0534973145 311.4845581055 246.2832336426"
+             --depth-distortion "0.165056542 -0.0508309528 0.00435937941 0.00541406544 0.250085592" --inverse-distortion
+             --depth-M-color ${POSEKIT_CASTLE}/depth_M_color.txt
+             --color-intrinsics "615.1674804688 615.1675415039 312.1889953613 243.4373779297"
+             --init ${POSEKIT_CASTLE}/chateau.0.pos --first 0 --last 2 --poses track_depth_castle.txt
+             --overlay ${CMAKE_CURRENT_BINARY_DIR} --every 2)
+    add_test(NAME track_depth_inverse_needs_coefficients COMMAND track_depth --model ${POSEKIT_CASTLE}/chateau.cao
+             --depth ${POSEKIT_CASTLE}/depth/depth_image_%04d.png --intrinsics "476 476 311 246" --inverse-distortion
+             --init ${POSEKIT_CASTLE}/chateau.0.pos --poses /dev/null)
+    set_tests_properties(track_depth_inverse_needs_coefficients PROPERTIES PASS_REGULAR_EXPRESSION "needs --depth-distortion")
+  endif()
 endif()

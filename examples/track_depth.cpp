@@ -5,6 +5,15 @@
 //       --depth-scale 0.001 --intrinsics "607.18 607.23 321.39 241.92" --first 0 --last 98
 //       --init init/dragon.json --poses poses.txt [--csv frames.csv] [--overlay DIR] [--every K]
 //   track_depth --model m.obj --tum DIR --intrinsics "fx fy cx cy" --init POSE --poses out.txt
+//   track_depth --model chateau.cao --depth dir/depth_image_%04d.png --color dir/image_%04d.png
+//       --depth-scale 0.000124986647 --intrinsics "476.05 476.05 311.48 246.28"
+//       --depth-distortion "k1 k2 p1 p2 k3" --inverse-distortion --depth-M-color depth_M_color.txt
+//       --color-intrinsics "615.17 615.17 312.19 243.44" --init chateau.0.pos --poses poses.txt
+//
+// With --depth-M-color (X_depth = M X_colour; a separate, unregistered depth camera) --init and
+// --poses are the colour camera's cMo; tracking runs in the depth camera's frame and overlays
+// are drawn through --color-intrinsics. --depth-distortion gives the depth camera's
+// Brown-Conrady coefficients; with --inverse-distortion they map pixels to rays (RealSense).
 //
 // --poses writes "frame tx ty tz qx qy qz qw" (cMo: object to camera, metres) per frame,
 // --csv one row per frame (frame, ms, iterations, model_points, inliers, fitness, residual_mm,
@@ -16,6 +25,7 @@
 
 #include <posekit/depth/tracker.hpp>
 
+#include "io/cao_io.hpp"
 #include "io/mesh_io.hpp"
 #include "io/rgbd_io.hpp"
 
@@ -26,6 +36,7 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -33,11 +44,15 @@
 namespace {
 
 using Scalar = float;
-using Camera = posekit::camera::PinholeCamera<Scalar>;
 
 int fail(const std::string& message) {
   std::fprintf(stderr, "track_depth: %s\n", message.c_str());
   return 1;
+}
+
+bool parse_intrinsics(const std::string& text, float& fx, float& fy, float& cx, float& cy) {
+  std::istringstream in(text);
+  return (in >> fx >> fy >> cx >> cy) && fx > 0 && fy > 0;
 }
 
 /// The model's silhouette and crease edges (neighbouring pixels whose faces differ by > 30
@@ -66,19 +81,124 @@ void draw_model(std::vector<unsigned char>& rgb, int W, int H, const posekit::re
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  CLI::App app{"Track a CAD model (.obj/.ply, metres) through an RGB-D sequence with posekit's depth tracker"};
-  std::string model_path, depth_pattern, color_pattern, tum_dir, intrinsics_text, init_spec, poses_path, csv_path, overlay_dir;
+/// Everything the tracking loop needs besides the camera (whose type carries the distortion).
+struct Run {
+  std::string model_path, poses_path, csv_path, overlay_dir;
+  std::function<std::string(int)> depth_path, color_path;
   float depth_scale = 0.001f;
   int first = 0, last = -1, every = 10, threads = 1;
   bool no_velocity = false;
-  app.add_option("--model", model_path, "the object's mesh (.obj or .ply), in metres")->required();
+  posekit::Isometry3<double> T_init_color = posekit::Isometry3<double>::Identity();  ///< --init (colour camera's cMo)
+  posekit::Isometry3<double> T_depth_color = posekit::Isometry3<double>::Identity();  ///< --depth-M-color
+  bool has_color_camera = false;
+  posekit::camera::Pinhole<Scalar> color_camera;  ///< for overlays with --depth-M-color
+};
+
+template <typename Camera>
+int run(const Camera& camera, const Run& r, const posekit::render::Mesh<Scalar>& mesh, posekit::Image<Scalar>& depth) {
+  std::string error;
+  posekit::depth::TrackerOptions<Scalar> options;
+  options.constant_velocity = !r.no_velocity;
+  options.threads = r.threads;
+  const posekit::Isometry3<double> T_color_depth = r.T_depth_color.inverse();
+  posekit::depth::DepthTracker<Camera> tracker(camera, options);
+  if (posekit::Status s = tracker.status(); !s) return fail(std::string("tracker: ") + s.message());
+  if (posekit::Status s = tracker.set_model(mesh.view()); !s) return fail(r.model_path + ": " + s.message());
+  if (posekit::Status s = tracker.reset(posekit::Isometry3<double>(r.T_depth_color * r.T_init_color).cast<Scalar>()); !s)
+    return fail("--init: " + std::string(s.message()));
+
+  std::ofstream poses(r.poses_path);
+  if (!poses) return fail(r.poses_path + ": cannot write");
+  std::ofstream csv;
+  if (!r.csv_path.empty()) {
+    csv.open(r.csv_path);
+    if (!csv) return fail(r.csv_path + ": cannot write");
+    csv << "frame,ms,iterations,model_points,inliers,fitness,residual_mm,conditioning,step_deg,step_mm,state\n";
+  }
+  posekit::depth::FrameReport<Scalar> report;
+  posekit::render::Renderer<Scalar> renderer;
+  posekit::render::RenderMaps<Scalar> maps;
+  std::vector<unsigned char> rgb;
+  std::vector<double> ms;
+  int counts[3] = {0, 0, 0}, frames = 0;
+  for (int k = r.first; r.last < 0 || k <= r.last; ++k) {
+    if (k != r.first) {
+      const std::string path = r.depth_path(k);
+      if (r.last < 0 && !std::ifstream(path)) break;  // the end of an open-ended sequence
+      if (!posekit_examples::read_depth(path, r.depth_scale, depth, error)) return fail(error);
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    const posekit::Status s = tracker.track(depth.view(), report);
+    const double t_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    if (!s) return fail(r.depth_path(k) + ": " + s.message());
+    ms.push_back(t_ms);
+    ++counts[static_cast<int>(report.state)];
+    ++frames;
+    const posekit::Isometry3<double> T_color_object = T_color_depth * report.T_camera_object.cast<double>();
+    poses << posekit_examples::pose_line(k, T_color_object) << "\n";
+    if (csv.is_open()) {
+      char row[256];
+      std::snprintf(row, sizeof row, "%d,%.3f,%d,%zu,%zu,%.4f,%.3f,%.4f,%.3f,%.2f,%s\n", k, t_ms, report.iterations, report.model_points,
+                    report.inliers, double(report.fitness), double(report.rmse) * 1000, double(report.conditioning),
+                    double(report.step_rotation) * 180 / posekit::kPi, double(report.step_translation) * 1000,
+                    posekit::depth::to_string(report.state));
+      csv << row;
+    }
+    if (!r.overlay_dir.empty() && (k - r.first) % r.every == 0) {
+      int w = 0, h = 0;
+      const std::string cpath = r.color_path(k);
+      if (cpath.empty() || !posekit_examples::read_rgb(cpath, rgb, w, h, error)) {  // no colour: the depth in grey
+        if (!cpath.empty()) return fail(error);
+        w = depth.width();
+        h = depth.height();
+        rgb.assign(static_cast<std::size_t>(w * h * 3), 0);
+        for (int i = 0; i < w * h; ++i)
+          rgb[std::size_t(3 * i)] = rgb[std::size_t(3 * i + 1)] = rgb[std::size_t(3 * i + 2)] =
+              static_cast<unsigned char>(depth.data()[i] > 0 ? std::max(0.0f, 255 - depth.data()[i] * 150) : 0);
+      }
+      // Drawn in the image shown: the colour camera when it is separate and known, else the
+      // depth camera's pinhole (registered colour, or the depth itself).
+      const bool in_color = r.has_color_camera && !cpath.empty();
+      if (in_color && (w != r.color_camera.width || h != r.color_camera.height))
+        return fail(cpath + ": not the size --color-intrinsics assume (" + std::to_string(r.color_camera.width) + "x" +
+                    std::to_string(r.color_camera.height) + ")");
+      if (in_color) renderer.render(mesh.view(), r.color_camera, T_color_object.cast<Scalar>(), maps);
+      else renderer.render(mesh.view(), camera.projection(), report.T_camera_object, maps);
+      draw_model(rgb, w, h, maps, report.state);
+      char name[64];
+      std::snprintf(name, sizeof name, "/track_%04d.png", k);
+      if (!stbi_write_png((r.overlay_dir + name).c_str(), w, h, 3, rgb.data(), w * 3))
+        return fail(r.overlay_dir + name + ": cannot write (does the directory exist?)");
+    }
+    if (frames % 25 == 0) std::fprintf(stderr, "track_depth: frame %d, %s, %.1f ms\n", k, posekit::depth::to_string(report.state), t_ms);
+  }
+  if (frames == 0) return fail(r.depth_path(r.first) + ": no frames");
+  std::sort(ms.begin(), ms.end());
+  std::printf("%d frames: Tracking %d, Uncertain %d, Lost %d; median %.2f ms per frame (filter + pyramid + render + ICP, %d thread%s)\n",
+              frames, counts[0], counts[1], counts[2], ms[ms.size() / 2], r.threads, r.threads == 1 ? "" : "s");
+  std::printf("poses in %s\n", r.poses_path.c_str());
+  return 0;
+}
+
+int main(int argc, char** argv) {
+  CLI::App app{"Track a CAD model (.obj/.ply/.cao, metres) through an RGB-D sequence with posekit's depth tracker"};
+  Run r;
+  std::string model_path, depth_pattern, color_pattern, tum_dir, intrinsics_text, init_spec, poses_path, csv_path, overlay_dir;
+  std::string distortion_text, extrinsics_spec, color_intrinsics_text;
+  float depth_scale = 0.001f;
+  int first = 0, last = -1, every = 10, threads = 1;
+  bool no_velocity = false, inverse_distortion = false;
+  app.add_option("--model", model_path, "the object's mesh (.obj, .ply or ViSP .cao), in metres")->required();
   auto* depth_opt = app.add_option("--depth", depth_pattern, "depth frames: printf pattern of 16-bit PNGs, e.g. dir/depth_%04d.png");
   app.add_option("--color", color_pattern, "colour frames (printf pattern, JPG/PNG), for --overlay");
   auto* tum_opt = app.add_option("--tum", tum_dir, "a TUM RGB-D folder (depth.txt, rgb.txt) instead of --depth/--color");
   depth_opt->excludes(tum_opt);
   app.add_option("--depth-scale", depth_scale, "metres per depth unit (0.001 for millimetres; TUM: 0.0002)")->check(CLI::PositiveNumber);
-  app.add_option("--intrinsics", intrinsics_text, "\"fx fy cx cy\" of the depth camera (registered to colour)")->required();
+  app.add_option("--intrinsics", intrinsics_text, "\"fx fy cx cy\" of the depth camera")->required();
+  app.add_option("--depth-distortion", distortion_text, "\"k1 k2 p1 p2 k3\": the depth camera's Brown-Conrady coefficients");
+  app.add_flag("--inverse-distortion", inverse_distortion, "the coefficients map pixels to rays (inverse Brown-Conrady, RealSense)");
+  app.add_option("--depth-M-color", extrinsics_spec, "X_depth = M X_colour (file or pose string): a separate depth camera; --init and --poses stay the colour camera's");
+  app.add_option("--color-intrinsics", color_intrinsics_text, "\"fx fy cx cy\" of the colour camera, for overlays with --depth-M-color");
   app.add_option("--first", first, "first frame index")->check(CLI::NonNegativeNumber);
   app.add_option("--last", last, "last frame index (inclusive; default: until a frame is missing)");
   app.add_option("--init", init_spec, "initial cMo: 4x4 JSON file, ViSP .pos file, or \"tx ty tz qx qy qz qw\"")->required();
@@ -95,14 +215,26 @@ int main(int argc, char** argv) {
   if (!color_pattern.empty() && !posekit_examples::valid_pattern(color_pattern))
     return fail("--color " + color_pattern + ": needs exactly one integer conversion such as %04d");
 
-  std::istringstream in(intrinsics_text);
   float fx = 0, fy = 0, cx = 0, cy = 0;
-  if (!(in >> fx >> fy >> cx >> cy) || !(fx > 0) || !(fy > 0)) return fail("--intrinsics \"" + intrinsics_text + "\": expected \"fx fy cx cy\" with fx, fy > 0");
+  if (!parse_intrinsics(intrinsics_text, fx, fy, cx, cy)) return fail("--intrinsics \"" + intrinsics_text + "\": expected \"fx fy cx cy\" with fx, fy > 0");
+  std::vector<float> k;
+  if (!distortion_text.empty()) {
+    std::istringstream in(distortion_text);
+    float v = 0;
+    while (in >> v) k.push_back(v);
+    if (!in.eof() || k.size() != 5) return fail("--depth-distortion \"" + distortion_text + "\": expected 5 numbers \"k1 k2 p1 p2 k3\"");
+  } else if (inverse_distortion) {
+    return fail("--inverse-distortion needs --depth-distortion");
+  }
   posekit::render::Mesh<Scalar> mesh;
   std::string error;
-  if (!posekit_examples::read_mesh(model_path, mesh, error)) return fail(error);
-  posekit::Isometry3<double> T_init;
-  if (!posekit_examples::parse_pose(init_spec, T_init, error)) return fail("--init " + error);
+  const bool cao = model_path.size() > 4 && model_path.compare(model_path.size() - 4, 4, ".cao") == 0;
+  if (!(cao ? posekit_examples::read_cao(model_path, mesh, error) : posekit_examples::read_mesh(model_path, mesh, error))) return fail(error);
+  if (!posekit_examples::parse_pose(init_spec, r.T_init_color, error)) return fail("--init " + error);
+  if (!extrinsics_spec.empty() && !posekit_examples::parse_pose(extrinsics_spec, r.T_depth_color, error)) return fail("--depth-M-color " + error);
+  float cfx = 0, cfy = 0, ccx = 0, ccy = 0;
+  if (!color_intrinsics_text.empty() && !parse_intrinsics(color_intrinsics_text, cfx, cfy, ccx, ccy))
+    return fail("--color-intrinsics \"" + color_intrinsics_text + "\": expected \"fx fy cx cy\" with fx, fy > 0");
 
   std::vector<posekit_examples::TumFrame> tum;
   if (!tum_dir.empty()) {
@@ -116,76 +248,30 @@ int main(int argc, char** argv) {
 
   posekit::Image<Scalar> depth;
   if (!posekit_examples::read_depth(depth_path(first), depth_scale, depth, error)) return fail(error);
-  const Camera camera(posekit::camera::Pinhole<Scalar>(fx, fy, cx, cy, depth.width(), depth.height()));
-  posekit::depth::TrackerOptions<Scalar> options;
-  options.constant_velocity = !no_velocity;
-  options.threads = threads;
-  posekit::depth::DepthTracker<Camera> tracker(camera, options);
-  if (posekit::Status s = tracker.status(); !s) return fail(std::string("tracker: ") + s.message());
-  if (posekit::Status s = tracker.set_model(mesh.view()); !s) return fail(model_path + ": " + s.message());
-  if (posekit::Status s = tracker.reset(T_init.cast<Scalar>()); !s) return fail("--init: " + std::string(s.message()));
-
-  std::ofstream poses(poses_path);
-  if (!poses) return fail(poses_path + ": cannot write");
-  std::ofstream csv;
-  if (!csv_path.empty()) {
-    csv.open(csv_path);
-    if (!csv) return fail(csv_path + ": cannot write");
-    csv << "frame,ms,iterations,model_points,inliers,fitness,residual_mm,conditioning,step_deg,step_mm,state\n";
+  if (!color_intrinsics_text.empty()) {
+    int w = depth.width(), h = depth.height();
+    std::vector<unsigned char> rgb;
+    if (!color_path(first).empty() && !posekit_examples::read_rgb(color_path(first), rgb, w, h, error)) return fail(error);
+    r.color_camera = posekit::camera::Pinhole<Scalar>(cfx, cfy, ccx, ccy, w, h);
+    r.has_color_camera = true;
   }
-  posekit::depth::FrameReport<Scalar> report;
-  posekit::render::Renderer<Scalar> renderer;
-  posekit::render::RenderMaps<Scalar> maps;
-  std::vector<unsigned char> rgb;
-  std::vector<double> ms;
-  int counts[3] = {0, 0, 0}, frames = 0;
-  for (int k = first; last < 0 || k <= last; ++k) {
-    if (k != first) {
-      const std::string path = depth_path(k);
-      if (last < 0 && !std::ifstream(path)) break;  // the end of an open-ended sequence
-      if (!posekit_examples::read_depth(path, depth_scale, depth, error)) return fail(error);
-    }
-    const auto t0 = std::chrono::steady_clock::now();
-    const posekit::Status s = tracker.track(depth.view(), report);
-    const double t_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    if (!s) return fail(depth_path(k) + ": " + s.message());
-    ms.push_back(t_ms);
-    ++counts[static_cast<int>(report.state)];
-    ++frames;
-    poses << posekit_examples::pose_line(k, report.T_camera_object.cast<double>()) << "\n";
-    if (csv.is_open()) {
-      char row[256];
-      std::snprintf(row, sizeof row, "%d,%.3f,%d,%zu,%zu,%.4f,%.3f,%.4f,%.3f,%.2f,%s\n", k, t_ms, report.iterations, report.model_points,
-                    report.inliers, double(report.fitness), double(report.rmse) * 1000, double(report.conditioning),
-                    double(report.step_rotation) * 180 / posekit::kPi, double(report.step_translation) * 1000,
-                    posekit::depth::to_string(report.state));
-      csv << row;
-    }
-    if (!overlay_dir.empty() && (k - first) % every == 0) {
-      int w = 0, h = 0;
-      const std::string cpath = color_path(k);
-      if (cpath.empty() || !posekit_examples::read_rgb(cpath, rgb, w, h, error)) {  // no colour: the depth in grey
-        if (!cpath.empty()) return fail(error);
-        w = depth.width();
-        h = depth.height();
-        rgb.assign(static_cast<std::size_t>(w * h * 3), 0);
-        for (int i = 0; i < w * h; ++i)
-          rgb[std::size_t(3 * i)] = rgb[std::size_t(3 * i + 1)] = rgb[std::size_t(3 * i + 2)] =
-              static_cast<unsigned char>(depth.data()[i] > 0 ? std::max(0.0f, 255 - depth.data()[i] * 150) : 0);
-      }
-      renderer.render(mesh.view(), camera.projection(), report.T_camera_object, maps);
-      draw_model(rgb, w, h, maps, report.state);
-      char name[64];
-      std::snprintf(name, sizeof name, "/track_%04d.png", k);
-      if (!stbi_write_png((overlay_dir + name).c_str(), w, h, 3, rgb.data(), w * 3))
-        return fail(overlay_dir + name + ": cannot write (does the directory exist?)");
-    }
-    if (frames % 25 == 0) std::fprintf(stderr, "track_depth: frame %d, %s, %.1f ms\n", k, posekit::depth::to_string(report.state), t_ms);
-  }
-  if (frames == 0) return fail(depth_path(first) + ": no frames");
-  std::sort(ms.begin(), ms.end());
-  std::printf("%d frames: Tracking %d, Uncertain %d, Lost %d; median %.2f ms per frame (filter + pyramid + render + ICP, %d thread%s)\n",
-              frames, counts[0], counts[1], counts[2], ms[ms.size() / 2], threads, threads == 1 ? "" : "s");
-  std::printf("poses in %s\n", poses_path.c_str());
-  return 0;
+  r.model_path = model_path;
+  r.poses_path = poses_path;
+  r.csv_path = csv_path;
+  r.overlay_dir = overlay_dir;
+  r.depth_path = depth_path;
+  r.color_path = color_path;
+  r.depth_scale = depth_scale;
+  r.first = first;
+  r.last = last;
+  r.every = every;
+  r.threads = threads;
+  r.no_velocity = no_velocity;
+  const posekit::camera::Pinhole<Scalar> pinhole(fx, fy, cx, cy, depth.width(), depth.height());
+  if (k.empty()) return run(posekit::camera::PinholeCamera<Scalar>(pinhole), r, mesh, depth);
+  if (inverse_distortion)
+    return run(posekit::camera::InverseBrownConradyCamera<Scalar>(pinhole, posekit::camera::InverseBrownConrady<Scalar>(k[0], k[1], k[2], k[3], k[4])), r,
+               mesh, depth);
+  return run(posekit::camera::BrownConradyCamera<Scalar>(pinhole, posekit::camera::BrownConrady<Scalar>(k[0], k[1], k[2], k[3], k[4])), r, mesh,
+             depth);
 }

@@ -2,7 +2,9 @@
 # Builds and runs posekit's whole test suite (Catch2 tests, consumer projects, example and
 # benchmark smoke runs), warnings as errors.
 #   scripts/test.sh              Release build in build-test/
-#   scripts/test.sh --sanitize   -fsanitize=address,undefined build in build-sanitize/
+#   scripts/test.sh --sanitize   -fsanitize=address,undefined build in build-sanitize/: the Catch2
+#                                tests (their data tests read through the examples' io/ headers);
+#                                the examples and benchmarks build and run in the Release pass
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 source "$root/scripts/packages.sh"
@@ -11,13 +13,14 @@ if [ "${1:-}" = "--sanitize" ]; then
   build="$root/build-sanitize"
   # Debug keeps the asserts on; -O1 keeps Eigen-heavy tests quick to run, and -g1 (line tables
   # only, enough for sanitizer stack traces) halves their build time against -g.
-  flags=(-DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-O1 -g1" -DPOSEKIT_SANITIZE=ON -DPOSEKIT_BUILD_BENCH=OFF)
+  flags=(-DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-O1 -g1" -DPOSEKIT_SANITIZE=ON -DPOSEKIT_BUILD_BENCH=OFF
+         -DPOSEKIT_BUILD_EXAMPLES=OFF)
   export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 else
   build="$root/build-test"
   flags=(-DCMAKE_BUILD_TYPE=Release)
 fi
-cmake -S "$root" -B "$build" "${flags[@]}" -DPOSEKIT_BUILD_TESTS=ON -DPOSEKIT_BUILD_EXAMPLES=ON \
+cmake -S "$root" -B "$build" -DPOSEKIT_BUILD_TESTS=ON -DPOSEKIT_BUILD_EXAMPLES=ON "${flags[@]}" \
   -DPOSEKIT_WARNINGS_AS_ERRORS=ON -DPOSEKIT_BENCH_PEERS=OFF >/dev/null
 cmake --build "$build" -j"$(nproc)"
 cd "$build"

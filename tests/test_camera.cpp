@@ -68,6 +68,7 @@ double projection_jacobian_error(const Model& model, const Vector3<S>& p) {
 
 static_assert(is_projection_v<Pinhole<double>>, "Pinhole meets the projection contract");
 static_assert(is_distortion_v<BrownConrady<float>>, "BrownConrady meets the distortion contract");
+static_assert(is_distortion_v<InverseBrownConrady<double>>, "InverseBrownConrady meets the distortion contract");
 static_assert(is_distortion_v<Equidistant<double>>, "a user's model meets the distortion contract");
 static_assert(!is_distortion_v<Pinhole<double>>, "a projection is not a distortion");
 static_assert(!is_projection_v<BrownConrady<double>>, "a distortion is not a projection");
@@ -175,6 +176,55 @@ TEMPLATE_TEST_CASE("Brown-Conrady undistort inverts distort and reports failure"
   one_step.undistort_max_iterations = 1;
   CHECK(one_step.undistort(Vector2<S>(S(0.5), S(0.4)), m) == StatusCode::NotConverged);
   CHECK(d.undistort(Vector2<S>(std::numeric_limits<S>::quiet_NaN(), 0), m) == StatusCode::NonFinite);
+}
+
+TEMPLATE_TEST_CASE("inverse Brown-Conrady: deprojection is the polynomial, projection inverts it, Jacobians match", "[camera][jacobian]",
+                   float, double) {
+  using S = TestType;
+  // The depth camera of ../shared/data/visp_castel_rgbd (an SR300's coefficients).
+  const InverseBrownConrady<S> d(S(0.165056542), S(-0.0508309528), S(0.00435937941), S(0.00541406544), S(0.250085592));
+  const BrownConrady<S>& P = d.polynomial;
+  for (double x = -0.6; x <= 0.6; x += 0.15) {
+    for (double y = -0.45; y <= 0.45; y += 0.15) {
+      const Vector2<S> m_d(static_cast<S>(x), static_cast<S>(y));
+      // undistort is the polynomial itself, written out as the data's SOURCE.md gives it.
+      const double r2 = x * x + y * y, f = 1 + 0.165056542 * r2 - 0.0508309528 * r2 * r2 + 0.250085592 * r2 * r2 * r2;
+      const double xu = x * f + 2 * 0.00435937941 * x * y + 0.00541406544 * (r2 + 2 * x * x);
+      const double yu = y * f + 2 * 0.00541406544 * x * y + 0.00435937941 * (r2 + 2 * y * y);
+      Vector2<S> m = Vector2<S>::Zero();
+      REQUIRE(d.undistort(m_d, m).is_ok());
+      CHECK(std::abs(double(m.x()) - xu) < 1e2 * Tol<S>::tight);
+      CHECK(std::abs(double(m.y()) - yu) < 1e2 * Tol<S>::tight);
+      // distort inverts it, with the inverse Jacobian.
+      Matrix2<S> J = Matrix2<S>::Zero();
+      const Vector2<S> back = d.distort(m, &J);
+      CHECK(relative_error(back, m_d) < 1e3 * Tol<S>::tight);
+      const auto J_num = numeric_jacobian<2, 2, S>([&](const Vector2<S>& q) { return d.distort(q); }, m);
+      CHECK(relative_error(J, J_num) < 10 * Tol<S>::jacobian);
+      Matrix2<S> J_P = Matrix2<S>::Zero();
+      P.distort(m_d, &J_P);
+      CHECK(relative_error(Matrix2<S>(J * J_P), Matrix2<S>(Matrix2<S>::Identity())) < 1e2 * Tol<S>::tight);
+    }
+  }
+  // Composed: project and unproject are inverse; the 2x3 Jacobian matches; a point whose
+  // inversion fails projects to NonFinite, writing nothing.
+  const InverseBrownConradyCamera<S> cam(Pinhole<S>(S(476.05), S(476.05), S(311.48), S(246.28), 640, 480), d);
+  for (int u = 40; u < 640; u += 120)
+    for (int v = 30; v < 480; v += 90) {
+      Vector3<S> p = Vector3<S>::Zero();
+      REQUIRE(cam.unproject(Vector2<S>(S(u), S(v)), S(0.3), p).is_ok());
+      Vector2<S> px = Vector2<S>::Zero();
+      REQUIRE(cam.project(p, px).is_ok());
+      CHECK(std::abs(double(px.x()) - u) < 1e5 * Tol<S>::tight);
+      CHECK(std::abs(double(px.y()) - v) < 1e5 * Tol<S>::tight);
+      CHECK(projection_jacobian_error(cam, p) < 100 * Tol<S>::jacobian);
+    }
+  InverseBrownConrady<S> one_step = d;
+  one_step.polynomial.undistort_max_iterations = 1;
+  const InverseBrownConradyCamera<S> bad(Pinhole<S>(S(476.05), S(476.05), S(311.48), S(246.28), 640, 480), one_step);
+  Vector2<S> px(S(7), S(7));
+  CHECK(bad.project(Vector3<S>(S(0.2), S(0.15), S(0.5)), px) == StatusCode::NonFinite);
+  CHECK(px == Vector2<S>(S(7), S(7)));
 }
 
 TEMPLATE_TEST_CASE("composed camera: project Jacobian through distortion, and pose chain", "[camera][jacobian]", float,

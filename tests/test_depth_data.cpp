@@ -1,6 +1,11 @@
-// The depth tracker on real RGB-D data (../shared/data/visp_rbt_rgbd_sequence; each case says
-// when the data is absent). Ground truth: the AprilTag board, approximate to 1-3 cm (SOURCE.md).
+// The depth tracker on real RGB-D data (../shared/data/visp_rbt_rgbd_sequence and
+// visp_castel_rgbd; each case says when the data is absent). Ground truth: the AprilTag board,
+// approximate to 1-3 cm (SOURCE.md); for the castle, ViSP's own frame-20 estimate.
 #include "rbt_sequence.hpp"
+
+#include "../examples/io/cao_io.hpp"
+
+#include <posekit/camera/camera.hpp>
 
 #include <catch2/catch.hpp>
 
@@ -46,4 +51,50 @@ TEST_CASE("Depth tracking never calls a wrong pose Tracking (real cube and drago
       CHECK(run.rot_init_deg[k] < 10.0);
     }
   }
+}
+
+// The castle's depth camera is separate from the colour one and distorted (inverse
+// Brown-Conrady); its model is a ViSP .cao.
+TEST_CASE("Depth tracking of the real castle: frames 0-20 Tracking, near ViSP's frame-20 pose", "[data][depth][castle]") {
+  const std::string dir = std::string(POSEKIT_SHARED_DATA) + "/visp_castel_rgbd";
+  if (!std::ifstream(dir + "/chateau.cao")) {
+    WARN("skipped: " << dir << " is absent (the real-data tests need ../shared/data beside the repo)");
+    return;
+  }
+  using S = float;
+  posekit::render::Mesh<S> mesh;
+  std::string error;
+  REQUIRE(posekit_examples::read_cao(dir + "/chateau.cao", mesh, error));
+  posekit::Isometry3<double> T_color_object_0, T_depth_color;
+  REQUIRE(posekit_examples::parse_pose(dir + "/chateau.0.pos", T_color_object_0, error));
+  REQUIRE(posekit_examples::parse_pose(dir + "/depth_M_color.txt", T_depth_color, error));
+  // The depth camera of chateau_depth.xml, deprojected as ViSP's mbtGenericTrackingDepth does.
+  const posekit::camera::InverseBrownConradyCamera<S> camera(
+      posekit::camera::Pinhole<S>(476.0536193848f, 476.0534973145f, 311.4845581055f, 246.2832336426f, 640, 480),
+      posekit::camera::InverseBrownConrady<S>(0.165056542f, -0.0508309528f, 0.00435937941f, 0.00541406544f, 0.250085592f));
+  posekit::depth::DepthTracker<posekit::camera::InverseBrownConradyCamera<S>> tracker(camera);
+  REQUIRE(tracker.set_model(mesh.view()));
+  REQUIRE(tracker.reset(posekit::Isometry3<double>(T_depth_color * T_color_object_0).cast<S>()));
+  posekit::Image<S> depth;
+  posekit::depth::FrameReport<S> report;
+  for (int k = 0; k <= 20; ++k) {
+    char name[64];
+    std::snprintf(name, sizeof name, "/depth/depth_image_%04d.png", k);
+    REQUIRE(posekit_examples::read_depth(dir + name, 0.000124986647f, depth, error));
+    REQUIRE(tracker.track(depth.view(), report));
+    CAPTURE(k);
+    CHECK(report.state == posekit::TrackingState::Tracking);
+  }
+  // ViSP's frame-20 colour pose (mbtGenericTrackingDepth.cpp; SOURCE.md), theta-u.
+  posekit::Isometry3<double> T_ref;
+  REQUIRE(posekit_examples::parse_pose("0.07734634051 0.08993639906 0.342344402 -2.708409543 0.0669276477 -0.3798958303", T_ref, error));
+  const posekit::Isometry3<double> T_color_object = T_depth_color.inverse() * report.T_camera_object.cast<double>();
+  const double deg = posekit::so3::angle(posekit::so3::log(Eigen::Matrix3d(T_color_object.linear() * T_ref.linear().transpose()))) * 180 /
+                     posekit::kPi;
+  const double mm = (T_color_object.translation() - T_ref.translation()).norm() * 1000;
+  WARN("castle frame 20 vs ViSP's reference: " << deg << " deg, " << mm << " mm (the motion since frame 0 is 9.2 deg, 11 mm)");
+  // Measured 2.8 deg / 6.3 mm (the frame-0 poses differ by 1.8 deg / 6.6 mm already: depth
+  // alone against ViSP's edge + depth fit).
+  CHECK(deg < 4.0);
+  CHECK(mm < 10.0);
 }

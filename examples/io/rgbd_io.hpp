@@ -140,8 +140,17 @@ inline bool parse_pose(const std::string& spec, posekit::Isometry3<double>& T, s
         return false;
       }
       T.linear() = q.normalized().toRotationMatrix();
+    } else if (v.size() == 16) {  // a 4x4 matrix, row-major (e.g. ViSP's depth_M_color.txt)
+      Eigen::Matrix4d M;
+      for (int i = 0; i < 16; ++i) M(i / 4, i % 4) = v[std::size_t(i)];
+      if (!M.row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1))) {
+        error = what + ": a 4x4 pose matrix needs the last row 0 0 0 1";
+        return false;
+      }
+      T.matrix() = M;
+      v.assign({M(0, 3), M(1, 3), M(2, 3)});
     } else {
-      error = what + ": expected 6 numbers (tx ty tz theta-u), 7 (tx ty tz qx qy qz qw) or a 4x4 JSON matrix";
+      error = what + ": expected 6 numbers (tx ty tz theta-u), 7 (tx ty tz qx qy qz qw), 16 (a row-major 4x4 matrix) or a 4x4 JSON matrix";
       return false;
     }
     T.translation() = Eigen::Vector3d(v[0], v[1], v[2]);

@@ -136,6 +136,9 @@ template <typename Scalar>
 using PinholeCamera = Camera<Pinhole<Scalar>, NoDistortion<Scalar>>;
 template <typename Scalar>
 using BrownConradyCamera = Camera<Pinhole<Scalar>, BrownConrady<Scalar>>;
+/// A RealSense-style depth camera (inverse Brown-Conrady, see distortion.hpp).
+template <typename Scalar>
+using InverseBrownConradyCamera = Camera<Pinhole<Scalar>, InverseBrownConrady<Scalar>>;
 
 /// The pinhole of image-pyramid level `level` (half resolution per level): focal lengths
 /// halve and the centre maps as c' = (c + 0.5) / 2 - 0.5 (pixel centres at integers, so level-l

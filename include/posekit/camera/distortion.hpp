@@ -108,5 +108,60 @@ struct BrownConrady {
   }
 };
 
+/// Inverse Brown-Conrady, the model of Intel RealSense depth cameras
+/// (librealsense's RS2_DISTORTION_INVERSE_BROWN_CONRADY, also ViSP's deprojection in
+/// mbtGenericTrackingDepth): the Brown-Conrady polynomial P above maps the *distorted*
+/// normalised point to the undistorted one, m = P(m_d). So deprojection (`undistort`) is the
+/// closed-form polynomial, and projection (`distort`) inverts it by Newton's method (the
+/// polynomial's undistort_max_iterations and undistort_tolerance); its Jacobian is
+/// J_P(m_d)^-1. When the inversion fails `distort` returns NaN, which Camera::project reports
+/// as NonFinite.
+template <typename Scalar_>
+struct InverseBrownConrady {
+  using Scalar = Scalar_;
+  BrownConrady<Scalar> polynomial;  ///< m = polynomial.distort(m_d)
+
+  InverseBrownConrady() = default;
+  InverseBrownConrady(Scalar k1, Scalar k2, Scalar p1, Scalar p2, Scalar k3 = 0) : polynomial(k1, k2, p1, p2, k3) {}
+
+  Status validate() const { return polynomial.validate(); }
+
+  Vector2<Scalar> distort(const Vector2<Scalar>& m, Matrix2<Scalar>* J_distorted_normalized = nullptr) const {
+    const Vector2<Scalar> nan = Vector2<Scalar>::Constant(std::numeric_limits<Scalar>::quiet_NaN());
+    if (J_distorted_normalized) J_distorted_normalized->setConstant(std::numeric_limits<Scalar>::quiet_NaN());
+    if (!m.allFinite()) return nan;
+    // Newton on P(m_d) = m from m_d = 2 m - P(m), exact to second order in the distortion (a
+    // step fewer than starting at m); the last Jacobian is reused for the inverse.
+    Matrix2<Scalar> J;
+    Vector2<Scalar> m_d = Scalar(2) * m - polynomial.distort(m);
+    for (int it = 0; it < polynomial.undistort_max_iterations; ++it) {
+      const Vector2<Scalar> residual = polynomial.distort(m_d, &J) - m;
+      const Scalar det = J.determinant();
+      if (!(det > std::numeric_limits<Scalar>::min()) || !std::isfinite(det)) return nan;  // beyond the fold, or singular
+      const Vector2<Scalar> step((J(1, 1) * residual.x() - J(0, 1) * residual.y()) / det,
+                                 (-J(1, 0) * residual.x() + J(0, 0) * residual.y()) / det);
+      if (residual.norm() <= polynomial.undistort_tolerance * (Scalar(1) + m.norm())) {
+        if (J_distorted_normalized) {
+          auto& Ji = *J_distorted_normalized;
+          Ji(0, 0) = J(1, 1) / det;
+          Ji(0, 1) = -J(0, 1) / det;
+          Ji(1, 0) = -J(1, 0) / det;
+          Ji(1, 1) = J(0, 0) / det;
+        }
+        return m_d;
+      }
+      m_d -= step;
+      if (!m_d.allFinite()) return nan;
+    }
+    return nan;  // not converged
+  }
+
+  Status undistort(const Vector2<Scalar>& m_distorted, Vector2<Scalar>& m) const {
+    if (!m_distorted.allFinite()) return StatusCode::NonFinite;
+    m = polynomial.distort(m_distorted);
+    return Status::ok();
+  }
+};
+
 }  // namespace camera
 }  // namespace posekit

@@ -104,6 +104,10 @@ struct TrackerOptions {
   Scalar kernel_threshold = Scalar(0.01);           ///< Tukey's c, metres
   bool constant_velocity = true;                    ///< predict T_pred = V T_last (else T_last)
   int min_model_points = 50;                        ///< fewer visible model pixels at level 0: Lost
+  /// Per level, at most about this many model points: a larger view of the model is taken on
+  /// an s x s pixel grid (s the smallest that fits). An object filling the image (the castle of
+  /// visp_castel_rgbd, 73k pixels) then costs what a smaller one does. 0: every pixel.
+  std::size_t max_model_points = 20000;
   Scalar min_fitness_tracking = Scalar(0.5);        ///< Tracking needs fitness >= this ...
   Scalar max_rmse_tracking = Scalar(0.006);         ///< ... inlier RMSE <= this (metres) ...
   Scalar min_conditioning = Scalar(0.02);           ///< ... and min normalised eigenvalue >= this
@@ -197,7 +201,7 @@ struct FrameReport {
   TrackingState state = TrackingState::Lost;
   Isometry3<Scalar> T_camera_object = Isometry3<Scalar>::Identity();  ///< the tracker's pose after this frame
   int iterations = 0;              ///< ICP iterations over all levels
-  std::size_t model_points = 0;    ///< visible model pixels at level 0
+  std::size_t model_points = 0;    ///< model points used at level 0 (visible pixels; a grid of them above max_model_points)
   std::size_t inliers = 0;         ///< of which matched with a positive weight
   Scalar fitness = 0;              ///< inliers / model_points
   Scalar rmse = 0;                 ///< inlier RMSE, metres
@@ -418,13 +422,23 @@ class DepthTracker {
     const render::PixelBox& b = L.render.bounds;
     if (b.empty()) return Status::ok();
     const int W = L.render.depth.width();
-    for (int y = b.y0; y <= b.y1; ++y)
+    // Above max_model_points, every s-th pixel in x and y (s the smallest that fits).
+    int stride = 1;
+    if (options_.max_model_points > 0) {
+      std::size_t visible = 0;
+      for (int y = b.y0; y <= b.y1; ++y)
+        for (int x = b.x0; x <= b.x1; ++x) visible += L.render.face(x, y) >= 0;
+      while (visible > options_.max_model_points * std::size_t(stride * stride)) ++stride;
+    }
+    for (int y = b.y0; y <= b.y1; ++y) {
+      if (y % stride != 0) continue;
       for (int x = b.x0; x <= b.x1; ++x) {
-        if (L.render.face(x, y) < 0) continue;
+        if (x % stride != 0 || L.render.face(x, y) < 0) continue;
         L.source_points.push_back(L.render.vertex(x, y));
         L.source_normals.push_back(L.render.normal(x, y));
         L.source_pixels.push_back(y * W + x);
       }
+    }
     return Status::ok();
   }
 
