@@ -6,6 +6,7 @@
 #include "../examples/io/cao_io.hpp"
 
 #include <posekit/camera/camera.hpp>
+#include <posekit/depth/odometry.hpp>
 
 #include <catch2/catch.hpp>
 
@@ -97,4 +98,49 @@ TEST_CASE("Depth tracking of the real castle: frames 0-20 Tracking, near ViSP's 
   // alone against ViSP's edge + depth fit).
   CHECK(deg < 4.0);
   CHECK(mm < 10.0);
+}
+
+TEST_CASE("Frame-to-frame odometry (no model) follows the handheld camera of the real sequence", "[data][depth][odometry]") {
+  if (!have_rbt()) return;
+  std::string text, error;
+  REQUIRE(posekit_examples::read_text(kRbt + "/apriltag_data.json", text));
+  const nlohmann::json grid = nlohmann::json::parse(text)["grid"];
+  auto cMg = [&](int k) {  // the board in camera k: the camera's ground truth, good to 1-3 cm
+    Eigen::Matrix4d M;
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) M(r, c) = grid[std::size_t(k)][std::size_t(r)][std::size_t(c)].get<double>();
+    posekit::Isometry3<double> T;
+    T.matrix() = M;
+    return T;
+  };
+  using Camera = posekit::camera::PinholeCamera<float>;
+  const Camera camera(posekit::camera::Pinhole<float>(607.178466796875f, 607.2342529296875f, 321.39129638671875f, 241.91822814941406f, 640, 480));
+  posekit::depth::FrameToFrameTracker<Camera> odometry(camera);
+  REQUIRE(odometry.reset());
+  posekit::Image<float> depth;
+  posekit::depth::OdometryReport<float> report;
+  std::vector<double> deg, mm;
+  int lost = 0;
+  for (int k = 0; k < 99; ++k) {
+    REQUIRE(posekit_examples::read_depth(posekit_examples::format_frame(kRbt + "/depth/depth_image_%04d.png", k), 0.001f, depth, error));
+    REQUIRE(odometry.track(depth.view(), report));
+    lost += report.state == posekit::TrackingState::Lost;
+    // World = camera 0, so the true T_camera_world is cMg(k) cMg(0)^-1.
+    const posekit::Isometry3<double> truth = cMg(k) * cMg(0).inverse(), est = report.T_camera_world.cast<double>();
+    deg.push_back(posekit::se3::rotation_distance(est, truth) * 180 / posekit::kPi);
+    mm.push_back((est.translation() - truth.translation()).norm() * 1000);
+  }
+  const double med_deg = posekit_test::RbtRun::percentile(deg, 0.5), p90_deg = posekit_test::RbtRun::percentile(deg, 0.9);
+  const double med_mm = posekit_test::RbtRun::percentile(mm, 0.5), p90_mm = posekit_test::RbtRun::percentile(mm, 0.9);
+  WARN("odometry: Lost " << lost << "; error median " << med_deg << " deg / " << med_mm << " mm, p90 " << p90_deg << " deg / " << p90_mm
+                         << " mm; last frame " << deg.back() << " deg / " << mm.back() << " mm");
+  // Measured: no frame Lost; median 0.78 deg / 14 mm, p90 2.0 deg / 39 mm (the largest on the
+  // frames whose board poses SOURCE.md flags, 45-60), last frame 0.43 deg / 4.9 mm.
+  CHECK(lost == 0);
+  CHECK(med_deg < 1.5);
+  CHECK(med_mm < 25.0);
+  CHECK(p90_deg < 3.0);
+  CHECK(p90_mm < 50.0);
+  CHECK(deg.back() < 1.5);
+  CHECK(mm.back() < 15.0);
 }

@@ -128,9 +128,9 @@ TEST_CASE("Edge tracking of the real cube: 218 frames, the first 140 all Trackin
   }
   WARN("real cube: Tracking " << run.tracking << ", Uncertain " << run.uncertain << ", Lost " << run.lost << "; longest loss "
                               << longest_loss << " frames");
-  // Measured: 203 / 15 / 0, frames 0-139 all Tracking and within 4 px (mean corner
+  // Measured: 179 / 39 / 0, frames 0-139 all Tracking and within 4 px (mean corner
   // distance) of ViSP's pose. NOT a success yet: from frame 140 (a face turning edge-on, the
-  // cube's shadow beside it) the pose is misaligned on 63 frames, 48 of them still called
+  // cube's shadow beside it) the pose is misaligned on 53 frames, 16 of them still called
   // Tracking (docs/edge.md). These bounds guard the measured level.
   for (std::size_t k = 0; k < 140; ++k) {
     CAPTURE(k);

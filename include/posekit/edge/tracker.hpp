@@ -102,7 +102,10 @@ struct EdgeTrackerOptions {
   bool use_appearance = true;
   Scalar match_distance = Scalar(2);       ///< pixels: a control point is matched within this
   std::size_t min_points = 12;             ///< fewer visible control points: Lost
-  Scalar min_matched_tracking = Scalar(0.5);    ///< matched / control points for Tracking
+  /// matched / control points for Tracking. 0.6: on visp_mbt_cube every frame within 4 px of
+  /// ViSP's outline matched at least 0.61 and the misaligned ones a median 0.53 (0.5 called
+  /// 48 of those 63 Tracking, 0.6 calls 14); the tea boxes match 0.62-0.66 at their lowest.
+  Scalar min_matched_tracking = Scalar(0.6);
   Scalar min_matched_uncertain = Scalar(0.25);  ///< below this: Lost
   Scalar max_rms_tracking = Scalar(1.5);        ///< pixels: matched RMS residual for Tracking
   Scalar max_step_rotation = Scalar(0.35);      ///< radians: a larger correction of the prediction is not believed
