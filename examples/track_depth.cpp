@@ -183,31 +183,29 @@ int run(const Camera& camera, const Run& r, const posekit::render::Mesh<Scalar>&
 int main(int argc, char** argv) {
   CLI::App app{"Track a CAD model (.obj/.ply/.cao, metres) through an RGB-D sequence with posekit's depth tracker"};
   Run r;
-  std::string model_path, depth_pattern, color_pattern, tum_dir, intrinsics_text, init_spec, poses_path, csv_path, overlay_dir;
+  std::string depth_pattern, color_pattern, tum_dir, intrinsics_text, init_spec;
   std::string distortion_text, extrinsics_spec, color_intrinsics_text;
-  float depth_scale = 0.001f;
-  int first = 0, last = -1, every = 10, threads = 1;
-  bool no_velocity = false, inverse_distortion = false;
-  app.add_option("--model", model_path, "the object's mesh (.obj, .ply or ViSP .cao), in metres")->required();
+  bool inverse_distortion = false;
+  app.add_option("--model", r.model_path, "the object's mesh (.obj, .ply or ViSP .cao), in metres")->required();
   auto* depth_opt = app.add_option("--depth", depth_pattern, "depth frames: printf pattern of 16-bit PNGs, e.g. dir/depth_%04d.png");
   app.add_option("--color", color_pattern, "colour frames (printf pattern, JPG/PNG), for --overlay");
   auto* tum_opt = app.add_option("--tum", tum_dir, "a TUM RGB-D folder (depth.txt, rgb.txt) instead of --depth/--color");
   depth_opt->excludes(tum_opt);
-  app.add_option("--depth-scale", depth_scale, "metres per depth unit (0.001 for millimetres; TUM: 0.0002)")->check(CLI::PositiveNumber);
+  app.add_option("--depth-scale", r.depth_scale, "metres per depth unit (0.001 for millimetres; TUM: 0.0002)")->check(CLI::PositiveNumber);
   app.add_option("--intrinsics", intrinsics_text, "\"fx fy cx cy\" of the depth camera")->required();
   app.add_option("--depth-distortion", distortion_text, "\"k1 k2 p1 p2 k3\": the depth camera's Brown-Conrady coefficients");
   app.add_flag("--inverse-distortion", inverse_distortion, "the coefficients map pixels to rays (inverse Brown-Conrady, RealSense)");
   app.add_option("--depth-M-color", extrinsics_spec, "X_depth = M X_colour (file or pose string): a separate depth camera; --init and --poses stay the colour camera's");
   app.add_option("--color-intrinsics", color_intrinsics_text, "\"fx fy cx cy\" of the colour camera, for overlays with --depth-M-color");
-  app.add_option("--first", first, "first frame index")->check(CLI::NonNegativeNumber);
-  app.add_option("--last", last, "last frame index (inclusive; default: until a frame is missing)");
+  app.add_option("--first", r.first, "first frame index")->check(CLI::NonNegativeNumber);
+  app.add_option("--last", r.last, "last frame index (inclusive; default: until a frame is missing)");
   app.add_option("--init", init_spec, "initial cMo: 4x4 JSON file, ViSP .pos file, or \"tx ty tz qx qy qz qw\"")->required();
-  app.add_option("--poses", poses_path, "write one line per frame: frame tx ty tz qx qy qz qw (cMo)")->required();
-  app.add_option("--csv", csv_path, "write per-frame figures (CSV)");
-  app.add_option("--overlay", overlay_dir, "write overlay PNGs into this directory (must exist)");
-  app.add_option("--every", every, "overlay every K frames")->check(CLI::PositiveNumber);
-  app.add_option("--threads", threads, "ICP threads (OpenMP; 1 = serial)")->check(CLI::NonNegativeNumber);
-  app.add_flag("--no-velocity", no_velocity, "predict the last pose instead of constant velocity");
+  app.add_option("--poses", r.poses_path, "write one line per frame: frame tx ty tz qx qy qz qw (cMo)")->required();
+  app.add_option("--csv", r.csv_path, "write per-frame figures (CSV)");
+  app.add_option("--overlay", r.overlay_dir, "write overlay PNGs into this directory (must exist)");
+  app.add_option("--every", r.every, "overlay every K frames")->check(CLI::PositiveNumber);
+  app.add_option("--threads", r.threads, "ICP threads (OpenMP; 1 = serial)")->check(CLI::NonNegativeNumber);
+  app.add_flag("--no-velocity", r.no_velocity, "predict the last pose instead of constant velocity");
   CLI11_PARSE(app, argc, argv);
   if (depth_pattern.empty() && tum_dir.empty()) return fail("give --depth PATTERN or --tum DIR");
   if (!depth_pattern.empty() && !posekit_examples::valid_pattern(depth_pattern))
@@ -228,8 +226,8 @@ int main(int argc, char** argv) {
   }
   posekit::render::Mesh<Scalar> mesh;
   std::string error;
-  const bool cao = model_path.size() > 4 && model_path.compare(model_path.size() - 4, 4, ".cao") == 0;
-  if (!(cao ? posekit_examples::read_cao(model_path, mesh, error) : posekit_examples::read_mesh(model_path, mesh, error))) return fail(error);
+  const bool cao = r.model_path.size() > 4 && r.model_path.compare(r.model_path.size() - 4, 4, ".cao") == 0;
+  if (!(cao ? posekit_examples::read_cao(r.model_path, mesh, error) : posekit_examples::read_mesh(r.model_path, mesh, error))) return fail(error);
   if (!posekit_examples::parse_pose(init_spec, r.T_init_color, error)) return fail("--init " + error);
   if (!extrinsics_spec.empty() && !posekit_examples::parse_pose(extrinsics_spec, r.T_depth_color, error)) return fail("--depth-M-color " + error);
   float cfx = 0, cfy = 0, ccx = 0, ccy = 0;
@@ -239,7 +237,7 @@ int main(int argc, char** argv) {
   std::vector<posekit_examples::TumFrame> tum;
   if (!tum_dir.empty()) {
     if (!posekit_examples::read_tum(tum_dir, tum, error)) return fail(error);
-    if (last < 0 || last >= int(tum.size())) last = int(tum.size()) - 1;
+    if (r.last < 0 || r.last >= int(tum.size())) r.last = int(tum.size()) - 1;
   }
   auto depth_path = [&](int k) { return tum.empty() ? posekit_examples::format_frame(depth_pattern, k) : tum[std::size_t(k)].depth; };
   auto color_path = [&](int k) {
@@ -247,26 +245,16 @@ int main(int argc, char** argv) {
   };
 
   posekit::Image<Scalar> depth;
-  if (!posekit_examples::read_depth(depth_path(first), depth_scale, depth, error)) return fail(error);
+  if (!posekit_examples::read_depth(depth_path(r.first), r.depth_scale, depth, error)) return fail(error);
   if (!color_intrinsics_text.empty()) {
     int w = depth.width(), h = depth.height();
     std::vector<unsigned char> rgb;
-    if (!color_path(first).empty() && !posekit_examples::read_rgb(color_path(first), rgb, w, h, error)) return fail(error);
+    if (!color_path(r.first).empty() && !posekit_examples::read_rgb(color_path(r.first), rgb, w, h, error)) return fail(error);
     r.color_camera = posekit::camera::Pinhole<Scalar>(cfx, cfy, ccx, ccy, w, h);
     r.has_color_camera = true;
   }
-  r.model_path = model_path;
-  r.poses_path = poses_path;
-  r.csv_path = csv_path;
-  r.overlay_dir = overlay_dir;
   r.depth_path = depth_path;
   r.color_path = color_path;
-  r.depth_scale = depth_scale;
-  r.first = first;
-  r.last = last;
-  r.every = every;
-  r.threads = threads;
-  r.no_velocity = no_velocity;
   const posekit::camera::Pinhole<Scalar> pinhole(fx, fy, cx, cy, depth.width(), depth.height());
   if (k.empty()) return run(posekit::camera::PinholeCamera<Scalar>(pinhole), r, mesh, depth);
   if (inverse_distortion)

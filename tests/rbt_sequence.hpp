@@ -18,6 +18,16 @@
 
 namespace posekit_test {
 
+/// The AprilTag board in camera k (cMg: apriltag_data.json's "grid" entry k).
+inline posekit::Isometry3<double> board_pose(const nlohmann::json& grid, int k) {
+  Eigen::Matrix4d M;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) M(r, c) = grid[std::size_t(k)][std::size_t(r)][std::size_t(c)].get<double>();
+  posekit::Isometry3<double> T;
+  T.matrix() = M;
+  return T;
+}
+
 struct RbtRun {
   std::string error;                     ///< non-empty when the data could not be read
   std::vector<double> rot_deg, trans_m;  ///< per frame, against the board's ground truth (gMo fitted, as ViSP)
@@ -48,14 +58,7 @@ RbtRun run_rbt(const std::string& dir, const std::string& object, const posekit:
     return run;
   }
   const nlohmann::json grid = nlohmann::json::parse(text)["grid"];
-  auto cMg = [&](int k) {
-    Eigen::Matrix4d M;
-    for (int r = 0; r < 4; ++r)
-      for (int c = 0; c < 4; ++c) M(r, c) = grid[std::size_t(k)][std::size_t(r)][std::size_t(c)].get<double>();
-    posekit::Isometry3<double> T;
-    T.matrix() = M;
-    return T;
-  };
+  auto cMg = [&](int k) { return board_pose(grid, k); };
   using Camera = posekit::camera::PinholeCamera<float>;
   const Camera camera(posekit::camera::Pinhole<float>(607.178466796875f, 607.2342529296875f, 321.39129638671875f, 241.91822814941406f, 640, 480));
   posekit::depth::DepthTracker<Camera, Metric> tracker(camera, options);

@@ -105,14 +105,8 @@ TEST_CASE("Frame-to-frame odometry (no model) follows the handheld camera of the
   std::string text, error;
   REQUIRE(posekit_examples::read_text(kRbt + "/apriltag_data.json", text));
   const nlohmann::json grid = nlohmann::json::parse(text)["grid"];
-  auto cMg = [&](int k) {  // the board in camera k: the camera's ground truth, good to 1-3 cm
-    Eigen::Matrix4d M;
-    for (int r = 0; r < 4; ++r)
-      for (int c = 0; c < 4; ++c) M(r, c) = grid[std::size_t(k)][std::size_t(r)][std::size_t(c)].get<double>();
-    posekit::Isometry3<double> T;
-    T.matrix() = M;
-    return T;
-  };
+  // The board in camera k: the camera's ground truth, good to 1-3 cm.
+  auto cMg = [&](int k) { return posekit_test::board_pose(grid, k); };
   using Camera = posekit::camera::PinholeCamera<float>;
   const Camera camera(posekit::camera::Pinhole<float>(607.178466796875f, 607.2342529296875f, 321.39129638671875f, 241.91822814941406f, 640, 480));
   posekit::depth::FrameToFrameTracker<Camera> odometry(camera);
