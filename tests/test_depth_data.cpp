@@ -115,7 +115,14 @@ TEST_CASE("Frame-to-frame odometry (no model) follows the handheld camera of the
   posekit::depth::OdometryReport<float> report;
   std::vector<double> deg, mm;
   int lost = 0;
-  for (int k = 0; k < 99; ++k) {
+#if defined(__SANITIZE_ADDRESS__)
+  // Under AddressSanitizer a whole-image odometry frame takes ~4 s: a few frames exercise the
+  // same code; the accuracy is asserted by the Release run over all 99.
+  const int frames = 6;
+#else
+  const int frames = 99;
+#endif
+  for (int k = 0; k < frames; ++k) {
     REQUIRE(posekit_examples::read_depth(posekit_examples::format_frame(kRbt + "/depth/depth_image_%04d.png", k), 0.001f, depth, error));
     REQUIRE(odometry.track(depth.view(), report));
     lost += report.state == posekit::TrackingState::Lost;
@@ -135,6 +142,8 @@ TEST_CASE("Frame-to-frame odometry (no model) follows the handheld camera of the
   CHECK(med_mm < 25.0);
   CHECK(p90_deg < 3.0);
   CHECK(p90_mm < 50.0);
-  CHECK(deg.back() < 1.5);
-  CHECK(mm.back() < 15.0);
+  if (frames == 99) {
+    CHECK(deg.back() < 1.5);
+    CHECK(mm.back() < 15.0);
+  }
 }
