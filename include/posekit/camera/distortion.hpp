@@ -86,7 +86,13 @@ struct BrownConrady {
 
   Status undistort(const Vector2<Scalar>& m_distorted, Vector2<Scalar>& m) const {
     if (!m_distorted.allFinite()) return StatusCode::NonFinite;
-    Vector2<Scalar> estimate = m_distorted;
+    return solve_distort(m_distorted, m_distorted, m);
+  }
+
+  /// Newton's method for the m with distort(m) = m_distorted, from `estimate`; writes m (and
+  /// J_distorted_normalized at m) only on Ok. NotConverged as for undistort.
+  Status solve_distort(const Vector2<Scalar>& m_distorted, Vector2<Scalar> estimate, Vector2<Scalar>& m,
+                       Matrix2<Scalar>* J_distorted_normalized = nullptr) const {
     Matrix2<Scalar> J;
     for (int it = 0; it < undistort_max_iterations; ++it) {
       const Vector2<Scalar> residual = distort(estimate, &J) - m_distorted;
@@ -94,6 +100,7 @@ struct BrownConrady {
       if (residual.norm() <= undistort_tolerance * (Scalar(1) + m_distorted.norm())) {
         if (!(det > 0)) return Status(StatusCode::NotConverged, "undistortion landed beyond the distortion model's fold");
         m = estimate;
+        if (J_distorted_normalized) *J_distorted_normalized = J;
         return Status::ok();
       }
       if (!(std::abs(det) > std::numeric_limits<Scalar>::min()) || !std::isfinite(det))
@@ -131,29 +138,15 @@ struct InverseBrownConrady {
     if (J_distorted_normalized) J_distorted_normalized->setConstant(std::numeric_limits<Scalar>::quiet_NaN());
     if (!m.allFinite()) return nan;
     // Newton on P(m_d) = m from m_d = 2 m - P(m), exact to second order in the distortion (a
-    // step fewer than starting at m); the last Jacobian is reused for the inverse.
-    Matrix2<Scalar> J;
-    Vector2<Scalar> m_d = Scalar(2) * m - polynomial.distort(m);
-    for (int it = 0; it < polynomial.undistort_max_iterations; ++it) {
-      const Vector2<Scalar> residual = polynomial.distort(m_d, &J) - m;
+    // step fewer than starting at m); the Jacobian at the solution gives the inverse's.
+    Vector2<Scalar> m_d;
+    Matrix2<Scalar> J = Matrix2<Scalar>::Identity();
+    if (!polynomial.solve_distort(m, Scalar(2) * m - polynomial.distort(m), m_d, &J)) return nan;
+    if (J_distorted_normalized) {  // J_P(m_d)^-1, closed form (det > 0 at a solution)
       const Scalar det = J.determinant();
-      if (!(det > std::numeric_limits<Scalar>::min()) || !std::isfinite(det)) return nan;  // beyond the fold, or singular
-      const Vector2<Scalar> step((J(1, 1) * residual.x() - J(0, 1) * residual.y()) / det,
-                                 (-J(1, 0) * residual.x() + J(0, 0) * residual.y()) / det);
-      if (residual.norm() <= polynomial.undistort_tolerance * (Scalar(1) + m.norm())) {
-        if (J_distorted_normalized) {
-          auto& Ji = *J_distorted_normalized;
-          Ji(0, 0) = J(1, 1) / det;
-          Ji(0, 1) = -J(0, 1) / det;
-          Ji(1, 0) = -J(1, 0) / det;
-          Ji(1, 1) = J(0, 0) / det;
-        }
-        return m_d;
-      }
-      m_d -= step;
-      if (!m_d.allFinite()) return nan;
+      *J_distorted_normalized << J(1, 1) / det, -J(0, 1) / det, -J(1, 0) / det, J(0, 0) / det;
     }
-    return nan;  // not converged
+    return m_d;
   }
 
   Status undistort(const Vector2<Scalar>& m_distorted, Vector2<Scalar>& m) const {
