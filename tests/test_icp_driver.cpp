@@ -113,6 +113,12 @@ TEMPLATE_TEST_CASE("The one-pass iteration (no rejector, fixed scale) equals ass
     CHECK(std::abs(r1.cost_history[k] - r2.cost_history[k]) <= tol * r2.cost_history[k]);
   CHECK(pose_error(T1, T2).first < (std::is_same_v<S, float> ? 1e-3 : 1e-8));
   CHECK(pose_error(T1, T_true).first < 0.1);
+  // The final evaluation is also one pass on the fused side: the same Report.
+  CHECK(r1.inliers == r2.inliers);
+  CHECK(r1.fitness == Approx(double(r2.fitness)).epsilon(1e-6));
+  CHECK(r1.inlier_rmse == Approx(double(r2.inlier_rmse)).epsilon(double(tol) * 10));
+  CHECK(r1.final_cost == Approx(double(r2.final_cost)).epsilon(double(tol) * 10));
+  CHECK((r1.information - r2.information).norm() <= S(10) * tol * r2.information.norm());
 }
 
 TEMPLATE_TEST_CASE("Bad ICP input returns its Status and leaves the pose unchanged", "[icp][status]", float, double) {

@@ -1,6 +1,8 @@
 // icp/: rejectors, projective association, user-written parts.
 #include "icp_test_support.hpp"
 
+#include <random>
+
 TEST_CASE("Rejectors: distance, normal angle, trimming and their composition", "[icp][rejector]") {
   using S = double;
   Cloud<S> source, target;
@@ -90,9 +92,82 @@ TEMPLATE_TEST_CASE("Projective association finds the pixel's point, and projecti
   CHECK(deg < 0.05);
   CHECK(dt < 0.001);
 
+  // Without a rejector the iteration is one pass (association located and prefetched ahead).
+  Options<S> o_fused = o;
+  o_fused.max_correspondence_distance = S(0.01);
+  Icp<PointToPlane<S>, ProjectiveAssociation<Cam>> fused(association, o_fused);
+  REQUIRE(fused.set_target(target.view()));
+  Isometry3<S> T_fused = Isometry3<S>::Identity();
+  const Report<S> fused_report = fused.align(source.view(), T_fused);
+  const auto [deg_fused, dt_fused] = pose_error(T_fused, T_true);
+  INFO("one pass: " << to_string(fused_report.termination) << " " << fused_report.iterations << " it, " << deg_fused
+                    << " deg, " << dt_fused * 1000 << " mm, fitness " << fused_report.fitness);
+  REQUIRE(fused_report.converged());
+  CHECK(deg_fused < 0.05);
+  CHECK(dt_fused < 0.001);
+  CHECK(fused_report.fitness > S(0.8));
+
   Cloud<S> unorganised;
   unorganised.points = target.points;
   CHECK(association.set_target(unorganised.view()).code() == StatusCode::SizeMismatch);
+}
+
+TEMPLATE_TEST_CASE("Projective association with a search window finds the nearest valid point of the window",
+                   "[icp][projective]", float, double) {
+  using S = TestType;
+  using Cam = camera::Camera<camera::Pinhole<S>>;
+  const Cam cam(camera::Pinhole<S>(S(160), S(160), S(79.5), S(59.5), 160, 120));
+  const Cloud<S> target = render_scene<S>(cam, Isometry3<S>::Identity());
+  const CloudView<S> view = target.view();
+  constexpr int kRadius = 2;
+  typename ProjectiveAssociation<Cam>::Options options;
+  options.window_radius = kRadius;
+  ProjectiveAssociation<Cam> association(cam, options);
+  REQUIRE(association.set_target(view));
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<std::size_t> pick(0, target.points.size() - 1);
+  std::normal_distribution<S> jitter(S(0), S(0.01));
+  int checked = 0, found_some = 0;
+  for (int trial = 0; trial < 500; ++trial) {
+    const std::size_t j0 = pick(rng);
+    if (!target.points[j0].allFinite()) continue;
+    const Vector3<S> p = target.points[j0] + Vector3<S>(jitter(rng), jitter(rng), jitter(rng));
+    // The oracle: every valid pixel of the window around p's projection.
+    Vector2<S> pixel;
+    if (!cam.project(p, pixel)) continue;
+    const int u0 = std::min(int(pixel.x() + S(0.5)), 159), v0 = std::min(int(pixel.y() + S(0.5)), 119);
+    const S max_distance = S(0.02);
+    S best = max_distance * max_distance;
+    std::size_t best_j = kNoSlot;
+    for (int v = std::max(0, v0 - kRadius); v <= std::min(119, v0 + kRadius); ++v)
+      for (int u = std::max(0, u0 - kRadius); u <= std::min(159, u0 + kRadius); ++u) {
+        const std::size_t j = std::size_t(v) * 160 + std::size_t(u);
+        if (!target.points[j].allFinite()) continue;
+        const S d2 = (target.points[j] - p).squaredNorm();
+        if (d2 < best) {
+          best = d2;
+          best_j = j;
+        }
+      }
+    const std::size_t slot = association.locate(p);
+    REQUIRE(slot == std::size_t(v0) * 160 + std::size_t(u0));
+    geometry::Neighbor<S> a, b;
+    const bool found = association.find(p, max_distance, a);
+    REQUIRE(found == (best_j != kNoSlot));
+    REQUIRE(association.find_located(slot, p, max_distance, b) == found);
+    ++checked;
+    if (!found) continue;
+    ++found_some;
+    CHECK(a.index == best_j);
+    CHECK(b.index == best_j);
+    CHECK(a.squared_distance == best);
+  }
+  CHECK(checked > 300);
+  CHECK(found_some > 100);
+  geometry::Neighbor<S> nb;
+  CHECK(association.locate(Vector3<S>(0, 0, -1)) == kNoSlot);  // behind the camera
+  CHECK(association.locate(Vector3<S>(10, 0, 1)) == kNoSlot);  // outside the image
+  CHECK_FALSE(association.find_located(kNoSlot, Vector3<S>(0, 0, 1), S(1), nb));
 }
 
 namespace {

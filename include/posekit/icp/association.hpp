@@ -15,9 +15,13 @@
 ///       // called concurrently from several threads when OpenMP is on, so keep it const.
 ///       bool find(const posekit::Vector3<Scalar>& p_target, Scalar max_distance,
 ///                 posekit::geometry::Neighbor<Scalar>& out) const;
-///       // Optional: a cache hint for a point about to be passed to find() (ICP calls it a
-///       // few points ahead). Worth it when find() gathers at a computed address.
-///       void prefetch(const posekit::Vector3<Scalar>& p_target) const;
+///       // Optional, for an association that reads the target at a computed address: find()
+///       // split into locating the target index it reads first (no memory read; kNoSlot when
+///       // there is none) and the read itself. ICP then locates a block of points, prefetches
+///       // their slots, and reads them, so the gathers' memory latency overlaps.
+///       std::size_t locate(const posekit::Vector3<Scalar>& p_target) const;
+///       bool find_located(std::size_t slot, const posekit::Vector3<Scalar>& p_target, Scalar max_distance,
+///                         posekit::geometry::Neighbor<Scalar>& out) const;   // == find() for slot = locate(p_target)
 ///     };
 ///
 /// Two are provided:
@@ -32,10 +36,15 @@
 #include <posekit/icp/cloud.hpp>
 
 #include <cmath>
+#include <cstddef>
+#include <limits>
 #include <utility>
 
 namespace posekit {
 namespace icp {
+
+/// What an association's optional locate() returns when a point has no target candidate.
+inline constexpr std::size_t kNoSlot = std::numeric_limits<std::size_t>::max();
 
 template <typename Scalar_>
 class KdTreeAssociation {
@@ -102,24 +111,37 @@ class ProjectiveAssociation {
   }
 
   POSEKIT_ALWAYS_INLINE bool find(const Vector3<Scalar>& p_target, Scalar max_distance, geometry::Neighbor<Scalar>& out) const {
-    if (target_.points.empty() || !(max_distance > Scalar(0))) return false;
-    int u0 = 0, v0 = 0;
-    if (!pixel_of(p_target, u0, v0)) return false;
+    return find_located(locate(p_target), p_target, max_distance, out);
+  }
+
+  /// The target index of the pixel p_target projects to (kNoSlot outside the image or with
+  /// no target); reads no target memory.
+  POSEKIT_ALWAYS_INLINE std::size_t locate(const Vector3<Scalar>& p_target) const {
+    int u = 0, v = 0;
+    if (target_.points.empty() || !pixel_of(p_target, u, v)) return kNoSlot;
+    return static_cast<std::size_t>(v) * static_cast<std::size_t>(target_.width) + static_cast<std::size_t>(u);
+  }
+
+  /// find() from the pixel `slot` = locate(p_target).
+  POSEKIT_ALWAYS_INLINE bool find_located(std::size_t slot, const Vector3<Scalar>& p_target, Scalar max_distance,
+                                          geometry::Neighbor<Scalar>& out) const {
+    if (slot == kNoSlot || !(max_distance > Scalar(0))) return false;
     const int r = options_.window_radius;
     const Scalar bound2 = max_distance * max_distance;
     if (r == 0) {  // KinectFusion's case: the projected pixel only
-      const std::size_t j = static_cast<std::size_t>(v0) * static_cast<std::size_t>(target_.width) + static_cast<std::size_t>(u0);
-      const Scalar d2 = (target_.points[j] - p_target).squaredNorm();
+      const Scalar d2 = (target_.points[slot] - p_target).squaredNorm();
       if (!(d2 < bound2)) return false;  // also rejects an invalid (NaN) target pixel
-      out.index = j;
+      out.index = slot;
       out.squared_distance = d2;
       return true;
     }
+    const int width = target_.width;
+    const int u0 = static_cast<int>(slot % static_cast<std::size_t>(width)), v0 = static_cast<int>(slot / static_cast<std::size_t>(width));
     Scalar best = bound2;
     bool found = false;
     for (int v = std::max(0, v0 - r); v <= std::min(target_.height - 1, v0 + r); ++v) {
-      for (int u = std::max(0, u0 - r); u <= std::min(target_.width - 1, u0 + r); ++u) {
-        const std::size_t j = static_cast<std::size_t>(v) * static_cast<std::size_t>(target_.width) + static_cast<std::size_t>(u);
+      for (int u = std::max(0, u0 - r); u <= std::min(width - 1, u0 + r); ++u) {
+        const std::size_t j = static_cast<std::size_t>(v) * static_cast<std::size_t>(width) + static_cast<std::size_t>(u);
         const auto q = target_.points[j];
         if (!all_finite(q)) continue;
         const Scalar d2 = (q - p_target).squaredNorm();
@@ -132,13 +154,6 @@ class ProjectiveAssociation {
       }
     }
     return found;
-  }
-
-  /// Brings the target pixel that find(p_target) will read into cache.
-  POSEKIT_ALWAYS_INLINE void prefetch(const Vector3<Scalar>& p_target) const {
-    int u = 0, v = 0;
-    if (target_.points.empty() || !pixel_of(p_target, u, v)) return;
-    target_.prefetch(static_cast<std::size_t>(v) * static_cast<std::size_t>(target_.width) + static_cast<std::size_t>(u));
   }
 
   const Camera& camera() const { return camera_; }
@@ -173,12 +188,15 @@ inline constexpr bool is_association_v = traits::is_detected_v<detail::associati
 
 namespace detail {
 template <typename A>
-using association_prefetch_op = decltype(std::declval<const A&>().prefetch(std::declval<const Vector3<typename A::Scalar>&>()));
+using association_locate_ops = decltype(
+    std::size_t(std::declval<const A&>().locate(std::declval<const Vector3<typename A::Scalar>&>())),
+    bool(std::declval<const A&>().find_located(std::size_t{}, std::declval<const Vector3<typename A::Scalar>&>(),
+                                               typename A::Scalar{}, std::declval<geometry::Neighbor<typename A::Scalar>&>())));
 }  // namespace detail
 
-/// True when A has the optional `prefetch(p_target)` hint.
+/// True when A has the optional `locate(p_target)` / `find_located(slot, ...)` pair.
 template <typename A>
-inline constexpr bool has_association_prefetch_v = traits::is_detected_v<detail::association_prefetch_op, A>;
+inline constexpr bool has_association_locate_v = traits::is_detected_v<detail::association_locate_ops, A>;
 
 }  // namespace icp
 }  // namespace posekit

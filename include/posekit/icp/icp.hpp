@@ -185,8 +185,11 @@ inline constexpr std::ptrdiff_t kAccumulationChunks = 32;
 /// How many pairs ahead the linearisation prefetches its target reads (gathers at the pairs'
 /// indices, latency-bound when the target is larger than the cache).
 inline constexpr std::ptrdiff_t kPrefetchDistance = 16;
-/// Association moves this many source points, then looks them up.
-inline constexpr std::ptrdiff_t kAssociationBlock = 32;
+/// Association moves (and prefetches for) the source point this many ahead of the one it
+/// looks up.
+inline constexpr std::ptrdiff_t kAssociationAhead = 16;
+/// associate() hands blocks of this many source points to the threads.
+inline constexpr std::ptrdiff_t kAssociationBlock = 256;
 
 inline int resolve_threads(int requested) {
 #if defined(_OPENMP)
@@ -392,20 +395,26 @@ class Icp {
     }
 
     // Evaluation at the final pose: pairs, fitness, RMSE, information.
-    const std::size_t m = associate(source, T, threads);
-    const Kernel kernel = iteration_kernel(source, T, pivot, m, options_.max_iterations);
-    Problem<Kernel> problem{metric_, kernel, source, target_, pairs_.data(), m, pivot, threads, options_.min_correspondences, partial_};
-    Isometry3<Scalar> T_pivot = T;
-    T_pivot.translation() -= pivot;
     solve::NormalEquations<Scalar, 6> ne;
-    if (Status s = problem.linearize(T_pivot, ne); !s) {
-      const Termination t = s.code() == StatusCode::TooFewCorrespondences ? Termination::TooFewCorrespondences : Termination::SolverFailed;
-      return fail(report, t, s);
+    if (fusable()) {  // one pass, as the iterations
+      const Kernel kernel = iteration_kernel(source, T, pivot, 0, options_.max_iterations);
+      double inlier_squared_sum = 0;
+      report.correspondences = associate_and_linearize(source, T, pivot, kernel, threads, ne, &inlier_squared_sum);
+      if (Status s = detail::check_normal_equations(ne, options_.min_correspondences); !s)
+        return fail(report, termination_of_final(s), s);
+      set_fit(static_cast<std::size_t>(ne.inliers), inlier_squared_sum, report);
+    } else {
+      const std::size_t m = associate(source, T, threads);
+      const Kernel kernel = iteration_kernel(source, T, pivot, m, options_.max_iterations);
+      Problem<Kernel> problem{metric_, kernel, source, target_, pairs_.data(), m, pivot, threads, options_.min_correspondences, partial_};
+      Isometry3<Scalar> T_pivot = T;
+      T_pivot.translation() -= pivot;
+      if (Status s = problem.linearize(T_pivot, ne); !s) return fail(report, termination_of_final(s), s);
+      report.correspondences = m;
+      summarise_fit(source, T, kernel, m, report);
     }
-    report.correspondences = m;
     report.final_cost = ne.cost;
     report.information = ne.H;
-    summarise_fit(source, T, kernel, m, report);
     describe_information(report);
     report.termination = termination;
     report.status = termination == Termination::Converged ? Status::ok()
@@ -442,6 +451,58 @@ class Icp {
     return Status::ok();
   }
 
+  /// Source points [begin, end), software-pipelined: point i + kAssociationAhead is moved into
+  /// the target frame (and, when the association can locate() without reading, the target
+  /// slot it will read is prefetched) while point i is looked up, so the lookups' memory
+  /// latency overlaps instead of queueing. Calls visit(i, p_target, neighbour) for each point
+  /// that found a target point.
+  template <typename Visit>
+  POSEKIT_ALWAYS_INLINE void match_range(const CloudView<Scalar>& source, const Matrix3<Scalar>& R, const Vector3<Scalar>& t,
+                                         Scalar max_distance, std::ptrdiff_t begin, std::ptrdiff_t end, Visit&& visit) const {
+    constexpr std::ptrdiff_t kAhead = detail::kAssociationAhead;
+    static_assert((kAhead & (kAhead - 1)) == 0, "kAssociationAhead must be a power of two");
+    constexpr bool kLocate = has_association_locate_v<Association>;
+    std::array<Vector3<Scalar>, kAhead> moved;
+    std::array<std::size_t, kLocate ? kAhead : 1> slot;
+    const auto stage = [&](std::ptrdiff_t i) {  // point i into its ring entry
+      const std::size_t k = static_cast<std::size_t>(i & (kAhead - 1));
+      moved[k] = R * source.points[static_cast<std::size_t>(i)] + t;  // NaN in, NaN out
+      if constexpr (kLocate) {
+        slot[k] = all_finite(moved[k]) ? association_.locate(moved[k]) : kNoSlot;
+        if (slot[k] != kNoSlot) target_.prefetch(slot[k]);
+      }
+    };
+    for (std::ptrdiff_t i = begin; i < std::min(end, begin + kAhead); ++i) stage(i);
+    for (std::ptrdiff_t i = begin; i < end; ++i) {
+      const std::size_t k = static_cast<std::size_t>(i & (kAhead - 1));
+      const Vector3<Scalar> p_target = moved[k];
+      geometry::Neighbor<Scalar> nb;
+      bool found = false;
+      if constexpr (kLocate) {
+        const std::size_t located = slot[k];
+        if (i + kAhead < end) stage(i + kAhead);
+        found = association_.find_located(located, p_target, max_distance, nb);
+      } else {
+        if (i + kAhead < end) stage(i + kAhead);
+        found = all_finite(p_target) && association_.find(p_target, max_distance, nb);
+      }
+      if (found) visit(static_cast<std::size_t>(i), p_target, nb);
+    }
+  }
+
+  /// The metric on pair (i, j) whose moved source point p_target is known.
+  template <typename DerivedR, typename DerivedJ>
+  POSEKIT_ALWAYS_INLINE bool evaluate_pair(const Isometry3<Scalar>& T, const Vector3<Scalar>& p_target, const Vector3<Scalar>& pivot,
+                                           const CloudView<Scalar>& source, std::size_t i, std::size_t j, DerivedR& r,
+                                           DerivedJ* J) const {
+    if constexpr (has_evaluate_moved_v<Metric>) {
+      return metric_.evaluate_moved(T, p_target, pivot, source, i, target_, j, r, J);
+    } else {
+      (void)p_target;
+      return metric_.evaluate(T, pivot, source, i, target_, j, r, J);
+    }
+  }
+
   /// Pairs for every valid source point at T, then the rejector; returns their count.
   std::size_t associate(const CloudView<Scalar>& source, const Isometry3<Scalar>& T, int threads) {
     constexpr std::size_t kNone = std::numeric_limits<std::size_t>::max();
@@ -450,8 +511,6 @@ class Icp {
     const Matrix3<Scalar> R = T.linear();
     const Vector3<Scalar> t = T.translation();
     Correspondence<Scalar>* pairs = pairs_.data();
-    // Blocks of kAssociationBlock points: move them all (and hint the association's gathers),
-    // then look them up, so the lookups' memory latency overlaps instead of queueing.
     constexpr std::ptrdiff_t kBlock = detail::kAssociationBlock;
     const std::ptrdiff_t blocks = (n + kBlock - 1) / kBlock;
 #if defined(_OPENMP)
@@ -459,25 +518,14 @@ class Icp {
 #endif
     for (std::ptrdiff_t b = 0; b < blocks; ++b) {
       const std::ptrdiff_t begin = b * kBlock, end = std::min(n, begin + kBlock);
-      std::array<Vector3<Scalar>, kBlock> moved;
-      for (std::ptrdiff_t i = begin; i < end; ++i) {
-        Vector3<Scalar>& q = moved[static_cast<std::size_t>(i - begin)];
-        q = R * source.points[static_cast<std::size_t>(i)] + t;  // NaN in, NaN out
-        if constexpr (has_association_prefetch_v<Association>) {
-          if (all_finite(q)) association_.prefetch(q);
-        }
-      }
-      for (std::ptrdiff_t i = begin; i < end; ++i) {
-        Correspondence<Scalar>& c = pairs[i];
-        c.source = kNone;
-        const Vector3<Scalar>& q = moved[static_cast<std::size_t>(i - begin)];
-        if (!all_finite(q)) continue;
-        geometry::Neighbor<Scalar> nb;
-        if (!association_.find(q, max_distance, nb)) continue;
-        c.source = static_cast<std::size_t>(i);
-        c.target = nb.index;
-        c.squared_distance = nb.squared_distance;
-      }
+      for (std::ptrdiff_t i = begin; i < end; ++i) pairs[i].source = kNone;
+      match_range(source, R, t, max_distance, begin, end,
+                  [&](std::size_t i, const Vector3<Scalar>&, const geometry::Neighbor<Scalar>& nb) {
+                    Correspondence<Scalar>& c = pairs[i];
+                    c.source = i;
+                    c.target = nb.index;
+                    c.squared_distance = nb.squared_distance;
+                  });
     }
     (void)threads;
     const std::size_t m = icp::detail::compact(pairs, source.size(), [](const Correspondence<Scalar>& c) { return c.source != kNone; });
@@ -520,6 +568,11 @@ class Icp {
     return s.code() == StatusCode::TooFewCorrespondences ? Termination::TooFewCorrespondences
            : s.code() == StatusCode::Degenerate          ? Termination::Degenerate
                                                          : Termination::SolverFailed;
+  }
+
+  /// The final evaluation fails only for too few pairs or non-finite normal equations.
+  static Termination termination_of_final(const Status& s) {
+    return s.code() == StatusCode::TooFewCorrespondences ? Termination::TooFewCorrespondences : Termination::SolverFailed;
   }
 
   /// One outer iteration from T_pivot (= Tr(-pivot) T): associate, reject, set the kernel,
@@ -574,17 +627,17 @@ class Icp {
   /// blocks of them are moved (and prefetched by the association), looked up, and their
   /// residuals accumulated at once, while the target point is still in cache. Chunks are
   /// fixed by the source size and summed in order, so the result does not depend on threads.
-  /// Returns the number of pairs found.
+  /// Returns the number of pairs found; with `inlier_squared_sum`, also the sum of |Tp - q|^2
+  /// over the pairs with a positive weight (the Report's RMSE).
   template <typename K>
   std::size_t associate_and_linearize(const CloudView<Scalar>& source, const Isometry3<Scalar>& T,
                                       const Vector3<Scalar>& pivot, const K& kernel, int threads,
-                                      solve::NormalEquations<Scalar, 6>& ne) {
+                                      solve::NormalEquations<Scalar, 6>& ne, double* inlier_squared_sum = nullptr) {
     const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(source.size());
     const std::ptrdiff_t chunks = std::clamp<std::ptrdiff_t>(n / 512, 1, detail::kAccumulationChunks);
     const Scalar max_distance = options_.max_correspondence_distance;
     const Matrix3<Scalar> R = T.linear();
     const Vector3<Scalar> t = T.translation();
-    constexpr std::ptrdiff_t kBlock = detail::kAssociationBlock;
 #if defined(_OPENMP)
 #pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
 #endif
@@ -592,34 +645,26 @@ class Icp {
       solve::NormalEquations<Scalar, 6>& part = partial_[static_cast<std::size_t>(k)];
       part.set_zero();
       std::size_t found = 0;
-      std::array<Vector3<Scalar>, kBlock> moved;
+      double squared_sum = 0;
       Eigen::Matrix<Scalar, Metric::kResidualDim, 1> r;
       Eigen::Matrix<Scalar, Metric::kResidualDim, 6> J;
-      const std::ptrdiff_t end = (k + 1) * n / chunks;
-      for (std::ptrdiff_t begin = k * n / chunks; begin < end; begin += kBlock) {
-        const std::ptrdiff_t block_end = std::min(end, begin + kBlock);
-        for (std::ptrdiff_t i = begin; i < block_end; ++i) {
-          Vector3<Scalar>& q = moved[static_cast<std::size_t>(i - begin)];
-          q = R * source.points[static_cast<std::size_t>(i)] + t;
-          if constexpr (has_association_prefetch_v<Association>) {
-            if (all_finite(q)) association_.prefetch(q);
-          }
-        }
-        for (std::ptrdiff_t i = begin; i < block_end; ++i) {
-          const Vector3<Scalar>& q = moved[static_cast<std::size_t>(i - begin)];
-          geometry::Neighbor<Scalar> nb;
-          if (!all_finite(q) || !association_.find(q, max_distance, nb)) continue;
-          ++found;
-          if (metric_.evaluate(T, pivot, source, static_cast<std::size_t>(i), target_, nb.index, r, &J)) part.add_robust(kernel, J, r);
-        }
-      }
+      match_range(source, R, t, max_distance, k * n / chunks, (k + 1) * n / chunks,
+                  [&](std::size_t i, const Vector3<Scalar>& p_target, const geometry::Neighbor<Scalar>& nb) {
+                    ++found;
+                    if (!evaluate_pair(T, p_target, pivot, source, i, nb.index, r, &J)) return;
+                    part.add_robust(kernel, J, r);
+                    if (inlier_squared_sum && kernel.weight(r.squaredNorm()) > Scalar(0))
+                      squared_sum += double((p_target - target_.points[nb.index]).squaredNorm());
+                  });
       found_[static_cast<std::size_t>(k)] = found;
+      squared_sums_[static_cast<std::size_t>(k)] = squared_sum;
     }
     (void)threads;
     std::size_t found = 0;
     for (std::ptrdiff_t k = 0; k < chunks; ++k) {
       ne += partial_[static_cast<std::size_t>(k)];
       found += found_[static_cast<std::size_t>(k)];
+      if (inlier_squared_sum) *inlier_squared_sum += squared_sums_[static_cast<std::size_t>(k)];
     }
     return found;
   }
@@ -671,9 +716,14 @@ class Icp {
       ++inliers;
       sum2 += double((T * Vector3<Scalar>(source.points[c.source]) - target_.points[c.target]).squaredNorm());
     }
+    set_fit(inliers, sum2, report);
+  }
+
+  /// Fitness and inlier RMSE from the inlier count and their sum of squared distances.
+  static void set_fit(std::size_t inliers, double inlier_squared_sum, Report<Scalar>& report) {
     report.inliers = inliers;
     report.fitness = report.valid_source > 0 ? Scalar(double(inliers) / double(report.valid_source)) : Scalar(0);
-    report.inlier_rmse = inliers > 0 ? Scalar(std::sqrt(sum2 / double(inliers))) : Scalar(0);
+    report.inlier_rmse = inliers > 0 ? Scalar(std::sqrt(inlier_squared_sum / double(inliers))) : Scalar(0);
   }
 
   static void describe_information(Report<Scalar>& report) {
@@ -700,6 +750,7 @@ class Icp {
   std::vector<Scalar> weights_;
   std::array<solve::NormalEquations<Scalar, 6>, detail::kAccumulationChunks> partial_{};
   std::array<std::size_t, detail::kAccumulationChunks> found_{};
+  std::array<double, detail::kAccumulationChunks> squared_sums_{};
   solve::Summary<Scalar> inner_summary_;
   solve::detail::ScaledSystem<Scalar> system_;
 };
