@@ -134,6 +134,8 @@ int main(int argc, char** argv) {
   app.add_option("--stall", stall, "posekit: stop after this many iterations without a new best cost")->capture_default_str();
   app.add_option("--peer-max-distance", peer_max_distance, "PCL/Open3D max correspondence distance (m)")->capture_default_str();
   app.add_option("--peer-iterations", peer_iterations, "PCL/Open3D iteration limit")->capture_default_str();
+  bool verbose = false;
+  app.add_flag("--verbose", verbose, "print each failed start (angle, seed, termination, error, fitness) on stderr");
   CLI11_PARSE(app, argc, argv);
 #if defined(POSEKIT_WITH_PEERS)
   omp_set_num_threads(1);
@@ -224,6 +226,9 @@ int main(int argc, char** argv) {
               const double mm = posekit::se3::translation_distance(Td, T_gt) * 1000.0;
               deg_all.push_back(deg);
               mm_all.push_back(mm);
+              if (verbose && !(report.usable() && deg < 1.0 && mm < 2.0))
+                std::fprintf(stderr, "fail angle %.0f seed %d: %s %.2f deg %.2f mm it %d fit %.3f\n", angle, s,
+                             posekit::icp::to_string(report.termination), deg, mm, report.iterations, double(report.fitness));
               if (report.usable() && deg < 1.0 && mm < 2.0) {
                 ++ok;
                 deg_ok.push_back(deg);
