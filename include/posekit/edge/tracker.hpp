@@ -207,6 +207,7 @@ class EdgeTracker {
     appearance_.reset(model_.edges().size());
     mesh_.vertices.assign(mesh.vertices, mesh.vertices + mesh.vertex_count);
     mesh_.triangles.assign(mesh.triangles, mesh.triangles + mesh.triangle_count);
+    maps_current_ = false;
     has_model_ = true;
     return Status::ok();
   }
@@ -417,13 +418,18 @@ class EdgeTracker {
   }
 
   /// The model's z-buffer at T, at pyramid level visibility_level (for hidden-edge removal at
-  /// every level).
+  /// every level); not drawn again when it already is at T (the coarse pass of a frame starts
+  /// from the full-resolution pass's prediction).
   Status render(const Isometry3<Scalar>& T) {
     if (!(T.translation().z() > Scalar(0))) return Status(StatusCode::BehindCamera, "the model is behind the camera");
+    if (maps_current_ && maps_pose_.matrix() == T.matrix()) return Status::ok();
     render::RenderOptions<Scalar> ro;
     ro.near_plane = options_.render_near_plane;
     ro.depth_only = true;  // the hidden-edge test reads depth only
-    return renderer_.render(mesh_.view(), visibility_camera(), T, maps_, ro);
+    const Status s = renderer_.render(mesh_.view(), visibility_camera(), T, maps_, ro);
+    maps_current_ = s.is_ok();
+    maps_pose_ = T;
+    return s;
   }
 
   /// Steps 2a-2c at pose T on one pyramid level: visible control points and their edge
@@ -478,7 +484,9 @@ class EdgeTracker {
   render::Mesh<Scalar> mesh_;
   render::Renderer<Scalar> renderer_;
   std::array<Level, kMaxLevels> levels_;
-  render::RenderMaps<Scalar> maps_;  ///< the model's z-buffer (at visibility_level)
+  render::RenderMaps<Scalar> maps_;  ///< the model's z-buffer (at visibility_level) ...
+  Isometry3<Scalar> maps_pose_ = Isometry3<Scalar>::Identity();  ///< ... drawn at this pose
+  bool maps_current_ = false;  ///< maps_ holds the current mesh at maps_pose_
   EdgeAppearance<Scalar> appearance_;  ///< per site: contrast sign and strength, 0 unknown
   std::vector<ControlPoint<Scalar>> points_, other_points_;  ///< the kept pass's, and the other's
   std::vector<EdgeMeasurement<Scalar>> measurements_, other_measurements_;
