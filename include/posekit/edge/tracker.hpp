@@ -257,18 +257,18 @@ class EdgeTracker {
     // least certain.
     const bool on_demand = options_.levels > 1 && options_.coarse_below_fitness > 0 && tracked_;
     Pass pass = run_pass(image, T_pred, on_demand ? 1 : options_.levels);
+    report.searches = pass.searches;  // of both passes
+    report.iterations = pass.iterations;
     // (Not when no search could run: too few visible points or bad options stay so.)
     if (on_demand && (pass.solved ? pass.fitness < options_.coarse_below_fitness : pass.searches > 0)) {
       std::swap(points_, other_points_);
       std::swap(measurements_, other_measurements_);
-      Pass coarse = run_pass(image, T_pred, options_.levels);
-      coarse.searches += pass.searches;
-      coarse.iterations += pass.iterations;
+      const Pass coarse = run_pass(image, T_pred, options_.levels);
+      report.searches += coarse.searches;
+      report.iterations += coarse.iterations;
       if (coarse.solved && (!pass.solved || coarse.score > pass.score)) {
         pass = coarse;
-      } else {
-        pass.searches = coarse.searches;
-        pass.iterations = coarse.iterations;
+      } else {  // back to the full-resolution pass's points and problem
         std::swap(points_, other_points_);
         std::swap(measurements_, other_measurements_);
         problem_.set_camera(levels_[0].camera);
@@ -278,8 +278,6 @@ class EdgeTracker {
     const Isometry3<Scalar> T = pass.T;
     const bool solved = pass.solved;
     const Status why = pass.why;
-    report.searches = pass.searches;
-    report.iterations = pass.iterations;
     report.scale = pass.scale;
     report.points = points_.size();
     report.measured = measurements_.size();
