@@ -76,10 +76,9 @@ int main(int argc, char** argv) {
   app.add_option("--visp-poses", visp_poses_path, "write ViSP's pose per frame: frame tx ty tz qx qy qz qw (cMo), as track_edges --poses");
   CLI11_PARSE(app, argc, argv);
 
-  std::istringstream in(intrinsics_text);
   double fx = 0, fy = 0, cx = 0, cy = 0;
-  if (!(in >> fx >> fy >> cx >> cy)) {
-    std::fprintf(stderr, "edge_vs_visp: --intrinsics \"%s\": expected \"fx fy cx cy\"\n", intrinsics_text.c_str());
+  if (!posekit_examples::parse_intrinsics(intrinsics_text, fx, fy, cx, cy)) {
+    std::fprintf(stderr, "edge_vs_visp: --intrinsics \"%s\": expected \"fx fy cx cy\" with fx, fy > 0\n", intrinsics_text.c_str());
     return 1;
   }
   std::string error;

@@ -47,6 +47,13 @@ if(POSEKIT_BUILD_TESTS)
   add_test(NAME track_edges_missing_model_message COMMAND track_edges --model no_such_model.cao --frames f_%04d.png
            --intrinsics "500 500 320 240" --init "0 0 0.5 0 0 0 1" --poses /dev/null)
   set_tests_properties(track_edges_missing_model_message PROPERTIES PASS_REGULAR_EXPRESSION "no_such_model.cao")
+  # Five numbers where four are expected: refused, naming the flag (exit code and message).
+  add_test(NAME track_edges_bad_intrinsics COMMAND track_edges --model no_such_model.cao --frames f_%04d.png
+           --intrinsics "500 500 320 240 9" --init "0 0 0.5 0 0 0 1" --poses /dev/null)
+  set_tests_properties(track_edges_bad_intrinsics PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME track_edges_bad_intrinsics_message COMMAND track_edges --model no_such_model.cao --frames f_%04d.png
+           --intrinsics "500 500 320 240 9" --init "0 0 0.5 0 0 0 1" --poses /dev/null)
+  set_tests_properties(track_edges_bad_intrinsics_message PROPERTIES PASS_REGULAR_EXPRESSION "--intrinsics \"500 500 320 240 9\"")
   set(POSEKIT_TEABOX ${PROJECT_SOURCE_DIR}/../shared/data/visp_teabox_mono)
   if(EXISTS ${POSEKIT_TEABOX}/teabox.cao)
     add_test(NAME track_edges_teabox_runs COMMAND track_edges --model ${POSEKIT_TEABOX}/teabox.cao
@@ -72,6 +79,9 @@ if(POSEKIT_BUILD_TESTS)
   add_test(NAME track_depth_missing_model_message COMMAND track_depth --model no_such_model.obj --depth d_%04d.png
            --intrinsics "500 500 320 240" --init "0 0 0.5 0 0 0 1" --poses /dev/null)
   set_tests_properties(track_depth_missing_model_message PROPERTIES PASS_REGULAR_EXPRESSION "no_such_model.obj")
+  add_test(NAME track_depth_bad_intrinsics_message COMMAND track_depth --model no_such_model.obj --depth d_%04d.png
+           --intrinsics "500 -500 320 240" --init "0 0 0.5 0 0 0 1" --poses /dev/null)
+  set_tests_properties(track_depth_bad_intrinsics_message PROPERTIES PASS_REGULAR_EXPRESSION "--intrinsics \"500 -500 320 240\"")
   set(POSEKIT_RBT ${PROJECT_SOURCE_DIR}/../shared/data/visp_rbt_rgbd_sequence)
   if(EXISTS ${POSEKIT_RBT}/models/dragon/dragon.obj)
     add_test(NAME track_depth_dragon_runs COMMAND track_depth --model ${POSEKIT_RBT}/models/dragon/dragon.obj

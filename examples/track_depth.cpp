@@ -50,11 +50,6 @@ int fail(const std::string& message) {
   return 1;
 }
 
-bool parse_intrinsics(const std::string& text, float& fx, float& fy, float& cx, float& cy) {
-  std::istringstream in(text);
-  return (in >> fx >> fy >> cx >> cy) && fx > 0 && fy > 0;
-}
-
 /// The model's silhouette and crease edges (neighbouring pixels whose faces differ by > 30
 /// degrees) at the tracked pose, drawn over the colour image.
 void draw_model(std::vector<unsigned char>& rgb, int W, int H, const posekit::render::RenderMaps<Scalar>& maps,
@@ -214,7 +209,7 @@ int main(int argc, char** argv) {
     return fail("--color " + color_pattern + ": needs exactly one integer conversion such as %04d");
 
   float fx = 0, fy = 0, cx = 0, cy = 0;
-  if (!parse_intrinsics(intrinsics_text, fx, fy, cx, cy)) return fail("--intrinsics \"" + intrinsics_text + "\": expected \"fx fy cx cy\" with fx, fy > 0");
+  if (!posekit_examples::parse_intrinsics(intrinsics_text, fx, fy, cx, cy)) return fail("--intrinsics \"" + intrinsics_text + "\": expected \"fx fy cx cy\" with fx, fy > 0");
   std::vector<float> k;
   if (!distortion_text.empty()) {
     std::istringstream in(distortion_text);
@@ -231,7 +226,7 @@ int main(int argc, char** argv) {
   if (!posekit_examples::parse_pose(init_spec, r.T_init_color, error)) return fail("--init " + error);
   if (!extrinsics_spec.empty() && !posekit_examples::parse_pose(extrinsics_spec, r.T_depth_color, error)) return fail("--depth-M-color " + error);
   float cfx = 0, cfy = 0, ccx = 0, ccy = 0;
-  if (!color_intrinsics_text.empty() && !parse_intrinsics(color_intrinsics_text, cfx, cfy, ccx, ccy))
+  if (!color_intrinsics_text.empty() && !posekit_examples::parse_intrinsics(color_intrinsics_text, cfx, cfy, ccx, ccy))
     return fail("--color-intrinsics \"" + color_intrinsics_text + "\": expected \"fx fy cx cy\" with fx, fy > 0");
 
   std::vector<posekit_examples::TumFrame> tum;

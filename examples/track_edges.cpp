@@ -191,9 +191,8 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   if (!posekit_examples::valid_pattern(pattern)) return fail("--frames " + pattern + ": needs exactly one integer conversion such as %04d");
 
-  std::istringstream in(intrinsics_text);
   float fx = 0, fy = 0, cx = 0, cy = 0;
-  if (!(in >> fx >> fy >> cx >> cy) || !(fx > 0) || !(fy > 0))
+  if (!posekit_examples::parse_intrinsics(intrinsics_text, fx, fy, cx, cy))
     return fail("--intrinsics \"" + intrinsics_text + "\": expected \"fx fy cx cy\" with fx, fy > 0");
   posekit::render::Mesh<Scalar> mesh;
   std::string error;

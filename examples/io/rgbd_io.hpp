@@ -97,6 +97,16 @@ inline bool read_text(const std::string& path, std::string& text) {
   return true;
 }
 
+/// Pinhole intrinsics from "fx fy cx cy" (pixels): exactly four numbers, fx and fy > 0, all
+/// finite; false otherwise (the outputs are then unspecified).
+template <typename Scalar>
+bool parse_intrinsics(const std::string& text, Scalar& fx, Scalar& fy, Scalar& cx, Scalar& cy) {
+  std::istringstream in(text);
+  std::string extra;
+  if (!(in >> fx >> fy >> cx >> cy) || (in >> extra)) return false;
+  return fx > 0 && fy > 0 && std::isfinite(fx) && std::isfinite(fy) && std::isfinite(cx) && std::isfinite(cy);
+}
+
 /// A pose from `spec`: a file holding a 4x4 JSON array (row-major) or a ViSP .pos (6 numbers:
 /// tx ty tz theta-u), or the string "tx ty tz qx qy qz qw" itself.
 inline bool parse_pose(const std::string& spec, posekit::Isometry3<double>& T, std::string& error) {
