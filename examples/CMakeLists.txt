@@ -6,6 +6,15 @@ find_path(LZF_INCLUDE_DIR liblzf/lzf.h REQUIRED)
 find_library(LZF_LIBRARY lzf REQUIRED)
 find_package(OpenMP)
 
+# A command-line error case: the tool exits non-zero (test NAME) with a message matching
+# REGEX (test NAME_message); the command follows the regex.
+function(posekit_cli_error_test name regex)
+  add_test(NAME ${name} COMMAND ${ARGN})
+  set_tests_properties(${name} PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME ${name}_message COMMAND ${ARGN})
+  set_tests_properties(${name}_message PROPERTIES PASS_REGULAR_EXPRESSION "${regex}")
+endfunction()
+
 add_executable(pnp_demo pnp_demo.cpp)
 target_include_directories(pnp_demo SYSTEM PRIVATE ${STB_INCLUDE_DIR})
 target_link_libraries(pnp_demo PRIVATE posekit::posekit CLI11::CLI11 ${STB_LIBRARY} posekit_warnings)
@@ -25,7 +34,6 @@ if(OpenMP_CXX_FOUND)
   target_link_libraries(icp_register PRIVATE OpenMP::OpenMP_CXX)
 endif()
 
-
 # depth_demo: the README's main job (a synthesised depth sequence, tracked against its ground truth).
 add_executable(depth_demo depth_demo.cpp)
 target_include_directories(depth_demo SYSTEM PRIVATE ${STB_INCLUDE_DIR})
@@ -41,19 +49,11 @@ target_include_directories(track_edges SYSTEM PRIVATE ${STB_INCLUDE_DIR})
 target_link_libraries(track_edges PRIVATE posekit::posekit CLI11::CLI11 nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader
                       ${STB_LIBRARY} posekit_warnings)
 if(POSEKIT_BUILD_TESTS)
-  add_test(NAME track_edges_missing_model COMMAND track_edges --model no_such_model.cao --frames f_%04d.png
-           --intrinsics "500 500 320 240" --init "0 0 0.5 0 0 0 1" --poses /dev/null)
-  set_tests_properties(track_edges_missing_model PROPERTIES WILL_FAIL TRUE)
-  add_test(NAME track_edges_missing_model_message COMMAND track_edges --model no_such_model.cao --frames f_%04d.png
-           --intrinsics "500 500 320 240" --init "0 0 0.5 0 0 0 1" --poses /dev/null)
-  set_tests_properties(track_edges_missing_model_message PROPERTIES PASS_REGULAR_EXPRESSION "no_such_model.cao")
-  # Five numbers where four are expected: refused, naming the flag (exit code and message).
-  add_test(NAME track_edges_bad_intrinsics COMMAND track_edges --model no_such_model.cao --frames f_%04d.png
-           --intrinsics "500 500 320 240 9" --init "0 0 0.5 0 0 0 1" --poses /dev/null)
-  set_tests_properties(track_edges_bad_intrinsics PROPERTIES WILL_FAIL TRUE)
-  add_test(NAME track_edges_bad_intrinsics_message COMMAND track_edges --model no_such_model.cao --frames f_%04d.png
-           --intrinsics "500 500 320 240 9" --init "0 0 0.5 0 0 0 1" --poses /dev/null)
-  set_tests_properties(track_edges_bad_intrinsics_message PROPERTIES PASS_REGULAR_EXPRESSION "--intrinsics \"500 500 320 240 9\"")
+  posekit_cli_error_test(track_edges_missing_model "no_such_model.cao" track_edges --model no_such_model.cao
+                         --frames f_%04d.png --intrinsics "500 500 320 240" --init "0 0 0.5 0 0 0 1" --poses /dev/null)
+  # Five numbers where four are expected: refused, naming the flag.
+  posekit_cli_error_test(track_edges_bad_intrinsics "--intrinsics \"500 500 320 240 9\"" track_edges --model no_such_model.cao
+                         --frames f_%04d.png --intrinsics "500 500 320 240 9" --init "0 0 0.5 0 0 0 1" --poses /dev/null)
   set(POSEKIT_TEABOX ${PROJECT_SOURCE_DIR}/../shared/data/visp_teabox_mono)
   if(EXISTS ${POSEKIT_TEABOX}/teabox.cao)
     add_test(NAME track_edges_teabox_runs COMMAND track_edges --model ${POSEKIT_TEABOX}/teabox.cao
@@ -73,15 +73,10 @@ if(OpenMP_CXX_FOUND)
   target_link_libraries(track_depth PRIVATE OpenMP::OpenMP_CXX)
 endif()
 if(POSEKIT_BUILD_TESTS)
-  add_test(NAME track_depth_missing_model COMMAND track_depth --model no_such_model.obj --depth d_%04d.png
-           --intrinsics "500 500 320 240" --init "0 0 0.5 0 0 0 1" --poses /dev/null)
-  set_tests_properties(track_depth_missing_model PROPERTIES WILL_FAIL TRUE)
-  add_test(NAME track_depth_missing_model_message COMMAND track_depth --model no_such_model.obj --depth d_%04d.png
-           --intrinsics "500 500 320 240" --init "0 0 0.5 0 0 0 1" --poses /dev/null)
-  set_tests_properties(track_depth_missing_model_message PROPERTIES PASS_REGULAR_EXPRESSION "no_such_model.obj")
-  add_test(NAME track_depth_bad_intrinsics_message COMMAND track_depth --model no_such_model.obj --depth d_%04d.png
-           --intrinsics "500 -500 320 240" --init "0 0 0.5 0 0 0 1" --poses /dev/null)
-  set_tests_properties(track_depth_bad_intrinsics_message PROPERTIES PASS_REGULAR_EXPRESSION "--intrinsics \"500 -500 320 240\"")
+  posekit_cli_error_test(track_depth_missing_model "no_such_model.obj" track_depth --model no_such_model.obj
+                         --depth d_%04d.png --intrinsics "500 500 320 240" --init "0 0 0.5 0 0 0 1" --poses /dev/null)
+  posekit_cli_error_test(track_depth_bad_intrinsics "--intrinsics \"500 -500 320 240\"" track_depth --model no_such_model.obj
+                         --depth d_%04d.png --intrinsics "500 -500 320 240" --init "0 0 0.5 0 0 0 1" --poses /dev/null)
   set(POSEKIT_RBT ${PROJECT_SOURCE_DIR}/../shared/data/visp_rbt_rgbd_sequence)
   if(EXISTS ${POSEKIT_RBT}/models/dragon/dragon.obj)
     add_test(NAME track_depth_dragon_runs COMMAND track_depth --model ${POSEKIT_RBT}/models/dragon/dragon.obj
@@ -101,9 +96,8 @@ if(POSEKIT_BUILD_TESTS)
              --color-intrinsics "615.1674804688 615.1675415039 312.1889953613 243.4373779297"
              --init ${POSEKIT_CASTLE}/chateau.0.pos --first 0 --last 2 --poses track_depth_castle.txt
              --overlay ${CMAKE_CURRENT_BINARY_DIR} --every 2)
-    add_test(NAME track_depth_inverse_needs_coefficients COMMAND track_depth --model ${POSEKIT_CASTLE}/chateau.cao
-             --depth ${POSEKIT_CASTLE}/depth/depth_image_%04d.png --intrinsics "476 476 311 246" --inverse-distortion
-             --init ${POSEKIT_CASTLE}/chateau.0.pos --poses /dev/null)
-    set_tests_properties(track_depth_inverse_needs_coefficients PROPERTIES PASS_REGULAR_EXPRESSION "needs --depth-distortion")
+    posekit_cli_error_test(track_depth_inverse_needs_coefficients "needs --depth-distortion" track_depth
+                           --model ${POSEKIT_CASTLE}/chateau.cao --depth ${POSEKIT_CASTLE}/depth/depth_image_%04d.png
+                           --intrinsics "476 476 311 246" --inverse-distortion --init ${POSEKIT_CASTLE}/chateau.0.pos --poses /dev/null)
   endif()
 endif()
