@@ -82,8 +82,9 @@ TEST_CASE("The general path (with a rejector) also does not depend on the thread
 
 TEMPLATE_TEST_CASE("The one-pass iteration (no rejector, fixed scale) equals associate-then-linearise", "[icp][fused]", float,
                    double) {
-  // Icp fuses association into the accumulation when nothing sits between them; a rejector
-  // that keeps every pair forces the general path, which must give the same iterates.
+  // Icp fuses association into the accumulation when nothing needs the whole list of pairs;
+  // a trimming rejector that keeps every pair forces the general path, which must give the
+  // same iterates.
   using S = TestType;
   std::mt19937 rng(19);
   const Isometry3<S> T_true = random_pose<S>(rng, 1.0, 0.1);
@@ -94,10 +95,10 @@ TEMPLATE_TEST_CASE("The one-pass iteration (no rejector, fixed scale) equals ass
   o.max_iterations = 8;
   o.rotation_tolerance = o.translation_tolerance = o.relative_cost_tolerance = 0;
   o.stall_iterations = 100;
-  MaxDistanceRejector keep_all;
-  keep_all.max_distance = 1e9;
+  TrimmedRejector keep_all;
+  keep_all.keep_fraction = 1.0;
   KdIcp<PointToPlane<S>, robust::Huber<S>> fused(o, KdTreeAssociation<S>(), robust::Huber<S>(S(0.01)));
-  KdIcp<PointToPlane<S>, robust::Huber<S>, solve::GaussNewton<S>, MaxDistanceRejector> general(
+  KdIcp<PointToPlane<S>, robust::Huber<S>, solve::GaussNewton<S>, TrimmedRejector> general(
       o, KdTreeAssociation<S>(), robust::Huber<S>(S(0.01)), keep_all);
   REQUIRE(fused.set_target(pair.target.view()));
   REQUIRE(general.set_target(pair.target.view()));
@@ -119,6 +120,54 @@ TEMPLATE_TEST_CASE("The one-pass iteration (no rejector, fixed scale) equals ass
   CHECK(r1.inlier_rmse == Approx(double(r2.inlier_rmse)).epsilon(double(tol) * 10));
   CHECK(r1.final_cost == Approx(double(r2.final_cost)).epsilon(double(tol) * 10));
   CHECK((r1.information - r2.information).norm() <= S(10) * tol * r2.information.norm());
+}
+
+static_assert(is_pointwise_rejector_v<NoRejection, float> && is_pointwise_rejector_v<MaxDistanceRejector, float> &&
+                  is_pointwise_rejector_v<NormalAngleRejector, double> &&
+                  is_pointwise_rejector_v<Rejectors<NormalAngleRejector, MaxDistanceRejector>, float>,
+              "per-pair rejectors and their compositions are pointwise");
+static_assert(!is_pointwise_rejector_v<TrimmedRejector, float> &&
+                  !is_pointwise_rejector_v<Rejectors<NormalAngleRejector, TrimmedRejector>, float>,
+              "trimming needs the whole list of pairs");
+
+TEMPLATE_TEST_CASE("A pointwise rejector in the one-pass iteration equals it on the stored pairs", "[icp][fused]", float,
+                   double) {
+  using S = TestType;
+  std::mt19937 rng(23);
+  const Isometry3<S> T_true = random_pose<S>(rng, 1.0, 0.1);
+  BlobPair<S> pair = prepared_pair<S>(rng, T_true);
+  const Isometry3<S> start = pose_from<S>(random_rotation_vector<S>(rng, 10.0 * M_PI / 180.0), Vector3<S>(S(0.01), 0, 0)) * T_true;
+  Options<S> o;
+  o.max_correspondence_distance = S(0.05);
+  o.max_iterations = 8;
+  o.rotation_tolerance = o.translation_tolerance = o.relative_cost_tolerance = 0;
+  o.stall_iterations = 100;
+  // A gate tighter than the association's bound, and a normal-angle gate: both pointwise.
+  using Gate = Rejectors<MaxDistanceRejector, NormalAngleRejector>;
+  const Gate gate(MaxDistanceRejector{0.02}, NormalAngleRejector{0.7, true});
+  TrimmedRejector keep_all;
+  keep_all.keep_fraction = 1.0;
+  KdIcp<PointToPlane<S>, robust::L2<S>, solve::GaussNewton<S>, Gate> fused(o, KdTreeAssociation<S>(), robust::L2<S>{}, gate);
+  KdIcp<PointToPlane<S>, robust::L2<S>, solve::GaussNewton<S>, Rejectors<MaxDistanceRejector, NormalAngleRejector, TrimmedRejector>>
+      general(o, KdTreeAssociation<S>(), robust::L2<S>{},
+              Rejectors<MaxDistanceRejector, NormalAngleRejector, TrimmedRejector>(MaxDistanceRejector{0.02},
+                                                                                  NormalAngleRejector{0.7, true}, keep_all));
+  REQUIRE(fused.set_target(pair.target.view()));
+  REQUIRE(general.set_target(pair.target.view()));
+  Isometry3<S> T1 = start, T2 = start;
+  const Report<S> r1 = fused.align(pair.source.view(), T1);
+  const Report<S> r2 = general.align(pair.source.view(), T2);
+  REQUIRE(r1.usable());
+  REQUIRE(r2.usable());
+  CHECK(r1.iterations == r2.iterations);
+  CHECK(r1.correspondences == r2.correspondences);
+  CHECK(r1.inliers == r2.inliers);
+  CHECK(r1.correspondences < std::size_t(r1.valid_source));  // the gates dropped pairs
+  const S tol = std::is_same_v<S, float> ? S(1e-4) : S(1e-10);
+  for (std::size_t k = 0; k < r1.cost_history.size(); ++k)
+    CHECK(std::abs(r1.cost_history[k] - r2.cost_history[k]) <= tol * r2.cost_history[k]);
+  CHECK(pose_error(T1, T2).first < (std::is_same_v<S, float> ? 1e-3 : 1e-8));
+  CHECK(pose_error(T1, T_true).first < 0.1);
 }
 
 TEMPLATE_TEST_CASE("Bad ICP input returns its Status and leaves the pose unchanged", "[icp][status]", float, double) {

@@ -78,14 +78,17 @@ struct ReprojectionRejector {
     return Status::ok();
   }
   template <typename S>
-  std::size_t apply(const icp::RejectionContext<S>&, icp::Correspondence<S>* pairs, std::size_t n) const {
-    const double bound2 = max_pixel_shift * max_pixel_shift;
-    return icp::detail::compact(pairs, n, [&](const icp::Correspondence<S>& c) {
-      const std::int32_t from = source_pixels[c.source];
-      const auto to = static_cast<std::int64_t>(c.target);
-      const double du = double(from % width) - double(to % width), dv = double(from / width) - double(to / width);
+  std::size_t apply(const icp::RejectionContext<S>& context, icp::Correspondence<S>* pairs, std::size_t n) const {
+    return icp::detail::compact(pairs, n, gate(context));
+  }
+  template <typename S>
+  auto gate(const icp::RejectionContext<S>&) const {
+    return [bound2 = max_pixel_shift * max_pixel_shift, pixels = source_pixels, w = static_cast<std::int64_t>(width)](
+               const icp::Correspondence<S>& c) {
+      const std::int64_t from = pixels[c.source], to = static_cast<std::int64_t>(c.target);
+      const double du = double(from % w - to % w), dv = double(from / w - to / w);
       return du * du + dv * dv <= bound2;
-    });
+    };
   }
 };
 

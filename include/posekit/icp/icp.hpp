@@ -396,14 +396,19 @@ class Icp {
 
     // Evaluation at the final pose: pairs, fitness, RMSE, information.
     solve::NormalEquations<Scalar, 6> ne;
-    if (fusable()) {  // one pass, as the iterations
-      const Kernel kernel = iteration_kernel(source, T, pivot, 0, options_.max_iterations);
-      double inlier_squared_sum = 0;
-      report.correspondences = associate_and_linearize(source, T, pivot, kernel, threads, ne, &inlier_squared_sum);
-      if (Status s = detail::check_normal_equations(ne, options_.min_correspondences); !s)
-        return fail(report, termination_of_final(s), s);
-      set_fit(static_cast<std::size_t>(ne.inliers), inlier_squared_sum, report);
-    } else {
+    bool evaluated = false;
+    if constexpr (kOnePassParts) {
+      if (fusable()) {  // one pass, as the iterations
+        const Kernel kernel = iteration_kernel(source, T, pivot, 0, options_.max_iterations);
+        double inlier_squared_sum = 0;
+        report.correspondences = associate_and_linearize(source, T, pivot, kernel, threads, ne, &inlier_squared_sum);
+        if (Status s = detail::check_normal_equations(ne, options_.min_correspondences); !s)
+          return fail(report, termination_of_final(s), s);
+        set_fit(static_cast<std::size_t>(ne.inliers), inlier_squared_sum, report);
+        evaluated = true;
+      }
+    }
+    if (!evaluated) {
       const std::size_t m = associate(source, T, threads);
       const Kernel kernel = iteration_kernel(source, T, pivot, m, options_.max_iterations);
       Problem<Kernel> problem{metric_, kernel, source, target_, pairs_.data(), m, pivot, threads, options_.min_correspondences, partial_};
@@ -556,11 +561,15 @@ class Icp {
     return kernel_.with_scale(scale);
   }
 
-  /// True when nothing sits between association and accumulation (Gauss-Newton with one step
-  /// per association, no rejector, a kernel scale that does not need the residuals first):
-  /// then each iteration is one pass over the source, associate_and_linearize.
+  /// Parts that allow the one-pass iteration: Gauss-Newton and a pointwise rejector (or none).
+  static constexpr bool kOnePassParts = std::is_same_v<Solver, solve::GaussNewton<Scalar>> && is_pointwise_rejector_v<Rejector, Scalar>;
+
+  /// True when nothing needs the whole list of pairs between association and accumulation
+  /// (Gauss-Newton with one step per association, a pointwise rejector or none, a kernel
+  /// scale that does not need the residuals first): then each iteration is one pass over the
+  /// source, associate_and_linearize, with the rejector's gate applied to each pair.
   bool fusable() const {
-    return std::is_same_v<Solver, solve::GaussNewton<Scalar>> && std::is_same_v<Rejector, NoRejection> &&
+    return kOnePassParts &&
            options_.inner_iterations == 1 && options_.kernel_scale == KernelScale::Fixed;
   }
 
@@ -583,15 +592,17 @@ class Icp {
     Isometry3<Scalar> T = T_pivot;
     T.translation() += pivot;
     const Status too_few(StatusCode::TooFewCorrespondences, "fewer ICP correspondences than min_correspondences");
-    if (fusable()) {
-      const Kernel kernel = iteration_kernel(source, T, pivot, 0, it);
-      report.kernel_scale = kernel.scale;
-      solve::NormalEquations<Scalar, 6> ne;
-      if (associate_and_linearize(source, T, pivot, kernel, threads, ne) < static_cast<std::size_t>(options_.min_correspondences))
-        return too_few;
-      if (Status s = detail::check_normal_equations(ne, options_.min_correspondences); !s) return s;
-      cost = ne.cost;
-      return gauss_newton_update(ne, inner, T_pivot);
+    if constexpr (kOnePassParts) {
+      if (fusable()) {
+        const Kernel kernel = iteration_kernel(source, T, pivot, 0, it);
+        report.kernel_scale = kernel.scale;
+        solve::NormalEquations<Scalar, 6> ne;
+        if (associate_and_linearize(source, T, pivot, kernel, threads, ne) < static_cast<std::size_t>(options_.min_correspondences))
+          return too_few;
+        if (Status s = detail::check_normal_equations(ne, options_.min_correspondences); !s) return s;
+        cost = ne.cost;
+        return gauss_newton_update(ne, inner, T_pivot);
+      }
     }
     const std::size_t m = associate(source, T, threads);
     if (m < static_cast<std::size_t>(options_.min_correspondences)) return too_few;
@@ -638,6 +649,8 @@ class Icp {
     const Scalar max_distance = options_.max_correspondence_distance;
     const Matrix3<Scalar> R = T.linear();
     const Vector3<Scalar> t = T.translation();
+    const RejectionContext<Scalar> context{source, target_, T};
+    const auto gate = rejector_.gate(context);
 #if defined(_OPENMP)
 #pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
 #endif
@@ -650,6 +663,7 @@ class Icp {
       Eigen::Matrix<Scalar, Metric::kResidualDim, 6> J;
       match_range(source, R, t, max_distance, k * n / chunks, (k + 1) * n / chunks,
                   [&](std::size_t i, const Vector3<Scalar>& p_target, const geometry::Neighbor<Scalar>& nb) {
+                    if (!gate(Correspondence<Scalar>{i, nb.index, nb.squared_distance})) return;
                     ++found;
                     if (!evaluate_pair(T, p_target, pivot, source, i, nb.index, r, &J)) return;
                     part.add_robust(kernel, J, r);

@@ -13,7 +13,17 @@
 ///                                               std::size_t n) const;
 ///     };
 ///
-/// `Rejectors<A, B, ...>` applies several in order (e.g. normal angle, then trimming).
+/// A rejector that judges each pair on its own may also define
+///
+///       // A predicate bool(const Correspondence<S>&) for the pairs of one association (what
+///       // does not change per pair, e.g. a cosine, computed once here); no allocation.
+///       template <typename S> auto gate(const RejectionContext<S>& context) const;
+///
+/// with an apply() that compacts by it (`return detail::compact(pairs, n, gate(context));`),
+/// or derive from `PointwiseRejector<Self>`, which writes that apply(). ICP then applies the
+/// gate inside its one-pass iteration (association, gate and accumulation together) instead
+/// of on a stored list of pairs. `Rejectors<A, B, ...>` applies several in order (e.g. normal
+/// angle, then trimming); it is pointwise when all its parts are.
 
 #include <posekit/core/status.hpp>
 #include <posekit/core/traits.hpp>
@@ -23,6 +33,8 @@
 #include <cmath>
 #include <cstddef>
 #include <tuple>
+#include <type_traits>
+#include <utility>
 
 namespace posekit {
 namespace icp {
@@ -44,6 +56,16 @@ struct RejectionContext {
 };
 
 namespace detail {
+template <typename R, typename S>
+using rejector_gate_op = decltype(bool(std::declval<const R&>().gate(std::declval<const RejectionContext<S>&>())(
+    std::declval<const Correspondence<S>&>())));
+}  // namespace detail
+
+/// True when R judges pairs one at a time (the optional gate(context)).
+template <typename R, typename S>
+inline constexpr bool is_pointwise_rejector_v = traits::is_detected_v<detail::rejector_gate_op, R, S>;
+
+namespace detail {
 /// Keeps the pairs for which keep(pair) holds, in order; returns their count.
 template <typename Scalar, typename Keep>
 std::size_t compact(Correspondence<Scalar>* pairs, std::size_t n, Keep keep) {
@@ -54,6 +76,15 @@ std::size_t compact(Correspondence<Scalar>* pairs, std::size_t n, Keep keep) {
 }
 }  // namespace detail
 
+/// Mixin: apply() of the rejector contract from a pointwise gate(context).
+template <typename Derived>
+struct PointwiseRejector {
+  template <typename S>
+  std::size_t apply(const RejectionContext<S>& context, Correspondence<S>* pairs, std::size_t n) const {
+    return detail::compact(pairs, n, static_cast<const Derived&>(*this).gate(context));
+  }
+};
+
 /// Keeps every pair.
 struct NoRejection {
   template <typename S>
@@ -63,6 +94,10 @@ struct NoRejection {
   template <typename S>
   std::size_t apply(const RejectionContext<S>&, Correspondence<S>*, std::size_t n) const {
     return n;
+  }
+  template <typename S>
+  auto gate(const RejectionContext<S>&) const {
+    return [](const Correspondence<S>&) { return true; };
   }
 };
 
@@ -75,9 +110,12 @@ struct MaxDistanceRejector {
     return max_distance > 0 ? Status::ok() : Status(StatusCode::InvalidArgument, "MaxDistanceRejector::max_distance must be > 0");
   }
   template <typename S>
-  std::size_t apply(const RejectionContext<S>&, Correspondence<S>* pairs, std::size_t n) const {
-    const S bound2 = S(max_distance * max_distance);
-    return detail::compact(pairs, n, [&](const Correspondence<S>& c) { return c.squared_distance <= bound2; });
+  std::size_t apply(const RejectionContext<S>& context, Correspondence<S>* pairs, std::size_t n) const {
+    return detail::compact(pairs, n, gate(context));
+  }
+  template <typename S>
+  auto gate(const RejectionContext<S>&) const {
+    return [bound2 = S(max_distance * max_distance)](const Correspondence<S>& c) { return c.squared_distance <= bound2; };
   }
 };
 
@@ -95,15 +133,18 @@ struct NormalAngleRejector {
     return Status::ok();
   }
   template <typename S>
-  std::size_t apply(const RejectionContext<S>& ctx, Correspondence<S>* pairs, std::size_t n) const {
-    const S min_cos = S(std::cos(std::min(max_angle, 3.14159265358979)));
-    const Matrix3<S> R = ctx.T_target_source.linear();
-    return detail::compact(pairs, n, [&](const Correspondence<S>& c) {
-      const Vector3<S> np = R * Vector3<S>(ctx.source.normals[c.source]);
-      const S cosine = np.dot(ctx.target.normals[c.target]);
+  std::size_t apply(const RejectionContext<S>& context, Correspondence<S>* pairs, std::size_t n) const {
+    return detail::compact(pairs, n, gate(context));
+  }
+  template <typename S>
+  auto gate(const RejectionContext<S>& ctx) const {
+    return [R = Matrix3<S>(ctx.T_target_source.linear()), &source = ctx.source, &target = ctx.target,
+            min_cos = S(std::cos(std::min(max_angle, 3.14159265358979))), unoriented = unoriented](const Correspondence<S>& c) {
+      const Vector3<S> np = R * Vector3<S>(source.normals[c.source]);
+      const S cosine = np.dot(target.normals[c.target]);
       if (!std::isfinite(cosine)) return false;
       return (unoriented ? std::abs(cosine) : cosine) >= min_cos;
-    });
+    };
   }
 };
 
@@ -145,6 +186,17 @@ struct Rejectors {
     std::apply([&](const auto&... r) { ((n = r.apply(ctx, pairs, n)), ...); }, parts);
     return n;
   }
+  /// Pointwise when every part is (SFINAE: absent otherwise): all the parts' gates in order.
+  template <typename S, std::enable_if_t<(is_pointwise_rejector_v<Rs, S> && ...), int> = 0>
+  auto gate(const RejectionContext<S>& ctx) const {
+    return std::apply(
+        [&](const auto&... r) {
+          return [gates = std::make_tuple(r.gate(ctx)...)](const Correspondence<S>& c) {
+            return std::apply([&](const auto&... g) { return (g(c) && ...); }, gates);
+          };
+        },
+        parts);
+  }
 };
 
 namespace detail {
@@ -157,6 +209,7 @@ using rejector_ops = decltype(Status(std::declval<const R&>().check(std::declval
 /// True when R meets the rejector contract for Scalar S.
 template <typename R, typename S>
 inline constexpr bool is_rejector_v = traits::is_detected_v<detail::rejector_ops, R, S>;
+
 
 }  // namespace icp
 }  // namespace posekit
