@@ -80,31 +80,38 @@ TEST_CASE("The general path (with a rejector) also does not depend on the thread
   check_thread_independence<KdIcp<PointToPlane<double>, robust::Tukey<double>, solve::GaussNewton<double>, TrimmedRejector>>(18, o);
 }
 
-TEMPLATE_TEST_CASE("The one-pass iteration (no rejector, fixed scale) equals associate-then-linearise", "[icp][fused]", float,
-                   double) {
-  // Icp fuses association into the accumulation when nothing needs the whole list of pairs;
-  // a trimming rejector that keeps every pair forces the general path, which must give the
-  // same iterates.
-  using S = TestType;
-  std::mt19937 rng(19);
-  const Isometry3<S> T_true = random_pose<S>(rng, 1.0, 0.1);
-  BlobPair<S> pair = prepared_pair<S>(rng, T_true);
-  const Isometry3<S> start = pose_from<S>(random_rotation_vector<S>(rng, 10.0 * M_PI / 180.0), Vector3<S>(S(0.01), 0, 0)) * T_true;
-  Options<S> o;
-  o.max_correspondence_distance = S(0.05);
-  o.max_iterations = 8;
-  o.rotation_tolerance = o.translation_tolerance = o.relative_cost_tolerance = 0;
-  o.stall_iterations = 100;
-  TrimmedRejector keep_all;
-  keep_all.keep_fraction = 1.0;
-  KdIcp<PointToPlane<S>, robust::Huber<S>> fused(o, KdTreeAssociation<S>(), robust::Huber<S>(S(0.01)));
-  KdIcp<PointToPlane<S>, robust::Huber<S>, solve::GaussNewton<S>, TrimmedRejector> general(
-      o, KdTreeAssociation<S>(), robust::Huber<S>(S(0.01)), keep_all);
-  REQUIRE(fused.set_target(pair.target.view()));
-  REQUIRE(general.set_target(pair.target.view()));
-  Isometry3<S> T1 = start, T2 = start;
-  const Report<S> r1 = fused.align(pair.source.view(), T1);
-  const Report<S> r2 = general.align(pair.source.view(), T2);
+namespace {
+/// A prepared pair, a 10 deg + 1 cm start and options with no early stop (8 iterations), for
+/// comparing the one-pass iteration with the general path.
+template <typename S>
+struct OnePassCase {
+  Isometry3<S> T_true, start;
+  BlobPair<S> pair;
+  Options<S> options;
+};
+
+template <typename S>
+OnePassCase<S> one_pass_case(unsigned seed) {
+  std::mt19937 rng(seed);
+  OnePassCase<S> c;
+  c.T_true = random_pose<S>(rng, 1.0, 0.1);
+  c.pair = prepared_pair<S>(rng, c.T_true);
+  c.start = pose_from<S>(random_rotation_vector<S>(rng, 10.0 * M_PI / 180.0), Vector3<S>(S(0.01), 0, 0)) * c.T_true;
+  c.options.max_correspondence_distance = S(0.05);
+  c.options.max_iterations = 8;
+  c.options.rotation_tolerance = c.options.translation_tolerance = c.options.relative_cost_tolerance = 0;
+  c.options.stall_iterations = 100;
+  return c;
+}
+
+/// Both ICPs from the case's start: the same iterates and the same Report.
+template <typename S, typename OnePass, typename General>
+void check_same_iterates(const OnePassCase<S>& c, OnePass& one_pass, General& general) {
+  REQUIRE(one_pass.set_target(c.pair.target.view()));
+  REQUIRE(general.set_target(c.pair.target.view()));
+  Isometry3<S> T1 = c.start, T2 = c.start;
+  const Report<S> r1 = one_pass.align(c.pair.source.view(), T1);
+  const Report<S> r2 = general.align(c.pair.source.view(), T2);
   REQUIRE(r1.usable());
   REQUIRE(r2.usable());
   CHECK(r1.iterations == r2.iterations);
@@ -113,13 +120,30 @@ TEMPLATE_TEST_CASE("The one-pass iteration (no rejector, fixed scale) equals ass
   for (std::size_t k = 0; k < r1.cost_history.size(); ++k)
     CHECK(std::abs(r1.cost_history[k] - r2.cost_history[k]) <= tol * r2.cost_history[k]);
   CHECK(pose_error(T1, T2).first < (std::is_same_v<S, float> ? 1e-3 : 1e-8));
-  CHECK(pose_error(T1, T_true).first < 0.1);
-  // The final evaluation is also one pass on the fused side: the same Report.
+  CHECK(pose_error(T1, c.T_true).first < 0.1);
+  // The final evaluation is also one pass on the one-pass side: the same Report.
   CHECK(r1.inliers == r2.inliers);
   CHECK(r1.fitness == Approx(double(r2.fitness)).epsilon(1e-6));
   CHECK(r1.inlier_rmse == Approx(double(r2.inlier_rmse)).epsilon(double(tol) * 10));
   CHECK(r1.final_cost == Approx(double(r2.final_cost)).epsilon(double(tol) * 10));
   CHECK((r1.information - r2.information).norm() <= S(10) * tol * r2.information.norm());
+}
+
+TrimmedRejector keep_all() {  // needs the whole list of pairs: forces the general path
+  TrimmedRejector r;
+  r.keep_fraction = 1.0;
+  return r;
+}
+}  // namespace
+
+TEMPLATE_TEST_CASE("The one-pass iteration (no rejector, fixed scale) equals associate-then-linearise", "[icp][fused]", float,
+                   double) {
+  using S = TestType;
+  const OnePassCase<S> c = one_pass_case<S>(19);
+  KdIcp<PointToPlane<S>, robust::Huber<S>> one_pass(c.options, KdTreeAssociation<S>(), robust::Huber<S>(S(0.01)));
+  KdIcp<PointToPlane<S>, robust::Huber<S>, solve::GaussNewton<S>, TrimmedRejector> general(
+      c.options, KdTreeAssociation<S>(), robust::Huber<S>(S(0.01)), keep_all());
+  check_same_iterates(c, one_pass, general);
 }
 
 static_assert(is_pointwise_rejector_v<NoRejection, float> && is_pointwise_rejector_v<MaxDistanceRejector, float> &&
@@ -133,41 +157,19 @@ static_assert(!is_pointwise_rejector_v<TrimmedRejector, float> &&
 TEMPLATE_TEST_CASE("A pointwise rejector in the one-pass iteration equals it on the stored pairs", "[icp][fused]", float,
                    double) {
   using S = TestType;
-  std::mt19937 rng(23);
-  const Isometry3<S> T_true = random_pose<S>(rng, 1.0, 0.1);
-  BlobPair<S> pair = prepared_pair<S>(rng, T_true);
-  const Isometry3<S> start = pose_from<S>(random_rotation_vector<S>(rng, 10.0 * M_PI / 180.0), Vector3<S>(S(0.01), 0, 0)) * T_true;
-  Options<S> o;
-  o.max_correspondence_distance = S(0.05);
-  o.max_iterations = 8;
-  o.rotation_tolerance = o.translation_tolerance = o.relative_cost_tolerance = 0;
-  o.stall_iterations = 100;
+  const OnePassCase<S> c = one_pass_case<S>(23);
   // A gate tighter than the association's bound, and a normal-angle gate: both pointwise.
   using Gate = Rejectors<MaxDistanceRejector, NormalAngleRejector>;
-  const Gate gate(MaxDistanceRejector{0.02}, NormalAngleRejector{0.7, true});
-  TrimmedRejector keep_all;
-  keep_all.keep_fraction = 1.0;
-  KdIcp<PointToPlane<S>, robust::L2<S>, solve::GaussNewton<S>, Gate> fused(o, KdTreeAssociation<S>(), robust::L2<S>{}, gate);
-  KdIcp<PointToPlane<S>, robust::L2<S>, solve::GaussNewton<S>, Rejectors<MaxDistanceRejector, NormalAngleRejector, TrimmedRejector>>
-      general(o, KdTreeAssociation<S>(), robust::L2<S>{},
-              Rejectors<MaxDistanceRejector, NormalAngleRejector, TrimmedRejector>(MaxDistanceRejector{0.02},
-                                                                                  NormalAngleRejector{0.7, true}, keep_all));
-  REQUIRE(fused.set_target(pair.target.view()));
-  REQUIRE(general.set_target(pair.target.view()));
-  Isometry3<S> T1 = start, T2 = start;
-  const Report<S> r1 = fused.align(pair.source.view(), T1);
-  const Report<S> r2 = general.align(pair.source.view(), T2);
-  REQUIRE(r1.usable());
-  REQUIRE(r2.usable());
-  CHECK(r1.iterations == r2.iterations);
-  CHECK(r1.correspondences == r2.correspondences);
-  CHECK(r1.inliers == r2.inliers);
-  CHECK(r1.correspondences < std::size_t(r1.valid_source));  // the gates dropped pairs
-  const S tol = std::is_same_v<S, float> ? S(1e-4) : S(1e-10);
-  for (std::size_t k = 0; k < r1.cost_history.size(); ++k)
-    CHECK(std::abs(r1.cost_history[k] - r2.cost_history[k]) <= tol * r2.cost_history[k]);
-  CHECK(pose_error(T1, T2).first < (std::is_same_v<S, float> ? 1e-3 : 1e-8));
-  CHECK(pose_error(T1, T_true).first < 0.1);
+  using GateThenTrim = Rejectors<MaxDistanceRejector, NormalAngleRejector, TrimmedRejector>;
+  KdIcp<PointToPlane<S>, robust::L2<S>, solve::GaussNewton<S>, Gate> one_pass(
+      c.options, KdTreeAssociation<S>(), robust::L2<S>{}, Gate(MaxDistanceRejector{0.02}, NormalAngleRejector{0.7, true}));
+  KdIcp<PointToPlane<S>, robust::L2<S>, solve::GaussNewton<S>, GateThenTrim> general(
+      c.options, KdTreeAssociation<S>(), robust::L2<S>{},
+      GateThenTrim(MaxDistanceRejector{0.02}, NormalAngleRejector{0.7, true}, keep_all()));
+  check_same_iterates(c, one_pass, general);
+  Isometry3<S> T = c.start;
+  const Report<S> report = one_pass.align(c.pair.source.view(), T);
+  CHECK(report.correspondences < report.valid_source);  // the gates dropped pairs
 }
 
 TEMPLATE_TEST_CASE("Bad ICP input returns its Status and leaves the pose unchanged", "[icp][status]", float, double) {
