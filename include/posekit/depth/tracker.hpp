@@ -94,7 +94,7 @@ struct ReprojectionRejector {
 
 template <typename Scalar>
 struct TrackerOptions {
-  static constexpr int kMaxLevels = 4;
+  static constexpr int kMaxLevels = PyramidOptions<Scalar>::kMaxLevels;  ///< the live pyramid's
   int levels = 3;                                          ///< pyramid levels, 1..kMaxLevels
   std::array<int, kMaxLevels> iterations = {4, 5, 10, 10};  ///< ICP iterations per level (0 = finest)
   bool filter = true;                                      ///< bilateral-filter the live depth first
