@@ -634,11 +634,11 @@ class Icp {
     }
   }
 
-  /// Association and accumulation in one pass (see fusable()): per chunk of source points,
-  /// blocks of them are moved (and prefetched by the association), looked up, and their
-  /// residuals accumulated at once, while the target point is still in cache. Chunks are
-  /// fixed by the source size and summed in order, so the result does not depend on threads.
-  /// Returns the number of pairs found; with `inlier_squared_sum`, also the sum of |Tp - q|^2
+  /// Association, the rejector's gate and accumulation in one pass (see fusable()): per chunk
+  /// of source points, each point is matched (match_range: moved and prefetched ahead), gated,
+  /// and its residual accumulated at once, while the target point is still in cache. Chunks
+  /// are fixed by the source size and summed in order, so the result does not depend on
+  /// threads. Returns the number of pairs kept by the gate; with `inlier_squared_sum`, also the sum of |Tp - q|^2
   /// over the pairs with a positive weight (the Report's RMSE).
   template <typename K>
   std::size_t associate_and_linearize(const CloudView<Scalar>& source, const Isometry3<Scalar>& T,
