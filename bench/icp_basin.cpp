@@ -134,7 +134,8 @@ int main(int argc, char** argv) {
   app.add_option("--stall", stall, "posekit: stop after this many iterations without a new best cost")->capture_default_str();
   app.add_option("--peer-max-distance", peer_max_distance, "PCL/Open3D max correspondence distance (m)")->capture_default_str();
   app.add_option("--peer-iterations", peer_iterations, "PCL/Open3D iteration limit")->capture_default_str();
-  bool verbose = false;
+  bool verbose = false, compare_deeper = false;
+  app.add_flag("--compare-deeper", compare_deeper, "posekit: RegistrationOptions::compare_deeper_pyramid (also one level more, keep the higher fitness)");
   app.add_flag("--verbose", verbose, "print each failed start (angle, seed, termination, error, fitness) on stderr");
   CLI11_PARSE(app, argc, argv);
 #if defined(POSEKIT_WITH_PEERS)
@@ -217,6 +218,7 @@ int main(int argc, char** argv) {
               o.max_iterations = max_iterations;
               o.anneal_factor = float(anneal);
               o.stall_iterations = stall;
+              o.compare_deeper_pyramid = compare_deeper;
               posekit::icp::register_clouds(posekit::geometry::make_view(source.points), posekit::geometry::make_view(target.points), T,
                                             o, &report);
               }

@@ -184,6 +184,56 @@ TEST_CASE("Real data: bunny scan pairs register to the ground truth within 1 deg
   }
 }
 
+TEST_CASE("Real data: compare_deeper_pyramid escapes bun090's second minimum from a 30 deg start", "[icp][data]") {
+  // icp_basin's start 2 at 30 deg (the same random draws): the default 3 levels end in the
+  // second minimum (39.5 deg / 42 mm off, fitness 0.33, docs/icp.md); with one level more
+  // also tried, the higher fitness picks the true pose.
+  const std::string dir = data_dir("stanford_bunny_scans");
+  if (!have(dir + "/bun000.ply")) {
+    WARN("skipped: " << dir << " is absent (../shared/data not beside the repo)");
+    return;
+  }
+  PointCloudFile<float> target, source;
+  std::string error;
+  REQUIRE(read_point_cloud(dir + "/bun000.ply", target, error));
+  REQUIRE(read_point_cloud(dir + "/bun090.ply", source, error));
+  Isometry3<double> T_gt;
+  REQUIRE(bunny_ground_truth("bun090.ply", T_gt));
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& p : source.points) centroid += p.cast<double>();
+  Isometry3<double> C = Isometry3<double>::Identity();
+  C.translation() = T_gt * (centroid / double(source.points.size()));
+  std::mt19937 rng(1000 + 30);
+  std::normal_distribution<double> g(0, 1);
+  std::uniform_real_distribution<double> u(0, 1);
+  Isometry3<float> start;
+  for (int s = 0; s <= 2; ++s) {
+    const Eigen::Vector3d axis = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+    const Eigen::Vector3d dir_t = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+    const double t = 0.01 * u(rng);
+    Vector6<double> xi;
+    xi << dir_t * t, axis * (30.0 * M_PI / 180.0);
+    start = (C * se3::exp(xi) * C.inverse() * T_gt).cast<float>();
+  }
+  RegistrationOptions<float> o;
+  o.voxel_size = 0.001f;
+  o.max_correspondence_distance = 0.005f;
+  Report<float> plain, compared;
+  Isometry3<float> T_plain = start, T_compared = start;
+  REQUIRE(register_clouds(geometry::make_view(source.points), geometry::make_view(target.points), T_plain, o, &plain));
+  o.compare_deeper_pyramid = true;
+  REQUIRE(register_clouds(geometry::make_view(source.points), geometry::make_view(target.points), T_compared, o, &compared));
+  const auto [deg_plain, mm_plain] = error_deg_mm(T_plain.cast<double>(), T_gt);
+  const auto [deg, mm] = error_deg_mm(T_compared.cast<double>(), T_gt);
+  INFO("3 levels: " << deg_plain << " deg, " << mm_plain << " mm, fitness " << plain.fitness << "; compared: " << deg << " deg, "
+                    << mm << " mm, fitness " << compared.fitness);
+  CHECK(deg_plain > 10.0);  // the case this option is for
+  CHECK(compared.fitness > plain.fitness);
+  CHECK(compared.iterations > plain.iterations);  // both runs counted
+  CHECK(deg < 1.0);
+  CHECK(mm < 2.0);
+}
+
 TEST_CASE("Real data: the milk carton is recovered inside the cluttered Kinect scene (true pose = identity)", "[icp][data]") {
   const std::string dir = data_dir("pcl_milk_recognition");
   if (!have(dir + "/milk.pcd")) {

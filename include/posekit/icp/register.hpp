@@ -18,7 +18,8 @@
 /// This function allocates (it owns the pyramid); compose icp::Icp directly for a
 /// steady-state loop. The Status is the last level's; T is written only when it is Ok (or
 /// the iteration limit was reached with a usable pose, reported as NotConverged). The Report
-/// is the finest level's, except `iterations`, which counts all levels.
+/// is the finest level's, except `iterations`, which counts all levels (with
+/// `compare_deeper_pyramid`: the kept run's Report, the iterations of both runs).
 
 #include <posekit/geometry/voxel_grid.hpp>
 #include <posekit/icp/icp.hpp>
@@ -73,6 +74,10 @@ struct RegistrationOptions {
   /// start slides into place pairs keep joining and the summed cost rises (10 took bun090 from
   /// 40 deg from 60% to 80% success, docs/icp.md).
   int stall_iterations = 10;
+  /// Also register with one level more (a coarser first level, from the same start) and keep
+  /// the result with the higher finest-level fitness: about twice the time, for partial
+  /// overlaps whose false minima have the lower fitness (bun090 from 30-40 deg, docs/icp.md).
+  bool compare_deeper_pyramid = false;
   int threads = 1;
 };
 
@@ -151,11 +156,11 @@ Status register_clouds(const geometry::PointCloudView<Scalar>& source, const geo
                        Isometry3<Scalar>& T_target_source, const RegistrationOptions<Scalar>& options,
                        Report<Scalar>* report_out = nullptr) {
   Report<Scalar> local;
-  Report<Scalar>& report = report_out ? *report_out : local;
-  report = Report<Scalar>{};
+  Report<Scalar>& result = report_out ? *report_out : local;
+  result = Report<Scalar>{};
   auto fail = [&](const Status& s) {
-    report.termination = Termination::InvalidInput;
-    report.status = s;
+    result.termination = Termination::InvalidInput;
+    result.status = s;
     return s;
   };
   if (Status s = validate(options); !s) return fail(s);
@@ -170,48 +175,72 @@ Status register_clouds(const geometry::PointCloudView<Scalar>& source, const geo
   PrepareOptions prepare_source = prepare;
   if (options.method == Method::PointToPlane) prepare_source.normals = false;  // only the target's are used
 
-  const int levels = options.voxel_size > 0 ? options.levels : 1;
-  Isometry3<Scalar> T = T_target_source;
-  Status status = Status::ok();
-  int iterations = 0;
-  for (int level = levels - 1; level >= 0; --level) {
-    const Scalar factor = Scalar(1 << level);
-    detail::LevelClouds<Scalar> clouds;
-    geometry::KdTree<Scalar> source_tree, target_tree;
-    if (Status s = detail::build_level(source, options.voxel_size * factor, prepare_source, clouds.source, source_tree); !s)
-      return fail(s);
-    if (Status s = detail::build_level(target, options.voxel_size * factor, prepare, clouds.target, target_tree); !s)
-      return fail(s);
-    Options<Scalar> o;
-    o.max_iterations = options.max_iterations;
-    o.max_correspondence_distance = options.max_correspondence_distance * factor;
-    o.rotation_tolerance = options.rotation_tolerance;
-    o.translation_tolerance = options.translation_tolerance;
-    o.stall_iterations = options.stall_iterations;
-    o.kernel_scale = options.adaptive_scale && options.kernel != KernelType::None ? KernelScale::Mad : KernelScale::Fixed;
-    o.min_kernel_scale = options.min_kernel_scale > 0 ? options.min_kernel_scale * factor : options.voxel_size * factor / Scalar(4);
-    o.anneal_factor = options.anneal_factor;
-    o.anneal_iterations = options.anneal_iterations;
-    o.threads = options.threads;
-    switch (options.method) {
-      case Method::PointToPoint:
-        status = detail::dispatch_kernel<PointToPoint<Scalar>>(options.kernel, clouds.source, clouds.target, std::move(target_tree), o, T, report);
-        break;
-      case Method::PointToPlane:
-        status = detail::dispatch_kernel<PointToPlane<Scalar>>(options.kernel, clouds.source, clouds.target, std::move(target_tree), o, T, report);
-        break;
-      case Method::Symmetric:
-        status = detail::dispatch_kernel<Symmetric<Scalar>>(options.kernel, clouds.source, clouds.target, std::move(target_tree), o, T, report);
-        break;
-      case Method::Gicp:
-        status = detail::dispatch_kernel<Gicp<Scalar>>(options.kernel, clouds.source, clouds.target, std::move(target_tree), o, T, report);
-        break;
+  // One coarse-to-fine run of `levels` levels from T_target_source into T and report.
+  auto run = [&](int levels, Isometry3<Scalar>& T, Report<Scalar>& report) -> Status {
+    auto fail_run = [&](const Status& s) {
+      report.termination = Termination::InvalidInput;
+      report.status = s;
+      return s;
+    };
+    T = T_target_source;
+    Status status = Status::ok();
+    int iterations = 0;
+    for (int level = levels - 1; level >= 0; --level) {
+      const Scalar factor = Scalar(1 << level);
+      detail::LevelClouds<Scalar> clouds;
+      geometry::KdTree<Scalar> source_tree, target_tree;
+      if (Status s = detail::build_level(source, options.voxel_size * factor, prepare_source, clouds.source, source_tree); !s)
+        return fail_run(s);
+      if (Status s = detail::build_level(target, options.voxel_size * factor, prepare, clouds.target, target_tree); !s)
+        return fail_run(s);
+      Options<Scalar> o;
+      o.max_iterations = options.max_iterations;
+      o.max_correspondence_distance = options.max_correspondence_distance * factor;
+      o.rotation_tolerance = options.rotation_tolerance;
+      o.translation_tolerance = options.translation_tolerance;
+      o.stall_iterations = options.stall_iterations;
+      o.kernel_scale = options.adaptive_scale && options.kernel != KernelType::None ? KernelScale::Mad : KernelScale::Fixed;
+      o.min_kernel_scale = options.min_kernel_scale > 0 ? options.min_kernel_scale * factor : options.voxel_size * factor / Scalar(4);
+      o.anneal_factor = options.anneal_factor;
+      o.anneal_iterations = options.anneal_iterations;
+      o.threads = options.threads;
+      switch (options.method) {
+        case Method::PointToPoint:
+          status = detail::dispatch_kernel<PointToPoint<Scalar>>(options.kernel, clouds.source, clouds.target, std::move(target_tree), o, T, report);
+          break;
+        case Method::PointToPlane:
+          status = detail::dispatch_kernel<PointToPlane<Scalar>>(options.kernel, clouds.source, clouds.target, std::move(target_tree), o, T, report);
+          break;
+        case Method::Symmetric:
+          status = detail::dispatch_kernel<Symmetric<Scalar>>(options.kernel, clouds.source, clouds.target, std::move(target_tree), o, T, report);
+          break;
+        case Method::Gicp:
+          status = detail::dispatch_kernel<Gicp<Scalar>>(options.kernel, clouds.source, clouds.target, std::move(target_tree), o, T, report);
+          break;
+      }
+      iterations += report.iterations;
+      if (!report.usable()) return status;
     }
-    iterations += report.iterations;
-    if (!report.usable()) return status;  // T_target_source unchanged
+    report.iterations = iterations;  // over all levels; the rest of the Report is the finest level's
+    return status;
+  };
+
+  const int levels = options.voxel_size > 0 ? options.levels : 1;
+  Isometry3<Scalar> T;
+  Status status = run(levels, T, result);
+  if (options.compare_deeper_pyramid && options.voxel_size > 0 && levels < 8) {
+    Isometry3<Scalar> T_deeper;
+    Report<Scalar> deeper;
+    const Status deeper_status = run(levels + 1, T_deeper, deeper);
+    const int iterations = result.iterations + deeper.iterations;
+    if (deeper.usable() && (!result.usable() || deeper.fitness > result.fitness)) {
+      T = T_deeper;
+      result = std::move(deeper);
+      status = deeper_status;
+    }
+    result.iterations = iterations;  // both runs'
   }
-  report.iterations = iterations;  // over all levels; the rest of the Report is the finest level's
-  T_target_source = T;
+  if (result.usable()) T_target_source = T;  // unchanged otherwise
   return status;
 }
 
