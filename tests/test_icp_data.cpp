@@ -52,6 +52,16 @@ std::pair<double, double> error_deg_mm(const Isometry3<double>& A, const Isometr
 
 std::string temp_path(const std::string& name) { return std::string("/tmp/posekit_test_") + name; }
 
+/// The translation to the source centroid in the target frame (T_gt moves it there): starts
+/// are rotations about it, as the convergence-basin study draws them.
+template <typename Points>
+Isometry3<double> centroid_frame(const Points& source, const Isometry3<double>& T_gt) {
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& p : source) centroid += p.template cast<double>();
+  Isometry3<double> C = Isometry3<double>::Identity();
+  C.translation() = T_gt * (centroid / double(source.size()));
+  return C;
+}
 }  // namespace
 
 TEST_CASE("The examples' reader: PLY ascii / binary LE / BE round trips, faces skipped", "[io]") {
@@ -158,10 +168,7 @@ TEST_CASE("Real data: bunny scan pairs register to the ground truth within 1 deg
     REQUIRE(read_point_cloud(dir + "/" + scan, source, error));
     Isometry3<double> T_gt;
     REQUIRE(bunny_ground_truth(scan, T_gt));
-    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-    for (const auto& p : source.points) centroid += p.cast<double>();
-    Isometry3<double> C = Isometry3<double>::Identity();
-    C.translation() = T_gt * (centroid / double(source.points.size()));
+    const Isometry3<double> C = centroid_frame(source.points, T_gt);
     for (int trial = 0; trial < 3; ++trial) {
       // 20 deg about a random axis through the source centroid plus up to 1 cm, around the
       // ground truth (the convergence-basin study of docs/icp.md does 10-40 deg).
@@ -199,10 +206,7 @@ TEST_CASE("Real data: compare_deeper_pyramid escapes bun090's second minimum fro
   REQUIRE(read_point_cloud(dir + "/bun090.ply", source, error));
   Isometry3<double> T_gt;
   REQUIRE(bunny_ground_truth("bun090.ply", T_gt));
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  for (const auto& p : source.points) centroid += p.cast<double>();
-  Isometry3<double> C = Isometry3<double>::Identity();
-  C.translation() = T_gt * (centroid / double(source.points.size()));
+  const Isometry3<double> C = centroid_frame(source.points, T_gt);
   std::mt19937 rng(1000 + 30);
   std::normal_distribution<double> g(0, 1);
   std::uniform_real_distribution<double> u(0, 1);

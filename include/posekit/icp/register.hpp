@@ -158,11 +158,12 @@ Status register_clouds(const geometry::PointCloudView<Scalar>& source, const geo
   Report<Scalar> local;
   Report<Scalar>& result = report_out ? *report_out : local;
   result = Report<Scalar>{};
-  auto fail = [&](const Status& s) {
-    result.termination = Termination::InvalidInput;
-    result.status = s;
+  auto fail_into = [](Report<Scalar>& report, const Status& s) {
+    report.termination = Termination::InvalidInput;
+    report.status = s;
     return s;
   };
+  auto fail = [&](const Status& s) { return fail_into(result, s); };
   if (Status s = validate(options); !s) return fail(s);
   if (Status s = source.validate(); !s) return fail(s);
   if (Status s = target.validate(); !s) return fail(s);
@@ -177,11 +178,6 @@ Status register_clouds(const geometry::PointCloudView<Scalar>& source, const geo
 
   // One coarse-to-fine run of `levels` levels from T_target_source into T and report.
   auto run = [&](int levels, Isometry3<Scalar>& T, Report<Scalar>& report) -> Status {
-    auto fail_run = [&](const Status& s) {
-      report.termination = Termination::InvalidInput;
-      report.status = s;
-      return s;
-    };
     T = T_target_source;
     Status status = Status::ok();
     int iterations = 0;
@@ -190,9 +186,9 @@ Status register_clouds(const geometry::PointCloudView<Scalar>& source, const geo
       detail::LevelClouds<Scalar> clouds;
       geometry::KdTree<Scalar> source_tree, target_tree;
       if (Status s = detail::build_level(source, options.voxel_size * factor, prepare_source, clouds.source, source_tree); !s)
-        return fail_run(s);
+        return fail_into(report, s);
       if (Status s = detail::build_level(target, options.voxel_size * factor, prepare, clouds.target, target_tree); !s)
-        return fail_run(s);
+        return fail_into(report, s);
       Options<Scalar> o;
       o.max_iterations = options.max_iterations;
       o.max_correspondence_distance = options.max_correspondence_distance * factor;
