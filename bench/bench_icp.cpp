@@ -209,7 +209,8 @@ void BM_S0_Table1_3779Points(benchmark::State& state) {
 /// generic in it (project, look up the pixel, point-to-plane row, accumulate; the pixel
 /// indices of a pass computed first and the gathers prefetched, which halves its time here).
 /// No kernel, rejector, checks or Report. BM_S0_Table1_3779Points / this = the price of the
-/// policies; the next step to close it is fusing association into the linearisation.
+/// policies: the finiteness and image-bound checks, the kernel's weight and cost, the Report's
+/// counts and strided user-memory access (docs/icp.md).
 void BM_S0_HandWrittenFloor(benchmark::State& state) {
   const DepthScene& scene = depth_scene();
   const Cloud<S>& model = s0_model();

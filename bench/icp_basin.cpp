@@ -134,8 +134,10 @@ int main(int argc, char** argv) {
   app.add_option("--stall", stall, "posekit: stop after this many iterations without a new best cost")->capture_default_str();
   app.add_option("--peer-max-distance", peer_max_distance, "PCL/Open3D max correspondence distance (m)")->capture_default_str();
   app.add_option("--peer-iterations", peer_iterations, "PCL/Open3D iteration limit")->capture_default_str();
-  bool verbose = false, compare_deeper = false;
-  app.add_flag("--compare-deeper", compare_deeper, "posekit: RegistrationOptions::compare_deeper_pyramid (also one level more, keep the higher fitness)");
+  bool verbose = false, compare_deeper = true;
+  app.add_option("--compare-deeper", compare_deeper,
+                 "posekit: RegistrationOptions::compare_deeper_pyramid (also one level more, the fitter one refined)")
+      ->capture_default_str();
   app.add_flag("--verbose", verbose, "print each failed start (angle, seed, termination, error, fitness) on stderr");
   CLI11_PARSE(app, argc, argv);
 #if defined(POSEKIT_WITH_PEERS)

@@ -192,9 +192,9 @@ TEST_CASE("Real data: bunny scan pairs register to the ground truth within 1 deg
 }
 
 TEST_CASE("Real data: compare_deeper_pyramid escapes bun090's second minimum from a 30 deg start", "[icp][data]") {
-  // icp_basin's start 2 at 30 deg (the same random draws): the default 3 levels end in the
-  // second minimum (39.5 deg / 42 mm off, fitness 0.33, docs/icp.md); with one level more
-  // also tried, the higher fitness picks the true pose.
+  // icp_basin's start 2 at 30 deg (the same random draws): 3 levels alone end in the second
+  // minimum (39.5 deg / 42 mm off, fitness 0.33, docs/icp.md); with one level more also tried
+  // (the default), the higher fitness picks the true pose.
   const std::string dir = data_dir("stanford_bunny_scans");
   if (!have(dir + "/bun000.ply")) {
     WARN("skipped: " << dir << " is absent (../shared/data not beside the repo)");
@@ -224,16 +224,16 @@ TEST_CASE("Real data: compare_deeper_pyramid escapes bun090's second minimum fro
   o.max_correspondence_distance = 0.005f;
   Report<float> plain, compared;
   Isometry3<float> T_plain = start, T_compared = start;
-  REQUIRE(register_clouds(geometry::make_view(source.points), geometry::make_view(target.points), T_plain, o, &plain));
-  o.compare_deeper_pyramid = true;
   REQUIRE(register_clouds(geometry::make_view(source.points), geometry::make_view(target.points), T_compared, o, &compared));
+  o.compare_deeper_pyramid = false;
+  REQUIRE(register_clouds(geometry::make_view(source.points), geometry::make_view(target.points), T_plain, o, &plain));
   const auto [deg_plain, mm_plain] = error_deg_mm(T_plain.cast<double>(), T_gt);
   const auto [deg, mm] = error_deg_mm(T_compared.cast<double>(), T_gt);
   INFO("3 levels: " << deg_plain << " deg, " << mm_plain << " mm, fitness " << plain.fitness << "; compared: " << deg << " deg, "
                     << mm << " mm, fitness " << compared.fitness);
   CHECK(deg_plain > 10.0);  // the case this option is for
   CHECK(compared.fitness > plain.fitness);
-  CHECK(compared.iterations > plain.iterations);  // both runs counted
+  CHECK(compared.iterations > plain.iterations);  // both pyramids' coarse levels counted
   CHECK(deg < 1.0);
   CHECK(mm < 2.0);
 }

@@ -23,6 +23,44 @@ TEMPLATE_TEST_CASE("register_clouds converges from 30 deg with every method", "[
   }
 }
 
+TEST_CASE("register_clouds: compare_deeper_pyramid without a buildable extra level gives the plain result", "[icp][register]") {
+  using S = double;
+  std::mt19937 rng(5);
+  const Isometry3<S> T_true = pose_from<S>({S(0.1), S(0.05), S(-0.1)}, {S(0.01), S(0), S(0)});
+  BlobPair<S> pair = make_blob_pair<S>(rng, T_true, 4000, 3000, 0.0005);
+  RegistrationOptions<S> o;
+  o.voxel_size = S(0.003);
+  o.max_correspondence_distance = S(0.01);
+  o.compare_deeper_pyramid = false;
+  const Isometry3<S> start = pose_from<S>({S(0.1), S(0), S(0)}, {S(0.005), S(0), S(0)}) * T_true;
+  auto run = [&](int levels, bool compare, Isometry3<S>& T, Report<S>& report) {
+    o.levels = levels;
+    o.compare_deeper_pyramid = compare;
+    T = start;
+    return register_clouds(geometry::make_view(pair.source.points), geometry::make_view(pair.target.points), T, o, &report);
+  };
+  // The deepest pyramid that still registers: one level more cannot be built (too few
+  // points for normals in its voxels).
+  int deepest = 0;
+  for (int levels = 1; levels <= 7; ++levels) {
+    Isometry3<S> T;
+    Report<S> report;
+    if (run(levels, false, T, report) && report.usable()) deepest = levels;
+    else break;
+  }
+  REQUIRE(deepest >= 2);
+  REQUIRE(deepest < 7);
+  Isometry3<S> T_plain, T_compared;
+  Report<S> plain, compared;
+  REQUIRE(run(deepest, false, T_plain, plain));
+  REQUIRE(run(deepest, true, T_compared, compared));
+  CHECK(T_compared.matrix() == T_plain.matrix());
+  CHECK(compared.fitness == plain.fitness);
+  const auto [deg, dt] = pose_error(T_compared, T_true);
+  CHECK(deg < 0.3);
+  CHECK(dt < 0.001);
+}
+
 TEMPLATE_TEST_CASE("The Report: exact data gives fitness 1, RMSE 0 and a full-rank information matrix", "[icp][report]",
                    float, double) {
   using S = TestType;

@@ -74,6 +74,9 @@ class KdTreeAssociation {
 
   /// The tree (for normal estimation on the same target without building a second one).
   const geometry::KdTree<Scalar>& tree() const { return tree_; }
+  /// Gives the tree back (e.g. to reuse it for another run on the same target); the
+  /// association is then empty until the next set_target.
+  geometry::KdTree<Scalar> release_tree() { return std::move(tree_); }
 
  private:
   Options options_;

@@ -305,6 +305,7 @@ class Icp {
   Kernel& kernel() { return kernel_; }
   Rejector& rejector() { return rejector_; }
   Metric& metric() { return metric_; }
+  Association& association() { return association_; }
   const Association& association() const { return association_; }
 
   /// Indexes the target (which must outlive the Icp or the next set_target). Its Status is
@@ -403,7 +404,7 @@ class Icp {
         double inlier_squared_sum = 0;
         report.correspondences = associate_and_linearize(source, T, pivot, kernel, threads, ne, &inlier_squared_sum);
         if (Status s = detail::check_normal_equations(ne, options_.min_correspondences); !s)
-          return fail(report, termination_of_final(s), s);
+          return fail(report, termination_of(s), s);
         set_fit(static_cast<std::size_t>(ne.inliers), inlier_squared_sum, report);
         evaluated = true;
       }
@@ -414,7 +415,7 @@ class Icp {
       Problem<Kernel> problem{metric_, kernel, source, target_, pairs_.data(), m, pivot, threads, options_.min_correspondences, partial_};
       Isometry3<Scalar> T_pivot = T;
       T_pivot.translation() -= pivot;
-      if (Status s = problem.linearize(T_pivot, ne); !s) return fail(report, termination_of_final(s), s);
+      if (Status s = problem.linearize(T_pivot, ne); !s) return fail(report, termination_of(s), s);
       report.correspondences = m;
       summarise_fit(source, T, kernel, m, report);
     }
@@ -577,11 +578,6 @@ class Icp {
     return s.code() == StatusCode::TooFewCorrespondences ? Termination::TooFewCorrespondences
            : s.code() == StatusCode::Degenerate          ? Termination::Degenerate
                                                          : Termination::SolverFailed;
-  }
-
-  /// The final evaluation fails only for too few pairs or non-finite normal equations.
-  static Termination termination_of_final(const Status& s) {
-    return s.code() == StatusCode::TooFewCorrespondences ? Termination::TooFewCorrespondences : Termination::SolverFailed;
   }
 
   /// One outer iteration from T_pivot (= Tr(-pivot) T): associate, reject, set the kernel,

@@ -5,7 +5,7 @@
 /// GICP covariances), and runs icp::Icp level by level with kd-tree association, the chosen
 /// kernel with a MAD-adaptive, annealed scale, and Gauss-Newton:
 ///
-///     icp::RegistrationOptions<float> options;        // symmetric metric, Tukey, 3 levels
+///     icp::RegistrationOptions<float> options;        // symmetric metric, Tukey, 3 (+1 compared) levels
 ///     options.voxel_size = 0.002f;                    // finest level, in the clouds' unit
 ///     options.max_correspondence_distance = 0.01f;    // at the finest level (x2 per coarser level)
 ///     Isometry3f T = initial_guess;                   // p_target = T p_source
@@ -18,12 +18,13 @@
 /// This function allocates (it owns the pyramid); compose icp::Icp directly for a
 /// steady-state loop. The Status is the last level's; T is written only when it is Ok (or
 /// the iteration limit was reached with a usable pose, reported as NotConverged). The Report
-/// is the finest level's, except `iterations`, which counts all levels (with
-/// `compare_deeper_pyramid`: the kept run's Report, the iterations of both runs).
+/// is the finest level's, except `iterations`, which counts all levels of all runs.
 
 #include <posekit/geometry/voxel_grid.hpp>
 #include <posekit/icp/icp.hpp>
 #include <posekit/solve/levenberg_marquardt.hpp>
+
+#include <vector>
 
 namespace posekit {
 namespace icp {
@@ -74,10 +75,11 @@ struct RegistrationOptions {
   /// start slides into place pairs keep joining and the summed cost rises (10 took bun090 from
   /// 40 deg from 60% to 80% success, docs/icp.md).
   int stall_iterations = 10;
-  /// Also register with one level more (a coarser first level, from the same start) and keep
-  /// the result with the higher finest-level fitness: about twice the time, for partial
-  /// overlaps whose false minima have the lower fitness (bun090 from 30-40 deg, docs/icp.md).
-  bool compare_deeper_pyramid = false;
+  /// Also register with one level more (a coarser first level, from the same start), compare
+  /// the two at the second-finest level by fitness and refine only the fitter one at the
+  /// finest: for partial overlaps whose false minima have the lower fitness (bun090 from
+  /// 30-40 deg, docs/icp.md), at the cost of the coarse levels twice (~1.15x the time).
+  bool compare_deeper_pyramid = true;
   int threads = 1;
 };
 
@@ -103,30 +105,38 @@ Status build_level(const geometry::PointCloudView<Scalar>& points, Scalar voxel,
   return prepare_cloud(out, tree, prepare);
 }
 
+/// One pyramid level: the downsampled clouds (with what the metric needs) and the target's
+/// kd-tree, built once and lent to every run on the level.
+template <typename Scalar>
+struct Level {
+  LevelClouds<Scalar> clouds;
+  geometry::KdTree<Scalar> target_tree;
+};
+
 template <typename Metric, typename Kernel, typename Scalar>
-Status run_level(const Cloud<Scalar>& source, const Cloud<Scalar>& target, geometry::KdTree<Scalar>&& target_tree,
-                 const Options<Scalar>& options, const Kernel& kernel, Isometry3<Scalar>& T, Report<Scalar>& report) {
+Status run_level(Level<Scalar>& level, const Options<Scalar>& options, const Kernel& kernel, Isometry3<Scalar>& T,
+                 Report<Scalar>& report) {
   using IcpType = Icp<Metric, KdTreeAssociation<Scalar>, Kernel, solve::GaussNewton<Scalar>>;
-  IcpType icp(options, KdTreeAssociation<Scalar>(std::move(target_tree)), kernel);
-  if (Status s = icp.set_target(target.view()); !s) {
+  IcpType icp(options, KdTreeAssociation<Scalar>(std::move(level.target_tree)), kernel);
+  if (Status s = icp.set_target(level.clouds.target.view()); !s) {
     report = Report<Scalar>{};
     report.status = s;
-    return s;
+  } else {
+    icp.align(level.clouds.source.view(), T, report);
   }
-  icp.align(source.view(), T, report);
+  level.target_tree = icp.association().release_tree();  // lent, not consumed
   return report.status;
 }
 
 template <typename Metric, typename Scalar>
-Status dispatch_kernel(KernelType k, const Cloud<Scalar>& source, const Cloud<Scalar>& target, geometry::KdTree<Scalar>&& tree,
-                       const Options<Scalar>& options, Isometry3<Scalar>& T, Report<Scalar>& report) {
+Status dispatch_kernel(KernelType k, Level<Scalar>& level, const Options<Scalar>& options, Isometry3<Scalar>& T,
+                       Report<Scalar>& report) {
   switch (k) {
-    case KernelType::None: return run_level<Metric>(source, target, std::move(tree), options, robust::L2<Scalar>{}, T, report);
-    case KernelType::Huber: return run_level<Metric>(source, target, std::move(tree), options, robust::Huber<Scalar>{}, T, report);
-    case KernelType::Tukey: return run_level<Metric>(source, target, std::move(tree), options, robust::Tukey<Scalar>{}, T, report);
-    case KernelType::Cauchy: return run_level<Metric>(source, target, std::move(tree), options, robust::Cauchy<Scalar>{}, T, report);
-    case KernelType::GemanMcClure:
-      return run_level<Metric>(source, target, std::move(tree), options, robust::GemanMcClure<Scalar>{}, T, report);
+    case KernelType::None: return run_level<Metric>(level, options, robust::L2<Scalar>{}, T, report);
+    case KernelType::Huber: return run_level<Metric>(level, options, robust::Huber<Scalar>{}, T, report);
+    case KernelType::Tukey: return run_level<Metric>(level, options, robust::Tukey<Scalar>{}, T, report);
+    case KernelType::Cauchy: return run_level<Metric>(level, options, robust::Cauchy<Scalar>{}, T, report);
+    case KernelType::GemanMcClure: return run_level<Metric>(level, options, robust::GemanMcClure<Scalar>{}, T, report);
   }
   return Status(StatusCode::InvalidArgument, "unknown kernel");
 }
@@ -158,12 +168,11 @@ Status register_clouds(const geometry::PointCloudView<Scalar>& source, const geo
   Report<Scalar> local;
   Report<Scalar>& result = report_out ? *report_out : local;
   result = Report<Scalar>{};
-  auto fail_into = [](Report<Scalar>& report, const Status& s) {
-    report.termination = Termination::InvalidInput;
-    report.status = s;
+  auto fail = [&](const Status& s) {
+    result.termination = Termination::InvalidInput;
+    result.status = s;
     return s;
   };
-  auto fail = [&](const Status& s) { return fail_into(result, s); };
   if (Status s = validate(options); !s) return fail(s);
   if (Status s = source.validate(); !s) return fail(s);
   if (Status s = target.validate(); !s) return fail(s);
@@ -176,19 +185,31 @@ Status register_clouds(const geometry::PointCloudView<Scalar>& source, const geo
   PrepareOptions prepare_source = prepare;
   if (options.method == Method::PointToPlane) prepare_source.normals = false;  // only the target's are used
 
-  // One coarse-to-fine run of `levels` levels from T_target_source into T and report.
-  auto run = [&](int levels, Isometry3<Scalar>& T, Report<Scalar>& report) -> Status {
-    T = T_target_source;
+  // The pyramid, built once: level l has voxels of voxel_size * 2^l. With the comparison it has
+  // one level more; if that extra level cannot be built (too few points), there is no comparison.
+  const int levels = options.voxel_size > 0 ? options.levels : 1;
+  bool compare = options.compare_deeper_pyramid && options.voxel_size > 0 && levels < 8;
+  std::vector<detail::Level<Scalar>> pyramid(static_cast<std::size_t>(levels + (compare ? 1 : 0)));
+  for (int level = static_cast<int>(pyramid.size()) - 1; level >= 0; --level) {
+    const Scalar voxel = options.voxel_size * Scalar(1 << level);
+    detail::Level<Scalar>& L = pyramid[static_cast<std::size_t>(level)];
+    geometry::KdTree<Scalar> source_tree;
+    Status s = detail::build_level(source, voxel, prepare_source, L.clouds.source, source_tree);
+    if (s) s = detail::build_level(target, voxel, prepare, L.clouds.target, L.target_tree);
+    if (!s && compare && level == levels) {
+      compare = false;
+      pyramid.pop_back();
+    } else if (!s) {
+      return fail(s);
+    }
+  }
+
+  int iterations = 0;
+  // Runs levels `top` down to `bottom` from T (in place); the Report is level `bottom`'s.
+  auto run = [&](int top, int bottom, Isometry3<Scalar>& T, Report<Scalar>& report) -> Status {
     Status status = Status::ok();
-    int iterations = 0;
-    for (int level = levels - 1; level >= 0; --level) {
+    for (int level = top; level >= bottom; --level) {
       const Scalar factor = Scalar(1 << level);
-      detail::LevelClouds<Scalar> clouds;
-      geometry::KdTree<Scalar> source_tree, target_tree;
-      if (Status s = detail::build_level(source, options.voxel_size * factor, prepare_source, clouds.source, source_tree); !s)
-        return fail_into(report, s);
-      if (Status s = detail::build_level(target, options.voxel_size * factor, prepare, clouds.target, target_tree); !s)
-        return fail_into(report, s);
       Options<Scalar> o;
       o.max_iterations = options.max_iterations;
       o.max_correspondence_distance = options.max_correspondence_distance * factor;
@@ -200,42 +221,41 @@ Status register_clouds(const geometry::PointCloudView<Scalar>& source, const geo
       o.anneal_factor = options.anneal_factor;
       o.anneal_iterations = options.anneal_iterations;
       o.threads = options.threads;
+      detail::Level<Scalar>& L = pyramid[static_cast<std::size_t>(level)];
       switch (options.method) {
-        case Method::PointToPoint:
-          status = detail::dispatch_kernel<PointToPoint<Scalar>>(options.kernel, clouds.source, clouds.target, std::move(target_tree), o, T, report);
-          break;
-        case Method::PointToPlane:
-          status = detail::dispatch_kernel<PointToPlane<Scalar>>(options.kernel, clouds.source, clouds.target, std::move(target_tree), o, T, report);
-          break;
-        case Method::Symmetric:
-          status = detail::dispatch_kernel<Symmetric<Scalar>>(options.kernel, clouds.source, clouds.target, std::move(target_tree), o, T, report);
-          break;
-        case Method::Gicp:
-          status = detail::dispatch_kernel<Gicp<Scalar>>(options.kernel, clouds.source, clouds.target, std::move(target_tree), o, T, report);
-          break;
+        case Method::PointToPoint: status = detail::dispatch_kernel<PointToPoint<Scalar>>(options.kernel, L, o, T, report); break;
+        case Method::PointToPlane: status = detail::dispatch_kernel<PointToPlane<Scalar>>(options.kernel, L, o, T, report); break;
+        case Method::Symmetric: status = detail::dispatch_kernel<Symmetric<Scalar>>(options.kernel, L, o, T, report); break;
+        case Method::Gicp: status = detail::dispatch_kernel<Gicp<Scalar>>(options.kernel, L, o, T, report); break;
       }
       iterations += report.iterations;
       if (!report.usable()) return status;
     }
-    report.iterations = iterations;  // over all levels; the rest of the Report is the finest level's
     return status;
   };
 
-  const int levels = options.voxel_size > 0 ? options.levels : 1;
-  Isometry3<Scalar> T;
-  Status status = run(levels, T, result);
-  if (options.compare_deeper_pyramid && options.voxel_size > 0 && levels < 8) {
-    Isometry3<Scalar> T_deeper;
+  Isometry3<Scalar> T = T_target_source;
+  Status status = Status::ok();
+  if (!compare) {
+    status = run(levels - 1, 0, T, result);
+  } else {
+    // Both pyramids (levels and levels + 1) run down to the compare level (the second finest;
+    // the finest when there is one level), where their fitness is measured on the same clouds
+    // with the same max distance; only the fitter one goes on to the finest level, so the
+    // comparison costs the coarse levels twice, not the finest.
+    const int compare_level = levels > 1 ? 1 : 0;
+    Isometry3<Scalar> T_deeper = T_target_source;
     Report<Scalar> deeper;
-    const Status deeper_status = run(levels + 1, T_deeper, deeper);
-    const int iterations = result.iterations + deeper.iterations;
+    status = run(levels - 1, compare_level, T, result);
+    const Status deeper_status = run(levels, compare_level, T_deeper, deeper);
     if (deeper.usable() && (!result.usable() || deeper.fitness > result.fitness)) {
       T = T_deeper;
       result = std::move(deeper);
       status = deeper_status;
     }
-    result.iterations = iterations;  // both runs'
+    if (compare_level > 0 && result.usable()) status = run(compare_level - 1, 0, T, result);
   }
+  result.iterations = iterations;  // over all levels and runs; the rest of the Report is the finest level's
   if (result.usable()) T_target_source = T;  // unchanged otherwise
   return status;
 }

@@ -95,8 +95,15 @@ struct NormalEquations {
     ++count;
     cost += cost_term;
     if (weight > Scalar(0)) {
-      H.noalias() += weight * (J.transpose() * J);
-      g.noalias() += weight * (J.transpose() * r);
+      if constexpr (DerivedJ::RowsAtCompileTime != Eigen::Dynamic) {
+        // w J^T J as (w J)^T J: M x N multiplications for the weight, not N x N.
+        const Eigen::Matrix<Scalar, DerivedJ::RowsAtCompileTime, N, Eigen::RowMajor> wJ = weight * J;
+        H.noalias() += wJ.transpose() * J;
+        g.noalias() += wJ.transpose() * r;
+      } else {
+        H.noalias() += weight * (J.transpose() * J);
+        g.noalias() += weight * (J.transpose() * r);
+      }
       ++inliers;
       weight_sum += weight;
     }
