@@ -180,8 +180,11 @@ int main(int argc, char** argv) {
   Run r;
   std::string depth_pattern, color_pattern, tum_dir, intrinsics_text, init_spec;
   std::string distortion_text, extrinsics_spec, color_intrinsics_text;
-  bool inverse_distortion = false;
+  bool inverse_distortion = false, model_z_up = false;
   app.add_option("--model", r.model_path, "the object's mesh (.obj, .ply or ViSP .cao), in metres")->required();
+  app.add_flag("--model-z-up", model_z_up,
+               "poses refer to the Y-up mesh turned +90 deg about X into a Z-up frame, as ViSP's render-based tracker "
+               "(Panda3D) loads OBJ files (visp_rbt_rgbd_sequence/init/*.json)");
   auto* depth_opt = app.add_option("--depth", depth_pattern, "depth frames: printf pattern of 16-bit PNGs, e.g. dir/depth_%04d.png");
   app.add_option("--color", color_pattern, "colour frames (printf pattern, JPG/PNG), for --overlay");
   auto* tum_opt = app.add_option("--tum", tum_dir, "a TUM RGB-D folder (depth.txt, rgb.txt) instead of --depth/--color");
@@ -223,6 +226,11 @@ int main(int argc, char** argv) {
   std::string error;
   const bool cao = r.model_path.size() > 4 && r.model_path.compare(r.model_path.size() - 4, 4, ".cao") == 0;
   if (!(cao ? posekit_examples::read_cao(r.model_path, mesh, error) : posekit_examples::read_mesh(r.model_path, mesh, error))) return fail(error);
+  if (model_z_up) {
+    posekit::render::Mesh<Scalar> y_up = std::move(mesh);
+    mesh = posekit::render::Mesh<Scalar>{};
+    mesh.append(y_up, posekit_examples::y_up_to_z_up<Scalar>());
+  }
   if (!posekit_examples::parse_pose(init_spec, r.T_init_color, error)) return fail("--init " + error);
   if (!extrinsics_spec.empty() && !posekit_examples::parse_pose(extrinsics_spec, r.T_depth_color, error)) return fail("--depth-M-color " + error);
   float cfx = 0, cfy = 0, ccx = 0, ccy = 0;

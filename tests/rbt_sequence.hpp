@@ -34,8 +34,12 @@ struct RbtRun {
   /// Against cMo_k = grid[k] inverse(grid[0]) cMo_0 (gMo from the initial pose): independent of
   /// what the tracker did, so the fair reference for "was a frame called Tracking wrong?".
   std::vector<double> rot_init_deg, trans_init_m;
+  /// The fitted gMo against the one of the initial pose, inverse(grid[0]) cMo_0: how far the
+  /// tracker's first 10 frames put the object from the hand-made initial pose.
+  double init_offset_deg = 0, init_offset_m = 0;
   int tracking = 0, uncertain = 0, lost = 0;
   std::vector<bool> tracked;             ///< per frame: reported Tracking
+  std::vector<posekit::Isometry3<double>> poses;  ///< per frame: the tracker's cMo
   std::vector<double> ms;
   static double percentile(std::vector<double> v, double q) {
     if (v.empty()) return 0;
@@ -48,8 +52,12 @@ template <template <typename> class Metric = posekit::icp::Symmetric>
 RbtRun run_rbt(const std::string& dir, const std::string& object, const posekit::depth::TrackerOptions<float>& options = {},
                int frames = 99) {
   RbtRun run;
+  posekit::render::Mesh<float> obj;
+  if (!posekit_examples::read_mesh(dir + "/models/" + object + "/" + object + ".obj", obj, run.error)) return run;
+  // The init/*.json poses refer to the model as ViSP's render-based tracker loads it (Panda3D,
+  // Z-up): the OBJ's Y-up vertices turned +90 deg about X (docs/depth.md).
   posekit::render::Mesh<float> mesh;
-  if (!posekit_examples::read_mesh(dir + "/models/" + object + "/" + object + ".obj", mesh, run.error)) return run;
+  mesh.append(obj, posekit_examples::y_up_to_z_up<float>());
   posekit::Isometry3<double> cMo0;
   if (!posekit_examples::parse_pose(dir + "/init/" + object + ".json", cMo0, run.error)) return run;
   std::string text;
@@ -95,6 +103,9 @@ RbtRun run_rbt(const std::string& dir, const std::string& object, const posekit:
   posekit::Isometry3<double> gMo = posekit::Isometry3<double>::Identity();
   gMo.linear() = Eigen::Quaterniond(q_sum.normalized()).toRotationMatrix();
   gMo.translation() = t_sum / n;
+  const posekit::Isometry3<double> gMo_init = cMg(0).inverse() * cMo0;
+  run.init_offset_deg = posekit::se3::rotation_distance(gMo, gMo_init) * 180 / posekit::kPi;
+  run.init_offset_m = (gMo.translation() - gMo_init.translation()).norm();
   for (int k = 0; k < frames; ++k) {
     const posekit::Isometry3<double> gt = cMg(k) * gMo, &est = estimates[std::size_t(k)];
     run.rot_deg.push_back(posekit::se3::rotation_distance(est, gt) * 180 / posekit::kPi);
@@ -104,6 +115,7 @@ RbtRun run_rbt(const std::string& dir, const std::string& object, const posekit:
     run.trans_init_m.push_back((est.translation() - gt_init.translation()).norm());
   }
   run.tracked = tracked;
+  run.poses = estimates;
   return run;
 }
 

@@ -19,9 +19,28 @@ bool have_rbt() {
   WARN("skipped: " << kRbt << " is absent (the real-data tests need ../shared/data beside the repo)");
   return false;
 }
+
+/// The tracker never calls a wrong pose Tracking: every such frame is within 5 cm / 10 deg of
+/// the board's ground truth (good to 1-3 cm, 4.5 cm on frame 83). That ground truth is fitted
+/// to the tracker's first 10 frames (as ViSP's test does), so those must agree with the
+/// hand-made initial pose to its own accuracy (~2 cm, and for the dragon ~8 deg).
+void check_never_wrong_tracking(const posekit_test::RbtRun& run, const char* object) {
+  WARN(object << ": Tracking " << run.tracking << ", Uncertain " << run.uncertain << ", Lost " << run.lost << "; median error "
+              << posekit_test::RbtRun::percentile(run.trans_m, 0.5) * 1000 << " mm / " << posekit_test::RbtRun::percentile(run.rot_deg, 0.5)
+              << " deg; the fitted board-to-object pose is " << run.init_offset_m * 1000 << " mm / " << run.init_offset_deg
+              << " deg from the initial pose's");
+  CHECK(run.init_offset_m < 0.02);
+  CHECK(run.init_offset_deg < 10.0);
+  for (std::size_t k = 0; k < run.tracked.size(); ++k) {
+    if (!run.tracked[k]) continue;
+    CAPTURE(object, k);
+    CHECK(run.trans_m[k] < 0.05);
+    CHECK(run.rot_deg[k] < 10.0);
+  }
+}
 }  // namespace
 
-TEST_CASE("Depth tracking of the real cube: 99 frames, within ViSP's 3 cm / 10 deg at the 90th percentile", "[data][depth]") {
+TEST_CASE("Depth tracking of the real cube: 99 frames, within ViSP's 3 cm / 10 deg at the 90th percentile, never wrongly Tracking", "[data][depth]") {
   if (!have_rbt()) return;
   const posekit_test::RbtRun run = posekit_test::run_rbt(kRbt, "cube");
   REQUIRE(run.error.empty());
@@ -33,25 +52,43 @@ TEST_CASE("Depth tracking of the real cube: 99 frames, within ViSP's 3 cm / 10 d
   CHECK(run.tracking >= 95);
   CHECK(p90_mm < 30.0);
   CHECK(p90_deg < 10.0);
+  check_never_wrong_tracking(run, "cube");
 }
 
-TEST_CASE("Depth tracking never calls a wrong pose Tracking (real cube and dragon)", "[data][depth]") {
+TEST_CASE("Depth tracking of the real dragon: 99 frames, ViSP's 5.5 deg at the 90th percentile, consistent with the cube",
+          "[data][depth]") {
   if (!have_rbt()) return;
-  // Known limit (docs/depth.md): with a looser normal gate (45 deg) the dragon turns ~30 deg in
-  // place on 8 frames that are still called Tracking; depth alone barely tells that rotation.
-  for (const char* object : {"cube", "dragon"}) {
-    const posekit_test::RbtRun run = posekit_test::run_rbt(kRbt, object);
-    REQUIRE(run.error.empty());
-    WARN(object << ": Tracking " << run.tracking << ", Uncertain " << run.uncertain << ", Lost " << run.lost << "; median error "
-                << posekit_test::RbtRun::percentile(run.trans_m, 0.5) * 1000 << " mm / "
-                << posekit_test::RbtRun::percentile(run.rot_deg, 0.5) << " deg");
-    for (std::size_t k = 0; k < run.tracked.size(); ++k) {
-      if (!run.tracked[k]) continue;
-      CAPTURE(object, k);
-      CHECK(run.trans_init_m[k] < 0.05);  // the board's ground truth is good to 1-3 cm, the initial pose to ~2 cm
-      CHECK(run.rot_init_deg[k] < 10.0);
-    }
+  // The dragon (14.9k triangles, 10 cm) and the cube are static on the same desk, so the pose
+  // of one in the other's frame is constant: its spread measures both trackers without the
+  // board's ground truth, which is off by 2-4 cm on some frames for both objects alike
+  // (docs/depth.md). ViSP's 2 cm at the 90th percentile is below that ground truth's own error.
+  const posekit_test::RbtRun dragon = posekit_test::run_rbt(kRbt, "dragon");
+  const posekit_test::RbtRun cube = posekit_test::run_rbt(kRbt, "cube");
+  REQUIRE(dragon.error.empty());
+  REQUIRE(cube.error.empty());
+  const double p90_mm = posekit_test::RbtRun::percentile(dragon.trans_m, 0.9) * 1000;
+  const double p90_deg = posekit_test::RbtRun::percentile(dragon.rot_deg, 0.9);
+  std::vector<posekit::Isometry3<double>> relative;
+  for (std::size_t k = 0; k < dragon.poses.size(); ++k) relative.push_back(cube.poses[k].inverse() * dragon.poses[k]);
+  const posekit::Isometry3<double> reference = relative[relative.size() / 2];
+  std::vector<double> spread_mm, spread_deg;
+  for (const auto& r : relative) {
+    spread_mm.push_back((r.translation() - reference.translation()).norm() * 1000);
+    spread_deg.push_back(posekit::se3::rotation_distance(r, reference) * 180 / posekit::kPi);
   }
+  const double spread_p90_mm = posekit_test::RbtRun::percentile(spread_mm, 0.9);
+  const double spread_p90_deg = posekit_test::RbtRun::percentile(spread_deg, 0.9);
+  WARN("dragon: 90th percentile " << p90_mm << " mm / " << p90_deg << " deg (cube " << posekit_test::RbtRun::percentile(cube.trans_m, 0.9) * 1000
+                                 << " mm); cube-to-dragon pose against frame 49's, 90th percentile " << spread_p90_mm << " mm / "
+                                 << spread_p90_deg << " deg; Tracking " << dragon.tracking << ", Uncertain " << dragon.uncertain
+                                 << ", Lost " << dragon.lost);
+  CHECK(dragon.lost == 0);
+  CHECK(dragon.tracking >= 95);
+  CHECK(p90_deg < 5.5);
+  CHECK(p90_mm < 30.0);
+  CHECK(spread_p90_mm < 10.0);
+  CHECK(spread_p90_deg < 5.0);
+  check_never_wrong_tracking(dragon, "dragon");
 }
 
 // The castle's depth camera is separate from the colour one and distorted (inverse

@@ -102,11 +102,18 @@ struct TrackerOptions {
   NormalOptions<Scalar> normals;
   Scalar downsample_max_difference = Scalar(0.03);  ///< metres (KinectFusion: 3 sigma_depth)
   Scalar max_distance = Scalar(0.02);               ///< pair gate at level 0, metres (x2 per coarser level)
-  Scalar max_normal_angle = Scalar(0.5236);         ///< radians (30 degrees)
+  /// radians (45 degrees): a finely detailed model (the dragon) seen by a smoothing sensor
+  /// keeps half its pairs within 30 degrees and 95% within 45 (docs/depth.md)
+  Scalar max_normal_angle = Scalar(0.7854);
   Scalar max_pixel_shift = Scalar(24);              ///< S0 reprojection check, level-0 pixels (halved per level)
   Scalar kernel_threshold = Scalar(0.01);           ///< Tukey's c, metres
   bool constant_velocity = true;                    ///< predict T_pred = V T_last (else T_last)
   int min_model_points = 50;                        ///< fewer visible model pixels at level 0: Lost
+  /// A coarser level with fewer model points than this is skipped (the finer ones decide): a
+  /// small, finely detailed object blurred to a few hundred pixels no longer fixes its
+  /// rotation there, and the coarse ICP turned the real dragon by 35-58 degrees on fast-motion
+  /// frames (10 frames Lost, docs/depth.md). At least 6.
+  int min_coarse_model_points = 600;
   /// Per level, at most about this many model points: a larger view of the model is taken on
   /// an s x s pixel grid (s the smallest that fits). An object filling the image (the castle of
   /// visp_castel_rgbd, 73k pixels) then costs what a smaller one does. 0: every pixel.
@@ -138,7 +145,7 @@ Status validate(const TrackerOptions<Scalar>& o) {
       !(o.downsample_max_difference > 0))
     return Status(StatusCode::InvalidArgument, "DepthTracker: distances, angle, pixel shift and kernel threshold must be > 0");
   if (!(o.min_fitness_uncertain >= 0) || !(o.min_fitness_tracking >= o.min_fitness_uncertain) || !(o.max_rmse_tracking > 0) ||
-      !(o.min_conditioning >= 0) || o.min_model_points < 6)
+      !(o.min_conditioning >= 0) || o.min_model_points < 6 || o.min_coarse_model_points < 6)
     return Status(StatusCode::InvalidArgument, "DepthTracker: inconsistent confidence thresholds");
   if (!(o.see_through_gap > 0) || !(o.max_see_through >= 0) || !(o.max_see_through_uncertain >= o.max_see_through))
     return Status(StatusCode::InvalidArgument, "DepthTracker: see-through gap must be > 0 and 0 <= max_see_through <= max_see_through_uncertain");
@@ -339,7 +346,7 @@ class DepthTracker {
     for (int l = options_.levels - 1; l >= 0; --l) {
       Level& L = levels_[static_cast<std::size_t>(l)];
       if (l == 0) report.model_points = L.source_points.size();
-      if (L.source_points.size() < static_cast<std::size_t>(l == 0 ? options_.min_model_points : 6)) {
+      if (L.source_points.size() < static_cast<std::size_t>(l == 0 ? options_.min_model_points : options_.min_coarse_model_points)) {
         if (l > 0) continue;  // a coarse level too small to help: the finer ones decide
         aligned = false;
         report.status = Status(StatusCode::TooFewCorrespondences, "DepthTracker: too little of the model is visible");
