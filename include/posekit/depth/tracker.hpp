@@ -102,8 +102,9 @@ struct TrackerOptions {
   NormalOptions<Scalar> normals;
   Scalar downsample_max_difference = Scalar(0.03);  ///< metres (KinectFusion: 3 sigma_depth)
   Scalar max_distance = Scalar(0.02);               ///< pair gate at level 0, metres (x2 per coarser level)
-  /// radians (45 degrees): a finely detailed model (the dragon) seen by a smoothing sensor
-  /// keeps half its pairs within 30 degrees and 95% within 45 (docs/depth.md)
+  /// radians (45 degrees): a sensor smooths a finely detailed model's relief, and with 30
+  /// degrees only ~47% of the real dragon's visible model pixels kept a pair (fitness 0.70
+  /// with 45; docs/depth.md)
   Scalar max_normal_angle = Scalar(0.7854);
   Scalar max_pixel_shift = Scalar(24);              ///< S0 reprojection check, level-0 pixels (halved per level)
   Scalar kernel_threshold = Scalar(0.01);           ///< Tukey's c, metres
