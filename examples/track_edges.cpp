@@ -185,6 +185,10 @@ int main(int argc, char** argv) {
   app.add_option("--coarse-below", coarse_below, "run the coarse pyramid levels only when full resolution matches less than this fraction (<= 0: always)");
   app.add_option("--hypotheses", hypotheses, "edge hypotheses per control point (1 = nearest only)")->check(CLI::Range(1, 4));
   app.add_option("--levels", levels, "image-pyramid levels (coarse-to-fine)")->check(CLI::Range(1, 3));
+  int shift_search = -1;
+  app.add_option("--shift-search", shift_search,
+                 "coarsest-level pixels of the image-shift search on the first frame and after a loss (0: off; default 8)")
+      ->check(CLI::Range(0, 64));
   app.add_flag("--rapid", rapid, "the RAPiD baseline: nearest edge, least squares, one step per frame");
   app.add_flag("--primitives", primitives, "edge primitives: RANSAC one image line per model edge (Armstrong & Zisserman)");
   app.add_flag("--no-velocity", no_velocity, "predict the last pose instead of constant velocity");
@@ -224,6 +228,7 @@ int main(int argc, char** argv) {
   if (!rapid) {
     options.search.max_hypotheses = hypotheses;
     options.levels = levels;
+    if (shift_search >= 0) options.shift_search_radius = shift_search;
   }
   auto start = [&](auto& tracker) -> int {
     if (posekit::Status s = tracker.status(); !s) return fail(std::string("tracker: ") + s.message());

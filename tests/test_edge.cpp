@@ -424,12 +424,24 @@ TEMPLATE_TEST_CASE("edge tracker: converges to under 0.5 deg / 2 mm on cluttered
   using S = TestType;
   const EdgeScene<S> scene = cluttered_scene<S>();
   using Tracker = EdgeTracker<camera::Pinhole<S>>;
-  // 3 deg / 5 mm (about 7 px of image motion) and 5 deg / 1 cm (up to ~20 px). Not every
-  // start converges yet: the rest end in a wrong local minimum (docs/edge.md has the rates
-  // measured over 40 starts). These bounds are regression guards at the measured level, not
-  // the goal of "every 5 deg / 1 cm start".
-  CHECK(converged_starts<Tracker>(scene, static_frame_options<S>(), 3.0, 0.005, 8, 11) >= 7);
-  CHECK(converged_starts<Tracker>(scene, static_frame_options<S>(), 5.0, 0.01, 8, 12) >= 5);
+  // Every start: 3 deg / 5 mm (about 7 px of image motion) and 5 deg / 1 cm (up to ~20 px;
+  // docs/edge.md has 40 starts of each, all converged).
+  CHECK(converged_starts<Tracker>(scene, static_frame_options<S>(), 3.0, 0.005, 8, 11) == 8);
+  CHECK(converged_starts<Tracker>(scene, static_frame_options<S>(), 5.0, 0.01, 16, 12) == 16);
+}
+
+TEMPLATE_TEST_CASE("edge tracker: the shift search brings 2 cm lateral starts into the coarse search's reach",
+                   "[edge][tracker]", float, double) {
+  using S = TestType;
+  const EdgeScene<S> scene = cluttered_scene<S>();
+  using Tracker = EdgeTracker<camera::Pinhole<S>>;
+  EdgeTrackerOptions<S> with = static_frame_options<S>(), without = with;
+  without.shift_search_radius = 0;
+  const int shifted = converged_starts<Tracker>(scene, with, 5.0, 0.02, 12, 9);
+  const int plain = converged_starts<Tracker>(scene, without, 5.0, 0.02, 12, 9);
+  INFO("5 deg / 2 cm: " << shifted << " of 12 with the shift search, " << plain << " without");
+  CHECK(shifted == 12);
+  CHECK(plain < shifted);
 }
 
 TEMPLATE_TEST_CASE("edge tracker: multi-hypothesis Tukey succeeds where RAPiD is pulled by distractor edges",

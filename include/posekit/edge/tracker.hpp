@@ -116,6 +116,15 @@ struct EdgeTrackerOptions {
   /// bracket's basin is the same at both (docs/edge.md); 0 stays the default, the exact one.
   /// Convex models draw no z-buffer at all.
   int visibility_level = 0;
+  /// Shift search, on the first frame after reset() or a loss: before the coarsest level's
+  /// round, the model's control points are tried at every image shift within +- this many
+  /// coarsest-level pixels, scored by the edge strength |g . n| under them (each point's
+  /// contribution capped at 4 x search.threshold), and the pose is moved sideways to the best
+  /// shift, if it scores 30% better than none. A lateral error beyond the coarse search's
+  /// reach (a 1 cm start at 45 cm is 13 px)
+  /// then starts inside it (the synthetic bracket from 5 deg / 1 cm: 33-34 of 40 starts
+  /// converged without it, 40 of 40 with 4 or 8; from 5 deg / 2 cm 22, 36 and 40). 0: off.
+  int shift_search_radius = 8;
 };
 
 template <typename Scalar>
@@ -131,6 +140,8 @@ Status validate(const EdgeTrackerOptions<Scalar>& o) {
     return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions::visibility_level must be in [0, 2]");
   if (o.levels < 1 || o.levels > kMaxLevels)
     return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions::levels must be in [1, 3]");
+  if (o.shift_search_radius < 0 || o.shift_search_radius > 64)
+    return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions::shift_search_radius must be in [0, 64]");
   if (o.irls.max_rounds < 1 || !(o.irls.min_scale > 0) || !(o.irls.max_scale >= o.irls.min_scale))
     return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions::irls needs max_rounds >= 1 and 0 < min_scale <= max_scale");
   if (!(o.match_distance > 0) || !(o.min_matched_uncertain >= 0) || !(o.min_matched_tracking >= o.min_matched_uncertain) ||
@@ -149,6 +160,7 @@ EdgeTrackerOptions<Scalar> rapid_options() {
   o.searches = 1;
   o.solver.max_iterations = 1;
   o.irls.max_rounds = 1;
+  o.shift_search_radius = 0;
   return o;
 }
 
@@ -348,6 +360,12 @@ class EdgeTracker {
       if (!model_.convex() && (round == 0 || (level == 0 && round == levels - 1))) pass.why = render(pass.T);
       if (!pass.why) break;
       Level& L = levels_[static_cast<std::size_t>(level)];
+      if (round == 0 && !tracked_ && options_.shift_search_radius > 0) {
+        if (level == 0) shift_search(L, image, pass.T);
+        else shift_search(L, ImageView<const Scalar>(L.image.view()), pass.T);
+        if (!model_.convex()) pass.why = render(pass.T);  // at the shifted pose
+        if (!pass.why) break;
+      }
       pass.why = level == 0 ? measure(L, image, pass.T) : measure(L, ImageView<const Scalar>(L.image.view()), pass.T);
       if (!pass.why) break;
       ++pass.searches;
@@ -452,6 +470,49 @@ class EdgeTracker {
     if (!options_.primitives.enabled) return Status::ok();
     const Result<std::size_t> fitted = fit_edge_primitives(points_, measurements_, options_.primitives);
     return fitted ? Status::ok() : fitted.status();
+  }
+
+  /// See EdgeTrackerOptions::shift_search_radius: moves T sideways (in the camera frame, at the
+  /// model origin's depth) to the image shift under which level L's control points sit on the
+  /// strongest edges. Leaves T as it is when too few points are visible or no shift scores
+  /// 30% better than none.
+  template <typename Pixel>
+  void shift_search(Level& L, const ImageView<const Pixel>& image, Isometry3<Scalar>& T) {
+    points_.clear();
+    const Scalar Z = T.translation().z();
+    if (!(Z > Scalar(0))) return;
+    model_.classify(T);
+    const Status sampled = model_.convex() ? sample_control_points(model_, L.camera, T, options_.points, points_)
+                                           : sample_control_points(model_, L.camera, T, maps_, options_.points, points_, &visibility_camera());
+    if (!sampled || points_.size() < options_.min_points) return;
+    const auto& pinhole = detail::pinhole_of(L.camera);
+    const int R = options_.shift_search_radius;
+    L.gradient.ensure(image, search_box(points_, R + 1, pinhole.width, pinhole.height));
+    const Scalar cap = Scalar(4) * options_.search.threshold;
+    Scalar best = -1, at_zero = 0;
+    int best_dx = 0, best_dy = 0;
+    for (int dy = -R; dy <= R; ++dy) {
+      for (int dx = -R; dx <= R; ++dx) {
+        Scalar score = 0;
+        for (const ControlPoint<Scalar>& cp : points_) {
+          const Vector2<Scalar> g = L.gradient.at(cp.pixel.x() + Scalar(dx), cp.pixel.y() + Scalar(dy));
+          score += std::min(std::abs(g.dot(cp.normal)), cap);
+        }
+        if (dx == 0 && dy == 0) at_zero = score;
+        // Ties go to the smaller shift.
+        if (score > best || (score == best && dx * dx + dy * dy < best_dx * best_dx + best_dy * best_dy)) {
+          best = score;
+          best_dx = dx;
+          best_dy = dy;
+        }
+      }
+    }
+    points_.clear();
+    // A start already on its edges stays as it is: only a clearly better shift (30%) moves it.
+    // (visp_mbt_cube's given first pose scores 1.2x at a 1-pixel shift: moving it changed
+    // nothing at frame 0 but, through the chaotic frames from 140, 53 misaligned frames to 78.)
+    if (!(best > Scalar(1.3) * at_zero)) return;
+    T.translation() += Vector3<Scalar>(Scalar(best_dx) * Z / pinhole.fx, Scalar(best_dy) * Z / pinhole.fy, Scalar(0));
   }
 
   void forget_appearance() { appearance_.forget(); }
