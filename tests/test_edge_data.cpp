@@ -189,4 +189,5 @@ TEST_CASE("ViSP .cao reader: points, lines, faces, cylinders, load(), and errors
   }
   CHECK_FALSE(posekit_examples::read_cao(path, mesh, error));
   CHECK(error.find("missing 3D point") != std::string::npos);
+  std::remove(path.c_str());
 }
