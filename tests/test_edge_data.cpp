@@ -113,7 +113,7 @@ TEST_CASE("Edge tracking of the real tea box: all 39 frames Tracking", "[data][e
   CHECK(run.tracking == 39);
 }
 
-TEST_CASE("Edge tracking of the real cube: 218 frames, the first 140 all Tracking, at most 2 Lost", "[data][edge]") {
+TEST_CASE("Edge tracking of the real cube: 218 frames, the first 136 all Tracking, at most 2 Lost", "[data][edge]") {
   const std::string dir = kData + "/visp_mbt_cube";
   if (!have(dir + "/cube.cao")) return;
   posekit::Isometry3<double> T0;
@@ -128,11 +128,12 @@ TEST_CASE("Edge tracking of the real cube: 218 frames, the first 140 all Trackin
   }
   WARN("real cube: Tracking " << run.tracking << ", Uncertain " << run.uncertain << ", Lost " << run.lost << "; longest loss "
                               << longest_loss << " frames");
-  // Measured: 179 / 39 / 0, frames 0-139 all Tracking and within 4 px (mean corner
-  // distance) of ViSP's pose. NOT a success yet: from frame 140 (a face turning edge-on, the
-  // cube's shadow beside it) the pose is misaligned on 53 frames, 16 of them still called
-  // Tracking (docs/edge.md). These bounds guard the measured level.
-  for (std::size_t k = 0; k < 140; ++k) {
+  // Measured: 158 / 60 / 0, frames 0-135 all Tracking and frames 0-139 within 4 px (mean
+  // corner distance) of ViSP's pose; 136, 137 and 139 (3-4 px off, matched RMS 0.86-0.94 px)
+  // are Uncertain. NOT a success yet: from frame 140 (a face turning edge-on, the cube's shadow
+  // beside it) the pose is misaligned on 53 frames, 2 of them still called Tracking
+  // (docs/edge.md). These bounds guard the measured level.
+  for (std::size_t k = 0; k < 136; ++k) {
     CAPTURE(k);
     CHECK(run.states[k] == posekit::TrackingState::Tracking);
   }

@@ -107,7 +107,11 @@ struct EdgeTrackerOptions {
   /// 48 of those 63 Tracking, 0.6 calls 14); the tea boxes match 0.62-0.66 at their lowest.
   Scalar min_matched_tracking = Scalar(0.6);
   Scalar min_matched_uncertain = Scalar(0.25);  ///< below this: Lost
-  Scalar max_rms_tracking = Scalar(1.5);        ///< pixels: matched RMS residual for Tracking
+  /// pixels: matched RMS residual for Tracking. On visp_mbt_cube the frames within 4 px of
+  /// ViSP's pose match to at most 0.66 px (90%), the misaligned ones to 0.79-0.94 px; the
+  /// tea boxes to at most 0.66 px. 0.8 calls 2 of the cube's 53 misaligned frames Tracking
+  /// (1.5 called 16).
+  Scalar max_rms_tracking = Scalar(0.8);
   Scalar max_step_rotation = Scalar(0.35);      ///< radians: a larger correction of the prediction is not believed
   Scalar max_step_translation = Scalar(0.08);   ///< model units, at the model's origin
   Scalar render_near_plane = Scalar(0.01);      ///< z-buffer near plane (model units)
