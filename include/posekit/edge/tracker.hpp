@@ -125,9 +125,9 @@ struct EdgeTrackerOptions {
   /// coarsest-level pixels, scored by the edge strength |g . n| under them (each point's
   /// contribution capped at 4 x search.threshold), and the pose is moved sideways to the best
   /// shift, if it scores 30% better than none. A lateral error beyond the coarse search's
-  /// reach (a 1 cm start at 45 cm is 13 px)
-  /// then starts inside it (the synthetic bracket from 5 deg / 1 cm: 33-34 of 40 starts
-  /// converged without it, 40 of 40 with 4 or 8; from 5 deg / 2 cm 22, 36 and 40). 0: off.
+  /// reach (a 1 cm start at 45 cm is 13 px) then starts inside it: on the synthetic bracket
+  /// 34 of 40 starts from 5 deg / 1 cm converged without it and 40 with it, from 5 deg / 2 cm
+  /// 15 and 40 (docs/edge.md). 0: off.
   int shift_search_radius = 8;
 };
 
