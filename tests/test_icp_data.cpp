@@ -29,6 +29,13 @@ std::string data_dir(const std::string& set) { return std::string(POSEKIT_SHARED
 
 bool have(const std::string& path) { return std::ifstream(path).good(); }
 
+/// True when the data file exists; otherwise says the test is skipped and why.
+bool have_data(const std::string& path) {
+  if (have(path)) return true;
+  WARN("skipped: " << path << " is absent (../shared/data not beside the repo)");
+  return false;
+}
+
 /// T_common_from_scan for `scan` (e.g. "bun045.ply") from gt_T_common_from_scan_DERIVED.txt.
 bool bunny_ground_truth(const std::string& scan, Isometry3<double>& T) {
   std::ifstream in(data_dir("stanford_bunny_scans") + "/gt_T_common_from_scan_DERIVED.txt");
@@ -135,10 +142,7 @@ TEST_CASE("The examples' reader: PCD ascii and binary with NaN points, and its e
 
 TEST_CASE("Real data: the milk carton PCDs (binary_compressed) decode to the documented clouds", "[io][data]") {
   const std::string scene = data_dir("pcl_milk_recognition") + "/milk_cartoon_all_small_clorox.pcd";
-  if (!have(scene)) {
-    WARN("skipped: " << scene << " is absent (../shared/data not beside the repo)");
-    return;
-  }
+  if (!have_data(scene)) return;
   PointCloudFile<float> cloud;
   std::string error;
   REQUIRE(read_point_cloud(scene, cloud, error, /*keep_invalid=*/true));
@@ -154,10 +158,7 @@ TEST_CASE("Real data: the milk carton PCDs (binary_compressed) decode to the doc
 
 TEST_CASE("Real data: bunny scan pairs register to the ground truth within 1 deg / 2 mm", "[icp][data]") {
   const std::string dir = data_dir("stanford_bunny_scans");
-  if (!have(dir + "/bun000.ply")) {
-    WARN("skipped: " << dir << " is absent (../shared/data not beside the repo)");
-    return;
-  }
+  if (!have_data(dir + "/bun000.ply")) return;
   PointCloudFile<float> target;
   std::string error;
   REQUIRE(read_point_cloud(dir + "/bun000.ply", target, error));
@@ -196,10 +197,7 @@ TEST_CASE("Real data: compare_deeper_pyramid escapes bun090's second minimum fro
   // minimum (39.5 deg / 42 mm off, fitness 0.33, docs/icp.md); with one level more also tried
   // (the default), the higher fitness picks the true pose.
   const std::string dir = data_dir("stanford_bunny_scans");
-  if (!have(dir + "/bun000.ply")) {
-    WARN("skipped: " << dir << " is absent (../shared/data not beside the repo)");
-    return;
-  }
+  if (!have_data(dir + "/bun000.ply")) return;
   PointCloudFile<float> target, source;
   std::string error;
   REQUIRE(read_point_cloud(dir + "/bun000.ply", target, error));
@@ -240,24 +238,17 @@ TEST_CASE("Real data: compare_deeper_pyramid escapes bun090's second minimum fro
 
 TEST_CASE("Real data: the milk carton is recovered inside the cluttered Kinect scene (true pose = identity)", "[icp][data]") {
   const std::string dir = data_dir("pcl_milk_recognition");
-  if (!have(dir + "/milk.pcd")) {
-    WARN("skipped: " << dir << " is absent (../shared/data not beside the repo)");
-    return;
-  }
+  if (!have_data(dir + "/milk.pcd")) return;
   PointCloudFile<float> model, scene;
   std::string error;
   REQUIRE(read_point_cloud(dir + "/milk.pcd", model, error));
   REQUIRE(read_point_cloud(dir + "/milk_cartoon_all_small_clorox.pcd", scene, error));
   // Move the model by a known transform about its centroid; registration must find the inverse.
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  for (const auto& p : model.points) centroid += p.cast<double>();
-  centroid /= double(model.points.size());
+  const Isometry3<double> C = centroid_frame(model.points, Isometry3<double>::Identity());
   std::mt19937 rng(7);
   for (int trial = 0; trial < 5; ++trial) {
     Vector6<double> xi;
     xi << random_unit<double>(rng) * 0.02, random_rotation_vector<double>(rng, 15.0 * M_PI / 180.0);
-    Isometry3<double> C = Isometry3<double>::Identity();
-    C.translation() = centroid;
     const Isometry3<double> M = C * se3::exp(xi) * C.inverse();  // model_moved = M model
     std::vector<Vector3<float>> moved = model.points;
     for (auto& p : moved) p = (M * p.cast<double>()).cast<float>();
