@@ -226,11 +226,7 @@ int main(int argc, char** argv) {
   std::string error;
   const bool cao = r.model_path.size() > 4 && r.model_path.compare(r.model_path.size() - 4, 4, ".cao") == 0;
   if (!(cao ? posekit_examples::read_cao(r.model_path, mesh, error) : posekit_examples::read_mesh(r.model_path, mesh, error))) return fail(error);
-  if (model_z_up) {
-    posekit::render::Mesh<Scalar> y_up = std::move(mesh);
-    mesh = posekit::render::Mesh<Scalar>{};
-    mesh.append(y_up, posekit_examples::y_up_to_z_up<Scalar>());
-  }
+  if (model_z_up) posekit_examples::turn_y_up_to_z_up(mesh);
   if (!posekit_examples::parse_pose(init_spec, r.T_init_color, error)) return fail("--init " + error);
   if (!extrinsics_spec.empty() && !posekit_examples::parse_pose(extrinsics_spec, r.T_depth_color, error)) return fail("--depth-M-color " + error);
   float cfx = 0, cfy = 0, ccx = 0, ccy = 0;

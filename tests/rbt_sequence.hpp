@@ -52,12 +52,11 @@ template <template <typename> class Metric = posekit::icp::Symmetric>
 RbtRun run_rbt(const std::string& dir, const std::string& object, const posekit::depth::TrackerOptions<float>& options = {},
                int frames = 99) {
   RbtRun run;
-  posekit::render::Mesh<float> obj;
-  if (!posekit_examples::read_mesh(dir + "/models/" + object + "/" + object + ".obj", obj, run.error)) return run;
+  posekit::render::Mesh<float> mesh;
+  if (!posekit_examples::read_mesh(dir + "/models/" + object + "/" + object + ".obj", mesh, run.error)) return run;
   // The init/*.json poses refer to the model as ViSP's render-based tracker loads it (Panda3D,
   // Z-up): the OBJ's Y-up vertices turned +90 deg about X (docs/depth.md).
-  posekit::render::Mesh<float> mesh;
-  mesh.append(obj, posekit_examples::y_up_to_z_up<float>());
+  posekit_examples::turn_y_up_to_z_up(mesh);
   posekit::Isometry3<double> cMo0;
   if (!posekit_examples::parse_pose(dir + "/init/" + object + ".json", cMo0, run.error)) return run;
   std::string text;
@@ -74,7 +73,7 @@ RbtRun run_rbt(const std::string& dir, const std::string& object, const posekit:
   tracker.reset(cMo0.cast<float>());
   posekit::Image<float> depth;
   posekit::depth::FrameReport<float> report;
-  std::vector<posekit::Isometry3<double>> estimates;
+  std::vector<posekit::Isometry3<double>>& estimates = run.poses;
   std::vector<bool> tracked;
   for (int k = 0; k < frames; ++k) {
     if (!posekit_examples::read_depth(posekit_examples::format_frame(dir + "/depth/depth_image_%04d.png", k), 0.001f, depth, run.error)) return run;
@@ -115,7 +114,6 @@ RbtRun run_rbt(const std::string& dir, const std::string& object, const posekit:
     run.trans_init_m.push_back((est.translation() - gt_init.translation()).norm());
   }
   run.tracked = tracked;
-  run.poses = estimates;
   return run;
 }
 

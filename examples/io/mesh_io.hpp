@@ -191,15 +191,13 @@ bool read_mesh(const std::string& path, posekit::render::Mesh<Scalar>& mesh, std
   return false;
 }
 
-/// The rotation from a Y-up model frame (Blender's OBJ export) to the Z-up frame Panda3D loads
-/// it into: X_zup = Rx(+90 deg) X_yup, i.e. (x, y, z) -> (x, -z, y). ViSP's render-based tracker
-/// loads models through Panda3D, so its poses (e.g. visp_rbt_rgbd_sequence/init/*.json) refer
-/// to the model in this frame.
+/// Turns a Y-up model (Blender's OBJ export) into the Z-up frame Panda3D loads it into:
+/// X_zup = Rx(+90 deg) X_yup, i.e. (x, y, z) -> (x, -z, y). ViSP's render-based tracker loads
+/// models through Panda3D, so its poses (e.g. visp_rbt_rgbd_sequence/init/*.json) refer to the
+/// model in this frame.
 template <typename Scalar>
-posekit::Isometry3<Scalar> y_up_to_z_up() {
-  posekit::Isometry3<Scalar> T = posekit::Isometry3<Scalar>::Identity();
-  T.linear() << Scalar(1), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(-1), Scalar(0), Scalar(1), Scalar(0);
-  return T;
+void turn_y_up_to_z_up(posekit::render::Mesh<Scalar>& mesh) {
+  for (auto& v : mesh.vertices) v = posekit::Vector3<Scalar>(v.x(), -v.z(), v.y());
 }
 
 }  // namespace posekit_examples
