@@ -456,17 +456,9 @@ class EdgeTracker {
   /// hypotheses (the level's gradient is computed on first use in the frame).
   template <typename Pixel>
   Status measure(Level& L, const ImageView<const Pixel>& image, const Isometry3<Scalar>& T) {
-    points_.clear();
     measurements_.clear();
-    if (!(T.translation().z() > Scalar(0))) return Status(StatusCode::BehindCamera, "the model is behind the camera");
-    model_.classify(T);
+    if (const Status s = sample(L, T); !s) return s;
     const auto& pinhole = detail::pinhole_of(L.camera);
-    // A convex model needs no z-buffer: facing decides visibility exactly.
-    const Status sampled = model_.convex() ? sample_control_points(model_, L.camera, T, options_.points, points_)
-                                           : sample_control_points(model_, L.camera, T, maps_, options_.points, points_, &visibility_camera());
-    if (!sampled) return sampled;
-    if (points_.size() < options_.min_points)
-      return Status(StatusCode::TooFewCorrespondences, "too few visible control points");
     L.gradient.ensure(image, search_box(points_, options_.search.range, pinhole.width, pinhole.height));
     if (const Status s = search_edges(L.gradient, points_, options_.search, measurements_, options_.use_appearance ? &appearance_ : nullptr);
         !s)
@@ -476,19 +468,29 @@ class EdgeTracker {
     return fitted ? Status::ok() : fitted.status();
   }
 
+  /// Steps 2a-2b at pose T on level L: the visible control points into points_ (cleared
+  /// first). BehindCamera, the sampler's Status, or TooFewCorrespondences below min_points.
+  Status sample(const Level& L, const Isometry3<Scalar>& T) {
+    points_.clear();
+    if (!(T.translation().z() > Scalar(0))) return Status(StatusCode::BehindCamera, "the model is behind the camera");
+    model_.classify(T);
+    // A convex model needs no z-buffer: facing decides visibility exactly.
+    const Status sampled = model_.convex() ? sample_control_points(model_, L.camera, T, options_.points, points_)
+                                           : sample_control_points(model_, L.camera, T, maps_, options_.points, points_, &visibility_camera());
+    if (!sampled) return sampled;
+    if (points_.size() < options_.min_points)
+      return Status(StatusCode::TooFewCorrespondences, "too few visible control points");
+    return Status::ok();
+  }
+
   /// See EdgeTrackerOptions::shift_search_radius: moves T sideways (in the camera frame, at the
   /// model origin's depth) to the image shift under which level L's control points sit on the
   /// strongest edges. Leaves T as it is when too few points are visible or no shift scores
   /// 30% better than none.
   template <typename Pixel>
   void shift_search(Level& L, const ImageView<const Pixel>& image, Isometry3<Scalar>& T) {
-    points_.clear();
+    if (!sample(L, T)) return;
     const Scalar Z = T.translation().z();
-    if (!(Z > Scalar(0))) return;
-    model_.classify(T);
-    const Status sampled = model_.convex() ? sample_control_points(model_, L.camera, T, options_.points, points_)
-                                           : sample_control_points(model_, L.camera, T, maps_, options_.points, points_, &visibility_camera());
-    if (!sampled || points_.size() < options_.min_points) return;
     const auto& pinhole = detail::pinhole_of(L.camera);
     const int R = options_.shift_search_radius;
     L.gradient.ensure(image, search_box(points_, R + 1, pinhole.width, pinhole.height));

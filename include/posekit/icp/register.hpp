@@ -85,11 +85,6 @@ struct RegistrationOptions {
 
 namespace detail {
 template <typename Scalar>
-struct LevelClouds {
-  Cloud<Scalar> source, target;
-};
-
-template <typename Scalar>
 Status build_level(const geometry::PointCloudView<Scalar>& points, Scalar voxel, const PrepareOptions& prepare,
                    Cloud<Scalar>& out, geometry::KdTree<Scalar>& tree) {
   if (voxel > 0) {
@@ -109,7 +104,7 @@ Status build_level(const geometry::PointCloudView<Scalar>& points, Scalar voxel,
 /// kd-tree, built once and lent to every run on the level.
 template <typename Scalar>
 struct Level {
-  LevelClouds<Scalar> clouds;
+  Cloud<Scalar> source, target;
   geometry::KdTree<Scalar> target_tree;
 };
 
@@ -118,11 +113,11 @@ Status run_level(Level<Scalar>& level, const Options<Scalar>& options, const Ker
                  Report<Scalar>& report) {
   using IcpType = Icp<Metric, KdTreeAssociation<Scalar>, Kernel, solve::GaussNewton<Scalar>>;
   IcpType icp(options, KdTreeAssociation<Scalar>(std::move(level.target_tree)), kernel);
-  if (Status s = icp.set_target(level.clouds.target.view()); !s) {
+  if (Status s = icp.set_target(level.target.view()); !s) {
     report = Report<Scalar>{};
     report.status = s;
   } else {
-    icp.align(level.clouds.source.view(), T, report);
+    icp.align(level.source.view(), T, report);
   }
   level.target_tree = icp.association().release_tree();  // lent, not consumed
   return report.status;
@@ -194,8 +189,8 @@ Status register_clouds(const geometry::PointCloudView<Scalar>& source, const geo
     const Scalar voxel = options.voxel_size * Scalar(1 << level);
     detail::Level<Scalar>& L = pyramid[static_cast<std::size_t>(level)];
     geometry::KdTree<Scalar> source_tree;
-    Status s = detail::build_level(source, voxel, prepare_source, L.clouds.source, source_tree);
-    if (s) s = detail::build_level(target, voxel, prepare, L.clouds.target, L.target_tree);
+    Status s = detail::build_level(source, voxel, prepare_source, L.source, source_tree);
+    if (s) s = detail::build_level(target, voxel, prepare, L.target, L.target_tree);
     if (!s && compare && level == levels) {
       compare = false;
       pyramid.pop_back();
