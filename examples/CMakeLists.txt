@@ -79,7 +79,7 @@ if(POSEKIT_BUILD_TESTS)
                          --depth d_%04d.png --intrinsics "500 -500 320 240" --init "0 0 0.5 0 0 0 1" --poses /dev/null)
   set(POSEKIT_RBT ${PROJECT_SOURCE_DIR}/../shared/data/visp_rbt_rgbd_sequence)
   if(EXISTS ${POSEKIT_RBT}/models/dragon/dragon.obj)
-    add_test(NAME track_depth_dragon_runs COMMAND track_depth --model ${POSEKIT_RBT}/models/dragon/dragon.obj
+    add_test(NAME track_depth_dragon_runs COMMAND track_depth --model ${POSEKIT_RBT}/models/dragon/dragon.obj --model-z-up
              --depth ${POSEKIT_RBT}/depth/depth_image_%04d.png --depth-scale 0.001
              --intrinsics "607.178466796875 607.2342529296875 321.39129638671875 241.91822814941406"
              --first 0 --last 9 --init ${POSEKIT_RBT}/init/dragon.json --poses track_depth_dragon.txt)
