@@ -9,7 +9,8 @@
 //                                organised cloud, per iteration; vs BM_KdTree640x480, the same
 //                                clouds through the kd-tree association (ratio in one run).
 //   BM_S0_Table1_3779Points      seed paper S0's Table 1 case (949 ms there), see below;
-//   BM_S0_HandWrittenFloor       its baseline: the same passes as one hand-written loop.
+//   BM_S0_HandWrittenFloor       its baseline: the same passes as one hand-written loop;
+//   BM_S0_VectorisedFloor        and the same passes hand-vectorised across points.
 //   BM_Normals/n, BM_KdTreeBuild/n   the preprocessing every metric but point-to-point pays.
 //
 // Run: OMP_NUM_THREADS=1 build/bench/bench_icp
@@ -21,9 +22,11 @@
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
+#include <array>
 #include <limits>
 #include <map>
 #include <random>
+#include <tuple>
 #include <vector>
 
 using namespace posekit;
@@ -259,6 +262,80 @@ void BM_S0_HandWrittenFloor(benchmark::State& state) {
   state.counters["error_deg"] = deg;
 }
 
+/// A second floor: the same passes hand-vectorised across points, structure of arrays: move
+/// and project all points (one loop the compiler vectorises), gather their pixels' points and
+/// normals into rows [J r] (scalar: the gathers), then the 27 sums of H and g as dot products
+/// over the rows with 8 partial sums each (vectorised). What posekit's policies would reach if
+/// nothing in them were per point; BM_S0_Table1_3779Points / this is their whole price.
+void BM_S0_VectorisedFloor(benchmark::State& state) {
+  const DepthScene& scene = depth_scene();
+  const Cloud<S>& model = s0_model();
+  const auto& pin = scene.cam.projection();
+  const int width = pin.width;
+  const S max_d2 = S(0.02) * S(0.02);
+  const std::size_t n = model.points.size();
+  std::vector<S> X(n), Y(n), Z(n), px(n), py(n), pz(n);
+  std::vector<int> pixel(n);
+  std::array<std::vector<S>, 7> rows;  // n_x n_y n_z (p x n)_x (p x n)_y (p x n)_z r
+  for (auto& row : rows) row.resize(n + 8);
+  for (std::size_t i = 0; i < n; ++i) std::tie(X[i], Y[i], Z[i]) = std::make_tuple(model.points[i].x(), model.points[i].y(), model.points[i].z());
+  double deg = 0;
+  for (auto _ : state) {
+    Isometry3<S> T = Isometry3<S>::Identity();
+    for (int it = 0; it < 11; ++it) {
+      const Matrix3<S> R = T.linear();
+      const Vector3<S> t = T.translation();
+      const S fx = pin.fx, fy = pin.fy, cx = pin.cx + S(0.5), cy = pin.cy + S(0.5), W = S(pin.width), Hh = S(pin.height);
+      for (std::size_t i = 0; i < n; ++i) {
+        const S x = R(0, 0) * X[i] + R(0, 1) * Y[i] + R(0, 2) * Z[i] + t.x();
+        const S y = R(1, 0) * X[i] + R(1, 1) * Y[i] + R(1, 2) * Z[i] + t.y();
+        const S z = R(2, 0) * X[i] + R(2, 1) * Y[i] + R(2, 2) * Z[i] + t.z();
+        px[i] = x;
+        py[i] = y;
+        pz[i] = z;
+        const S inv_z = S(1) / z;
+        const S u = fx * x * inv_z + cx, v = fy * y * inv_z + cy;
+        const bool inside = (z > S(0)) & (u >= S(0)) & (v >= S(0)) & (u < W) & (v < Hh);
+        const int ui = int(inside ? u : S(0)), vi = int(inside ? v : S(0));  // converted only inside
+        pixel[i] = inside ? vi * width + ui : -1;
+      }
+      std::size_t m = 0;
+      for (std::size_t i = 0; i < n; ++i) {
+        if (i + 16 < n && pixel[i + 16] >= 0) scene.target.view().prefetch(std::size_t(pixel[i + 16]));
+        if (pixel[i] < 0) continue;
+        const Vector3<S> q = scene.target.points[std::size_t(pixel[i])], nq = scene.target.normals[std::size_t(pixel[i])];
+        const S dx = px[i] - q.x(), dy = py[i] - q.y(), dz = pz[i] - q.z();
+        if (!(dx * dx + dy * dy + dz * dz < max_d2) || !nq.allFinite()) continue;
+        rows[0][m] = nq.x();
+        rows[1][m] = nq.y();
+        rows[2][m] = nq.z();
+        rows[3][m] = py[i] * nq.z() - pz[i] * nq.y();
+        rows[4][m] = pz[i] * nq.x() - px[i] * nq.z();
+        rows[5][m] = px[i] * nq.y() - py[i] * nq.x();
+        rows[6][m] = nq.x() * dx + nq.y() * dy + nq.z() * dz;
+        ++m;
+      }
+      for (auto& row : rows) std::fill(row.begin() + std::ptrdiff_t(m), row.begin() + std::ptrdiff_t((m + 7) / 8 * 8), S(0));
+      Matrix6<S> H;
+      Vector6<S> g;
+      for (int a = 0; a < 6; ++a)
+        for (int b = a; b < 7; ++b) {
+          std::array<S, 8> lane{};
+          for (std::size_t k = 0; k < m; k += 8)
+            for (std::size_t l = 0; l < 8; ++l) lane[l] += rows[std::size_t(a)][k + l] * rows[std::size_t(b)][k + l];
+          S sum = 0;
+          for (S x : lane) sum += x;
+          if (b < 6) H(a, b) = H(b, a) = sum;
+          else g(a) = sum;
+        }
+      if (it < 10) T = se3::exp(Vector6<S>(H.ldlt().solve(-g))) * T;
+    }
+    deg = double(se3::rotation_distance(T, scene.T_true)) * 180.0 / M_PI;
+    benchmark::DoNotOptimize(T);
+  }
+  state.counters["error_deg"] = deg;
+}
+
 void BM_Projective640x480(benchmark::State& state) { run_depth(state, ProjectiveAssociation<Cam>(depth_scene().cam)); }
 void BM_KdTree640x480(benchmark::State& state) { run_depth(state, KdTreeAssociation<S>()); }
 
@@ -277,6 +354,7 @@ BENCHMARK(BM_Projective640x480)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_KdTree640x480)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_S0_Table1_3779Points)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_S0_HandWrittenFloor)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_S0_VectorisedFloor)->Unit(benchmark::kMicrosecond);
 BENCHMARK_TEMPLATE(BM_Normals, PointToPlane<S>)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond);
 BENCHMARK_TEMPLATE(BM_Normals, Gicp<S>)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_KdTreeBuild)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond);

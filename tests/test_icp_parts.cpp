@@ -1,7 +1,10 @@
 // icp/: rejectors, projective association, user-written parts.
 #include "icp_test_support.hpp"
 
+#include <limits>
 #include <random>
+#include <tuple>
+#include <vector>
 
 TEST_CASE("Rejectors: distance, normal angle, trimming and their composition", "[icp][rejector]") {
   using S = double;
@@ -168,6 +171,54 @@ TEMPLATE_TEST_CASE("Projective association with a search window finds the neares
   CHECK(association.locate(Vector3<S>(0, 0, -1)) == kNoSlot);  // behind the camera
   CHECK(association.locate(Vector3<S>(10, 0, 1)) == kNoSlot);  // outside the image
   CHECK_FALSE(association.find_located(kNoSlot, Vector3<S>(0, 0, 1), S(1), nb));
+}
+
+namespace {
+/// locate_block() against locate() point by point, on points inside and outside the image,
+/// behind the camera, on the camera plane, and with NaN or Inf coordinates.
+template <typename Cam>
+void check_locate_block(const Cam& cam) {
+  using S = typename Cam::Scalar;
+  const Cloud<S> target = render_scene<S>(camera::Camera<camera::Pinhole<S>>(cam.projection()), Isometry3<S>::Identity());
+  ProjectiveAssociation<Cam> association(cam);
+  REQUIRE(association.set_target(target.view()));
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<S> lateral(S(-1.2), S(1.2)), depth(S(-0.5), S(3));
+  const S nan = std::numeric_limits<S>::quiet_NaN(), inf = std::numeric_limits<S>::infinity();
+  std::vector<Vector3<S>> points;
+  for (int i = 0; i < 997; ++i) points.emplace_back(lateral(rng), lateral(rng), depth(rng));
+  for (const Vector3<S>& odd : {Vector3<S>(nan, 0, 1), Vector3<S>(0, nan, 1), Vector3<S>(0, 0, nan), Vector3<S>(inf, 0, 1),
+                                Vector3<S>(0, 0, inf), Vector3<S>(0, 0, 0), Vector3<S>(S(0.1), 0, 0), Vector3<S>(0, 0, -inf)})
+    points.insert(points.begin() + std::ptrdiff_t(points.size() / 2), odd);
+  std::size_t inside = 0, outside = 0;
+  for (std::size_t b = 0; b < points.size(); b += 150) {  // more than a 64-point block, and a last short one
+    const std::size_t n = std::min<std::size_t>(150, points.size() - b);
+    std::vector<S> x(n), y(n), z(n);
+    for (std::size_t k = 0; k < n; ++k) std::tie(x[k], y[k], z[k]) = std::make_tuple(points[b + k].x(), points[b + k].y(), points[b + k].z());
+    std::vector<std::size_t> slots(n, 0);
+    association.locate_block(x.data(), y.data(), z.data(), n, slots.data());
+    for (std::size_t k = 0; k < n; ++k) {
+      const Vector3<S>& p = points[b + k];
+      const std::size_t expected = p.allFinite() ? association.locate(p) : kNoSlot;
+      INFO("point " << p.transpose());
+      REQUIRE(slots[k] == expected);
+      (expected == kNoSlot ? outside : inside) += 1;
+    }
+  }
+  CHECK(inside > 200);
+  CHECK(outside > 200);
+}
+}  // namespace
+
+TEMPLATE_TEST_CASE("Projective association: locate_block locates as locate does, point by point", "[icp][projective]", float,
+                   double) {
+  using S = TestType;
+  const camera::Pinhole<S> pinhole(S(160), S(160), S(79.5), S(59.5), 160, 120);
+  SECTION("distortion-free pinhole (the branch-free path)") { check_locate_block(camera::Camera<camera::Pinhole<S>>(pinhole)); }
+  SECTION("with lens distortion (locate per point)") {
+    check_locate_block(camera::Camera<camera::Pinhole<S>, camera::BrownConrady<S>>(
+        pinhole, camera::BrownConrady<S>(S(-0.28), S(0.09), S(0.0012), S(-0.0007), S(-0.01))));
+  }
 }
 
 namespace {

@@ -166,6 +166,53 @@ TEMPLATE_TEST_CASE("NormalEquations accumulates J^T W J, J^T W r and the cost, a
   CHECK(robust.count == 0);
 }
 
+TEMPLATE_TEST_CASE("BlockedNormalEquations sums what NormalEquations sums, across block boundaries", "[solve]", float, double) {
+  using S = TestType;
+  std::mt19937 rng(31);
+  std::normal_distribution<double> g(0, 1);
+  const robust::Tukey<S> tukey{S(1.5)};
+  BlockedNormalEquations<S, 6> blocked;
+  NormalEquations<S, 6> plain;
+  // 3-row and 1-row blocks, 157 of them (several flushes of 64 rows, a tail of 5 rows),
+  // some past Tukey's threshold (weight 0: counted, not summed).
+  for (int round = 0; round < 2; ++round) {
+    blocked.set_zero();
+    plain.set_zero();
+    for (int i = 0; i < 157; ++i) {
+      const S spread = S(i % 7 == 0 ? 4 : 1);
+      if (i % 3 == 0) {
+        Matrix36<S> J;
+        Vector3<S> r;
+        for (int k = 0; k < 18; ++k) J.data()[k] = S(g(rng));
+        for (int k = 0; k < 3; ++k) r(k) = spread * S(g(rng));
+        blocked.add_robust(tukey, J, r);
+        plain.add_robust(tukey, J, r);
+      } else {
+        RowVector6<S> J;
+        for (int k = 0; k < 6; ++k) J(k) = S(g(rng));
+        const Eigen::Matrix<S, 1, 1> r(spread * S(g(rng)));
+        if (i % 3 == 1) {
+          blocked.add(J, r, S(0.7));
+          plain.add(J, r, S(0.7));
+        } else {
+          blocked.add_with_cost(J, r, tukey.weight(r.squaredNorm()), tukey.rho(r.squaredNorm()));
+          plain.add_with_cost(J, r, tukey.weight(r.squaredNorm()), tukey.rho(r.squaredNorm()));
+        }
+      }
+    }
+    const NormalEquations<S, 6>& sums = blocked.finish();
+    CHECK(relative_error(sums.H, plain.H) < 100 * Tol<S>::tight);
+    CHECK(relative_error(sums.g, plain.g) < 100 * Tol<S>::tight);
+    CHECK(sums.H == sums.H.transpose());
+    CHECK(sums.cost == plain.cost);
+    CHECK(sums.count == 157);
+    CHECK(sums.inliers == plain.inliers);
+    CHECK(sums.inliers < 157);  // some rows were past the threshold
+    CHECK(sums.weight_sum == plain.weight_sum);
+    CHECK(blocked.finish().H == sums.H);  // finishing twice adds nothing
+  }
+}
+
 TEMPLATE_TEST_CASE("Gauss-Newton aligns 3D-3D points from large rotations", "[solve]", float, double) {
   check_alignment_converges<GaussNewton<TestType>, TestType>(GaussNewton<TestType>{}, 2.5);
 }

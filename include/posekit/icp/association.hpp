@@ -22,6 +22,10 @@
 ///       std::size_t locate(const posekit::Vector3<Scalar>& p_target) const;
 ///       bool find_located(std::size_t slot, const posekit::Vector3<Scalar>& p_target, Scalar max_distance,
 ///                         posekit::geometry::Neighbor<Scalar>& out) const;   // == find() for slot = locate(p_target)
+///       // Optional too: locate() for n points given as coordinate arrays (a point with a
+///       // NaN or Inf coordinate gets kNoSlot), so the arithmetic can run on vectors across points.
+///       void locate_block(const Scalar* x, const Scalar* y, const Scalar* z, std::size_t n,
+///                         std::size_t* slots) const;
 ///     };
 ///
 /// Two are provided:
@@ -31,13 +35,16 @@
 ///   camera and take the target point at that pixel (or the nearest in a small window). O(1)
 ///   per point; needs an organised target whose layout matches the camera.
 
+#include <posekit/camera/camera.hpp>
 #include <posekit/core/traits.hpp>
 #include <posekit/geometry/kdtree.hpp>
 #include <posekit/icp/cloud.hpp>
 
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <limits>
+#include <type_traits>
 #include <utility>
 
 namespace posekit {
@@ -97,8 +104,9 @@ class ProjectiveAssociation {
   explicit ProjectiveAssociation(const Camera& camera, const Options& options = {})
       : camera_(camera), options_(options) {}
 
-  /// The target must be organised (width x height equal to the camera's image) with points in
-  /// the camera's frame; SizeMismatch otherwise, InvalidArgument for a bad camera or window.
+  /// The target must be organised (width x height equal to the camera's image, below 2^32
+  /// pixels) with points in the camera's frame; SizeMismatch otherwise, InvalidArgument for a
+  /// bad camera, window or size.
   Status set_target(const CloudView<Scalar>& target) {
     target_ = CloudView<Scalar>{};
     Status s = camera_.validate();
@@ -109,6 +117,8 @@ class ProjectiveAssociation {
     if (!s) return s;
     if (!target.organised() || target.width != camera_.width() || target.height != camera_.height())
       return Status(StatusCode::SizeMismatch, "ProjectiveAssociation: the target is not organised like the camera image");
+    if (target.size() >= std::size_t(std::numeric_limits<std::uint32_t>::max()))
+      return Status(StatusCode::InvalidArgument, "ProjectiveAssociation: the target has 2^32 pixels or more");
     target_ = target;
     return Status::ok();
   }
@@ -123,6 +133,46 @@ class ProjectiveAssociation {
     int u = 0, v = 0;
     if (target_.points.empty() || !pixel_of(p_target, u, v)) return kNoSlot;
     return static_cast<std::size_t>(v) * static_cast<std::size_t>(target_.width) + static_cast<std::size_t>(u);
+  }
+
+  /// locate() for points (x[k], y[k], z[k]), k < n; kNoSlot for a point with a NaN or
+  /// Inf coordinate. With a distortion-free pinhole it is branch-free arithmetic, which the
+  /// compiler runs on vectors across the points.
+  void locate_block(const Scalar* x, const Scalar* y, const Scalar* z, std::size_t n, std::size_t* slots) const {
+    if constexpr (std::is_same_v<Camera, camera::Camera<camera::Pinhole<Scalar>, camera::NoDistortion<Scalar>>>) {
+      const auto& pin = camera_.projection();
+      const bool empty = target_.points.empty();
+      const Scalar fx = pin.fx, fy = pin.fy, cx = pin.cx, cy = pin.cy, min_depth = pin.min_depth;
+      const Scalar width = Scalar(pin.width), height = Scalar(pin.height);
+      const int u_max = target_.width - 1, v_max = target_.height - 1;
+      const auto stride = static_cast<std::uint32_t>(target_.width);
+      constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
+      constexpr Scalar kInf = std::numeric_limits<Scalar>::infinity();
+      if (n > 64) {  // in blocks of 64 (the loop below then has no outer loop, and vectorises)
+        for (std::size_t b = 0; b < n; b += 64) locate_block(x + b, y + b, z + b, std::min<std::size_t>(n - b, 64), slots + b);
+        return;
+      }
+      std::uint32_t slot32[64];  // 32-bit indices: set_target keeps the image below 2^32 pixels
+      for (std::size_t k = 0; k < n; ++k) {
+        const Scalar xk = x[k], yk = y[k], zk = z[k];
+        const Scalar inv_z = Scalar(1) / zk;
+        // pixel_of()'s arithmetic and tests, without branches (& not &&) so that the loop
+        // vectorises. A NaN coordinate fails them, an infinite x or y too (u or v is then
+        // infinite or NaN), and an infinite z the test z < inf.
+        const Scalar u = fx * (xk * inv_z) + cx + Scalar(0.5), v = fy * (yk * inv_z) + cy + Scalar(0.5);
+        const bool inside =
+            !empty & (zk > min_depth) & (zk < kInf) & (u >= Scalar(0)) & (v >= Scalar(0)) & (u < width) & (v < height);
+        const int ui = std::min(static_cast<int>(inside ? u : Scalar(0)), u_max);
+        const int vi = std::min(static_cast<int>(inside ? v : Scalar(0)), v_max);
+        slot32[k] = inside ? static_cast<std::uint32_t>(vi) * stride + static_cast<std::uint32_t>(ui) : kNone;
+      }
+      for (std::size_t k = 0; k < n; ++k) slots[k] = slot32[k] == kNone ? kNoSlot : std::size_t(slot32[k]);
+    } else {
+      for (std::size_t k = 0; k < n; ++k) {
+        const Vector3<Scalar> p(x[k], y[k], z[k]);
+        slots[k] = all_finite(p) ? locate(p) : kNoSlot;
+      }
+    }
   }
 
   /// find() from the pixel `slot` = locate(p_target).
@@ -164,6 +214,21 @@ class ProjectiveAssociation {
  private:
   /// The pixel (u, v) nearest to the projection of p_target, false outside the image.
   POSEKIT_ALWAYS_INLINE bool pixel_of(const Vector3<Scalar>& p_target, int& u, int& v) const {
+    if constexpr (std::is_same_v<Camera, camera::Camera<camera::Pinhole<Scalar>, camera::NoDistortion<Scalar>>>) {
+      // The same test as camera_.project + in_image, as straight-line arithmetic: a NaN
+      // coordinate fails a comparison and so lands outside.
+      const auto& pin = camera_.projection();
+      const Scalar z = p_target.z();
+      if (!(z > pin.min_depth)) return false;
+      const Scalar inv_z = Scalar(1) / z;
+      // pixel + 0.5 in [0, size): Pinhole::in_image, and its floor is the nearest pixel.
+      const Scalar x = pin.fx * (p_target.x() * inv_z) + pin.cx + Scalar(0.5);
+      const Scalar y = pin.fy * (p_target.y() * inv_z) + pin.cy + Scalar(0.5);
+      if (!(x >= Scalar(0) && y >= Scalar(0) && x < Scalar(pin.width) && y < Scalar(pin.height))) return false;
+      u = std::min(static_cast<int>(x), target_.width - 1);
+      v = std::min(static_cast<int>(y), target_.height - 1);
+      return true;
+    }
     Vector2<Scalar> pixel;
     if (!camera_.project(p_target, pixel)) return false;
     // In the image, so pixel >= -0.5 and the truncation of pixel + 0.5 is its floor.
@@ -200,6 +265,18 @@ using association_locate_ops = decltype(
 /// True when A has the optional `locate(p_target)` / `find_located(slot, ...)` pair.
 template <typename A>
 inline constexpr bool has_association_locate_v = traits::is_detected_v<detail::association_locate_ops, A>;
+
+namespace detail {
+template <typename A>
+using association_locate_block_ops = decltype(std::declval<const A&>().locate_block(
+    std::declval<const typename A::Scalar*>(), std::declval<const typename A::Scalar*>(),
+    std::declval<const typename A::Scalar*>(), std::size_t{}, std::declval<std::size_t*>()));
+}  // namespace detail
+
+/// True when A has locate() / find_located() and the optional locate_block().
+template <typename A>
+inline constexpr bool has_association_locate_block_v =
+    has_association_locate_v<A> && traits::is_detected_v<detail::association_locate_block_ops, A>;
 
 }  // namespace icp
 }  // namespace posekit

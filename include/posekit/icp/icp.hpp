@@ -242,7 +242,7 @@ struct PairProblem {
 #pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
 #endif
     for (std::ptrdiff_t k = 0; k < chunks; ++k) {
-      solve::NormalEquations<Scalar, 6>& part = partial[static_cast<std::size_t>(k)];
+      solve::BlockedNormalEquations<Scalar, 6> part;
       part.set_zero();
       Eigen::Matrix<Scalar, M, 1> r;
       Eigen::Matrix<Scalar, M, 6> J;
@@ -252,6 +252,7 @@ struct PairProblem {
         const Correspondence<Scalar>& c = pairs[t];
         if (metric.evaluate(T, pivot, source, c.source, target, c.target, r, &J)) part.add_robust(kernel, J, r);
       }
+      partial[static_cast<std::size_t>(k)] = part.finish();
     }
     for (std::ptrdiff_t k = 0; k < chunks; ++k) ne += partial[static_cast<std::size_t>(k)];
     return check_normal_equations(ne, min_correspondences);
@@ -467,6 +468,39 @@ class Icp {
                                          Scalar max_distance, std::ptrdiff_t begin, std::ptrdiff_t end, Visit&& visit) const {
     constexpr std::ptrdiff_t kAhead = detail::kAssociationAhead;
     static_assert((kAhead & (kAhead - 1)) == 0, "kAssociationAhead must be a power of two");
+    if constexpr (has_association_locate_block_v<Association>) {
+      // Blocks of kAhead points: block b + 1 is moved, located (as vectors across its points)
+      // and prefetched while block b is read; a ring of two blocks.
+      constexpr std::ptrdiff_t kRing = 2 * kAhead;
+      std::array<Vector3<Scalar>, kRing> moved;
+      std::array<std::size_t, kRing> slot;
+      std::array<Scalar, kAhead> x, y, z;
+      std::array<std::size_t, kAhead> located;
+      const auto stage_block = [&](std::ptrdiff_t b) {
+        const std::ptrdiff_t n = std::min(end - b, kAhead);
+        for (std::ptrdiff_t k = 0; k < n; ++k) {
+          const Vector3<Scalar> p = R * source.points[static_cast<std::size_t>(b + k)] + t;  // NaN in, NaN out
+          moved[static_cast<std::size_t>((b - begin + k) & (kRing - 1))] = p;
+          x[static_cast<std::size_t>(k)] = p.x();
+          y[static_cast<std::size_t>(k)] = p.y();
+          z[static_cast<std::size_t>(k)] = p.z();
+        }
+        association_.locate_block(x.data(), y.data(), z.data(), static_cast<std::size_t>(n), located.data());
+        for (std::ptrdiff_t k = 0; k < n; ++k) {
+          const std::size_t s = located[static_cast<std::size_t>(k)];
+          slot[static_cast<std::size_t>((b - begin + k) & (kRing - 1))] = s;
+          if (s != kNoSlot) target_.prefetch(s);
+        }
+      };
+      if (begin < end) stage_block(begin);
+      for (std::ptrdiff_t i = begin; i < end; ++i) {
+        if (((i - begin) & (kAhead - 1)) == 0 && i + kAhead < end) stage_block(i + kAhead);
+        const auto k = static_cast<std::size_t>((i - begin) & (kRing - 1));
+        geometry::Neighbor<Scalar> nb;
+        if (association_.find_located(slot[k], moved[k], max_distance, nb)) visit(static_cast<std::size_t>(i), moved[k], nb);
+      }
+      return;
+    }
     constexpr bool kLocate = has_association_locate_v<Association>;
     std::array<Vector3<Scalar>, kAhead> moved;
     std::array<std::size_t, kLocate ? kAhead : 1> slot;
@@ -651,7 +685,7 @@ class Icp {
 #pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
 #endif
     for (std::ptrdiff_t k = 0; k < chunks; ++k) {
-      solve::NormalEquations<Scalar, 6>& part = partial_[static_cast<std::size_t>(k)];
+      solve::BlockedNormalEquations<Scalar, 6> part;
       part.set_zero();
       std::size_t found = 0;
       double squared_sum = 0;
@@ -666,6 +700,7 @@ class Icp {
                     if (inlier_squared_sum && kernel.weight(r.squaredNorm()) > Scalar(0))
                       squared_sum += double((p_target - target_.points[nb.index]).squaredNorm());
                   });
+      partial_[static_cast<std::size_t>(k)] = part.finish();
       found_[static_cast<std::size_t>(k)] = found;
       squared_sums_[static_cast<std::size_t>(k)] = squared_sum;
     }

@@ -110,5 +110,108 @@ struct NormalEquations {
   }
 };
 
+/// A NormalEquations fed in blocks: rows are buffered (column-major, kBlock of them) and
+/// summed into H and g a block at a time, as N (N + 3) / 2 dot products over the block's rows (27 for N = 6), with
+/// kLanes independent partial sums each. The per-row outer product of add() (N x N scalar
+/// multiply-adds, each a dependency on the last row's) becomes vector arithmetic across rows:
+/// the same sums in another order (so results differ from NormalEquations' by rounding only,
+/// and do not depend on anything but the order the rows are added in). Same add_robust /
+/// add_with_cost / add interface; call finish() to get the sums. Fixed-size storage.
+template <typename Scalar_, int N = 6>
+class BlockedNormalEquations {
+ public:
+  using Scalar = Scalar_;
+  static constexpr int kBlock = 64;   ///< rows buffered before they are summed
+  static constexpr int kLanes = 8;    ///< independent partial sums per entry
+  static_assert(kBlock % kLanes == 0, "kBlock must be a multiple of kLanes");
+
+  /// Starts empty (the rows of a previous use are dropped).
+  void set_zero() {
+    ne_.set_zero();
+    rows_ = 0;
+  }
+
+  template <typename Kernel, typename DerivedJ, typename DerivedR>
+  POSEKIT_ALWAYS_INLINE void add_robust(const Kernel& kernel, const Eigen::MatrixBase<DerivedJ>& J,
+                                        const Eigen::MatrixBase<DerivedR>& r) {
+    const Scalar s = r.squaredNorm();
+    add_rows(J, r, kernel.weight(s), Scalar(0.5) * kernel.rho(s));
+  }
+  template <typename DerivedJ, typename DerivedR>
+  POSEKIT_ALWAYS_INLINE void add_with_cost(const Eigen::MatrixBase<DerivedJ>& J, const Eigen::MatrixBase<DerivedR>& r,
+                                           Scalar weight, Scalar rho) {
+    add_rows(J, r, weight, Scalar(0.5) * rho);
+  }
+  template <typename DerivedJ, typename DerivedR>
+  POSEKIT_ALWAYS_INLINE void add(const Eigen::MatrixBase<DerivedJ>& J, const Eigen::MatrixBase<DerivedR>& r,
+                                 Scalar weight = Scalar(1)) {
+    add_rows(J, r, weight, Scalar(0.5) * weight * r.squaredNorm());
+  }
+
+  /// The sums of every row added since set_zero().
+  const NormalEquations<Scalar, N>& finish() {
+    flush();
+    return ne_;
+  }
+
+ private:
+  template <typename DerivedJ, typename DerivedR>
+  POSEKIT_ALWAYS_INLINE void add_rows(const Eigen::MatrixBase<DerivedJ>& J, const Eigen::MatrixBase<DerivedR>& r,
+                                      Scalar weight, Scalar cost_term) {
+    static_assert(DerivedJ::ColsAtCompileTime == N,
+                  "posekit::solve::BlockedNormalEquations: J must have N columns (one per degree of freedom)");
+    static_assert(int(DerivedJ::RowsAtCompileTime) != Eigen::Dynamic && int(DerivedJ::RowsAtCompileTime) == int(DerivedR::RowsAtCompileTime),
+                  "posekit::solve::BlockedNormalEquations: J and r need a fixed number of rows");
+    ++ne_.count;
+    ne_.cost += cost_term;
+    if (!(weight > Scalar(0))) return;
+    ++ne_.inliers;
+    ne_.weight_sum += weight;
+    for (int i = 0; i < DerivedJ::RowsAtCompileTime; ++i) {
+      if (rows_ == kBlock) flush();
+      for (int c = 0; c < N; ++c) {
+        column_[c][rows_] = J(i, c);
+        weighted_[c][rows_] = weight * J(i, c);
+      }
+      column_[N][rows_] = r(i);
+      ++rows_;
+    }
+  }
+
+  /// H += sum_k w_k a_k a_k^T and g += sum_k w_k a_k r_k over the buffered rows.
+  void flush() {
+    if (rows_ == 0) return;
+    const int padded = (rows_ + kLanes - 1) / kLanes * kLanes;
+    for (int k = rows_; k < padded; ++k)
+      for (int c = 0; c <= N; ++c) {
+        column_[c][k] = Scalar(0);
+        if (c < N) weighted_[c][k] = Scalar(0);
+      }
+    for (int a = 0; a < N; ++a) {
+      for (int b = a; b <= N; ++b) {
+        const Scalar* wa = weighted_[a];
+        const Scalar* vb = column_[b];
+        Scalar lane[kLanes] = {};
+        for (int k = 0; k < padded; k += kLanes)
+          for (int l = 0; l < kLanes; ++l) lane[l] += wa[k + l] * vb[k + l];
+        Scalar sum = 0;
+        for (int l = 0; l < kLanes; ++l) sum += lane[l];
+        if (b < N) {
+          ne_.H(a, b) += sum;
+          if (b != a) ne_.H(b, a) += sum;
+        } else {
+          ne_.g(a) += sum;
+        }
+      }
+    }
+    rows_ = 0;
+  }
+
+  NormalEquations<Scalar, N> ne_;
+  alignas(32) Scalar column_[N + 1][kBlock] = {};    ///< per column of [J r]: the rows
+  alignas(32) Scalar weighted_[N][kBlock] = {};      ///< per column of J: w times the rows
+  int rows_ = 0;
+};
+
 }  // namespace solve
 }  // namespace posekit
