@@ -122,6 +122,18 @@ void BM_Accumulate(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * n);
 }
 template <typename S>
+void BM_AccumulateBlocked(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  const Rows<S> rows(n);
+  solve::BlockedNormalEquations<S, 6> ne;
+  for (auto _ : state) {
+    ne.set_zero();
+    for (int i = 0; i < n; ++i) ne.add(rows.J[i], Eigen::Matrix<S, 1, 1>(rows.r[i]));
+    benchmark::DoNotOptimize(ne.finish().H.data());
+  }
+  state.SetItemsProcessed(state.iterations() * n);
+}
+template <typename S>
 void BM_AccumulateRobustTukey(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
   const Rows<S> rows(n);
@@ -199,9 +211,11 @@ BENCHMARK_TEMPLATE(BM_SE3_Log, float);
 BENCHMARK_TEMPLATE(BM_SE3_Log, double);
 BENCHMARK_TEMPLATE(BM_StackedGemmBaseline, float)->Arg(100000);
 BENCHMARK_TEMPLATE(BM_Accumulate, float)->Arg(100000);
+BENCHMARK_TEMPLATE(BM_AccumulateBlocked, float)->Arg(100000);
 BENCHMARK_TEMPLATE(BM_AccumulateRobustTukey, float)->Arg(100000);
 BENCHMARK_TEMPLATE(BM_StackedGemmBaseline, double)->Arg(100000);
 BENCHMARK_TEMPLATE(BM_Accumulate, double)->Arg(100000);
+BENCHMARK_TEMPLATE(BM_AccumulateBlocked, double)->Arg(100000);
 BENCHMARK_TEMPLATE(BM_AccumulateRobustTukey, double)->Arg(100000);
 BENCHMARK_TEMPLATE(BM_PnP, solve::LevenbergMarquardt<double>, false)->Name("BM_PnP_LM_L2_clean")->Unit(benchmark::kMicrosecond);
 BENCHMARK_TEMPLATE(BM_PnP, solve::GaussNewton<double>, false)->Name("BM_PnP_GN_L2_clean")->Unit(benchmark::kMicrosecond);
