@@ -16,6 +16,16 @@ if(CLI11_FOUND AND LZF_INCLUDE_DIR AND LZF_LIBRARY)
   target_link_libraries(icp_basin PRIVATE posekit::posekit CLI11::CLI11 ${LZF_LIBRARY} posekit_warnings)
 endif()
 
+if(CLI11_FOUND)
+  # The synthetic convergence basin of docs/edge.md.
+  add_executable(edge_basin edge_basin.cpp)
+  target_link_libraries(edge_basin PRIVATE posekit::posekit CLI11::CLI11 posekit_warnings)
+  target_include_directories(edge_basin PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+  if(POSEKIT_BUILD_TESTS)
+    add_test(NAME edge_basin_smoke COMMAND edge_basin --starts 2 --degrees 3 --metres 0.005)
+  endif()
+endif()
+
 add_executable(bench_edge bench_edge.cpp)
 target_link_libraries(bench_edge PRIVATE posekit::posekit benchmark::benchmark posekit_warnings)
 if(POSEKIT_BUILD_TESTS)

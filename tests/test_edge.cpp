@@ -1,6 +1,7 @@
 // edge/: model edges (creases, silhouettes, welding), hidden-edge removal, the 1D search,
 // the edge residual's Jacobian against finite differences, the tracker's convergence on
 // synthetic frames, multi-hypothesis Tukey against RAPiD with a distractor, and bad input.
+#include "edge_scene.hpp"
 #include "support.hpp"
 
 #include <posekit/camera/camera.hpp>
@@ -24,32 +25,10 @@ using namespace posekit::edge;
 using namespace posekit_test;
 
 namespace {
-template <typename S>
-camera::Pinhole<S> edge_camera() {
-  return camera::Pinhole<S>(S(600), S(600), S(319.5), S(239.5), 640, 480);
-}
-
-template <typename S>
-Isometry3<S> look_pose(const Vector3<S>& rotation_vector, const Vector3<S>& t) {
-  Isometry3<S> T = Isometry3<S>::Identity();
-  T.linear() = so3::exp(rotation_vector);
-  T.translation() = t;
-  return T;
-}
-
 /// A 10 x 7 x 5 cm box seen at 40 cm with three faces visible.
 template <typename S>
 Isometry3<S> box_pose() {
   return look_pose<S>(Vector3<S>(S(0.5), S(-0.6), S(0.2)), Vector3<S>(S(0.01), S(-0.005), S(0.4)));
-}
-
-template <typename S>
-double rotation_error_deg(const Isometry3<S>& A, const Isometry3<S>& B) {
-  return static_cast<double>(so3::angle(so3::log(Matrix3<S>(A.linear() * B.linear().transpose())))) * 180.0 / 3.14159265358979;
-}
-template <typename S>
-double translation_error_mm(const Isometry3<S>& A, const Isometry3<S>& B) {
-  return static_cast<double>((A.translation() - B.translation()).norm()) * 1000.0;
 }
 
 /// The box with every face's vertices repeated (as an OBJ with per-face normals gives it).
@@ -352,62 +331,27 @@ TEMPLATE_TEST_CASE("search: the contrast memory is kept per site along an edge (
 }
 
 namespace {
-/// The synthetic scene of the tracker tests: the bracket (concave, multi-part, with a round
-/// boss) over a checkered background, noise 2 grey levels.
-template <typename S>
-struct EdgeScene {
-  using Scalar = S;
-  camera::Pinhole<S> camera = edge_camera<S>();
-  render::Mesh<S> mesh = render::make_bracket<S>();
-  Isometry3<S> T_true = look_pose<S>(Vector3<S>(S(-2.2), S(0.5), S(0.3)), Vector3<S>(S(0.005), S(0.01), S(0.45)));
-  SceneOptions<S> options;
-  Image<std::uint8_t> frame;
-  void render() { REQUIRE(render_scene(mesh.view(), camera, T_true, options, frame)); }
-};
-
-template <typename S>
-Isometry3<S> perturbed(const Isometry3<S>& T, std::mt19937& rng, double degrees, double metres) {
-  Vector6<S> xi;
-  xi.template head<3>() = random_unit<S>(rng) * S(metres);
-  xi.template tail<3>() = random_unit<S>(rng) * S(degrees * 3.14159265358979 / 180.0);
-  // Rotate about the model's origin (not the camera's): T' = T exp(xi).
-  return Isometry3<S>(T * se3::exp(xi));
-}
-}  // namespace
-
-namespace {
-/// Tracks the scene's frame from `trials` perturbed starts (the same frame three times: each
-/// track() is one frame's coarse-to-fine search-and-solve); counts the starts that end under
-/// 0.5 deg / 2 mm and Tracking.
+/// The starts of posekit_test::track_starts (edge_scene.hpp) that converged, each checked to
+/// have sampled the model (more than 150 control points) and each failure reported.
 template <typename Tracker, typename S = typename Tracker::Scalar>
 int converged_starts(const EdgeScene<S>& scene, const EdgeTrackerOptions<S>& options, double degrees, double metres,
                      int trials, unsigned seed) {
-  std::mt19937 rng(seed);
-  int converged = 0;
-  for (int trial = 0; trial < trials; ++trial) {
-    Tracker tracker(scene.camera, options);
-    REQUIRE(tracker.set_model(scene.mesh.view()));
-    REQUIRE(tracker.reset(perturbed(scene.T_true, rng, degrees, metres)));
-    EdgeFrameReport<S> report;
-    for (int k = 0; k < 3; ++k) REQUIRE(tracker.track(ImageView<const std::uint8_t>(scene.frame.view()), report));
-    const double rot = rotation_error_deg(tracker.pose(), scene.T_true);
-    const double trans = translation_error_mm(tracker.pose(), scene.T_true);
-    CHECK(report.points > 150);
-    if (rot < 0.5 && trans < 2.0 && report.state == TrackingState::Tracking) ++converged;
-    else WARN("start " << trial << " (" << degrees << " deg, " << metres * 1000 << " mm): ended " << rot << " deg, " << trans
-                       << " mm, " << to_string(report.state) << ", fitness " << report.fitness);
+  int converged = 0, trial = 0;
+  for (const StartOutcome& o : track_starts<Tracker>(scene, options, degrees, metres, trials, seed)) {
+    REQUIRE(o.status);
+    CHECK(o.points > 150);
+    if (o.converged()) ++converged;
+    else WARN("start " << trial << " (" << degrees << " deg, " << metres * 1000 << " mm): ended " << o.rotation_deg << " deg, "
+                       << o.translation_mm << " mm, " << to_string(o.state) << ", fitness " << o.fitness);
+    ++trial;
   }
   return converged;
 }
 
 template <typename S>
-EdgeScene<S> cluttered_scene() {
-  EdgeScene<S> scene;
-  // Distractor lines on the background and an occluding bar across part of the bracket.
-  scene.options.lines = {{Vector2<S>(S(100), S(60)), Vector2<S>(S(560), S(420)), S(2), S(40)},
-                         {Vector2<S>(S(80), S(380)), Vector2<S>(S(600), S(330)), S(3), S(200)}};
-  scene.options.occluders = {{Vector2<S>(S(250), S(0)), Vector2<S>(S(300), S(480)), S(14), S(70)}};
-  scene.render();
+EdgeScene<S> rendered_cluttered_scene() {
+  EdgeScene<S> scene = cluttered_scene<S>();
+  REQUIRE(scene.render());
   return scene;
 }
 
@@ -422,7 +366,7 @@ EdgeTrackerOptions<S> static_frame_options() {
 TEMPLATE_TEST_CASE("edge tracker: converges to under 0.5 deg / 2 mm on cluttered, occluded synthetic frames",
                    "[edge][tracker]", float, double) {
   using S = TestType;
-  const EdgeScene<S> scene = cluttered_scene<S>();
+  const EdgeScene<S> scene = rendered_cluttered_scene<S>();
   using Tracker = EdgeTracker<camera::Pinhole<S>>;
   // Every start: 3 deg / 5 mm (about 7 px of image motion) and 5 deg / 1 cm (up to ~20 px;
   // docs/edge.md has 40 starts of each, all converged).
@@ -433,7 +377,7 @@ TEMPLATE_TEST_CASE("edge tracker: converges to under 0.5 deg / 2 mm on cluttered
 TEMPLATE_TEST_CASE("edge tracker: the shift search brings 2 cm lateral starts into the coarse search's reach",
                    "[edge][tracker]", float, double) {
   using S = TestType;
-  const EdgeScene<S> scene = cluttered_scene<S>();
+  const EdgeScene<S> scene = rendered_cluttered_scene<S>();
   using Tracker = EdgeTracker<camera::Pinhole<S>>;
   EdgeTrackerOptions<S> with = static_frame_options<S>(), without = with;
   without.shift_search_radius = 0;
@@ -451,7 +395,7 @@ TEMPLATE_TEST_CASE("edge tracker: multi-hypothesis Tukey succeeds where RAPiD is
   // Distractors: a dark line parallel to two of the visible outline edges, 4 px outside them
   // (a shadow, a printed border). For points predicted outside the object the nearest edge is
   // then the distractor; the other edges have none, so no single pose explains all of them.
-  scene.render();
+  REQUIRE(scene.render());
   const Image<std::uint8_t> clean = scene.frame;
   {
     EdgeModel<S> model;
@@ -478,7 +422,7 @@ TEMPLATE_TEST_CASE("edge tracker: multi-hypothesis Tukey succeeds where RAPiD is
     }
   }
   REQUIRE(scene.options.lines.size() == 2);
-  scene.render();
+  REQUIRE(scene.render());
   CHECK(scene.frame.data()[0] == clean.data()[0]);  // same noise seed: only the lines differ
   using Robust = EdgeTracker<camera::Pinhole<S>>;
   using Rapid = EdgeTracker<camera::Pinhole<S>, robust::L2<S>>;
@@ -495,7 +439,7 @@ TEMPLATE_TEST_CASE("edge tracker: multi-hypothesis Tukey succeeds where RAPiD is
 TEMPLATE_TEST_CASE("edge tracker: coarse levels run only when full resolution matches too little", "[edge][tracker]", float,
                    double) {
   using S = TestType;
-  EdgeScene<S> scene = cluttered_scene<S>();
+  EdgeScene<S> scene = rendered_cluttered_scene<S>();
   const EdgeTrackerOptions<S> options = static_frame_options<S>();  // 3 levels, 2 full-resolution searches
   EdgeTracker<camera::Pinhole<S>> tracker(scene.camera, options);
   REQUIRE(tracker.set_model(scene.mesh.view()));
@@ -511,7 +455,7 @@ TEMPLATE_TEST_CASE("edge tracker: coarse levels run only when full resolution ma
   // finds it.
   const Isometry3<S> before = scene.T_true;
   scene.T_true.translation().x() += S(0.02);
-  scene.render();
+  REQUIRE(scene.render());
   EdgeTracker<camera::Pinhole<S>> fine_only(scene.camera, [&] {
     EdgeTrackerOptions<S> o = options;
     o.levels = 1;
@@ -532,7 +476,7 @@ TEMPLATE_TEST_CASE("edge tracker: coarse levels run only when full resolution ma
 TEMPLATE_TEST_CASE("edge tracker: bad input gives a Status and leaves the pose unchanged", "[edge][tracker]", float, double) {
   using S = TestType;
   EdgeScene<S> scene;
-  scene.render();
+  REQUIRE(scene.render());
   const ImageView<const std::uint8_t> frame(scene.frame.view());
   EdgeTracker<camera::Pinhole<S>> tracker(scene.camera);
   EdgeFrameReport<S> report;
