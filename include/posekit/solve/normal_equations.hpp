@@ -111,12 +111,13 @@ struct NormalEquations {
 };
 
 /// A NormalEquations fed in blocks: rows are buffered (column-major, kBlock of them) and
-/// summed into H and g a block at a time, as N (N + 3) / 2 dot products over the block's rows (27 for N = 6), with
-/// kLanes independent partial sums each. The per-row outer product of add() (N x N scalar
-/// multiply-adds, each a dependency on the last row's) becomes vector arithmetic across rows:
-/// the same sums in another order (so results differ from NormalEquations' by rounding only,
-/// and do not depend on anything but the order the rows are added in). Same add_robust /
-/// add_with_cost / add interface; call finish() to get the sums. Fixed-size storage.
+/// summed into H and g a block at a time, as N (N + 3) / 2 dot products over the block's rows
+/// (27 for N = 6) with kLanes independent partial sums each. The per-row outer product of
+/// NormalEquations::add (N x N multiply-adds, each entry waiting for the previous row's)
+/// becomes vector arithmetic across rows: the same sums in another order (results differ from
+/// NormalEquations' by rounding only, and depend on nothing but the order rows are added in).
+/// Same add_robust / add_with_cost / add interface; finish() gives the sums. Fixed-size
+/// storage (3.3 KB for float, 6.7 KB for double): nothing allocates.
 template <typename Scalar_, int N = 6>
 class BlockedNormalEquations {
  public:
