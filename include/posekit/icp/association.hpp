@@ -53,6 +53,19 @@ namespace icp {
 /// What an association's optional locate() returns when a point has no target candidate.
 inline constexpr std::size_t kNoSlot = std::numeric_limits<std::size_t>::max();
 
+namespace detail {
+/// locate_block() from an association's locate(), a point at a time (kNoSlot for a point with
+/// a NaN or Inf coordinate).
+template <typename Association, typename Scalar>
+void locate_each(const Association& association, const Scalar* x, const Scalar* y, const Scalar* z, std::size_t n,
+                 std::size_t* slots) {
+  for (std::size_t k = 0; k < n; ++k) {
+    const Vector3<Scalar> p(x[k], y[k], z[k]);
+    slots[k] = all_finite(p) ? association.locate(p) : kNoSlot;
+  }
+}
+}  // namespace detail
+
 template <typename Scalar_>
 class KdTreeAssociation {
  public:
@@ -130,6 +143,11 @@ class ProjectiveAssociation {
   /// The target index of the pixel p_target projects to (kNoSlot outside the image or with
   /// no target); reads no target memory.
   POSEKIT_ALWAYS_INLINE std::size_t locate(const Vector3<Scalar>& p_target) const {
+    if constexpr (kPlainPinhole) {  // the arithmetic of locate_block, for one point
+      std::size_t slot = kNoSlot;
+      locate_block(&p_target.x(), &p_target.y(), &p_target.z(), 1, &slot);
+      return slot;
+    }
     int u = 0, v = 0;
     if (target_.points.empty() || !pixel_of(p_target, u, v)) return kNoSlot;
     return static_cast<std::size_t>(v) * static_cast<std::size_t>(target_.width) + static_cast<std::size_t>(u);
@@ -139,7 +157,7 @@ class ProjectiveAssociation {
   /// Inf coordinate. With a distortion-free pinhole it is branch-free arithmetic, which the
   /// compiler runs on vectors across the points.
   void locate_block(const Scalar* x, const Scalar* y, const Scalar* z, std::size_t n, std::size_t* slots) const {
-    if constexpr (std::is_same_v<Camera, camera::Camera<camera::Pinhole<Scalar>, camera::NoDistortion<Scalar>>>) {
+    if constexpr (kPlainPinhole) {
       const auto& pin = camera_.projection();
       const bool empty = target_.points.empty();
       const Scalar fx = pin.fx, fy = pin.fy, cx = pin.cx, cy = pin.cy, min_depth = pin.min_depth;
@@ -156,9 +174,10 @@ class ProjectiveAssociation {
       for (std::size_t k = 0; k < n; ++k) {
         const Scalar xk = x[k], yk = y[k], zk = z[k];
         const Scalar inv_z = Scalar(1) / zk;
-        // pixel_of()'s arithmetic and tests, without branches (& not &&) so that the loop
-        // vectorises. A NaN coordinate fails them, an infinite x or y too (u or v is then
-        // infinite or NaN), and an infinite z the test z < inf.
+        // Camera::project and Pinhole::in_image as straight-line arithmetic: pixel + 0.5 in
+        // [0, size), whose floor is the nearest pixel. No branches (& not &&), so the loop
+        // vectorises. A NaN coordinate fails the tests, an infinite x or y too (u or v is
+        // then infinite or NaN), and an infinite z the test z < inf.
         const Scalar u = fx * (xk * inv_z) + cx + Scalar(0.5), v = fy * (yk * inv_z) + cy + Scalar(0.5);
         const bool inside =
             !empty & (zk > min_depth) & (zk < kInf) & (u >= Scalar(0)) & (v >= Scalar(0)) & (u < width) & (v < height);
@@ -168,10 +187,7 @@ class ProjectiveAssociation {
       }
       for (std::size_t k = 0; k < n; ++k) slots[k] = slot32[k] == kNone ? kNoSlot : std::size_t(slot32[k]);
     } else {
-      for (std::size_t k = 0; k < n; ++k) {
-        const Vector3<Scalar> p(x[k], y[k], z[k]);
-        slots[k] = all_finite(p) ? locate(p) : kNoSlot;
-      }
+      detail::locate_each(*this, x, y, z, n, slots);
     }
   }
 
@@ -212,23 +228,12 @@ class ProjectiveAssociation {
   const Camera& camera() const { return camera_; }
 
  private:
+  /// A distortion-free pinhole: locate() and locate_block() are straight-line arithmetic.
+  static constexpr bool kPlainPinhole =
+      std::is_same_v<Camera, camera::Camera<camera::Pinhole<Scalar>, camera::NoDistortion<Scalar>>>;
+
   /// The pixel (u, v) nearest to the projection of p_target, false outside the image.
   POSEKIT_ALWAYS_INLINE bool pixel_of(const Vector3<Scalar>& p_target, int& u, int& v) const {
-    if constexpr (std::is_same_v<Camera, camera::Camera<camera::Pinhole<Scalar>, camera::NoDistortion<Scalar>>>) {
-      // The same test as camera_.project + in_image, as straight-line arithmetic: a NaN
-      // coordinate fails a comparison and so lands outside.
-      const auto& pin = camera_.projection();
-      const Scalar z = p_target.z();
-      if (!(z > pin.min_depth)) return false;
-      const Scalar inv_z = Scalar(1) / z;
-      // pixel + 0.5 in [0, size): Pinhole::in_image, and its floor is the nearest pixel.
-      const Scalar x = pin.fx * (p_target.x() * inv_z) + pin.cx + Scalar(0.5);
-      const Scalar y = pin.fy * (p_target.y() * inv_z) + pin.cy + Scalar(0.5);
-      if (!(x >= Scalar(0) && y >= Scalar(0) && x < Scalar(pin.width) && y < Scalar(pin.height))) return false;
-      u = std::min(static_cast<int>(x), target_.width - 1);
-      v = std::min(static_cast<int>(y), target_.height - 1);
-      return true;
-    }
     Vector2<Scalar> pixel;
     if (!camera_.project(p_target, pixel)) return false;
     // In the image, so pixel >= -0.5 and the truncation of pixel + 0.5 is its floor.

@@ -185,8 +185,8 @@ inline constexpr std::ptrdiff_t kAccumulationChunks = 32;
 /// How many pairs ahead the linearisation prefetches its target reads (gathers at the pairs'
 /// indices, latency-bound when the target is larger than the cache).
 inline constexpr std::ptrdiff_t kPrefetchDistance = 16;
-/// Association moves (and prefetches for) the source point this many ahead of the one it
-/// looks up.
+/// An association with locate() moves, locates and prefetches for source points in blocks of
+/// this many, a block ahead of the one it reads.
 inline constexpr std::ptrdiff_t kAssociationAhead = 16;
 /// associate() hands blocks of this many source points to the threads.
 inline constexpr std::ptrdiff_t kAssociationBlock = 256;
@@ -458,20 +458,19 @@ class Icp {
     return Status::ok();
   }
 
-  /// Source points [begin, end), software-pipelined: point i + kAssociationAhead is moved into
-  /// the target frame (and, when the association can locate() without reading, the target
-  /// slot it will read is prefetched) while point i is looked up, so the lookups' memory
-  /// latency overlaps instead of queueing. Calls visit(i, p_target, neighbour) for each point
-  /// that found a target point.
+  /// Source points [begin, end); calls visit(i, p_target, neighbour) for each point that found
+  /// a target point. When the association can locate() without reading, it goes in blocks of
+  /// kAssociationAhead points, software-pipelined: block b + 1 is moved into the target frame,
+  /// located (locate_block() when the association has it: vectors across the points) and its
+  /// target slots prefetched while block b is read, so the lookups' memory latency overlaps
+  /// instead of queueing. Otherwise each point is moved and found in turn.
   template <typename Visit>
   POSEKIT_ALWAYS_INLINE void match_range(const CloudView<Scalar>& source, const Matrix3<Scalar>& R, const Vector3<Scalar>& t,
                                          Scalar max_distance, std::ptrdiff_t begin, std::ptrdiff_t end, Visit&& visit) const {
-    constexpr std::ptrdiff_t kAhead = detail::kAssociationAhead;
-    static_assert((kAhead & (kAhead - 1)) == 0, "kAssociationAhead must be a power of two");
-    if constexpr (has_association_locate_block_v<Association>) {
-      // Blocks of kAhead points: block b + 1 is moved, located (as vectors across its points)
-      // and prefetched while block b is read; a ring of two blocks.
-      constexpr std::ptrdiff_t kRing = 2 * kAhead;
+    if constexpr (has_association_locate_v<Association>) {
+      constexpr std::ptrdiff_t kAhead = detail::kAssociationAhead;
+      static_assert((kAhead & (kAhead - 1)) == 0, "kAssociationAhead must be a power of two");
+      constexpr std::ptrdiff_t kRing = 2 * kAhead;  // two blocks
       std::array<Vector3<Scalar>, kRing> moved;
       std::array<std::size_t, kRing> slot;
       std::array<Scalar, kAhead> x, y, z;
@@ -485,7 +484,10 @@ class Icp {
           y[static_cast<std::size_t>(k)] = p.y();
           z[static_cast<std::size_t>(k)] = p.z();
         }
-        association_.locate_block(x.data(), y.data(), z.data(), static_cast<std::size_t>(n), located.data());
+        if constexpr (has_association_locate_block_v<Association>)
+          association_.locate_block(x.data(), y.data(), z.data(), static_cast<std::size_t>(n), located.data());
+        else
+          detail::locate_each(association_, x.data(), y.data(), z.data(), static_cast<std::size_t>(n), located.data());
         for (std::ptrdiff_t k = 0; k < n; ++k) {
           const std::size_t s = located[static_cast<std::size_t>(k)];
           slot[static_cast<std::size_t>((b - begin + k) & (kRing - 1))] = s;
@@ -499,34 +501,12 @@ class Icp {
         geometry::Neighbor<Scalar> nb;
         if (association_.find_located(slot[k], moved[k], max_distance, nb)) visit(static_cast<std::size_t>(i), moved[k], nb);
       }
-      return;
-    }
-    constexpr bool kLocate = has_association_locate_v<Association>;
-    std::array<Vector3<Scalar>, kAhead> moved;
-    std::array<std::size_t, kLocate ? kAhead : 1> slot;
-    const auto stage = [&](std::ptrdiff_t i) {  // point i into its ring entry
-      const std::size_t k = static_cast<std::size_t>(i & (kAhead - 1));
-      moved[k] = R * source.points[static_cast<std::size_t>(i)] + t;  // NaN in, NaN out
-      if constexpr (kLocate) {
-        slot[k] = all_finite(moved[k]) ? association_.locate(moved[k]) : kNoSlot;
-        if (slot[k] != kNoSlot) target_.prefetch(slot[k]);
+    } else {
+      for (std::ptrdiff_t i = begin; i < end; ++i) {
+        const Vector3<Scalar> p_target = R * source.points[static_cast<std::size_t>(i)] + t;
+        geometry::Neighbor<Scalar> nb;
+        if (all_finite(p_target) && association_.find(p_target, max_distance, nb)) visit(static_cast<std::size_t>(i), p_target, nb);
       }
-    };
-    for (std::ptrdiff_t i = begin; i < std::min(end, begin + kAhead); ++i) stage(i);
-    for (std::ptrdiff_t i = begin; i < end; ++i) {
-      const std::size_t k = static_cast<std::size_t>(i & (kAhead - 1));
-      const Vector3<Scalar> p_target = moved[k];
-      geometry::Neighbor<Scalar> nb;
-      bool found = false;
-      if constexpr (kLocate) {
-        const std::size_t located = slot[k];
-        if (i + kAhead < end) stage(i + kAhead);
-        found = association_.find_located(located, p_target, max_distance, nb);
-      } else {
-        if (i + kAhead < end) stage(i + kAhead);
-        found = all_finite(p_target) && association_.find(p_target, max_distance, nb);
-      }
-      if (found) visit(static_cast<std::size_t>(i), p_target, nb);
     }
   }
 
