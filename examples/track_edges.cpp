@@ -162,7 +162,7 @@ int main(int argc, char** argv) {
   std::string model_path, pattern, intrinsics_text, init_spec, poses_path, csv_path, overlay_dir;
   int first = 0, last = -1, every = 10, range = 8, hypotheses = 4, levels = 3;
   float threshold = 8, step = 6, contrast = 0.0f, face_angle = 90.0f, appear_angle = 90.0f, max_scale = 0.0f, coarse_below = -1.0f;
-  bool rapid = false, no_velocity = false, primitives = false;
+  bool rapid = false, no_velocity = false, primitives = false, texture = false;
   app.add_option("--model", model_path, "the object's model: .cao (ViSP), .obj or .ply, in metres")->required();
   app.add_option("--frames", pattern, "frames: printf pattern of grey or colour PNG/JPG, e.g. dir/frame_%04d.png")->required();
   app.add_option("--first", first, "first frame index")->check(CLI::NonNegativeNumber);
@@ -185,7 +185,16 @@ int main(int argc, char** argv) {
   app.add_option("--coarse-below", coarse_below, "run the coarse pyramid levels only when full resolution matches less than this fraction (<= 0: always)");
   app.add_option("--hypotheses", hypotheses, "edge hypotheses per control point (1 = nearest only)")->check(CLI::Range(1, 4));
   app.add_option("--levels", levels, "image-pyramid levels (coarse-to-fine)")->check(CLI::Range(1, 3));
-  int shift_search = -1;
+  int shift_search = -1, texture_step = 4, texture_points = 600;
+  float texture_weight = 1.0f, texture_gradient = 4.0f, texture_refresh = 10.0f;
+  app.add_option("--texture-refresh", texture_refresh, "degrees the object turns before its texture is sampled again (0: every frame)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_flag("--texture", texture, "add the texture cue: photometric residuals of the faces' texture from the last frame");
+  app.add_option("--texture-weight", texture_weight, "weight of the texture cue against the edges")->check(CLI::NonNegativeNumber);
+  app.add_option("--texture-step", texture_step, "pixels between texture samples")->check(CLI::Range(1, 64));
+  app.add_option("--texture-points", texture_points, "at most this many texture samples")->check(CLI::Range(6, 100000));
+  app.add_option("--texture-gradient", texture_gradient, "minimum |grad I| of a texture sample, grey levels per pixel")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--shift-search", shift_search,
                  "coarsest-level pixels of the image-shift search on the first frame and after a loss (0: off; default 8)")
       ->check(CLI::Range(0, 64));
@@ -225,6 +234,12 @@ int main(int argc, char** argv) {
   options.model.max_face_angle = std::min(face_angle * float(posekit::kPi) / 180.0f, 1.5707964f);
   options.model.appear_face_angle = std::min(std::min(appear_angle, face_angle) * float(posekit::kPi) / 180.0f, 1.5707964f);
   options.primitives.enabled = primitives;
+  options.texture.enabled = texture;
+  options.texture.weight = texture_weight;
+  options.texture.step = texture_step;
+  options.texture.max_points = static_cast<std::size_t>(texture_points);
+  options.texture.min_gradient = texture_gradient;
+  options.texture.refresh_angle = texture_refresh * float(posekit::kPi) / 180.0f;
   if (!rapid) {
     options.search.max_hypotheses = hypotheses;
     options.levels = levels;

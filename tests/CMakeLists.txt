@@ -17,6 +17,7 @@ add_executable(posekit_tests
   test_render.cpp
   test_depth.cpp
   test_edge.cpp
+  test_edge_texture.cpp
   $<TARGET_OBJECTS:posekit_catch_main>)
 target_link_libraries(posekit_tests PRIVATE posekit::posekit Catch2::Catch2 posekit_warnings)
 # OpenMP is optional for the library; the tests use it when present, so the thread-count

@@ -238,6 +238,39 @@ TEST_CASE("edge tracking allocates nothing after the first frame", "[alloc][edge
   }
 }
 
+TEST_CASE("edge tracking with the texture cue allocates nothing after the first frames", "[alloc][edge]") {
+  using S = float;
+  const camera::Pinhole<S> cam(S(600), S(600), S(319.5), S(239.5), 640, 480);
+  const auto mesh = render::make_box<S>(Vector3<S>(S(0.1), S(0.07), S(0.05)));
+  Isometry3<S> T = Isometry3<S>::Identity();
+  T.linear() = so3::exp(Vector3<S>(S(0.5), S(-0.6), S(0.2)));
+  T.translation() = Vector3<S>(S(0.01), S(-0.005), S(0.4));
+  std::vector<Image<std::uint8_t>> frames(5);
+  edge::SceneOptions<S> scene;
+  scene.texture_contrast = S(60);
+  scene.texture_period = S(0.025);
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    Isometry3<S> Tk = T;
+    Tk.translation().x() += S(0.001) * S(k);
+    scene.seed = unsigned(k + 1);
+    REQUIRE(edge::render_scene(mesh.view(), cam, Tk, scene, frames[k]));
+  }
+  edge::EdgeTrackerOptions<S> options;
+  options.texture.enabled = true;
+  options.texture.refresh_angle = 0;  // resampled every frame: the sampling is in the steady state too
+  edge::EdgeTracker<camera::Pinhole<S>> tracker(cam, options);
+  REQUIRE(tracker.set_model(mesh.view()));
+  REQUIRE(tracker.reset(T));
+  edge::EdgeFrameReport<S> report;
+  // The first frame samples the texture, the second is the first to use it.
+  REQUIRE(tracker.track(ImageView<const std::uint8_t>(frames[0].view()), report));
+  REQUIRE(tracker.track(ImageView<const std::uint8_t>(frames[1].view()), report));
+  for (std::size_t k = 2; k < frames.size(); ++k) {
+    CHECK(allocations_in([&] { tracker.track(ImageView<const std::uint8_t>(frames[k].view()), report); }) == 0);
+    CHECK(report.state == TrackingState::Tracking);
+  }
+}
+
 TEST_CASE("the allocation counter sees allocations", "[alloc]") {
   // The check above could pass vacuously if the counter were broken.
   CHECK(allocations_in([] { std::vector<int> v(100); (void)v; }) == 1);

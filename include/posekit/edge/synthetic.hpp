@@ -10,7 +10,8 @@
 ///     edge::render_scene(mesh.view(), pinhole, T_camera_object, scene, frame);
 ///
 /// Shading: I = ambient + diffuse * max(0, -n_c . l) per face (n_c the face normal in the camera
-/// frame, l the light direction), so faces meeting at a crease differ in brightness. The
+/// frame, l the light direction), so faces meeting at a crease differ in brightness, plus an
+/// optional printed texture (a sum of sines of the object point). The
 /// background is a smooth ramp plus a checker of `checker` pixels (texture that is not the
 /// model). Rendering is 2x2 supersampled (pixel (x, y) averages the high-resolution samples
 /// at (x -+ 1/4, y -+ 1/4)), so edges are anti-aliased and locatable to sub-pixel accuracy.
@@ -48,6 +49,10 @@ struct SceneOptions {
   std::vector<SceneLine<Scalar>> lines;  ///< distractors drawn on the background (under the model)
   std::vector<SceneLine<Scalar>> occluders;  ///< drawn over everything
   Scalar noise_sigma = Scalar(2);        ///< Gaussian noise, grey levels
+  /// Printed texture on the model's faces: + texture_contrast / 3 (sin k x + sin k y + sin k z)
+  /// at the object point (x, y, z), k = 2 pi / texture_period. 0: flat shading only.
+  Scalar texture_contrast = Scalar(0);
+  Scalar texture_period = Scalar(0.02);  ///< model units
   unsigned seed = 1;
 };
 
@@ -70,6 +75,8 @@ Status render_scene(const render::MeshView<Scalar>& mesh, const camera::Pinhole<
   render::Renderer<Scalar> renderer;
   render::RenderMaps<Scalar> maps;
   if (const Status s = renderer.render(mesh, hi, T_camera_object, maps); !s) return s;
+  const Isometry3<Scalar> T_object_camera = T_camera_object.inverse();
+  const Scalar k = Scalar(2 * kPi) / options.texture_period;
   std::mt19937 rng(options.seed);
   std::normal_distribution<double> noise(0.0, static_cast<double>(options.noise_sigma));
   out.resize(camera.width, camera.height);
@@ -96,6 +103,10 @@ Status render_scene(const render::MeshView<Scalar>& mesh, const camera::Pinhole<
           if (std::isfinite(maps.depth(X, Y))) {
             const Scalar lambert = std::max(Scalar(0), -maps.normal(X, Y).dot(options.light));
             g = options.ambient + options.diffuse * lambert;
+            if (options.texture_contrast != 0) {
+              const Vector3<Scalar> P = T_object_camera * maps.vertex(X, Y);
+              g += options.texture_contrast / Scalar(3) * (std::sin(k * P.x()) + std::sin(k * P.y()) + std::sin(k * P.z()));
+            }
           } else {
             g = shade_background(u, v);
           }

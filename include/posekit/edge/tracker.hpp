@@ -48,6 +48,7 @@
 #include <posekit/edge/primitives.hpp>
 #include <posekit/edge/problem.hpp>
 #include <posekit/edge/search.hpp>
+#include <posekit/edge/texture.hpp>
 #include <posekit/render/renderer.hpp>
 #include <posekit/robust/kernels.hpp>
 #include <posekit/solve/gauss_newton.hpp>
@@ -129,6 +130,9 @@ struct EdgeTrackerOptions {
   /// 34 of 40 starts from 5 deg / 1 cm converged without it and 40 with it, from 5 deg / 2 cm
   /// 15 and 40 (docs/edge.md). 0: off.
   int shift_search_radius = 8;
+  /// The texture cue (texture.hpp): photometric residuals of surface points sampled in the
+  /// last frame, solved with the edges at full resolution. Off by default.
+  TextureOptions<Scalar> texture;
 };
 
 template <typename Scalar>
@@ -136,6 +140,7 @@ Status validate(const EdgeTrackerOptions<Scalar>& o) {
   if (const Status s = validate(o.points); !s) return s;
   if (const Status s = validate(o.search); !s) return s;
   if (const Status s = validate(o.primitives); !s) return s;
+  if (const Status s = validate(o.texture); !s) return s;
   if (const Status s = solve::validate(o.solver); !s) return s;
   if (!(o.coarse_below_fitness <= 1))
     return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions::coarse_below_fitness must be <= 1 (<= 0: always coarse-to-fine)");
@@ -201,13 +206,18 @@ class EdgeTracker {
                                              "weight(s) and d2rho(s) (see robust/kernels.hpp)");
 
   explicit EdgeTracker(const Camera& camera, const Options& options = Options(), const Kernel& kernel = Kernel())
-      : camera_(camera), options_(options), solver_(options.solver), problem_(camera, kernel) {
+      : camera_(camera), options_(options), solver_(options.solver), problem_(camera, kernel),
+        texture_term_(camera, kernel, options.texture.compensate_bias) {
     status_ = camera_.validate();
     if (status_) status_ = validate(options_);
     for (int l = 0; l < kMaxLevels; ++l) levels_[static_cast<std::size_t>(l)].camera = camera::pyramid_camera(camera_, l);
     for (auto* v : {&points_, &other_points_}) v->reserve(options_.points.max_points);
     for (auto* v : {&measurements_, &other_measurements_}) v->reserve(options_.points.max_points);
     problem_.reserve(options_.points.max_points);
+    if (options_.texture.enabled) {
+      texture_points_.reserve(options_.texture.max_points);
+      texture_term_.reserve(options_.texture.max_points);
+    }
   }
 
   /// Ok, or why the tracker cannot run (bad camera or options).
@@ -240,6 +250,7 @@ class EdgeTracker {
     has_pose_ = true;
     tracked_ = false;
     forget_appearance();
+    texture_points_.clear();
     model_.reset_visibility();
     return Status::ok();
   }
@@ -267,6 +278,7 @@ class EdgeTracker {
 
     if (Status s = levels_[0].gradient.reset(image); !s) return report.status = s;
     for (Level& L : levels_) L.frame_ready = false;
+    prepare_texture(image);
     // Full resolution first; the coarse levels (wider reach, and more texture edges within it)
     // only when that matched too little, keeping whichever pass matched more.
     // The first frame after reset() or a loss always runs coarse-to-fine: its start is the
@@ -312,6 +324,7 @@ class EdgeTracker {
       velocity_ = Isometry3<Scalar>::Identity();  // retry from the last good pose
       tracked_ = false;
       forget_appearance();  // and with no contrast assumption
+      texture_points_.clear();
       if (!why && report.points < options_.min_points) report.reason = Status(StatusCode::TooFewCorrespondences, "too few visible control points");
     } else {
       report.state = report.fitness >= options_.min_matched_tracking && report.residual <= options_.max_rms_tracking
@@ -322,6 +335,7 @@ class EdgeTracker {
       tracked_ = true;
       T_camera_object_ = T_new;
       if (options_.use_appearance && report.state == TrackingState::Tracking) learn_appearance(T_new);
+      if (options_.texture.enabled && texture_due(report.state, T_new)) learn_texture(image, T_new);
     }
     report.T_camera_object = T_camera_object_;
     if (report.reason) report.reason = why;
@@ -375,7 +389,7 @@ class EdgeTracker {
       ++pass.searches;
       problem_.set_camera(L.camera);
       problem_.set(points_, measurements_);
-      const auto summary = solve::irls(solver_, problem_, pass.T, options_.irls);
+      const auto summary = level == 0 && texture_term_.active() ? solve_hybrid(pass.T) : solve::irls(solver_, problem_, pass.T, options_.irls);
       pass.iterations += summary.rounds > 0 ? summary.last.iterations : 0;
       pass.scale = summary.final_scale;
       if (!summary.usable()) {
@@ -523,6 +537,54 @@ class EdgeTracker {
 
   void forget_appearance() { appearance_.forget(); }
 
+  solve::IrlsSummary<Scalar> solve_hybrid(Isometry3<Scalar>& T) {
+    HybridEdgeProblem<Camera, Kernel> hybrid(problem_, texture_term_, options_.texture.weight, options_.texture.min_scale);
+    return solve::irls(solver_, hybrid, T, options_.irls);
+  }
+
+  /// The frame's grey levels (as Scalar) and gradient around the last frame's texture points,
+  /// with room for kTextureReach pixels of motion, for this frame's photometric term.
+  template <typename Pixel>
+  void prepare_texture(const ImageView<const Pixel>& image) {
+    texture_term_.clear();
+    if (!options_.texture.enabled || texture_points_.empty()) return;
+    const PixelBox box = texture_box_.dilated(kTextureReach, image.width(), image.height());
+    Image<Scalar>& grey = levels_[0].image;
+    grey.resize(image.width(), image.height());
+    for (int y = box.y0; y <= box.y1; ++y) {
+      const Pixel* in = image.row(y);
+      Scalar* out = grey.view().row(y);
+      for (int x = box.x0; x <= box.x1; ++x) out[x] = Scalar(in[x]);
+    }
+    levels_[0].gradient.ensure(image, box);
+    texture_term_.set(texture_points_, ImageView<const Scalar>(grey.view()), levels_[0].gradient, box);
+  }
+
+  /// Whether to resample the texture points after this frame (TextureOptions::refresh_angle).
+  bool texture_due(TrackingState state, const Isometry3<Scalar>& T) {
+    if (options_.texture.refresh_angle <= 0) return true;
+    if (state != TrackingState::Tracking) return false;
+    if (texture_points_.empty()) return true;
+    const Scalar turned = so3::angle(so3::log(Matrix3<Scalar>(T.linear() * texture_pose_.linear().transpose())));
+    const std::size_t usable = texture_term_.usable(T);
+    return turned > options_.texture.refresh_angle || Scalar(usable) < options_.texture.min_kept * Scalar(texture_points_.size());
+  }
+
+  /// Texture points of the model at T from this frame (texture.hpp), for the next frame.
+  template <typename Pixel>
+  void learn_texture(const ImageView<const Pixel>& image, const Isometry3<Scalar>& T) {
+    texture_points_.clear();
+    render::RenderOptions<Scalar> ro;
+    ro.near_plane = options_.render_near_plane;
+    const auto& pinhole = detail::pinhole_of(levels_[0].camera);
+    if (!renderer_.render(mesh_.view(), pinhole, T, texture_maps_, ro)) return;
+    texture_box_ = texture_maps_.bounds;
+    texture_pose_ = T;
+    levels_[0].gradient.ensure(image, texture_box_);
+    if (!sample_texture(texture_maps_, levels_[0].camera, T, image, levels_[0].gradient, options_.texture, texture_points_))
+      texture_points_.clear();
+  }
+
   /// Each site's appearance at T from the matched points (nearest hypothesis within
   /// match_distance): the sign and strength |g_n| of that hypothesis. Sites with no matched
   /// point this frame keep what they had (an occluded stretch keeps its memory).
@@ -550,6 +612,13 @@ class EdgeTracker {
   render::Renderer<Scalar> renderer_;
   std::array<Level, kMaxLevels> levels_;
   render::RenderMaps<Scalar> maps_;  ///< the model's z-buffer (at visibility_level) ...
+  /// Pixels of image motion between frames the texture term allows for (its frame box).
+  static constexpr int kTextureReach = 32;
+  render::RenderMaps<Scalar> texture_maps_;  ///< full maps of the last pose, for texture sampling
+  PixelBox texture_box_;  ///< where texture_points_ were sampled
+  Isometry3<Scalar> texture_pose_ = Isometry3<Scalar>::Identity();  ///< and at which pose
+  std::vector<TexturePoint<Scalar>> texture_points_;  ///< sampled in the last frame
+  TextureTerm<Camera, Kernel> texture_term_;
   Isometry3<Scalar> maps_pose_ = Isometry3<Scalar>::Identity();  ///< ... drawn at this pose
   bool maps_current_ = false;  ///< maps_ holds the current mesh at maps_pose_
   EdgeAppearance<Scalar> appearance_;  ///< per site: contrast sign and strength, 0 unknown
