@@ -186,7 +186,7 @@ int main(int argc, char** argv) {
   app.add_option("--hypotheses", hypotheses, "edge hypotheses per control point (1 = nearest only)")->check(CLI::Range(1, 4));
   app.add_option("--levels", levels, "image-pyramid levels (coarse-to-fine)")->check(CLI::Range(1, 3));
   int shift_search = -1, texture_step = 4, texture_points = 600;
-  float texture_weight = 1.0f, texture_gradient = 4.0f, texture_refresh = 10.0f;
+  float texture_weight = 0.05f, texture_gradient = 4.0f, texture_refresh = 10.0f;
   app.add_option("--texture-refresh", texture_refresh, "degrees the object turns before its texture is sampled again (0: every frame)")
       ->check(CLI::NonNegativeNumber);
   app.add_flag("--texture", texture, "add the texture cue: photometric residuals of the faces' texture from the last frame");

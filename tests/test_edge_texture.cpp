@@ -245,3 +245,33 @@ TEMPLATE_TEST_CASE("texture options: bad values give a Status", "[edge][texture]
     CHECK(tracker.status().code() == StatusCode::InvalidArgument);
   }
 }
+
+TEMPLATE_TEST_CASE("binomial blur: the [1 4 6 4 1] / 16 kernel inside the box, the rest left alone", "[edge][texture]", float,
+                   double) {
+  using S = TestType;
+  Image<std::uint8_t> in;
+  in.resize(20, 16);
+  in.fill(10);
+  in(8, 7) = 170;  // an impulse of 160 over the level 10
+  Image<S> out, tmp;
+  out.resize(20, 16);
+  out.fill(S(-1));
+  const PixelBox box{2, 2, 15, 12};
+  binomial_blur(ImageView<const std::uint8_t>(in.view()), box, 1, out, tmp);
+  const S w[5] = {S(1) / 16, S(4) / 16, S(6) / 16, S(4) / 16, S(1) / 16};
+  for (int y = 0; y < 16; ++y)
+    for (int x = 0; x < 20; ++x) {
+      if (!box.contains(x, y)) {
+        CHECK(out(x, y) == S(-1));
+        continue;
+      }
+      const int dx = x - 8, dy = y - 7;
+      const S expected = S(10) + (std::abs(dx) <= 2 && std::abs(dy) <= 2 ? S(160) * w[dx + 2] * w[dy + 2] : S(0));
+      CHECK(std::abs(out(x, y) - expected) < S(1e-4));
+    }
+  // More passes keep a constant image constant, up to the box's clamped border.
+  in.fill(40);
+  binomial_blur(ImageView<const std::uint8_t>(in.view()), box, 3, out, tmp);
+  for (int y = box.y0; y <= box.y1; ++y)
+    for (int x = box.x0; x <= box.x1; ++x) CHECK(std::abs(out(x, y) - S(40)) < S(1e-4));
+}

@@ -58,7 +58,9 @@ struct TextureOptions {
   /// are not sampled: their texture is foreshortened and its sampling unstable.
   Scalar max_view_angle = Scalar(1.2);
   std::size_t max_points = 600;   ///< the grid is thinned evenly to at most this many samples
-  Scalar weight = Scalar(1);      ///< lambda: the photometric term's weight against the edges'
+  /// lambda: the photometric term's weight against the edges'. 0.05: on visp_mbt_cube 0.2 and 1
+  /// made every run worse than the edges alone (docs/edge.md).
+  Scalar weight = Scalar(0.05);
   Scalar min_scale = Scalar(2);   ///< floor of sigma_p, grey levels (image noise)
   /// Keyframe: the texture points are kept (not resampled every frame) until the object has
   /// turned this much (radians) relative to the camera since they were sampled, or fewer than
@@ -69,10 +71,15 @@ struct TextureOptions {
   /// Per-face brightness offsets (see TextureTerm): a face turning to or from the light
   /// changes its grey levels by the same amount over the face.
   bool compensate_bias = true;
+  /// Passes of the 5-tap binomial filter [1 4 6 4 1] / 16 (sigma^2 = 1 each) over the frame
+  /// before the term reads it, reference and current alike: a smoother image widens the
+  /// photometric basin (about sigma pixels) at the price of detail. 0: the raw frame.
+  int blur = 2;
 };
 
 template <typename Scalar>
 Status validate(const TextureOptions<Scalar>& o) {
+  if (o.blur < 0 || o.blur > 8) return Status(StatusCode::InvalidArgument, "TextureOptions::blur must be in [0, 8]");
   if (o.step < 1 || o.margin < 1 || o.margin > 16)
     return Status(StatusCode::InvalidArgument, "TextureOptions: need step >= 1 and margin in [1, 16]");
   if (!(o.min_gradient >= 0) || !(o.max_view_angle > 0) || !(o.weight >= 0) || !(o.min_scale > 0) || o.max_points < 6)
@@ -102,6 +109,43 @@ bool bilinear(const ImageView<const Pixel>& image, Scalar x, Scalar y, Scalar& v
   v = (Scalar(1) - ay) * ((Scalar(1) - ax) * Scalar(r0[x0]) + ax * Scalar(r0[x0 + 1])) +
       ay * ((Scalar(1) - ax) * Scalar(r1[x0]) + ax * Scalar(r1[x0 + 1]));
   return true;
+}
+
+/// `out` (sized as `in`) holds, inside `box` (clipped to the image), `in` smoothed by `passes`
+/// of the binomial filter [1 4 6 4 1] / 16 in x and in y (reads clamped to the box); outside
+/// the box it is left as it was. `tmp` is scratch. Allocates only when the size changes.
+template <typename Pixel, typename Scalar>
+void binomial_blur(const ImageView<const Pixel>& in, PixelBox box, int passes, Image<Scalar>& out, Image<Scalar>& tmp) {
+  out.resize(in.width(), in.height());
+  box = box.dilated(0, in.width(), in.height());
+  if (box.empty()) return;
+  for (int y = box.y0; y <= box.y1; ++y) {
+    const Pixel* r = in.row(y);
+    Scalar* o = out.view().row(y);
+    for (int x = box.x0; x <= box.x1; ++x) o[x] = Scalar(r[x]);
+  }
+  if (passes <= 0) return;
+  tmp.resize(in.width(), in.height());
+  const auto cx = [&](int x) { return std::clamp(x, box.x0, box.x1); };
+  const auto cy = [&](int y) { return std::clamp(y, box.y0, box.y1); };
+  const Scalar w0 = Scalar(6) / 16, w1 = Scalar(4) / 16, w2 = Scalar(1) / 16;
+  for (int pass = 0; pass < passes; ++pass) {
+    for (int y = box.y0; y <= box.y1; ++y) {
+      const Scalar* r = out.view().row(y);
+      Scalar* t = tmp.view().row(y);
+      for (int x = box.x0; x <= box.x1; ++x)
+        t[x] = w0 * r[x] + w1 * (r[cx(x - 1)] + r[cx(x + 1)]) + w2 * (r[cx(x - 2)] + r[cx(x + 2)]);
+    }
+    for (int y = box.y0; y <= box.y1; ++y) {
+      const Scalar* a = tmp.view().row(cy(y - 2));
+      const Scalar* b = tmp.view().row(cy(y - 1));
+      const Scalar* c = tmp.view().row(y);
+      const Scalar* d = tmp.view().row(cy(y + 1));
+      const Scalar* e = tmp.view().row(cy(y + 2));
+      Scalar* o = out.view().row(y);
+      for (int x = box.x0; x <= box.x1; ++x) o[x] = w0 * c[x] + w1 * (b[x] + d[x]) + w2 * (a[x] + e[x]);
+    }
+  }
 }
 
 /// Samples texture points of the model at T from `image`, given `maps` rendered at T with the

@@ -549,15 +549,19 @@ class EdgeTracker {
     texture_term_.clear();
     if (!options_.texture.enabled || texture_points_.empty()) return;
     const PixelBox box = texture_box_.dilated(kTextureReach, image.width(), image.height());
-    Image<Scalar>& grey = levels_[0].image;
-    grey.resize(image.width(), image.height());
-    for (int y = box.y0; y <= box.y1; ++y) {
-      const Pixel* in = image.row(y);
-      Scalar* out = grey.view().row(y);
-      for (int x = box.x0; x <= box.x1; ++x) out[x] = Scalar(in[x]);
-    }
-    levels_[0].gradient.ensure(image, box);
-    texture_term_.set(texture_points_, ImageView<const Scalar>(grey.view()), levels_[0].gradient, box);
+    smooth_for_texture(image, box);
+    // The filtered frame is valid inside the box, its gradient one pixel further in.
+    const PixelBox valid{box.x0 + 1, box.y0 + 1, box.x1 - 1, box.y1 - 1};
+    texture_term_.set(texture_points_, ImageView<const Scalar>(texture_grey_.view()), texture_gradient_, valid);
+  }
+
+  /// texture_grey_: the frame filtered as TextureOptions::blur says inside `box`, and its
+  /// gradient there.
+  template <typename Pixel>
+  void smooth_for_texture(const ImageView<const Pixel>& image, const PixelBox& box) {
+    binomial_blur(image, box, options_.texture.blur, texture_grey_, texture_scratch_);
+    const ImageView<const Scalar> grey(texture_grey_.view());
+    if (texture_gradient_.reset(grey)) texture_gradient_.ensure(grey, PixelBox{box.x0 + 1, box.y0 + 1, box.x1 - 1, box.y1 - 1});
   }
 
   /// Whether to resample the texture points after this frame (TextureOptions::refresh_angle).
@@ -580,8 +584,9 @@ class EdgeTracker {
     if (!renderer_.render(mesh_.view(), pinhole, T, texture_maps_, ro)) return;
     texture_box_ = texture_maps_.bounds;
     texture_pose_ = T;
-    levels_[0].gradient.ensure(image, texture_box_);
-    if (!sample_texture(texture_maps_, levels_[0].camera, T, image, levels_[0].gradient, options_.texture, texture_points_))
+    smooth_for_texture(image, texture_box_.dilated(2, image.width(), image.height()));
+    if (!sample_texture(texture_maps_, levels_[0].camera, T, ImageView<const Scalar>(texture_grey_.view()), texture_gradient_,
+                        options_.texture, texture_points_))
       texture_points_.clear();
   }
 
@@ -619,6 +624,8 @@ class EdgeTracker {
   Isometry3<Scalar> texture_pose_ = Isometry3<Scalar>::Identity();  ///< and at which pose
   std::vector<TexturePoint<Scalar>> texture_points_;  ///< sampled in the last frame
   TextureTerm<Camera, Kernel> texture_term_;
+  Image<Scalar> texture_grey_, texture_scratch_;  ///< the frame as the texture term reads it (TextureOptions::blur)
+  GradientImage<Scalar> texture_gradient_;        ///< and its gradient
   Isometry3<Scalar> maps_pose_ = Isometry3<Scalar>::Identity();  ///< ... drawn at this pose
   bool maps_current_ = false;  ///< maps_ holds the current mesh at maps_pose_
   EdgeAppearance<Scalar> appearance_;  ///< per site: contrast sign and strength, 0 unknown
