@@ -208,12 +208,13 @@ int main(int argc, char** argv) {
   if (!posekit_examples::parse_intrinsics(intrinsics_text, fx, fy, cx, cy))
     return fail("--intrinsics \"" + intrinsics_text + "\": expected \"fx fy cx cy\" with fx, fy > 0");
   posekit::render::Mesh<Scalar> mesh;
+  std::vector<posekit::edge::ModelLine<Scalar>> free_lines;
   std::string error;
   if (ends_with(model_path, ".cao")) {
     posekit_examples::CaoInfo info;
-    if (!posekit_examples::read_cao(model_path, mesh, error, &info)) return fail(error);
+    if (!posekit_examples::read_cao(model_path, mesh, error, &info, &free_lines)) return fail(error);
     if (info.free_lines > 0)
-      std::fprintf(stderr, "track_edges: %s: %d line(s) belong to no face and are not tracked\n", model_path.c_str(), info.free_lines);
+      std::fprintf(stderr, "track_edges: %s: %d line(s) belong to no face: tracked as free lines\n", model_path.c_str(), info.free_lines);
   } else if (!posekit_examples::read_mesh(model_path, mesh, error)) {
     return fail(error);
   }
@@ -247,7 +248,7 @@ int main(int argc, char** argv) {
   }
   auto start = [&](auto& tracker) -> int {
     if (posekit::Status s = tracker.status(); !s) return fail(std::string("tracker: ") + s.message());
-    if (posekit::Status s = tracker.set_model(mesh.view()); !s) return fail(model_path + ": " + s.message());
+    if (posekit::Status s = tracker.set_model(mesh.view(), free_lines); !s) return fail(model_path + ": " + s.message());
     if (posekit::Status s = tracker.reset(T_init.cast<Scalar>()); !s) return fail("--init: " + std::string(s.message()));
     return run(tracker, mesh, camera, grey, pattern, first, last, poses_path, csv_path, overlay_dir, every);
   };

@@ -199,6 +199,85 @@ TEMPLATE_TEST_CASE("control points: edges hidden by another part of the model ar
   CHECK(all.size() > points.size() + 20);
 }
 
+TEMPLATE_TEST_CASE("free lines: candidates at every pose, hidden by the model's faces, tracked", "[edge]", float, double) {
+  using S = TestType;
+  const auto cam = edge_camera<S>();
+  const auto box = render::make_box<S>(Vector3<S>(S(0.1), S(0.07), S(0.05)));
+  // A painted line across the front face (z = -0.025, facing the camera below), and a wire
+  // across the back face (z = +0.025), which the box hides.
+  const std::vector<ModelLine<S>> lines = {{Vector3<S>(S(-0.04), S(-0.02), S(-0.025)), Vector3<S>(S(0.04), S(0.02), S(-0.025))},
+                                           {Vector3<S>(S(-0.04), S(0.02), S(0.025)), Vector3<S>(S(0.04), S(-0.02), S(0.025))}};
+  EdgeModel<S> model;
+  REQUIRE(model.build(box.view(), EdgeModelOptions<S>(), lines));
+  CHECK(model.free_line_count() == 2);
+  CHECK(model.crease_count() == 12);
+  CHECK_FALSE(model.convex());  // the faces may hide a free line: the z-buffer is needed
+  const std::size_t front_line = model.edges().size() - 2, back_line = model.edges().size() - 1;
+  CHECK(model.edges()[front_line].free_line);
+  const Isometry3<S> T = look_pose<S>(Vector3<S>(S(0.2), S(-0.3), 0), Vector3<S>(0, 0, S(0.4)));
+  model.classify(T);
+  CHECK(model.candidate(front_line));
+  CHECK(model.candidate(back_line));  // a candidate; the z-buffer decides
+  render::Renderer<S> renderer;
+  render::RenderMaps<S> maps;
+  REQUIRE(renderer.render(box.view(), cam, T, maps));
+  std::vector<ControlPoint<S>> points;
+  REQUIRE(sample_control_points(model, cam, T, maps, ControlPointOptions<S>(), points));
+  std::size_t on_front = 0, on_back = 0;
+  for (const auto& p : points) {
+    on_front += static_cast<std::size_t>(p.edge) == front_line ? 1 : 0;
+    on_back += static_cast<std::size_t>(p.edge) == back_line ? 1 : 0;
+  }
+  CHECK(on_front >= 10);
+  CHECK(on_back == 0);
+  // Bad lines give a Status and leave the model as it was.
+  CHECK(model.build(box.view(), EdgeModelOptions<S>(), {{Vector3<S>::Zero(), Vector3<S>::Zero()}}).code() ==
+        StatusCode::InvalidArgument);
+  CHECK(model.free_line_count() == 2);
+
+  // Tracked: the box with a wire sticking out of a corner converges with the wire's control
+  // points matched. The wire is drawn as a dark line on the background, where it projects
+  // (checked: the box covers none of it).
+  const std::vector<ModelLine<S>> wire = {{Vector3<S>(S(0.05), S(-0.035), S(-0.025)), Vector3<S>(S(0.12), S(-0.07), S(-0.03))}};
+  const Isometry3<S> T_true = box_pose<S>();
+  SceneOptions<S> scene;
+  scene.checker = 0;
+  Vector2<S> a = Vector2<S>::Zero(), b = Vector2<S>::Zero();
+  REQUIRE(cam.project(T_true * wire[0].a, a));
+  REQUIRE(cam.project(T_true * wire[0].b, b));
+  REQUIRE(renderer.render(box.view(), cam, T_true, maps));
+  for (int i = 2; i <= 20; ++i) {
+    const Vector2<S> q = a + (b - a) * (S(i) / S(20));
+    REQUIRE_FALSE(std::isfinite(maps.depth(int(std::lround(q.x())), int(std::lround(q.y())))));
+  }
+  scene.lines.push_back(SceneLine<S>{a, b, S(3), S(20)});
+  Image<std::uint8_t> frame;
+  REQUIRE(render_scene(box.view(), cam, T_true, scene, frame));
+  EdgeTracker<camera::Pinhole<S>> tracker(cam);
+  REQUIRE(tracker.set_model(box.view(), wire));
+  const std::size_t wire_edge = tracker.model().edges().size() - 1;
+  REQUIRE(tracker.model().edges()[wire_edge].free_line);
+  Vector6<S> delta;
+  delta << S(0.003), S(-0.002), S(0.002), S(0.02), S(-0.015), S(0.01);
+  REQUIRE(tracker.reset(se3::exp(delta) * T_true));
+  EdgeFrameReport<S> report;
+  for (int k = 0; k < 3; ++k) REQUIRE(tracker.track(ImageView<const std::uint8_t>(frame.view()), report));
+  const Isometry3<S> error = report.T_camera_object * T_true.inverse();
+  CHECK(so3::angle(so3::log(Matrix3<S>(error.linear()))) < S(0.5 * kPi / 180));
+  CHECK((error * T_true.translation() - T_true.translation()).norm() < S(0.002));
+  std::size_t wire_points = 0, wire_matched = 0;
+  for (const auto& m : tracker.measurements()) {
+    const auto& cp = tracker.control_points()[static_cast<std::size_t>(m.point)];
+    if (static_cast<std::size_t>(cp.edge) != wire_edge) continue;
+    ++wire_points;
+    S base = 0;
+    REQUIRE(edge_residual(cam, cp, report.T_camera_object, S(0), base));
+    wire_matched += std::abs(base - m.offset[static_cast<std::size_t>(nearest_hypothesis(m, base))]) < S(1) ? 1 : 0;
+  }
+  CHECK(wire_points >= 8);
+  CHECK(wire_matched >= wire_points * 8 / 10);
+}
+
 TEMPLATE_TEST_CASE("edge residual: analytic Jacobian matches finite differences", "[edge]", float, double) {
   using S = TestType;
   std::mt19937 rng(7);

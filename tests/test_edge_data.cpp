@@ -169,12 +169,17 @@ TEST_CASE("ViSP .cao reader: points, lines, faces, cylinders, load(), and errors
   const std::string path = "edge_data_square.cao";
   {
     std::ofstream out(path);
-    out << "V1\n# points\n4\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n# lines\n4\n0 1\n2 1\n2 3\n3 0\n# faces from lines\n1\n4 0 1 2 3\n"
+    out << "V1\n# points\n4\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n# lines\n5\n0 1\n2 1\n2 3\n3 0\n0 2\n# faces from lines\n1\n4 0 1 2 3\n"
            "# faces from points\n0\n0\n0\n";
   }
-  REQUIRE(posekit_examples::read_cao(path, mesh, error, &info));
+  std::vector<posekit::edge::ModelLine<double>> free_lines;
+  REQUIRE(posekit_examples::read_cao(path, mesh, error, &info, &free_lines));
   CHECK(mesh.triangles.size() == 2);
-  CHECK(info.free_lines == 0);
+  // The diagonal bounds no face: a free line, returned with its end points.
+  CHECK(info.free_lines == 1);
+  REQUIRE(free_lines.size() == 1);
+  CHECK(free_lines[0].a.isApprox(posekit::Vector3<double>(0, 0, 0)));
+  CHECK(free_lines[0].b.isApprox(posekit::Vector3<double>(1, 1, 0)));
   // Errors name the file (and the line).
   CHECK_FALSE(posekit_examples::read_cao("no_such_model.cao", mesh, error));
   CHECK(error.find("no_such_model.cao") != std::string::npos);

@@ -14,9 +14,10 @@
 // fan-triangulated (ViSP's faces are convex), cylinders become closed 32-sided prisms, circles
 // 32-gons. Windings are kept as in the file (ViSP's models list faces counter-clockwise seen
 // from outside, which is the renderer's convention). Lines that belong to no face have no
-// surface to render and are counted in `CaoModel::free_lines`, not drawn. Errors name the file
-// and the line.
+// surface to render: they are counted in `CaoInfo::free_lines` and, when asked for, returned
+// as segments for the edge model's free lines. Errors name the file and the line.
 
+#include <posekit/edge/model.hpp>
 #include <posekit/render/mesh.hpp>
 
 #include <cmath>
@@ -78,7 +79,8 @@ void add_cylinder(posekit::render::Mesh<Scalar>& mesh, const posekit::Vector3<Sc
 }
 
 template <typename Scalar>
-bool read_cao_into(const std::string& path, posekit::render::Mesh<Scalar>& mesh, CaoInfo& info, int depth, std::string& error) {
+bool read_cao_into(const std::string& path, posekit::render::Mesh<Scalar>& mesh, CaoInfo& info, int depth, std::string& error,
+                   std::vector<posekit::edge::ModelLine<Scalar>>& free_lines) {
   if (depth > 8) {
     error = path + ": load() nested too deep (a cycle?)";
     return false;
@@ -112,7 +114,7 @@ bool read_cao_into(const std::string& path, posekit::render::Mesh<Scalar>& mesh,
       error = where(lines.next) + ": malformed load(\"...\")";
       return false;
     }
-    if (!read_cao_into(folder_of(path) + l.substr(q0 + 1, q1 - q0 - 1), mesh, info, depth + 1, error)) return false;
+    if (!read_cao_into(folder_of(path) + l.substr(q0 + 1, q1 - q0 - 1), mesh, info, depth + 1, error, free_lines)) return false;
     ++lines.next;
   }
   // Reads a count line, then returns the numbers of each of its `count` lines.
@@ -258,18 +260,26 @@ bool read_cao_into(const std::string& path, posekit::render::Mesh<Scalar>& mesh,
   }
   info.points += static_cast<int>(points.size());
   info.lines += static_cast<int>(segments.size());
-  for (const bool u : used) info.free_lines += u ? 0 : 1;
+  for (std::size_t i = 0; i < used.size(); ++i) {
+    if (used[i]) continue;
+    ++info.free_lines;
+    free_lines.push_back({mesh.vertices[static_cast<std::size_t>(segments[i].first)],
+                          mesh.vertices[static_cast<std::size_t>(segments[i].second)]});
+  }
   return true;
 }
 }  // namespace detail
 
 /// Reads a ViSP .cao model (and what it load()s) into `mesh`; false with `error` naming the
-/// file (and line) otherwise. `info` counts what was read.
+/// file (and line) otherwise. `info` counts what was read; `free_lines`, if given, receives
+/// the lines that bound no face (for EdgeTracker::set_model).
 template <typename Scalar>
-bool read_cao(const std::string& path, posekit::render::Mesh<Scalar>& mesh, std::string& error, CaoInfo* info = nullptr) {
+bool read_cao(const std::string& path, posekit::render::Mesh<Scalar>& mesh, std::string& error, CaoInfo* info = nullptr,
+              std::vector<posekit::edge::ModelLine<Scalar>>* free_lines = nullptr) {
   posekit::render::Mesh<Scalar> out;
   CaoInfo counts;
-  if (!detail::read_cao_into(path, out, counts, 0, error)) return false;
+  std::vector<posekit::edge::ModelLine<Scalar>> lines;
+  if (!detail::read_cao_into(path, out, counts, 0, error, lines)) return false;
   if (out.triangles.empty()) {
     error = path + ": the CAO model has no faces, cylinders or circles to track";
     return false;
@@ -280,6 +290,7 @@ bool read_cao(const std::string& path, posekit::render::Mesh<Scalar>& mesh, std:
   }
   mesh = std::move(out);
   if (info) *info = counts;
+  if (free_lines) *free_lines = std::move(lines);
   return true;
 }
 

@@ -14,7 +14,10 @@
 /// - it is a crease and at least one of its faces is front-facing, or
 /// - its two faces face opposite ways, i.e. it lies on the contour generator (a smooth
 ///   surface's silhouette, Drummond & Cipolla 2002 sec. 3.1), or
-/// - it borders only one triangle (an open mesh), or more than two (non-manifold): always.
+/// - it borders only one triangle (an open mesh), or more than two (non-manifold): always;
+/// - it is a **free line**, a 3D segment given besides the mesh (ViSP `.cao` lines that bound
+///   no face: a wire, a painted line): always; the z-buffer decides whether the model's
+///   surfaces hide it.
 /// Being a candidate is not being visible: another part of the model may hide it. That test
 /// needs the rendered depth (control_points.hpp, Drummond & Cipolla's hidden-line removal by
 /// z-buffer), so concave and multi-part models work.
@@ -61,7 +64,14 @@ struct ModelEdge {
   std::int32_t a = -1, b = -1;          ///< indices into EdgeModel::vertices()
   std::int32_t face0 = -1, face1 = -1;  ///< adjacent triangles (mesh indices), -1 for none
   bool crease = false;                  ///< dihedral angle above the threshold, or not two faces
-  bool always = false;                  ///< boundary or non-manifold: a candidate at every pose
+  bool always = false;                  ///< boundary, non-manifold or free line: a candidate at every pose
+  bool free_line = false;               ///< a segment given besides the mesh (no face)
+};
+
+/// A 3D segment of the model that bounds no face (object frame), for EdgeModel::build.
+template <typename Scalar>
+struct ModelLine {
+  Vector3<Scalar> a, b;
 };
 
 template <typename Scalar_>
@@ -70,11 +80,17 @@ class EdgeModel {
   using Scalar = Scalar_;
   static_assert(is_supported_scalar_v<Scalar>, "posekit::edge::EdgeModel<Scalar>: Scalar must be float or double");
 
-  /// Welds the vertices, collects the edges of every non-degenerate triangle, and marks the
-  /// creases. Ok, the mesh's own validate() Status, InvalidArgument for bad options, or
-  /// Degenerate when no triangle has an area. On failure the model is left unchanged.
-  Status build(const render::MeshView<Scalar>& mesh, const EdgeModelOptions<Scalar>& options = {}) {
+  /// Welds the vertices, collects the edges of every non-degenerate triangle, marks the
+  /// creases, and appends `lines` as free-line edges (their end points become vertices after
+  /// the mesh's). Ok, the mesh's own validate() Status, InvalidArgument for bad options or a
+  /// non-finite or zero-length line, or Degenerate when no triangle has an area. On failure
+  /// the model is left unchanged.
+  Status build(const render::MeshView<Scalar>& mesh, const EdgeModelOptions<Scalar>& options = {},
+               const std::vector<ModelLine<Scalar>>& lines = {}) {
     if (const Status s = mesh.validate(); !s) return s;
+    for (const ModelLine<Scalar>& l : lines)
+      if (!l.a.allFinite() || !l.b.allFinite() || !((l.b - l.a).norm() > 0))
+        return Status(StatusCode::InvalidArgument, "EdgeModel: a free line is not finite or has zero length");
     if (!(options.crease_angle >= 0) || !(options.weld_tolerance >= 0) || !(options.max_face_angle > 0) ||
         !(options.max_face_angle <= Scalar(1.5707964)) || !(options.appear_face_angle > 0) ||
         !(options.appear_face_angle <= options.max_face_angle))
@@ -128,6 +144,15 @@ class EdgeModel {
       edges.push_back(e);
       i = j;
     }
+    for (const ModelLine<Scalar>& l : lines) {
+      ModelEdge e;
+      e.a = static_cast<std::int32_t>(vertices.size());
+      e.b = e.a + 1;
+      vertices.push_back(l.a);
+      vertices.push_back(l.b);
+      e.crease = e.always = e.free_line = true;
+      edges.push_back(e);
+    }
     vertices_ = std::move(vertices);
     edges_ = std::move(edges);
     face_normals_ = std::move(normals);
@@ -136,14 +161,17 @@ class EdgeModel {
     cos_appear_ = std::cos(options.appear_face_angle);
     was_front_.assign(face_normals_.size(), 1);
     candidate_.assign(edges_.size(), 0);
-    crease_count_ = static_cast<std::size_t>(std::count_if(edges_.begin(), edges_.end(), [](const ModelEdge& e) { return e.crease; }));
+    crease_count_ = static_cast<std::size_t>(
+        std::count_if(edges_.begin(), edges_.end(), [](const ModelEdge& e) { return e.crease && !e.free_line; }));
+    free_line_count_ = lines.size();
     convex_ = is_convex(mesh);
     return Status::ok();
   }
 
   /// True when the mesh is a closed convex solid: no vertex lies in front of any face's plane
-  /// (by more than 1e-6 of the bounding-box diagonal) and every edge has two faces. Then the
-  /// front-facing test alone decides visibility exactly and no z-buffer is needed.
+  /// (by more than 1e-6 of the bounding-box diagonal), every edge has two faces and there are
+  /// no free lines (the faces may hide those). Then the front-facing test alone decides
+  /// visibility exactly and no z-buffer is needed.
   bool convex() const noexcept { return convex_; }
 
   /// Marks the candidate edges at a pose (see the file comment). A face is front-facing when
@@ -195,6 +223,7 @@ class EdgeModel {
   /// After classify(): whether edge i is a candidate at that pose.
   bool candidate(std::size_t i) const noexcept { return candidate_[i] != 0; }
   std::size_t crease_count() const noexcept { return crease_count_; }
+  std::size_t free_line_count() const noexcept { return free_line_count_; }
 
  private:
   bool is_convex(const render::MeshView<Scalar>& mesh) const {
@@ -260,6 +289,7 @@ class EdgeModel {
   Scalar cos_face_ = 0, cos_appear_ = 0;
   std::vector<std::int8_t> was_front_;  ///< face_front_ of the previous classify() (hysteresis)
   bool convex_ = false;
+  std::size_t free_line_count_ = 0;
 };
 
 }  // namespace edge

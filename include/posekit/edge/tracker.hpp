@@ -223,12 +223,14 @@ class EdgeTracker {
   /// Ok, or why the tracker cannot run (bad camera or options).
   const Status& status() const { return status_; }
 
-  /// Takes a copy of the mesh (for the z-buffer) and builds its edge model. The mesh's
-  /// validate() Status, or the edge model's; on failure the previous model is kept.
-  Status set_model(const render::MeshView<Scalar>& mesh) {
+  /// Takes a copy of the mesh (for the z-buffer) and builds its edge model, with `lines`
+  /// as free lines (segments that bound no face, tracked like the face edges and hidden by
+  /// the mesh's surfaces). The mesh's validate() Status, or the edge model's; on failure the
+  /// previous model is kept.
+  Status set_model(const render::MeshView<Scalar>& mesh, const std::vector<ModelLine<Scalar>>& lines = {}) {
     if (!status_) return status_;
     EdgeModel<Scalar> model;
-    if (const Status s = model.build(mesh, options_.model); !s) return s;
+    if (const Status s = model.build(mesh, options_.model, lines); !s) return s;
     model_ = std::move(model);
     appearance_.reset(model_.edges().size());
     mesh_.vertices.assign(mesh.vertices, mesh.vertices + mesh.vertex_count);
