@@ -43,6 +43,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <type_traits>
 #include <vector>
 
 namespace posekit {
@@ -251,6 +252,8 @@ class TextureTerm {
   using Scalar = typename CameraModel::Scalar;
   static_assert(robust::is_kernel_v<Kernel>, "posekit::edge::TextureTerm: Kernel must provide Scalar, rho(s), "
                                              "weight(s) and d2rho(s) (see robust/kernels.hpp)");
+  static_assert(std::is_same_v<typename Kernel::Scalar, Scalar>,
+                "posekit::edge::TextureTerm: the Kernel's Scalar must match the camera's");
 
   explicit TextureTerm(const CameraModel& camera, const Kernel& kernel = Kernel{}, bool compensate_bias = true)
       : camera_(camera), kernel_(kernel), compensate_bias_(compensate_bias) {}
