@@ -56,4 +56,5 @@
 #include <posekit/edge/problem.hpp>
 #include <posekit/edge/search.hpp>
 #include <posekit/edge/synthetic.hpp>
+#include <posekit/edge/texture.hpp>
 #include <posekit/edge/tracker.hpp>
