@@ -189,7 +189,7 @@ int main(int argc, char** argv) {
   float texture_weight = 0.05f, texture_gradient = 4.0f, texture_refresh = 10.0f;
   app.add_option("--texture-refresh", texture_refresh, "degrees the object turns before its texture is sampled again (0: every frame)")
       ->check(CLI::NonNegativeNumber);
-  app.add_flag("--texture", texture, "add the texture cue: photometric residuals of the faces' texture from the last frame");
+  app.add_flag("--texture", texture, "add the texture cue: photometric residuals of the faces' texture from a keyframe");
   app.add_option("--texture-weight", texture_weight, "weight of the texture cue against the edges")->check(CLI::NonNegativeNumber);
   app.add_option("--texture-step", texture_step, "pixels between texture samples")->check(CLI::Range(1, 64));
   app.add_option("--texture-points", texture_points, "at most this many texture samples")->check(CLI::Range(6, 100000));

@@ -130,8 +130,8 @@ struct EdgeTrackerOptions {
   /// 34 of 40 starts from 5 deg / 1 cm converged without it and 40 with it, from 5 deg / 2 cm
   /// 15 and 40 (docs/edge.md). 0: off.
   int shift_search_radius = 8;
-  /// The texture cue (texture.hpp): photometric residuals of surface points sampled in the
-  /// last frame, solved with the edges at full resolution. Off by default.
+  /// The texture cue (texture.hpp): photometric residuals of surface points sampled in a
+  /// keyframe, solved with the edges at full resolution. Off by default.
   TextureOptions<Scalar> texture;
 };
 
@@ -550,20 +550,20 @@ class EdgeTracker {
   void prepare_texture(const ImageView<const Pixel>& image) {
     texture_term_.clear();
     if (!options_.texture.enabled || texture_points_.empty()) return;
-    const PixelBox box = texture_box_.dilated(kTextureReach, image.width(), image.height());
-    smooth_for_texture(image, box);
-    // The filtered frame is valid inside the box, its gradient one pixel further in.
-    const PixelBox valid{box.x0 + 1, box.y0 + 1, box.x1 - 1, box.y1 - 1};
+    const PixelBox valid = smooth_for_texture(image, texture_box_.dilated(kTextureReach, image.width(), image.height()));
     texture_term_.set(texture_points_, ImageView<const Scalar>(texture_grey_.view()), texture_gradient_, valid);
   }
 
   /// texture_grey_: the frame filtered as TextureOptions::blur says inside `box`, and its
-  /// gradient there.
+  /// gradient one pixel further in (the Sobel reads its neighbours); returns that inner box,
+  /// where both are valid.
   template <typename Pixel>
-  void smooth_for_texture(const ImageView<const Pixel>& image, const PixelBox& box) {
+  PixelBox smooth_for_texture(const ImageView<const Pixel>& image, const PixelBox& box) {
     binomial_blur(image, box, options_.texture.blur, texture_grey_, texture_scratch_);
     const ImageView<const Scalar> grey(texture_grey_.view());
-    if (texture_gradient_.reset(grey)) texture_gradient_.ensure(grey, PixelBox{box.x0 + 1, box.y0 + 1, box.x1 - 1, box.y1 - 1});
+    const PixelBox inner{box.x0 + 1, box.y0 + 1, box.x1 - 1, box.y1 - 1};
+    if (texture_gradient_.reset(grey)) texture_gradient_.ensure(grey, inner);
+    return inner;
   }
 
   /// Whether to resample the texture points after this frame (TextureOptions::refresh_angle).
@@ -619,17 +619,17 @@ class EdgeTracker {
   render::Renderer<Scalar> renderer_;
   std::array<Level, kMaxLevels> levels_;
   render::RenderMaps<Scalar> maps_;  ///< the model's z-buffer (at visibility_level) ...
+  Isometry3<Scalar> maps_pose_ = Isometry3<Scalar>::Identity();  ///< ... drawn at this pose
+  bool maps_current_ = false;  ///< maps_ holds the current mesh at maps_pose_
   /// Pixels of image motion between frames the texture term allows for (its frame box).
   static constexpr int kTextureReach = 32;
-  render::RenderMaps<Scalar> texture_maps_;  ///< full maps of the last pose, for texture sampling
+  render::RenderMaps<Scalar> texture_maps_;  ///< full maps of the keyframe's pose, for texture sampling
   PixelBox texture_box_;  ///< where texture_points_ were sampled
   Isometry3<Scalar> texture_pose_ = Isometry3<Scalar>::Identity();  ///< and at which pose
-  std::vector<TexturePoint<Scalar>> texture_points_;  ///< sampled in the last frame
+  std::vector<TexturePoint<Scalar>> texture_points_;  ///< the keyframe's (TextureOptions::refresh_angle)
   TextureTerm<Camera, Kernel> texture_term_;
   Image<Scalar> texture_grey_, texture_scratch_;  ///< the frame as the texture term reads it (TextureOptions::blur)
   GradientImage<Scalar> texture_gradient_;        ///< and its gradient
-  Isometry3<Scalar> maps_pose_ = Isometry3<Scalar>::Identity();  ///< ... drawn at this pose
-  bool maps_current_ = false;  ///< maps_ holds the current mesh at maps_pose_
   EdgeAppearance<Scalar> appearance_;  ///< per site: contrast sign and strength, 0 unknown
   std::vector<ControlPoint<Scalar>> points_, other_points_;  ///< the kept pass's, and the other's
   std::vector<EdgeMeasurement<Scalar>> measurements_, other_measurements_;
