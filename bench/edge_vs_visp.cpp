@@ -6,7 +6,13 @@
 //
 //   edge_vs_visp --model teabox.cao --xml teabox.xml --frames frames/frame_%04d.png
 //       --intrinsics "fx fy cx cy" --init teabox.0.pos [--first 0] [--last 38] [--csv out.csv]
-//       [--overlay DIR --every K]
+//       [--overlay DIR --every K] [--recovery N [--recovery-step S] [--recovery-deg D --recovery-mm M]]
+//
+// --recovery N: after the run, restart both trackers from perturbed copies of ViSP's own pose
+// (every S frames from --first, four perturbations of D deg about the model's centre and M mm,
+// in fixed directions), run each N frames, and report how far each ends from ViSP's
+// unperturbed track (mean reprojection distance of the model's vertices). ViSP's own track is
+// the reference, so the test favours ViSP: it measures how each tracker pulls back onto it.
 
 #include <posekit/edge/tracker.hpp>
 
@@ -24,7 +30,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cmath>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -56,6 +64,39 @@ double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
 }
+
+/// Mean distance (pixels) between the projections of `vertices` at poses A and B; infinity
+/// when a vertex is behind either camera.
+double vertex_distance(const std::vector<Eigen::Vector3d>& vertices, const posekit::Isometry3<double>& A,
+                       const posekit::Isometry3<double>& B, double fx, double fy) {
+  double sum = 0;
+  for (const Eigen::Vector3d& v : vertices) {
+    const Eigen::Vector3d a = A * v, b = B * v;
+    if (!(a.z() > 0) || !(b.z() > 0)) return std::numeric_limits<double>::infinity();
+    sum += std::hypot(fx * (a.x() / a.z() - b.x() / b.z()), fy * (a.y() / a.z() - b.y() / b.z()));
+  }
+  return vertices.empty() ? 0 : sum / double(vertices.size());
+}
+
+struct RecoveryStats {
+  std::vector<double> end;  ///< per run: distance from ViSP's track after N frames
+  std::vector<int> start;   ///< and its first frame
+  int failed = 0;           ///< runs the tracker gave up on (ViSP threw)
+  void print(const char* who) const {
+    double sum = 0;
+    int far = 0;
+    std::string where;
+    for (std::size_t i = 0; i < end.size(); ++i) {
+      sum += end[i];
+      if (!(end[i] > 3)) continue;
+      ++far;
+      where += " " + std::to_string(start[i]);
+    }
+    std::printf("  %-8s mean %.2f px, median %.2f px, more than 3 px off in %d of %zu runs%s%s%s\n", who,
+                end.empty() ? 0.0 : sum / double(end.size()), median(end), far + failed, end.size() + std::size_t(failed),
+                failed ? " (counting failed runs)" : "", far ? "; starts:" : "", where.c_str());
+  }
+};
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -74,6 +115,13 @@ int main(int argc, char** argv) {
   app.add_option("--overlay", overlay_dir, "write PNGs of both poses' visible edges (posekit green, ViSP magenta)");
   app.add_option("--every", every, "overlay every K frames");
   app.add_option("--visp-poses", visp_poses_path, "write ViSP's pose per frame: frame tx ty tz qx qy qz qw (cMo), as track_edges --poses");
+  int recovery = 0, recovery_step = 10;
+  double recovery_deg = 4, recovery_mm = 4;
+  app.add_option("--recovery", recovery, "recovery test: frames each tracker runs from a perturbed copy of ViSP's pose (0: off)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--recovery-step", recovery_step, "frames between recovery starts")->check(CLI::PositiveNumber);
+  app.add_option("--recovery-deg", recovery_deg, "rotation of the perturbations about the model's centre, degrees");
+  app.add_option("--recovery-mm", recovery_mm, "translation of the perturbations, millimetres");
   CLI11_PARSE(app, argc, argv);
 
   double fx = 0, fy = 0, cx = 0, cy = 0;
@@ -132,6 +180,8 @@ int main(int argc, char** argv) {
     }
   }
   std::vector<double> ms_ours, ms_visp, diff_deg, diff_mm;
+  std::vector<posekit::Image<std::uint8_t>> frames;      // for --recovery
+  std::vector<posekit::Isometry3<double>> visp_track;  // ViSP's pose per frame from `first`
   int counts[3] = {0, 0, 0};
   posekit::edge::EdgeFrameReport<Scalar> report;
   for (int k = first; last < 0 || k <= last; ++k) {
@@ -160,6 +210,10 @@ int main(int argc, char** argv) {
     vpHomogeneousMatrix cMo;
     visp.getPose(cMo);
     const posekit::Isometry3<double> A = ours.pose().cast<double>(), B = from_visp(cMo);
+    if (recovery > 0) {
+      frames.push_back(grey);
+      visp_track.push_back(B);
+    }
     const double deg = posekit::so3::angle(posekit::so3::log(Eigen::Matrix3d(A.linear() * B.linear().transpose()))) * 180 / posekit::kPi;
     const double mm = (A.translation() - B.translation()).norm() * 1000;
     if (visp_poses.is_open()) {
@@ -210,5 +264,73 @@ int main(int argc, char** argv) {
   if (n)
     std::printf("posekit vs ViSP pose: median %.2f deg / %.1f mm, p90 %.2f deg / %.1f mm, max %.2f deg / %.1f mm\n", sorted_deg[n / 2],
                 sorted_mm[n / 2], sorted_deg[p90], sorted_mm[p90], sorted_deg.back(), sorted_mm.back());
+  if (recovery > 0) {
+    // The model's vertices (each once) and its centre, the pivot of the perturbations.
+    std::vector<Eigen::Vector3d> vertices;
+    for (const auto& v : mesh.vertices) {
+      const Eigen::Vector3d p = v.cast<double>();
+      if (std::none_of(vertices.begin(), vertices.end(), [&](const Eigen::Vector3d& q) { return (q - p).norm() < 1e-9; }))
+        vertices.push_back(p);
+    }
+    Eigen::Vector3d lo = vertices.front(), hi = vertices.front();
+    for (const auto& v : vertices) {
+      lo = lo.cwiseMin(v);
+      hi = hi.cwiseMax(v);
+    }
+    const Eigen::Vector3d centre = 0.5 * (lo + hi);
+    // Four fixed perturbations (camera frame): rotation axes and translation directions.
+    const Eigen::Vector3d axes[4] = {Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 1, 0), Eigen::Vector3d(1, 1, 1).normalized(),
+                                     Eigen::Vector3d(1, -1, 0).normalized()};
+    const Eigen::Vector3d shifts[4] = {Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 1, 0),
+                                       Eigen::Vector3d(-1, 1, 1).normalized()};
+    RecoveryStats stats_ours, stats_visp;
+    const int n_frames = static_cast<int>(frames.size());
+    for (int f = 0; f + recovery <= n_frames; f += recovery_step) {
+      for (int j = 0; j < 4; ++j) {
+        const Eigen::Vector3d c = visp_track[std::size_t(f)] * centre;
+        posekit::Isometry3<double> D = posekit::Isometry3<double>::Identity();
+        D.linear() = Eigen::AngleAxisd(recovery_deg * posekit::kPi / 180, axes[j]).toRotationMatrix();
+        D.translation() = c - D.linear() * c + shifts[j] * (recovery_mm / 1000);
+        const posekit::Isometry3<double> T_start = D * visp_track[std::size_t(f)];
+        posekit::edge::EdgeTracker<posekit::camera::Pinhole<Scalar>> mine(camera);
+        mine.set_model(mesh.view());
+        mine.reset(T_start.cast<Scalar>());
+        vpMbGenericTracker theirs(1, vpMbGenericTracker::EDGE_TRACKER);
+        theirs.loadConfigFile(xml);
+        theirs.setCameraParameters(vpCameraParameters(fx, fy, cx, cy));
+        theirs.loadModel(model);
+        theirs.setDisplayFeatures(false);
+        bool visp_ok = true;
+        for (int g = f; g < f + recovery; ++g) {
+          const posekit::Image<std::uint8_t>& frame = frames[std::size_t(g)];
+          mine.track(posekit::ImageView<const std::uint8_t>(frame.view()), report);
+          std::copy(frame.data(), frame.data() + frame.size(), I.bitmap);
+          try {
+            if (g == f) theirs.initFromPose(I, to_visp(T_start));
+            theirs.track(I);
+          } catch (const vpException&) {
+            visp_ok = false;
+            break;
+          }
+        }
+        const posekit::Isometry3<double>& T_ref = visp_track[std::size_t(f + recovery - 1)];
+        stats_ours.end.push_back(vertex_distance(vertices, mine.pose().cast<double>(), T_ref, fx, fy));
+        stats_ours.start.push_back(first + f);
+        if (visp_ok) {
+          vpHomogeneousMatrix cMo;
+          theirs.getPose(cMo);
+          stats_visp.end.push_back(vertex_distance(vertices, from_visp(cMo), T_ref, fx, fy));
+          stats_visp.start.push_back(first + f);
+        } else {
+          ++stats_visp.failed;
+        }
+      }
+    }
+    std::printf("recovery: from ViSP's pose moved %.1f deg / %.1f mm (4 directions, every %d frames), after %d frames, distance "
+                "from ViSP's unperturbed track (model vertices):\n",
+                recovery_deg, recovery_mm, recovery_step, recovery);
+    stats_ours.print("posekit");
+    stats_visp.print("ViSP");
+  }
   return 0;
 }
