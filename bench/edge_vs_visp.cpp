@@ -65,6 +65,15 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+/// ViSP's edge tracker as both runs use it: the data's .xml settings, the camera, the model.
+void configure(vpMbGenericTracker& tracker, const std::string& xml, const std::string& model, double fx, double fy, double cx,
+               double cy) {
+  tracker.loadConfigFile(xml);
+  tracker.setCameraParameters(vpCameraParameters(fx, fy, cx, cy));
+  tracker.loadModel(model);
+  tracker.setDisplayFeatures(false);
+}
+
 /// Mean distance (pixels) between the projections of `vertices` at poses A and B; infinity
 /// when a vertex is behind either camera.
 double vertex_distance(const std::vector<Eigen::Vector3d>& vertices, const posekit::Isometry3<double>& A,
@@ -152,10 +161,7 @@ int main(int argc, char** argv) {
   ours.reset(T_init.cast<Scalar>());
 
   vpMbGenericTracker visp(1, vpMbGenericTracker::EDGE_TRACKER);
-  visp.loadConfigFile(xml);
-  visp.setCameraParameters(vpCameraParameters(fx, fy, cx, cy));
-  visp.loadModel(model);
-  visp.setDisplayFeatures(false);
+  configure(visp, xml, model, fx, fy, cx, cy);
   vpImage<unsigned char> I(static_cast<unsigned int>(grey.height()), static_cast<unsigned int>(grey.width()));
   auto to_vp = [&] { std::copy(grey.data(), grey.data() + grey.size(), I.bitmap); };
   to_vp();
@@ -296,10 +302,7 @@ int main(int argc, char** argv) {
         mine.set_model(mesh.view());
         mine.reset(T_start.cast<Scalar>());
         vpMbGenericTracker theirs(1, vpMbGenericTracker::EDGE_TRACKER);
-        theirs.loadConfigFile(xml);
-        theirs.setCameraParameters(vpCameraParameters(fx, fy, cx, cy));
-        theirs.loadModel(model);
-        theirs.setDisplayFeatures(false);
+        configure(theirs, xml, model, fx, fy, cx, cy);
         bool visp_ok = true;
         for (int g = f; g < f + recovery; ++g) {
           const posekit::Image<std::uint8_t>& frame = frames[std::size_t(g)];
