@@ -271,13 +271,10 @@ int main(int argc, char** argv) {
     std::printf("posekit vs ViSP pose: median %.2f deg / %.1f mm, p90 %.2f deg / %.1f mm, max %.2f deg / %.1f mm\n", sorted_deg[n / 2],
                 sorted_mm[n / 2], sorted_deg[p90], sorted_mm[p90], sorted_deg.back(), sorted_mm.back());
   if (recovery > 0) {
-    // The model's vertices (each once) and its centre, the pivot of the perturbations.
+    // The model's vertices, each once (the edge model's welded ones), and its centre, the
+    // pivot of the perturbations.
     std::vector<Eigen::Vector3d> vertices;
-    for (const auto& v : mesh.vertices) {
-      const Eigen::Vector3d p = v.cast<double>();
-      if (std::none_of(vertices.begin(), vertices.end(), [&](const Eigen::Vector3d& q) { return (q - p).norm() < 1e-9; }))
-        vertices.push_back(p);
-    }
+    for (const auto& v : edges.vertices()) vertices.push_back(v.cast<double>());
     Eigen::Vector3d lo = vertices.front(), hi = vertices.front();
     for (const auto& v : vertices) {
       lo = lo.cwiseMin(v);
@@ -292,8 +289,8 @@ int main(int argc, char** argv) {
     RecoveryStats stats_ours, stats_visp;
     const int n_frames = static_cast<int>(frames.size());
     for (int f = 0; f + recovery <= n_frames; f += recovery_step) {
+      const Eigen::Vector3d c = visp_track[std::size_t(f)] * centre;
       for (int j = 0; j < 4; ++j) {
-        const Eigen::Vector3d c = visp_track[std::size_t(f)] * centre;
         posekit::Isometry3<double> D = posekit::Isometry3<double>::Identity();
         D.linear() = Eigen::AngleAxisd(recovery_deg * posekit::kPi / 180, axes[j]).toRotationMatrix();
         D.translation() = c - D.linear() * c + shifts[j] * (recovery_mm / 1000);
