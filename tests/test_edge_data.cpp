@@ -12,6 +12,7 @@
 #include <catch2/catch.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -113,32 +114,42 @@ TEST_CASE("Edge tracking of the real tea box: all 39 frames Tracking", "[data][e
   CHECK(run.tracking == 39);
 }
 
-TEST_CASE("Edge tracking of the real cube: 218 frames, the first 136 all Tracking, at most 2 Lost", "[data][edge]") {
+TEST_CASE("Edge tracking of the real cube: 218 frames, none Lost, and the cube alone agrees with the cube and its tube", "[data][edge]") {
   const std::string dir = kData + "/visp_mbt_cube";
   if (!have(dir + "/cube.cao")) return;
   posekit::Isometry3<double> T0;
   std::string error;
   REQUIRE(posekit_examples::parse_pose(dir + "/cube.0.pos", T0, error));
   const posekit::camera::Pinhole<float> camera(547.7367575f, 542.0744058f, 338.7036994f, 234.5083345f, 640, 480);  // cube.xml
-  const Run run = track(dir + "/cube.cao", dir + "/images/image%04d.png", 0, 217, camera, T0);
-  int longest_loss = 0;
-  for (std::size_t k = 0, lost = 0; k < run.states.size(); ++k) {
-    lost = run.states[k] == posekit::TrackingState::Lost ? lost + 1 : 0;
-    longest_loss = std::max(longest_loss, int(lost));
-  }
-  WARN("real cube: Tracking " << run.tracking << ", Uncertain " << run.uncertain << ", Lost " << run.lost << "; longest loss "
-                              << longest_loss << " frames");
-  // Measured: 158 / 60 / 0, frames 0-135 all Tracking and frames 0-139 within 4 px (mean
-  // corner distance) of ViSP's pose; 136, 137 and 139 (3-4 px off, matched RMS 0.86-0.94 px)
-  // are Uncertain. NOT a success yet: from frame 140 (a face turning edge-on, the cube's shadow
-  // beside it) the pose is misaligned on 53 frames, 2 of them still called Tracking
-  // (docs/edge.md). These bounds guard the measured level.
-  for (std::size_t k = 0; k < 136; ++k) {
+  const Run cube = track(dir + "/cube.cao", dir + "/images/image%04d.png", 0, 217, camera, T0);
+  // The same video with cube_and_cylinder.cao, which also models the cardboard tube standing
+  // on the same sheet: a second, independent set of edges for the same rigid motion.
+  const Run both = track(dir + "/cube_and_cylinder.cao", dir + "/images/image%04d.png", 0, 217, camera, T0);
+  WARN("real cube: Tracking " << cube.tracking << ", Uncertain " << cube.uncertain << ", Lost " << cube.lost
+                              << "; with the tube: " << both.tracking << " / " << both.uncertain << " / " << both.lost);
+  // Measured: 203 / 15 / 0, the Uncertain frames all from 201 (the hand pushing the cube
+  // covers it); with the tube 218 / 0 / 0. The two tracks' cube corners agree to a median
+  // 0.86 px, at most 3.4 px to frame 214 and 5.3 px at 217. Against ViSP's own track of the
+  // same video (bench/edge_vs_visp, not needed here): 215 of 218 frames within 4 px, median
+  // 0.87 px; with the tube all 218 within 1.9 px of ViSP's tube track (docs/edge.md).
+  posekit::render::Mesh<float> mesh;
+  REQUIRE(posekit_examples::read_cao(dir + "/cube.cao", mesh, error));
+  const auto corner_distance = [&](const posekit::Isometry3<double>& A, const posekit::Isometry3<double>& B) {
+    double sum = 0;
+    for (const auto& v : mesh.vertices) {
+      const Eigen::Vector3d a = A * v.cast<double>(), b = B * v.cast<double>();
+      sum += std::hypot(camera.fx * (a.x() / a.z() - b.x() / b.z()), camera.fy * (a.y() / a.z() - b.y() / b.z()));
+    }
+    return sum / double(mesh.vertices.size());
+  };
+  CHECK(cube.lost == 0);
+  CHECK(both.lost == 0);
+  CHECK(both.tracking >= 210);
+  for (std::size_t k = 0; k < cube.states.size(); ++k) {
     CAPTURE(k);
-    CHECK(run.states[k] == posekit::TrackingState::Tracking);
+    if (k <= 200) CHECK(cube.states[k] == posekit::TrackingState::Tracking);
+    if (k <= 214) CHECK(corner_distance(cube.poses[k], both.poses[k]) < 4.0);
   }
-  CHECK(run.lost <= 2);
-  CHECK(longest_loss <= 2);
 }
 
 TEST_CASE("ViSP .cao reader: points, lines, faces, cylinders, load(), and errors that name the file", "[data][edge][io]") {

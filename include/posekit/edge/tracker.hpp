@@ -89,10 +89,20 @@ struct EdgeTrackerOptions {
   Scalar coarse_below_fitness = Scalar(0.6);
   /// Each round's solve: IRLS rounds (scale re-estimated by MAD, floor min_scale pixels) of a
   /// few solver iterations.
+  ///
+  /// The degeneracy threshold is 1e-5 (or sqrt(eps) if smaller: 1.5e-8 in double) instead of
+  /// the solver's sqrt(eps), which is 3.5e-4 in float. A small, distant object seen by one
+  /// camera has a weak but real direction: turning about the camera's vertical axis while
+  /// sliding sideways changes its outline by a pixel or two. On visp_mbt_cube its eigenvalue
+  /// of the Jacobi-scaled H is 1e-4 to 3.5e-4 of the largest, so at sqrt(eps) the float
+  /// tracker never moved along it and kept whatever error the prediction had there (a 3 deg
+  /// start stayed 3 deg off). A truly unobservable direction (one straight edge's own line)
+  /// still lands near eps = 1.2e-7. See docs/edge.md, "The weak direction".
   solve::Options<Scalar> solver = [] {
     solve::Options<Scalar> o;
     o.max_iterations = 3;
     o.record_cost_history = false;  // keeps the frame allocation-free
+    o.degeneracy_threshold = std::min(o.degeneracy_threshold, Scalar(1e-5));
     return o;
   }();
   solve::IrlsOptions<Scalar> irls{3, Scalar(0.5), Scalar(0.05)};
