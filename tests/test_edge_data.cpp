@@ -130,7 +130,7 @@ TEST_CASE("Edge tracking of the real cube: 218 frames, none Lost, and the cube a
   // Measured: 203 / 15 / 0, the Uncertain frames all from 201 (the hand pushing the cube
   // covers it); with the tube 218 / 0 / 0. The two tracks' cube corners agree to a median
   // 0.86 px, at most 3.4 px to frame 214 and 5.3 px at 217. Against ViSP's own track of the
-  // same video (bench/edge_vs_visp, not needed here): 215 of 218 frames within 4 px, median
+  // same video (bench/edge_vs_visp, not needed here): 217 of 218 frames within 4 px, median
   // 0.87 px; with the tube all 218 within 1.9 px of ViSP's tube track (docs/edge.md).
   posekit::render::Mesh<float> mesh;
   REQUIRE(posekit_examples::read_cao(dir + "/cube.cao", mesh, error));
