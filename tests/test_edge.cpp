@@ -18,7 +18,9 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <limits>
 #include <random>
+#include <type_traits>
 
 using namespace posekit;
 using namespace posekit::edge;
@@ -451,6 +453,49 @@ TEMPLATE_TEST_CASE("edge tracker: converges to under 0.5 deg / 2 mm on cluttered
   // docs/edge.md has 40 starts of each, all converged).
   CHECK(converged_starts<Tracker>(scene, static_frame_options<S>(), 3.0, 0.005, 8, 11) == 8);
   CHECK(converged_starts<Tracker>(scene, static_frame_options<S>(), 5.0, 0.01, 16, 12) == 16);
+}
+
+TEMPLATE_TEST_CASE("edge tracker: a small distant box turned about the camera's vertical axis is turned back (the weak direction)",
+                   "[edge][tracker]", float, double) {
+  using S = TestType;
+  // An 84 mm box 0.65 m away, seen face-on from 25 deg above (visp_mbt_cube's geometry): a
+  // turn about the camera's vertical axis through its centre, traded against sideways
+  // translation, changes the outline by a pixel or two. That direction is weak but real: its
+  // eigenvalue of the Jacobi-scaled H lies between 1e-5 and sqrt(eps_float) = 3.5e-4 of the
+  // largest. The tracker's threshold (1e-5) steps along it; at sqrt(eps) a float tracker kept
+  // the whole 3 deg and called the pose Tracking (docs/edge.md, "The weak direction").
+  EdgeScene<S> scene;
+  scene.camera = camera::Pinhole<S>(S(548), S(542), S(339), S(235), 640, 480);
+  scene.mesh = render::make_box<S>(Vector3<S>(S(0.084), S(0.084), S(0.084)));
+  scene.T_true = look_pose<S>(Vector3<S>(S(25 * kPi / 180), S(0), S(0)), Vector3<S>(S(0), S(0), S(0.65)));
+  REQUIRE(scene.render());
+  const Vector3<S> centre = scene.T_true.translation();  // make_box is centred on its origin
+  const auto track_from = [&](double degrees, const EdgeTrackerOptions<S>& options) {
+    Isometry3<S> turn = Isometry3<S>::Identity();
+    turn.linear() = so3::exp(Vector3<S>(S(0), S(degrees * kPi / 180), S(0)));
+    turn.translation() = centre - turn.linear() * centre;
+    EdgeTracker<camera::Pinhole<S>> tracker(scene.camera, options);
+    REQUIRE(tracker.set_model(scene.mesh.view()));
+    Isometry3<S> prior = turn * scene.T_true;
+    REQUIRE(tracker.reset(prior));
+    EdgeFrameReport<S> report;
+    for (int k = 0; k < 4; ++k) {
+      REQUIRE(tracker.track(ImageView<const std::uint8_t>(scene.frame.view()), report, &prior));
+      prior = tracker.pose();
+    }
+    return rotation_error_deg(tracker.pose(), scene.T_true);
+  };
+  const EdgeTrackerOptions<S> defaults;
+  CHECK(defaults.solver.degeneracy_threshold <= S(1e-5));
+  for (const double degrees : {3.0, -3.0}) {
+    CAPTURE(degrees);
+    CHECK(track_from(degrees, defaults) < 0.5);
+  }
+  if (std::is_same_v<S, float>) {
+    EdgeTrackerOptions<S> coarse;
+    coarse.solver.degeneracy_threshold = std::sqrt(std::numeric_limits<S>::epsilon());
+    CHECK(track_from(3.0, coarse) > 2.5);  // what the test guards against: the turn left in place
+  }
 }
 
 TEMPLATE_TEST_CASE("edge tracker: the shift search brings 2 cm lateral starts into the coarse search's reach",
