@@ -97,7 +97,7 @@ struct EdgeTrackerOptions {
   /// of the Jacobi-scaled H is 1e-4 to 3.5e-4 of the largest, so at sqrt(eps) the float
   /// tracker never moved along it and kept whatever error the prediction had there (a 3 deg
   /// start stayed 3 deg off). A truly unobservable direction (one straight edge's own line)
-  /// still lands near eps = 1.2e-7. See docs/edge.md, "The weak direction".
+  /// is expected near float's rounding, about 1e-7. See docs/edge.md, "The weak direction".
   solve::Options<Scalar> solver = [] {
     solve::Options<Scalar> o;
     o.max_iterations = 3;
