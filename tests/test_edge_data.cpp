@@ -129,7 +129,7 @@ TEST_CASE("Edge tracking of the real cube: 218 frames, none Lost, and the cube a
                               << "; with the tube: " << both.tracking << " / " << both.uncertain << " / " << both.lost);
   // Measured: 203 / 15 / 0, the Uncertain frames all from 201 (the cube's left edge then
   // runs along the tube in front of it); with the tube 218 / 0 / 0. The two tracks' cube corners agree to a median
-  // 0.86 px, at most 3.4 px to frame 214 and 5.3 px at 217. Against ViSP's own track of the
+  // 0.86 px, at most 1.9 px to frame 214 and 5.3 px at 217. Against ViSP's own track of the
   // same video (bench/edge_vs_visp, not needed here): 217 of 218 frames within 4 px, median
   // 0.87 px; with the tube all 218 within 1.9 px of ViSP's tube track (docs/edge.md).
   posekit::render::Mesh<float> mesh;
