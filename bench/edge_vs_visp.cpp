@@ -17,6 +17,7 @@
 #include <posekit/edge/tracker.hpp>
 
 #include "../examples/io/cao_io.hpp"
+#include "../examples/io/pose_compare.hpp"
 #include "../examples/io/rgbd_io.hpp"
 
 #include <CLI/CLI.hpp>
@@ -32,7 +33,6 @@
 #include <cstdio>
 #include <cmath>
 #include <fstream>
-#include <limits>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -72,19 +72,6 @@ void configure(vpMbGenericTracker& tracker, const std::string& xml, const std::s
   tracker.setCameraParameters(vpCameraParameters(fx, fy, cx, cy));
   tracker.loadModel(model);
   tracker.setDisplayFeatures(false);
-}
-
-/// Mean distance (pixels) between the projections of `vertices` at poses A and B; infinity
-/// when a vertex is behind either camera.
-double vertex_distance(const std::vector<Eigen::Vector3d>& vertices, const posekit::Isometry3<double>& A,
-                       const posekit::Isometry3<double>& B, double fx, double fy) {
-  double sum = 0;
-  for (const Eigen::Vector3d& v : vertices) {
-    const Eigen::Vector3d a = A * v, b = B * v;
-    if (!(a.z() > 0) || !(b.z() > 0)) return std::numeric_limits<double>::infinity();
-    sum += std::hypot(fx * (a.x() / a.z() - b.x() / b.z()), fy * (a.y() / a.z() - b.y() / b.z()));
-  }
-  return vertices.empty() ? 0 : sum / double(vertices.size());
 }
 
 struct RecoveryStats {
@@ -314,12 +301,12 @@ int main(int argc, char** argv) {
           }
         }
         const posekit::Isometry3<double>& T_ref = visp_track[std::size_t(f + recovery - 1)];
-        stats_ours.end.push_back(vertex_distance(vertices, mine.pose().cast<double>(), T_ref, fx, fy));
+        stats_ours.end.push_back(posekit_examples::vertex_distance(vertices, mine.pose().cast<double>(), T_ref, fx, fy));
         stats_ours.start.push_back(first + f);
         if (visp_ok) {
           vpHomogeneousMatrix cMo;
           theirs.getPose(cMo);
-          stats_visp.end.push_back(vertex_distance(vertices, from_visp(cMo), T_ref, fx, fy));
+          stats_visp.end.push_back(posekit_examples::vertex_distance(vertices, from_visp(cMo), T_ref, fx, fy));
           stats_visp.start.push_back(first + f);
         } else {
           ++stats_visp.failed;

@@ -5,6 +5,7 @@
 // - visp_mbt_cube: 218 real frames, hand-pushed, occluded by a tube and an arm: no loss that
 //   lasts more than a few frames.
 #include "../examples/io/cao_io.hpp"
+#include "../examples/io/pose_compare.hpp"
 #include "../examples/io/rgbd_io.hpp"
 
 #include <posekit/edge/tracker.hpp>
@@ -12,7 +13,6 @@
 #include <catch2/catch.hpp>
 
 #include <algorithm>
-#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -128,27 +128,21 @@ TEST_CASE("Edge tracking of the real cube: 218 frames, none Lost, and the cube a
   WARN("real cube: Tracking " << cube.tracking << ", Uncertain " << cube.uncertain << ", Lost " << cube.lost
                               << "; with the tube: " << both.tracking << " / " << both.uncertain << " / " << both.lost);
   // Measured: 203 / 15 / 0, the Uncertain frames all from 201 (the cube's left edge then
-  // runs along the tube in front of it); with the tube 218 / 0 / 0. The two tracks' cube corners agree to a median
-  // 0.86 px, at most 1.9 px to frame 214 and 5.3 px at 217. Against ViSP's own track of the
+  // runs along the tube in front of it); with the tube 218 / 0 / 0. The two tracks' cube
+  // corners agree to a median 0.86 px, at most 1.9 px to frame 214 and 5.3 px at 217. Against ViSP's own track of the
   // same video (bench/edge_vs_visp, not needed here): 217 of 218 frames within 4 px, median
   // 0.87 px; with the tube all 218 within 1.9 px of ViSP's tube track (docs/edge.md).
   posekit::render::Mesh<float> mesh;
   REQUIRE(posekit_examples::read_cao(dir + "/cube.cao", mesh, error));
-  const auto corner_distance = [&](const posekit::Isometry3<double>& A, const posekit::Isometry3<double>& B) {
-    double sum = 0;
-    for (const auto& v : mesh.vertices) {
-      const Eigen::Vector3d a = A * v.cast<double>(), b = B * v.cast<double>();
-      sum += std::hypot(camera.fx * (a.x() / a.z() - b.x() / b.z()), camera.fy * (a.y() / a.z() - b.y() / b.z()));
-    }
-    return sum / double(mesh.vertices.size());
-  };
+  std::vector<Eigen::Vector3d> corners;
+  for (const auto& v : mesh.vertices) corners.push_back(v.cast<double>());
   CHECK(cube.lost == 0);
   CHECK(both.lost == 0);
   CHECK(both.tracking >= 210);
   for (std::size_t k = 0; k < cube.states.size(); ++k) {
     CAPTURE(k);
     if (k <= 200) CHECK(cube.states[k] == posekit::TrackingState::Tracking);
-    if (k <= 214) CHECK(corner_distance(cube.poses[k], both.poses[k]) < 4.0);
+    if (k <= 214) CHECK(posekit_examples::vertex_distance(corners, cube.poses[k], both.poses[k], camera.fx, camera.fy) < 4.0);
   }
 }
 
