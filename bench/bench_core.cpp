@@ -173,7 +173,7 @@ void BM_PnP(benchmark::State& state) {
   std::mt19937 rng(3);
   const auto scene = posekit_test::make_pnp_scene<S>(rng, 200, kRobust ? 0.3 : 0.0);
   const Isometry3<S> start = posekit_test::perturb(rng, scene.T_camera_object, 10 * kPi / 180, 0.03);
-  const Solver solver;
+  Solver solver;
   pose::ReprojectionProblem<camera::PinholeCamera<S>, robust::Tukey<S>> tukey(
       scene.camera, scene.points.data(), scene.pixels.data(), scene.points.size());
   pose::ReprojectionProblem<camera::PinholeCamera<S>, robust::L2<S>> l2(scene.camera, scene.points.data(),

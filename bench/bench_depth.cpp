@@ -143,7 +143,7 @@ BENCHMARK(BM_TrackFrame_WholeImage)->Unit(benchmark::kMillisecond);
 
 void BM_TrackFrame_NoFilter(benchmark::State& state) {
   posekit::depth::TrackerOptions<S> o;
-  o.filter = false;
+  o.pyramid.filter = false;
   track_frame(state, o);
 }
 BENCHMARK(BM_TrackFrame_NoFilter)->Unit(benchmark::kMillisecond);

@@ -62,15 +62,18 @@ const Scene& blob_scene(int n) {
   return cache.emplace(n, std::move(scene)).first->second;
 }
 
+/// Exactly 10 iterations (no tolerance, no stall), so every run does the same passes.
+void ten_iterations(solve::Options<S>& o) {
+  o.max_iterations = 10;
+  o.rotation_tolerance = o.translation_tolerance = o.relative_cost_tolerance = 0;
+  o.stall_iterations = 0;
+}
+
 template <typename Metric>
 void BM_IcpIteration(benchmark::State& state) {
   const Scene& scene = blob_scene(int(state.range(0)));
-  Options<S> o;
-  o.max_correspondence_distance = S(0.02);
-  o.max_iterations = 10;
-  o.rotation_tolerance = o.translation_tolerance = o.relative_cost_tolerance = 0;
-  o.stall_iterations = 1000;
-  Icp<Metric, KdTreeAssociation<S>> icp(o);
+  Icp<Metric, KdTreeAssociation<S>> icp(KdTreeAssociation<S>({S(0.02)}));
+  ten_iterations(icp.solver().options());
   icp.set_target(scene.pair.target.view());
   Report<S> report;
   int iterations = 0;
@@ -86,9 +89,7 @@ void BM_IcpIteration(benchmark::State& state) {
 template <typename Metric, typename Solver = solve::GaussNewton<S>>
 void BM_IcpConverge(benchmark::State& state) {
   const Scene& scene = blob_scene(int(state.range(0)));
-  Options<S> o;
-  o.max_correspondence_distance = S(0.02);
-  Icp<Metric, KdTreeAssociation<S>, robust::L2<S>, Solver> icp(o);
+  Icp<Metric, KdTreeAssociation<S>, robust::L2<S>, Solver> icp(KdTreeAssociation<S>({S(0.02)}));
   icp.set_target(scene.pair.target.view());
   Report<S> report;
   double deg = 0;
@@ -148,12 +149,9 @@ const DepthScene& depth_scene() {
 template <typename Association>
 void run_depth(benchmark::State& state, Association&& association) {
   const DepthScene& scene = depth_scene();
-  Options<S> o;
-  o.max_correspondence_distance = S(0.02);
-  o.max_iterations = 10;
-  o.rotation_tolerance = o.translation_tolerance = o.relative_cost_tolerance = 0;
-  o.stall_iterations = 1000;
-  Icp<PointToPlane<S>, std::decay_t<Association>> icp(std::forward<Association>(association), o);
+  association.options().max_distance = S(0.02);
+  Icp<PointToPlane<S>, std::decay_t<Association>> icp(std::forward<Association>(association));
+  ten_iterations(icp.solver().options());
   icp.set_target(scene.target.view());
   Report<S> report;
   int iterations = 0;
@@ -188,12 +186,8 @@ const Cloud<S>& s0_model() {
 void BM_S0_Table1_3779Points(benchmark::State& state) {
   const DepthScene& scene = depth_scene();
   const Cloud<S>& model = s0_model();
-  Options<S> o;
-  o.max_correspondence_distance = S(0.02);
-  o.max_iterations = 10;
-  o.rotation_tolerance = o.translation_tolerance = o.relative_cost_tolerance = 0;
-  o.stall_iterations = 1000;
-  Icp<PointToPlane<S>, ProjectiveAssociation<Cam>> icp(ProjectiveAssociation<Cam>(scene.cam), o);
+  Icp<PointToPlane<S>, ProjectiveAssociation<Cam>> icp(ProjectiveAssociation<Cam>(scene.cam, {S(0.02)}));
+  ten_iterations(icp.solver().options());
   icp.set_target(scene.target.view());
   Report<S> report;
   double deg = 0, mm = 0;
@@ -345,7 +339,6 @@ BENCHMARK_TEMPLATE(BM_IcpIteration, PointToPoint<S>)->Arg(10000)->Arg(100000)->U
 BENCHMARK_TEMPLATE(BM_IcpIteration, PointToPlane<S>)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond);
 BENCHMARK_TEMPLATE(BM_IcpIteration, Symmetric<S>)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond);
 BENCHMARK_TEMPLATE(BM_IcpIteration, Gicp<S>)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond);
-BENCHMARK_TEMPLATE(BM_IcpConverge, PointToPoint<S>, ClosedForm<S>)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond);
 BENCHMARK_TEMPLATE(BM_IcpConverge, PointToPoint<S>)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond);
 BENCHMARK_TEMPLATE(BM_IcpConverge, PointToPlane<S>)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond);
 BENCHMARK_TEMPLATE(BM_IcpConverge, Symmetric<S>)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond);

@@ -119,6 +119,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> pairs{"bun045", "bun315", "bun090"};
   std::vector<int> level_counts{3};
   double voxel = 0.001, max_distance = 0.005, anneal = 4, peer_max_distance = 0.02;
+  double degeneracy_threshold = double(posekit::solve::default_degeneracy_threshold<float>());
   int max_iterations = 30, peer_iterations = 50, stall = 10;
   app.add_option("--data", dir, "the stanford_bunny_scans folder")->capture_default_str();
   app.add_option("--seeds", seeds, "starts per angle")->check(CLI::Range(1, 10000))->capture_default_str();
@@ -132,6 +133,8 @@ int main(int argc, char** argv) {
   app.add_option("--anneal", anneal, "kernel-scale annealing factor (1: off)")->capture_default_str();
   app.add_option("--max-iterations", max_iterations, "per level")->capture_default_str();
   app.add_option("--stall", stall, "posekit: stop after this many iterations without a new best cost")->capture_default_str();
+  app.add_option("--degeneracy-threshold", degeneracy_threshold, "posekit: the solver's degeneracy threshold (float)")
+      ->capture_default_str();
   app.add_option("--peer-max-distance", peer_max_distance, "PCL/Open3D max correspondence distance (m)")->capture_default_str();
   app.add_option("--peer-iterations", peer_iterations, "PCL/Open3D iteration limit")->capture_default_str();
   bool verbose = false, compare_deeper = true;
@@ -207,22 +210,23 @@ int main(int argc, char** argv) {
                 peer_point_to_plane(mname.substr(0, mname.find('_')), source.points, target.points, peer_max_distance,
                                     peer_iterations, Tp);
                 T = Tp.cast<float>();
-                report.termination = posekit::icp::Termination::Converged;
+                report.termination = posekit::solve::Termination::StepTolerance;
               }
 #endif
               if (!peer) {
               posekit::icp::RegistrationOptions<float> o;
               o.method = methods.at(mname);
-              o.kernel = kernels.at(kname);
+              o.kernel = posekit::robust::RuntimeKernel<float>(kernels.at(kname));
               o.voxel_size = float(voxel);
               o.levels = levels;
               o.max_correspondence_distance = float(max_distance);
-              o.max_iterations = max_iterations;
-              o.anneal_factor = float(anneal);
-              o.stall_iterations = stall;
+              o.solver.max_iterations = max_iterations;
+              o.solver.stall_iterations = stall;
+              o.solver.degeneracy_threshold = float(degeneracy_threshold);
+              o.schedule.anneal_factor = float(anneal);
               o.compare_deeper_pyramid = compare_deeper;
-              posekit::icp::register_clouds(posekit::geometry::make_view(source.points), posekit::geometry::make_view(target.points), T,
-                                            o, &report);
+              report = posekit::icp::register_clouds(posekit::geometry::make_view(source.points),
+                                                     posekit::geometry::make_view(target.points), T, o);
               }
               ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
               const Eigen::Isometry3d Td = T.cast<double>();
@@ -232,7 +236,7 @@ int main(int argc, char** argv) {
               mm_all.push_back(mm);
               if (verbose && !(report.usable() && deg < 1.0 && mm < 2.0))
                 std::fprintf(stderr, "fail angle %.0f seed %d: %s %.2f deg %.2f mm it %d fit %.3f\n", angle, s,
-                             posekit::icp::to_string(report.termination), deg, mm, report.iterations, double(report.fitness));
+                             posekit::solve::to_string(report.termination), deg, mm, report.iterations, double(report.fitness));
               if (report.usable() && deg < 1.0 && mm < 2.0) {
                 ++ok;
                 deg_ok.push_back(deg);

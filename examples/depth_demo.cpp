@@ -106,7 +106,7 @@ int main(int argc, char** argv) {
   so.occluder = !no_occluder;
   posekit::depth::SyntheticSequence<Scalar> sequence(so);
   posekit::depth::TrackerOptions<Scalar> to;
-  to.filter = !no_filter;
+  to.pyramid.filter = !no_filter;
   to.constant_velocity = !no_velocity;
   posekit::depth::DepthTracker<posekit::camera::PinholeCamera<Scalar>> tracker(sequence.camera(), to);
   if (posekit::Status s = tracker.set_model(sequence.model().view()); !s) {

@@ -103,17 +103,17 @@ int main(int argc, char** argv) {
 
   posekit::icp::RegistrationOptions<Scalar> options;
   options.method = methods.at(method_name);
-  options.kernel = kernels.at(kernel_name);
+  options.kernel = posekit::robust::RuntimeKernel<Scalar>(kernels.at(kernel_name));
   options.voxel_size = voxel > 0 ? Scalar(voxel) : bbox_diagonal(target.points) / Scalar(250);
   options.max_correspondence_distance = max_distance > 0 ? Scalar(max_distance) : Scalar(5) * options.voxel_size;
   options.levels = levels;
-  options.max_iterations = max_iterations;
+  options.solver.max_iterations = max_iterations;
   options.threads = threads;
 
-  posekit::icp::Report<Scalar> report;
   const auto t0 = std::chrono::steady_clock::now();
-  const posekit::Status status = posekit::icp::register_clouds(posekit::geometry::make_view(source.points),
-                                                               posekit::geometry::make_view(target.points), T, options, &report);
+  const posekit::icp::Report<Scalar> report = posekit::icp::register_clouds(posekit::geometry::make_view(source.points),
+                                                                            posekit::geometry::make_view(target.points), T, options);
+  const posekit::Status& status = report.status;
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   const bool ok = report.usable();
 
@@ -135,7 +135,7 @@ int main(int argc, char** argv) {
                 source.format.c_str(), target_path.c_str(), target.points.size(), target.format.c_str());
     std::printf("method %s, kernel %s, voxel %.4g x %d levels, max distance %.4g\n", method_name.c_str(), kernel_name.c_str(),
                 double(options.voxel_size), options.levels, double(options.max_correspondence_distance));
-    std::printf("%s: %s after %d iterations in %.1f ms\n", ok ? "result" : "FAILED", posekit::icp::to_string(report.termination),
+    std::printf("%s: %s after %d iterations in %.1f ms\n", ok ? "result" : "FAILED", posekit::solve::to_string(report.termination),
                 report.iterations, ms);
     if (!ok) std::printf("  %s\n", status.message());
     std::printf("fitness %.4f, inlier RMSE %.4g, normalised information eigenvalues [%.3g .. %.3g]\nT (p_target = T p_source):\n",

@@ -50,6 +50,14 @@ BlobPair<S> prepared_pair(std::mt19937& rng, const Isometry3<S>& T_true, double 
   return pair;
 }
 
+/// A metric's residual (and Jacobian) for pair (i, j) at pose T about `pivot`.
+template <typename Metric, typename S, typename Residual, typename JacobianPointer>
+bool evaluate_at(const Metric& metric, const Isometry3<S>& T, const Vector3<S>& pivot, const CloudView<S>& source,
+                 std::size_t i, const CloudView<S>& target, std::size_t j, Residual& r, JacobianPointer J) {
+  const PairContext<S> context{source, target, T.linear(), T.translation(), pivot};
+  return metric.evaluate(context, i, T * Vector3<S>(source.points[i]), j, r, J);
+}
+
 /// FD check of a metric's Jacobian about a pivot: T' = Tr(c) exp(d) Tr(-c) T.
 template <typename Metric, typename S = typename Metric::Scalar>
 void check_metric_jacobian(const Metric& metric, const CloudView<S>& source, const CloudView<S>& target,
@@ -61,14 +69,14 @@ void check_metric_jacobian(const Metric& metric, const CloudView<S>& source, con
     Eigen::Matrix<S, M, 1> r;
     Eigen::Matrix<S, M, 6> J;
     J.setZero();
-    if (!metric.evaluate(T, pivot, source, i, target, j, r, &J)) continue;
+    if (!evaluate_at(metric, T, pivot, source, i, target, j, r, &J)) continue;
     Isometry3<S> C = Isometry3<S>::Identity();
     C.translation() = pivot;
     const Eigen::Matrix<S, M, 6> J_num = numeric_jacobian<M, 6, S>(
         [&](const Vector6<S>& d) {
           const Isometry3<S> Td = C * se3::exp(d) * C.inverse() * T;
           Eigen::Matrix<S, M, 1> rd;
-          REQUIRE(metric.evaluate(Td, pivot, source, i, target, j, rd, nullptr));
+          REQUIRE(evaluate_at(metric, Td, pivot, source, i, target, j, rd, static_cast<Eigen::Matrix<S, M, 6>*>(nullptr)));
           return rd;
         },
         Vector6<S>::Zero().eval());
@@ -82,5 +90,16 @@ void check_metric_jacobian(const Metric& metric, const CloudView<S>& source, con
 template <typename Metric, typename Kernel = robust::L2<typename Metric::Scalar>,
           typename Solver = solve::GaussNewton<typename Metric::Scalar>, typename Rejector = NoRejection>
 using KdIcp = Icp<Metric, KdTreeAssociation<typename Metric::Scalar>, Kernel, Solver, Rejector>;
+
+/// A kd-tree Icp with the settings the tests vary set on its parts.
+template <typename IcpType, typename S = typename IcpType::Scalar>
+IcpType kd_icp(S max_distance, int max_iterations = 50, typename IcpType::Kernel kernel = typename IcpType::Kernel(),
+               typename IcpType::Rejector rejector = typename IcpType::Rejector()) {
+  typename KdTreeAssociation<S>::Options association;
+  association.max_distance = max_distance;
+  IcpType icp(KdTreeAssociation<S>(association), kernel, std::move(rejector));
+  icp.solver().options().max_iterations = max_iterations;
+  return icp;
+}
 
 }  // namespace

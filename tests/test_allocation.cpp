@@ -155,26 +155,32 @@ TEMPLATE_TEST_CASE("a second ICP align() allocates nothing", "[alloc][icp]", flo
   Vector6<S> d;
   d << S(0.005), S(0), S(0), S(0.05), S(0.03), S(0);
   const Isometry3<S> start = se3::exp(d) * pair.T_true;
-  icp::Options<S> options;
-  options.max_correspondence_distance = S(0.02);
-  SECTION("point-to-plane, Gauss-Newton, Tukey with MAD scale, trimmed and normal-angle rejection") {
-    options.kernel_scale = icp::KernelScale::Mad;
-    options.min_kernel_scale = S(0.0005);
-    icp::Icp<icp::PointToPlane<S>, icp::KdTreeAssociation<S>, robust::Tukey<S>, solve::GaussNewton<S>,
-             icp::Rejectors<icp::TrimmedRejector, icp::NormalAngleRejector>>
-        icp(options);
+  const typename icp::KdTreeAssociation<S>::Options within_2cm{S(0.02), 10};
+  SECTION("point-to-plane, Gauss-Newton, trimmed (a quantile scale) with normal-angle rejection") {
+    icp::Icp<icp::PointToPlane<S>, icp::KdTreeAssociation<S>, robust::Truncated<S>, solve::GaussNewton<S>, icp::NormalAngleRejector>
+        icp(icp::KdTreeAssociation<S>(within_2cm), robust::Truncated<S>(S(1)));
+    icp.options().schedule.estimate = icp::KernelSchedule<S>::Estimate::Quantile;
+    check_icp_steady_state(icp, pair, start);
+  }
+  SECTION("point-to-plane, Tukey with a MAD scale, annealed") {
+    icp::Icp<icp::PointToPlane<S>, icp::KdTreeAssociation<S>, robust::Tukey<S>> icp{icp::KdTreeAssociation<S>(within_2cm)};
+    icp.options().schedule.estimate = icp::KernelSchedule<S>::Estimate::Mad;
+    icp.options().schedule.min_scale = S(0.0005);
+    icp.options().schedule.anneal_factor = S(4);
+    icp.options().schedule.anneal_iterations = 5;
     check_icp_steady_state(icp, pair, start);
   }
   SECTION("symmetric, Levenberg-Marquardt") {
-    icp::Icp<icp::Symmetric<S>, icp::KdTreeAssociation<S>, robust::Huber<S>, solve::LevenbergMarquardt<S>> icp(options);
+    icp::Icp<icp::Symmetric<S>, icp::KdTreeAssociation<S>, robust::Huber<S>, solve::LevenbergMarquardt<S>> icp{icp::KdTreeAssociation<S>(within_2cm)};
     check_icp_steady_state(icp, pair, start);
   }
-  SECTION("GICP") {
-    icp::Icp<icp::Gicp<S>, icp::KdTreeAssociation<S>> icp(options);
+  SECTION("GICP, a kernel chosen at run time") {
+    icp::Icp<icp::Gicp<S>, icp::KdTreeAssociation<S>, robust::RuntimeKernel<S>> icp(icp::KdTreeAssociation<S>(within_2cm),
+                                                                                   robust::RuntimeKernel<S>(robust::KernelShape::Cauchy));
     check_icp_steady_state(icp, pair, start);
   }
-  SECTION("point-to-point in closed form") {
-    icp::Icp<icp::PointToPoint<S>, icp::KdTreeAssociation<S>, robust::L2<S>, icp::ClosedForm<S>> icp(options);
+  SECTION("point-to-point") {
+    icp::Icp<icp::PointToPoint<S>, icp::KdTreeAssociation<S>> icp{icp::KdTreeAssociation<S>(within_2cm)};
     check_icp_steady_state(icp, pair, start);
   }
 }

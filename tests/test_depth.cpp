@@ -304,7 +304,7 @@ TEST_CASE("DepthTracker: bad input gives a named Status and leaves the pose unch
   CHECK(tracker.pose().isApprox(T_gt));
 
   TrackerOptions<S> bad;
-  bad.levels = 7;
+  bad.pyramid.levels = 7;
   CHECK(DepthTracker<camera::PinholeCamera<S>>(seq.camera(), bad).status().code() == StatusCode::InvalidArgument);
   bad = {};
   bad.min_fitness_tracking = 0.1f;  // below min_fitness_uncertain

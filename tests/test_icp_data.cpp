@@ -180,10 +180,9 @@ TEST_CASE("Real data: bunny scan pairs register to the ground truth within 1 deg
       RegistrationOptions<float> o;  // the default pipeline: symmetric, Tukey, 3 levels
       o.voxel_size = 0.001f;
       o.max_correspondence_distance = 0.005f;
-      Report<float> report;
-      const Status s = register_clouds(geometry::make_view(source.points), geometry::make_view(target.points), T, o, &report);
+      const Report<float> report = register_clouds(geometry::make_view(source.points), geometry::make_view(target.points), T, o);
       const auto [deg, mm] = error_deg_mm(T.cast<double>(), T_gt);
-      INFO(scan << " trial " << trial << ": " << s.message() << ", " << report.iterations << " iterations, " << deg << " deg, "
+      INFO(scan << " trial " << trial << ": " << report.status.message() << ", " << report.iterations << " iterations, " << deg << " deg, "
                 << mm << " mm, fitness " << report.fitness);
       REQUIRE(report.usable());
       CHECK(deg < 1.0);
@@ -220,11 +219,12 @@ TEST_CASE("Real data: compare_deeper_pyramid escapes bun090's second minimum fro
   RegistrationOptions<float> o;
   o.voxel_size = 0.001f;
   o.max_correspondence_distance = 0.005f;
-  Report<float> plain, compared;
   Isometry3<float> T_plain = start, T_compared = start;
-  REQUIRE(register_clouds(geometry::make_view(source.points), geometry::make_view(target.points), T_compared, o, &compared));
+  const Report<float> compared = register_clouds(geometry::make_view(source.points), geometry::make_view(target.points), T_compared, o);
+  REQUIRE(compared.status);
   o.compare_deeper_pyramid = false;
-  REQUIRE(register_clouds(geometry::make_view(source.points), geometry::make_view(target.points), T_plain, o, &plain));
+  const Report<float> plain = register_clouds(geometry::make_view(source.points), geometry::make_view(target.points), T_plain, o);
+  REQUIRE(plain.status);
   const auto [deg_plain, mm_plain] = error_deg_mm(T_plain.cast<double>(), T_gt);
   const auto [deg, mm] = error_deg_mm(T_compared.cast<double>(), T_gt);
   INFO("3 levels: " << deg_plain << " deg, " << mm_plain << " mm, fitness " << plain.fitness << "; compared: " << deg << " deg, "
@@ -256,10 +256,9 @@ TEST_CASE("Real data: the milk carton is recovered inside the cluttered Kinect s
     RegistrationOptions<float> o;
     o.voxel_size = 0.003f;
     o.max_correspondence_distance = 0.01f;
-    Report<float> report;
-    const Status s = register_clouds(geometry::make_view(moved), geometry::make_view(scene.points), T, o, &report);
+    const Report<float> report = register_clouds(geometry::make_view(moved), geometry::make_view(scene.points), T, o);
     const auto [deg, mm] = error_deg_mm(T.cast<double>(), M.inverse());
-    INFO("trial " << trial << ": " << s.message() << ", " << report.iterations << " iterations, " << deg << " deg, " << mm
+    INFO("trial " << trial << ": " << report.status.message() << ", " << report.iterations << " iterations, " << deg << " deg, " << mm
                   << " mm, fitness " << report.fitness);
     REQUIRE(report.usable());
     CHECK(deg < 0.5);

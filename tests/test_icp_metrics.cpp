@@ -19,12 +19,11 @@ namespace {
 template <typename S>
 struct FrozenCovarianceGicp : Gicp<S> {
   const Isometry3<S>* frozen = nullptr;
-  bool evaluate(const Isometry3<S>& T, const Vector3<S>& pivot, const CloudView<S>& source, std::size_t i,
-                const CloudView<S>& target, std::size_t j, Vector3<S>& r, Matrix36<S>* J) const {
-    if (J) return Gicp<S>::evaluate(T, pivot, source, i, target, j, r, J);
-    const Matrix3<S> C = target.covariances[j] + frozen->linear() * source.covariances[i] * frozen->linear().transpose();
+  bool evaluate(const PairContext<S>& c, std::size_t i, const Vector3<S>& p, std::size_t j, Vector3<S>& r, Matrix36<S>* J) const {
+    if (J) return Gicp<S>::evaluate(c, i, p, j, r, J);
+    const Matrix3<S> C = c.target.covariances[j] + frozen->linear() * c.source.covariances[i] * frozen->linear().transpose();
     const Eigen::LLT<Matrix3<S>> llt(C);
-    r = llt.matrixL().solve(Vector3<S>(T * Vector3<S>(source.points[i]) - target.points[j]));
+    r = llt.matrixL().solve(Vector3<S>(p - c.target.points[j]));
     return true;
   }
 };
@@ -71,9 +70,6 @@ TEMPLATE_TEST_CASE("Every metric converges to the true pose from 15 deg / 2 cm s
     BlobPair<S> pair = prepared_pair<S>(rng, T_true);
     const Isometry3<S> start = pose_from<S>(random_rotation_vector<S>(rng, 15.0 * M_PI / 180.0),
                                             (random_unit<S>(rng) * S(0.02)).eval()) * T_true;
-    Options<S> o;
-    o.max_correspondence_distance = S(0.05);
-    o.max_iterations = 100;
     Isometry3<S> T = start;
     auto run = [&](auto icp, const char* name, double max_deg, double max_t) {
       REQUIRE(icp.set_target(pair.target.view()));
@@ -87,21 +83,20 @@ TEMPLATE_TEST_CASE("Every metric converges to the true pose from 15 deg / 2 cm s
       CHECK(dt < max_t);
       CHECK(report.fitness > S(0.95));
       CHECK(report.inlier_rmse < S(0.006));  // |Tp - q| to the nearest of ~5 mm-spaced samples
-      CHECK(report.cost_history.size() == static_cast<std::size_t>(report.iterations));
+      // The start's cost and each accepted step's (Levenberg-Marquardt rejects some trials).
+      CHECK(report.cost_history.size() == static_cast<std::size_t>(report.iterations - report.rejected_steps) + 1);
       ++runs;
     };
     // Point-to-point between independently sampled clouds slides along the surface and stops
     // short (the known weakness that point-to-plane fixes): a looser bound.
-    run(KdIcp<PointToPoint<S>>(o), "point-to-point GN", 1.0, 0.002);
-    const Isometry3<S> T_gn = T;
-    run(KdIcp<PointToPoint<S>, robust::L2<S>, ClosedForm<S>>(o), "point-to-point closed form", 1.0, 0.002);
-    CHECK(pose_error(T, T_gn).first < 0.1);  // both stop on the same plateau
-    run(KdIcp<PointToPlane<S>>(o), "point-to-plane", 0.1, 0.0005);
-    run(KdIcp<Symmetric<S>>(o), "symmetric", 0.1, 0.0005);
-    run(KdIcp<Gicp<S>>(o), "gicp", 0.1, 0.0005);
-    run(KdIcp<PointToPlane<S>, robust::L2<S>, solve::LevenbergMarquardt<S>>(o), "point-to-plane LM", 0.1, 0.0005);
+    run(kd_icp<KdIcp<PointToPoint<S>>>(S(0.05), 100), "point-to-point", 1.0, 0.002);
+    run(kd_icp<KdIcp<PointToPlane<S>>>(S(0.05), 100), "point-to-plane", 0.1, 0.0005);
+    run(kd_icp<KdIcp<Symmetric<S>>>(S(0.05), 100), "symmetric", 0.1, 0.0005);
+    run(kd_icp<KdIcp<Gicp<S>>>(S(0.05), 100), "gicp", 0.1, 0.0005);
+    using LmIcp = KdIcp<PointToPlane<S>, robust::L2<S>, solve::LevenbergMarquardt<S>>;
+    run(kd_icp<LmIcp>(S(0.05), 100), "point-to-plane LM", 0.1, 0.0005);
   }
-  CHECK(runs == 24);
+  CHECK(runs == 20);
 }
 
 TEMPLATE_TEST_CASE("A MAD-scaled Tukey kernel ignores 30% outliers that pull least squares away", "[icp][robust]", float,
@@ -118,18 +113,14 @@ TEMPLATE_TEST_CASE("A MAD-scaled Tukey kernel ignores 30% outliers that pull lea
   }
   prepare<S>(pair.target, Vector3<S>::Zero());
   const Isometry3<S> start = pose_from<S>({S(0.05), S(0), S(0.05)}, {S(0.005), S(0), S(0)}) * T_true;
-  Options<S> o;
-  o.max_correspondence_distance = S(0.05);
-  o.max_iterations = 100;
-
-  KdIcp<PointToPlane<S>> plain(o);
+  auto plain = kd_icp<KdIcp<PointToPlane<S>>>(S(0.05), 100);
   REQUIRE(plain.set_target(pair.target.view()));
   Isometry3<S> T_plain = start;
   REQUIRE(plain.align(pair.source.view(), T_plain).usable());
 
-  o.kernel_scale = KernelScale::Mad;
-  o.min_kernel_scale = S(1e-4);
-  KdIcp<PointToPlane<S>, robust::Tukey<S>> robust_icp(o);
+  auto robust_icp = kd_icp<KdIcp<PointToPlane<S>, robust::Tukey<S>>>(S(0.05), 100);
+  robust_icp.options().schedule.estimate = KernelSchedule<S>::Estimate::Mad;
+  robust_icp.options().schedule.min_scale = S(1e-4);
   REQUIRE(robust_icp.set_target(pair.target.view()));
   Isometry3<S> T_robust = start;
   const Report<S> report = robust_icp.align(pair.source.view(), T_robust);
@@ -144,4 +135,29 @@ TEMPLATE_TEST_CASE("A MAD-scaled Tukey kernel ignores 30% outliers that pull lea
   CHECK(t_robust * 3 < t_plain);
   CHECK(report.fitness > S(0.6));
   CHECK(report.fitness < S(0.8));  // the clutter is not counted as inliers
+}
+
+TEMPLATE_TEST_CASE("Trimmed ICP (a Quantile scale with a Truncated kernel) keeps the best pairs and ignores 30% outliers",
+                   "[icp][robust]", float, double) {
+  using S = TestType;
+  std::mt19937 rng(5);
+  const Isometry3<S> T_true = pose_from<S>({S(0.1), S(0.3), S(-0.2)}, {S(0.02), S(-0.01), S(0.03)});
+  BlobPair<S> pair = make_blob_pair<S>(rng, T_true, 4000, 3000, 0.0003);
+  std::uniform_real_distribution<double> off(0.004, 0.02);
+  for (std::size_t i = 0; i < pair.source.points.size(); i += 3) pair.source.points[i] += random_unit<S>(rng) * S(off(rng));
+  prepare<S>(pair.target, Vector3<S>::Zero());
+  const Isometry3<S> start = pose_from<S>({S(0.05), S(0), S(0.05)}, {S(0.005), S(0), S(0)}) * T_true;
+  auto trimmed = kd_icp<KdIcp<PointToPlane<S>, robust::Truncated<S>>>(S(0.05), 100, robust::Truncated<S>(S(1)));
+  trimmed.options().schedule.estimate = KernelSchedule<S>::Estimate::Quantile;
+  trimmed.options().schedule.quantile = S(0.6);
+  REQUIRE(trimmed.set_target(pair.target.view()));
+  Isometry3<S> T = start;
+  const Report<S> report = trimmed.align(pair.source.view(), T);
+  REQUIRE(report.usable());
+  const auto [deg, dt] = pose_error(T, T_true);
+  INFO(deg << " deg " << dt * 1000 << " mm, fitness " << report.fitness << ", scale " << report.kernel_scale);
+  CHECK(deg < 0.1);
+  CHECK(dt < 0.0003);
+  // Weight 1 within the 60% quantile of |r|, 0 beyond: that fraction of the pairs (ties aside).
+  CHECK(double(report.inliers) == Approx(0.6 * double(report.correspondences)).epsilon(0.01));
 }

@@ -6,7 +6,7 @@
 #include <tuple>
 #include <vector>
 
-TEST_CASE("Rejectors: distance, normal angle, trimming and their composition", "[icp][rejector]") {
+TEST_CASE("Rejectors: distance, normal angle and their composition", "[icp][rejector]") {
   using S = double;
   Cloud<S> source, target;
   for (int i = 0; i < 10; ++i) {
@@ -16,42 +16,37 @@ TEST_CASE("Rejectors: distance, normal angle, trimming and their composition", "
     target.normals.emplace_back(i % 2 == 0 ? Vector3<S>(0, 0, 1) : Vector3<S>(0, 1, 0));  // odd ones at 90 deg
   }
   const CloudView<S> sv = source.view(), tv = target.view();
-  const Isometry3<S> I = Isometry3<S>::Identity();
-  const RejectionContext<S> ctx{sv, tv, I};
-  std::vector<Correspondence<S>> pairs;
-  auto fill = [&] {
-    pairs.clear();
-    for (std::size_t i = 0; i < 10; ++i) pairs.push_back({i, i, S(i) * S(0.01)});  // distance^2 grows with i
+  const PairContext<S> ctx{sv, tv, Matrix3<S>::Identity(), Vector3<S>::Zero(), Vector3<S>::Zero()};
+  auto kept = [&](const auto& rejector) {  // the sources kept of pairs i -> i at squared distance 0.01 i
+    std::vector<std::size_t> out;
+    const auto gate = rejector.gate(ctx);
+    for (std::size_t i = 0; i < 10; ++i)
+      if (gate(Correspondence<S>{i, i, S(i) * S(0.01)})) out.push_back(i);
+    return out;
   };
-
-  fill();
-  CHECK(MaxDistanceRejector{0.2}.apply(ctx, pairs.data(), pairs.size()) == 5);  // d^2 <= 0.04: i <= 4
-  CHECK(pairs[4].source == 4);
-
-  fill();
+  CHECK(kept(NoRejection{}).size() == 10);
+  CHECK(kept(MaxDistanceRejector{0.2}) == std::vector<std::size_t>{0, 1, 2, 3, 4});  // d^2 <= 0.04
   REQUIRE(NormalAngleRejector{}.check(sv, tv));
-  const std::size_t kept = NormalAngleRejector{}.apply(ctx, pairs.data(), pairs.size());
-  CHECK(kept == 5);
-  for (std::size_t k = 0; k < kept; ++k) CHECK(pairs[k].source % 2 == 0);
+  CHECK(kept(NormalAngleRejector{}) == std::vector<std::size_t>{0, 2, 4, 6, 8});
+  // Turned by 90 deg about x, the source normal z becomes -y: the odd targets' y, unoriented.
+  const PairContext<S> turned{sv, tv, Eigen::AngleAxis<S>(S(M_PI / 2), Vector3<S>::UnitX()).toRotationMatrix(),
+                              Vector3<S>::Zero(), Vector3<S>::Zero()};
+  const auto odd = NormalAngleRejector{0.1, true}.gate(turned);
+  CHECK(odd(Correspondence<S>{1, 1, 0}));
+  CHECK_FALSE(odd(Correspondence<S>{2, 2, 0}));
+  CHECK_FALSE(NormalAngleRejector{0.1, false}.gate(turned)(Correspondence<S>{1, 1, 0}));
 
-  fill();
-  const std::size_t trimmed = TrimmedRejector{0.3}.apply(ctx, pairs.data(), pairs.size());
-  CHECK(trimmed == 3);
-  for (std::size_t k = 0; k < trimmed; ++k) CHECK(pairs[k].source < 3);
-
-  fill();
-  Rejectors<NormalAngleRejector, TrimmedRejector> both(NormalAngleRejector{}, TrimmedRejector{0.4});
-  const std::size_t n_both = both.apply(ctx, pairs.data(), pairs.size());
-  CHECK(n_both == 2);  // 5 even ones, then the best 40%: sources 0 and 2
-  for (std::size_t k = 0; k < n_both; ++k) CHECK((pairs[k].source == 0 || pairs[k].source == 2));
+  Rejectors<NormalAngleRejector, MaxDistanceRejector> both(NormalAngleRejector{}, MaxDistanceRejector{0.2});
+  CHECK(kept(both) == std::vector<std::size_t>{0, 2, 4});
+  both.get<MaxDistanceRejector>().max_distance = 0.25;  // d^2 <= 0.0625: i <= 6
+  CHECK(kept(both) == std::vector<std::size_t>{0, 2, 4, 6});
 
   Cloud<S> bare;
   bare.points = target.points;
   CHECK(both.check(sv, bare.view()).code() == StatusCode::InvalidArgument);  // no normals
-  CHECK(TrimmedRejector{0.0}.check(sv, tv).code() == StatusCode::InvalidArgument);
   CHECK(MaxDistanceRejector{-1}.check(sv, tv).code() == StatusCode::InvalidArgument);
+  CHECK(NormalAngleRejector{0}.check(sv, tv).code() == StatusCode::InvalidArgument);
 }
-
 
 TEMPLATE_TEST_CASE("Projective association finds the pixel's point, and projective ICP tracks a small camera motion",
                    "[icp][projective]", float, double) {
@@ -66,21 +61,22 @@ TEMPLATE_TEST_CASE("Projective association finds the pixel's point, and projecti
   PrepareOptions po;
   REQUIRE(prepare_cloud(target, tree, po));
 
-  ProjectiveAssociation<Cam> association(cam);
+  typename ProjectiveAssociation<Cam>::Options options;
+  options.max_distance = S(0.01);
+  ProjectiveAssociation<Cam> association(cam, options);
   REQUIRE(association.set_target(target.view()));
   geometry::Neighbor<S> nb;
   const std::size_t j = 60 * 160 + 80;
   REQUIRE(target.points[j].allFinite());
-  REQUIRE(association.find(target.points[j], S(0.01), nb));
+  REQUIRE(association.find(target.points[j], nb));
   CHECK(nb.index == j);
   CHECK(nb.squared_distance == S(0));
-  CHECK_FALSE(association.find(Vector3<S>(0, 0, -1), S(1), nb));  // behind the camera
+  CHECK_FALSE(association.find(Vector3<S>(0, 0, -1), nb));  // behind the camera
 
-  Options<S> o;
-  o.max_correspondence_distance = S(0.02);  // silhouette pairs (sphere rim to wall) are farther
-  o.max_iterations = 30;
+  association.options().max_distance = S(0.02);  // silhouette pairs (sphere rim to wall) are farther
   Icp<PointToPlane<S>, ProjectiveAssociation<Cam>, robust::L2<S>, solve::GaussNewton<S>, NormalAngleRejector> icp(
-      association, o, robust::L2<S>{}, NormalAngleRejector{0.5, true});
+      association, robust::L2<S>{}, NormalAngleRejector{0.5, true});
+  icp.solver().options().max_iterations = 30;
   {
     geometry::KdTree<S> stree(geometry::make_view(source.points));
     REQUIRE(prepare_cloud(source, stree, po));
@@ -95,15 +91,15 @@ TEMPLATE_TEST_CASE("Projective association finds the pixel's point, and projecti
   CHECK(deg < 0.05);
   CHECK(dt < 0.001);
 
-  // Without a rejector the iteration is one pass (association located and prefetched ahead).
-  Options<S> o_fused = o;
-  o_fused.max_correspondence_distance = S(0.01);
-  Icp<PointToPlane<S>, ProjectiveAssociation<Cam>> fused(association, o_fused);
+  // Without a rejector, and a tighter distance.
+  association.options().max_distance = S(0.01);
+  Icp<PointToPlane<S>, ProjectiveAssociation<Cam>> fused(association);
+  fused.solver().options().max_iterations = 30;
   REQUIRE(fused.set_target(target.view()));
   Isometry3<S> T_fused = Isometry3<S>::Identity();
   const Report<S> fused_report = fused.align(source.view(), T_fused);
   const auto [deg_fused, dt_fused] = pose_error(T_fused, T_true);
-  INFO("one pass: " << to_string(fused_report.termination) << " " << fused_report.iterations << " it, " << deg_fused
+  INFO("no rejector: " << to_string(fused_report.termination) << " " << fused_report.iterations << " it, " << deg_fused
                     << " deg, " << dt_fused * 1000 << " mm, fitness " << fused_report.fitness);
   REQUIRE(fused_report.converged());
   CHECK(deg_fused < 0.05);
@@ -123,8 +119,10 @@ TEMPLATE_TEST_CASE("Projective association with a search window finds the neares
   const Cloud<S> target = render_scene<S>(cam, Isometry3<S>::Identity());
   const CloudView<S> view = target.view();
   constexpr int kRadius = 2;
+  const S max_distance = S(0.02);
   typename ProjectiveAssociation<Cam>::Options options;
   options.window_radius = kRadius;
+  options.max_distance = max_distance;
   ProjectiveAssociation<Cam> association(cam, options);
   REQUIRE(association.set_target(view));
   std::mt19937 rng(7);
@@ -139,9 +137,8 @@ TEMPLATE_TEST_CASE("Projective association with a search window finds the neares
     Vector2<S> pixel;
     if (!cam.project(p, pixel)) continue;
     const int u0 = std::min(int(pixel.x() + S(0.5)), 159), v0 = std::min(int(pixel.y() + S(0.5)), 119);
-    const S max_distance = S(0.02);
     S best = max_distance * max_distance;
-    std::size_t best_j = kNoSlot;
+    std::size_t best_j = kNoMatch;
     for (int v = std::max(0, v0 - kRadius); v <= std::min(119, v0 + kRadius); ++v)
       for (int u = std::max(0, u0 - kRadius); u <= std::min(159, u0 + kRadius); ++u) {
         const std::size_t j = std::size_t(v) * 160 + std::size_t(u);
@@ -152,36 +149,39 @@ TEMPLATE_TEST_CASE("Projective association with a search window finds the neares
           best_j = j;
         }
       }
-    const std::size_t slot = association.locate(p);
-    REQUIRE(slot == std::size_t(v0) * 160 + std::size_t(u0));
-    geometry::Neighbor<S> a, b;
-    const bool found = association.find(p, max_distance, a);
-    REQUIRE(found == (best_j != kNoSlot));
-    REQUIRE(association.find_located(slot, p, max_distance, b) == found);
+    geometry::Neighbor<S> a;
+    const bool found = association.find(p, a);
+    REQUIRE(found == (best_j != kNoMatch));
     ++checked;
     if (!found) continue;
     ++found_some;
     CHECK(a.index == best_j);
-    CHECK(b.index == best_j);
     CHECK(a.squared_distance == best);
   }
   CHECK(checked > 300);
   CHECK(found_some > 100);
   geometry::Neighbor<S> nb;
-  CHECK(association.locate(Vector3<S>(0, 0, -1)) == kNoSlot);  // behind the camera
-  CHECK(association.locate(Vector3<S>(10, 0, 1)) == kNoSlot);  // outside the image
-  CHECK_FALSE(association.find_located(kNoSlot, Vector3<S>(0, 0, 1), S(1), nb));
+  CHECK_FALSE(association.find(Vector3<S>(0, 0, -1), nb));  // behind the camera
+  CHECK_FALSE(association.find(Vector3<S>(10, 0, 1), nb));  // outside the image
 }
 
 namespace {
-/// locate_block() against locate() point by point, on points inside and outside the image,
-/// behind the camera, on the camera plane, and with NaN or Inf coordinates.
-template <typename Cam>
-void check_locate_block(const Cam& cam) {
-  using S = typename Cam::Scalar;
-  const Cloud<S> target = render_scene<S>(camera::Camera<camera::Pinhole<S>>(cam.projection()), Isometry3<S>::Identity());
-  ProjectiveAssociation<Cam> association(cam);
-  REQUIRE(association.set_target(target.view()));
+/// find_block() of blocks longer and shorter than icp::kBlock against find() point by point,
+/// and against the per-point projection of a camera with zero distortion (the plain pinhole's
+/// vectorised arithmetic must equal the general path), on points inside and outside the
+/// image, behind the camera, on the camera plane, and with NaN or Inf coordinates.
+template <typename S>
+void check_find_block(const camera::Pinhole<S>& pinhole) {
+  using Plain = camera::Camera<camera::Pinhole<S>>;
+  using Distorted = camera::Camera<camera::Pinhole<S>, camera::BrownConrady<S>>;
+  const Cloud<S> target = render_scene<S>(Plain(pinhole), Isometry3<S>::Identity());
+  typename ProjectiveAssociation<Plain>::Options options;
+  options.max_distance = S(100);  // every valid pixel a point lands on matches
+  ProjectiveAssociation<Plain> plain(Plain(pinhole), options);
+  ProjectiveAssociation<Distorted> general(Distorted(pinhole, camera::BrownConrady<S>()),
+                                           typename ProjectiveAssociation<Distorted>::Options{options.max_distance, 0});
+  REQUIRE(plain.set_target(target.view()));
+  REQUIRE(general.set_target(target.view()));
   std::mt19937 rng(11);
   std::uniform_real_distribution<S> lateral(S(-1.2), S(1.2)), depth(S(-0.5), S(3));
   const S nan = std::numeric_limits<S>::quiet_NaN(), inf = std::numeric_limits<S>::infinity();
@@ -190,48 +190,43 @@ void check_locate_block(const Cam& cam) {
   for (const Vector3<S>& odd : {Vector3<S>(nan, 0, 1), Vector3<S>(0, nan, 1), Vector3<S>(0, 0, nan), Vector3<S>(inf, 0, 1),
                                 Vector3<S>(0, 0, inf), Vector3<S>(0, 0, 0), Vector3<S>(S(0.1), 0, 0), Vector3<S>(0, 0, -inf)})
     points.insert(points.begin() + std::ptrdiff_t(points.size() / 2), odd);
-  std::size_t inside = 0, outside = 0;
-  for (std::size_t b = 0; b < points.size(); b += 150) {  // more than a 64-point block, and a last short one
-    const std::size_t n = std::min<std::size_t>(150, points.size() - b);
-    std::vector<S> x(n), y(n), z(n);
-    for (std::size_t k = 0; k < n; ++k) std::tie(x[k], y[k], z[k]) = std::make_tuple(points[b + k].x(), points[b + k].y(), points[b + k].z());
-    std::vector<std::size_t> slots(n, 0);
-    association.locate_block(x.data(), y.data(), z.data(), n, slots.data());
+  std::size_t matched = 0, unmatched = 0;
+  for (std::size_t b = 0; b < points.size(); b += 50) {
+    const std::size_t n = std::min<std::size_t>(50, points.size() - b);
+    std::vector<geometry::Neighbor<S>> block(n), other(n);
+    plain.find_block(points.data() + b, n, block.data());
+    general.find_block(points.data() + b, n, other.data());
     for (std::size_t k = 0; k < n; ++k) {
-      const Vector3<S>& p = points[b + k];
-      const std::size_t expected = p.allFinite() ? association.locate(p) : kNoSlot;
-      INFO("point " << p.transpose());
-      REQUIRE(slots[k] == expected);
-      (expected == kNoSlot ? outside : inside) += 1;
+      geometry::Neighbor<S> one;
+      const bool found = plain.find(points[b + k], one);
+      INFO("point " << points[b + k].transpose());
+      REQUIRE(block[k].index == (found ? one.index : kNoMatch));
+      REQUIRE(other[k].index == block[k].index);
+      (found ? matched : unmatched) += 1;
     }
   }
-  CHECK(inside > 200);
-  CHECK(outside > 200);
+  CHECK(matched > 100);
+  CHECK(unmatched > 200);
 }
 }  // namespace
 
-TEMPLATE_TEST_CASE("Projective association: locate_block locates as locate does, point by point", "[icp][projective]", float,
-                   double) {
-  using S = TestType;
-  const camera::Pinhole<S> pinhole(S(160), S(160), S(79.5), S(59.5), 160, 120);
-  SECTION("distortion-free pinhole (the branch-free path)") { check_locate_block(camera::Camera<camera::Pinhole<S>>(pinhole)); }
-  SECTION("with lens distortion (locate per point)") {
-    check_locate_block(camera::Camera<camera::Pinhole<S>, camera::BrownConrady<S>>(
-        pinhole, camera::BrownConrady<S>(S(-0.28), S(0.09), S(0.0012), S(-0.0007), S(-0.01))));
-  }
+TEMPLATE_TEST_CASE("Projective association: find_block finds as find does, and as the general camera path does",
+                   "[icp][projective]", float, double) {
+  check_find_block(camera::Pinhole<TestType>(TestType(160), TestType(160), TestType(79.5), TestType(59.5), 160, 120));
 }
 
 namespace {
 /// A user's own association: brute-force nearest neighbour (the oracle of the kd-tree).
 template <typename S>
-struct BruteForceAssociation {
+struct BruteForceAssociation : PointwiseAssociation<BruteForceAssociation<S>> {
   using Scalar = S;
   CloudView<S> target;
+  S max_distance = S(0.05);
   Status set_target(const CloudView<S>& t) {
     target = t;
     return Status::ok();
   }
-  bool find(const Vector3<S>& p, S max_distance, geometry::Neighbor<S>& out) const {
+  bool find(const Vector3<S>& p, geometry::Neighbor<S>& out) const {
     S best = max_distance * max_distance;
     bool found = false;
     for (std::size_t j = 0; j < target.size(); ++j) {
@@ -254,13 +249,12 @@ struct ScaledPointToPlane {
   static constexpr bool kNeedsSourceNormals = false;
   static constexpr bool kNeedsTargetNormals = true;
   static constexpr bool kNeedsCovariances = false;
-  bool evaluate(const Isometry3<S>& T, const Vector3<S>& pivot, const CloudView<S>& source, std::size_t i,
-                const CloudView<S>& target, std::size_t j, Eigen::Matrix<S, 1, 1>& r, Eigen::Matrix<S, 1, 6>* J) const {
-    const Vector3<S> n = target.normals[j];
+  bool evaluate(const PairContext<S>& c, std::size_t, const Vector3<S>& p, std::size_t j, Eigen::Matrix<S, 1, 1>& r,
+                Eigen::Matrix<S, 1, 6>* J) const {
+    const Vector3<S> n = c.target.normals[j];
     if (!n.allFinite()) return false;
-    const Vector3<S> p = T * Vector3<S>(source.points[i]);
-    r(0) = S(2) * n.dot(p - target.points[j]);
-    if (J) *J = S(2) * n.transpose() * point_jacobian<S>(p - pivot);
+    r(0) = S(2) * n.dot(p - c.target.points[j]);
+    if (J) *J = S(2) * n.transpose() * point_jacobian<S>(p - c.pivot);
     return true;
   }
 };
@@ -274,16 +268,14 @@ TEST_CASE("A user-written metric and a user-written association drop in", "[icp]
   const Isometry3<S> T_true = pose_from<S>({0.1, 0.1, -0.1}, {0.01, 0.0, 0.02});
   BlobPair<S> pair = make_blob_pair<S>(rng, T_true, 1500, 500, 0.0003);
   prepare<S>(pair.target, Vector3<S>::Zero());
-  Options<S> o;
-  o.max_correspondence_distance = 0.05;
   const Isometry3<S> start = pose_from<S>({0.1, 0, 0}, {0.01, 0, 0}) * T_true;
 
-  Icp<ScaledPointToPlane<S>, BruteForceAssociation<S>> user(o);
+  Icp<ScaledPointToPlane<S>, BruteForceAssociation<S>> user;
   REQUIRE(user.set_target(pair.target.view()));
   Isometry3<S> T_user = start;
   REQUIRE(user.align(pair.source.view(), T_user).usable());
 
-  KdIcp<PointToPlane<S>> builtin(o);
+  auto builtin = kd_icp<KdIcp<PointToPlane<S>>>(0.05);
   REQUIRE(builtin.set_target(pair.target.view()));
   Isometry3<S> T_builtin = start;
   REQUIRE(builtin.align(pair.source.view(), T_builtin).usable());

@@ -89,7 +89,7 @@ void make_cloud(std::mt19937& rng, const Isometry3<S>& T_true, std::vector<Vecto
 }
 
 template <typename Solver, typename S>
-void check_alignment_converges(const Solver& solver, double max_angle) {
+void check_alignment_converges(Solver solver, double max_angle) {
   std::mt19937 rng(31);
   std::vector<Vector3<S>> src, dst;
   for (int trial = 0; trial < 20; ++trial) {
@@ -292,7 +292,7 @@ TEMPLATE_TEST_CASE("point-to-plane on one plane: rank 3 detected, then a subspac
       const Isometry3<S> before = T;
       const auto summary =
           solver == 0 ? GaussNewton<S>(options).solve(problem, T) : LevenbergMarquardt<S>(options).solve(problem, T);
-      CHECK(summary.termination == Termination::Degenerate);
+      CHECK(summary.termination == Termination::Failed);
       CHECK(summary.status == StatusCode::Degenerate);
       CHECK(summary.rank == 3);
       CHECK(T.matrix() == before.matrix());
@@ -320,12 +320,12 @@ TEMPLATE_TEST_CASE("solver failure paths return a Status and leave the pose unch
   Broken<S> broken;
   for (auto code : {StatusCode::EmptyInput, StatusCode::TooFewCorrespondences, StatusCode::BehindCamera}) {
     broken.status = code;
-    run_both(broken, start, Termination::ProblemFailed, code);
+    run_both(broken, start, Termination::Failed, code);
   }
   broken.mode = Broken<S>::ProduceNaN;
-  run_both(broken, start, Termination::ProblemFailed, StatusCode::NonFinite);
+  run_both(broken, start, Termination::Failed, StatusCode::NonFinite);
   broken.mode = Broken<S>::ZeroWeights;
-  run_both(broken, start, Termination::ProblemFailed, StatusCode::TooFewCorrespondences);
+  run_both(broken, start, Termination::Failed, StatusCode::TooFewCorrespondences);
 
   std::vector<Vector3<S>> src, dst;
   make_cloud<S>(rng, start, src, dst, 50, 0.0);
@@ -345,7 +345,7 @@ TEMPLATE_TEST_CASE("solver failure paths return a Status and leave the pose unch
     Isometry3<S> pose = start;
     const auto gn = GaussNewton<S>(o).solve(good, pose);
     const auto lm = LevenbergMarquardt<S>(o).solve(good, pose);
-    CHECK(gn.termination == Termination::InvalidOptions);
+    CHECK(gn.termination == Termination::Failed);
     CHECK(gn.status == StatusCode::InvalidArgument);
     CHECK(lm.status == StatusCode::InvalidArgument);
     CHECK(pose.matrix() == start.matrix());
@@ -394,6 +394,6 @@ TEMPLATE_TEST_CASE("axis-aligned plane: zero-diagonal directions are unobservabl
   const double drift = std::is_same_v<S, float> ? 1e-4 : 1e-6;
   CHECK(std::abs(T.translation().x()) < drift);
   CHECK(std::abs(T.translation().y()) < drift);
-  CHECK(summary.eigenvalues.head(3).isZero());  // tx, ty and rz have exactly zero columns
+  CHECK(summary.normalized_eigenvalues.head(3).isZero());  // tx, ty and rz have exactly zero columns
   CHECK(se3::rotation_distance(T, Isometry3<S>::Identity()) < 1e3 * Tol<S>::tight);
 }

@@ -1,5 +1,5 @@
 #pragma once
-// The command-line names of register_clouds' methods and kernels (icp::to_string's), for the
+// The command-line names of register_clouds' methods and kernels (their to_string's), for the
 // tools' flag checks and lookups.
 #include <posekit/icp/register.hpp>
 
@@ -18,12 +18,15 @@ inline const std::map<std::string, posekit::icp::Method>& icp_methods() {
   return names;
 }
 
-inline const std::map<std::string, posekit::icp::KernelType>& icp_kernels() {
-  using posekit::icp::KernelType;
-  static const std::map<std::string, KernelType> names = [] {
-    std::map<std::string, KernelType> m;
-    for (KernelType x : {KernelType::None, KernelType::Huber, KernelType::Tukey, KernelType::Cauchy, KernelType::GemanMcClure})
-      m[posekit::icp::to_string(x)] = x;
+/// robust::to_string's names, and "none" for the L2 kernel.
+inline const std::map<std::string, posekit::robust::KernelShape>& icp_kernels() {
+  using posekit::robust::KernelShape;
+  static const std::map<std::string, KernelShape> names = [] {
+    std::map<std::string, KernelShape> m;
+    for (KernelShape x : {KernelShape::L2, KernelShape::Huber, KernelShape::Tukey, KernelShape::Cauchy, KernelShape::GemanMcClure,
+                          KernelShape::Welsch, KernelShape::Truncated})
+      m[posekit::robust::to_string(x)] = x;
+    m["none"] = KernelShape::L2;
     return m;
   }();
   return names;

@@ -22,6 +22,7 @@ enum class StatusCode {
   TooFewCorrespondences,  ///< Fewer measurements than the problem needs.
   Degenerate,             ///< The geometry does not constrain every degree of freedom.
   NotConverged,           ///< An iteration hit its limit before its convergence test.
+  Diverged,               ///< An iteration's cost grew instead of decreasing.
   NumericalFailure,       ///< A decomposition failed or produced non-finite numbers.
   BehindCamera,           ///< A point at or behind the camera's minimum depth.
   OutOfImage,             ///< A projection outside the image bounds.
@@ -38,6 +39,7 @@ constexpr const char* to_string(StatusCode code) noexcept {
     case StatusCode::TooFewCorrespondences: return "TooFewCorrespondences";
     case StatusCode::Degenerate: return "Degenerate";
     case StatusCode::NotConverged: return "NotConverged";
+    case StatusCode::Diverged: return "Diverged";
     case StatusCode::NumericalFailure: return "NumericalFailure";
     case StatusCode::BehindCamera: return "BehindCamera";
     case StatusCode::OutOfImage: return "OutOfImage";

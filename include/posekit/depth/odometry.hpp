@@ -46,17 +46,15 @@ class FrameToFrameTracker {
 
   explicit FrameToFrameTracker(const Camera& camera, const Options& options = Options()) : options_(options) {
     status_ = validate(options_);
-    for (int k = 0; k < 2 && status_; ++k) status_ = pyramids_[k].configure(camera, pyramid_options(options_));
+    for (int k = 0; k < 2 && status_; ++k) status_ = pyramids_[k].configure(camera, options_.pyramid);
     if (!status_) return;
-    for (int l = 0; l < options_.levels; ++l) {
+    for (int l = 0; l < options_.pyramid.levels; ++l) {
       const Camera& c = pyramids_[0].camera(l);
       icps_.push_back(detail::make_level_icp<Icp>(c, options_, l));
       const std::size_t pixels = static_cast<std::size_t>(c.width()) * static_cast<std::size_t>(c.height());
       Level& L = levels_[static_cast<std::size_t>(l)];
       L.points.reserve(pixels);
       L.normals.reserve(pixels);
-      L.pixels.reserve(pixels);
-      icps_.back().reserve(pixels);
     }
   }
 
@@ -95,18 +93,18 @@ class FrameToFrameTracker {
     Isometry3<Scalar> T_cur_ref = velocity_;  // constant velocity: last frame's motion
     icp::Report<Scalar>& fine = icp_report_;
     bool aligned = true;
-    for (int l = options_.levels - 1; l >= 0; --l) {
+    for (int l = options_.pyramid.levels - 1; l >= 0; --l) {
       Level& L = levels_[static_cast<std::size_t>(l)];
-      gather(ref, l, L);
-      if (l == 0) report.points = L.points.size();
       Icp& icp = icps_[static_cast<std::size_t>(l)];
+      gather(ref, l, L, detail::source_pixels(icp));
+      if (l == 0) report.points = L.points.size();
       if (L.points.size() < 6 || !icp.set_target(cur.cloud(l))) {
         if (l > 0) continue;
         aligned = false;
         report.status = Status(StatusCode::TooFewCorrespondences, "FrameToFrameTracker: too few valid depth pixels");
         break;
       }
-      if (!detail::align_level(icp, L.points, L.normals, L.pixels, T_cur_ref, fine, report.iterations)) {
+      if (!detail::align_level(icp, L.points, L.normals, T_cur_ref, fine, report.iterations)) {
         if (l > 0) continue;
         aligned = false;
         report.status = fine.status;
@@ -140,8 +138,7 @@ class FrameToFrameTracker {
 
  private:
   struct Level {
-    std::vector<Vector3<Scalar>> points, normals;
-    std::vector<std::int32_t> pixels;
+    std::vector<Vector3<Scalar>> points, normals;  ///< (their pixels are in the level ICP's reprojection gate)
   };
 
   static Status refuse(OdometryReport<Scalar>& report, const Status& s) {
@@ -151,10 +148,10 @@ class FrameToFrameTracker {
   }
 
   /// The reference's valid points (with a normal) of level l, with their pixels.
-  static void gather(const LivePyramid<Camera>& ref, int l, Level& L) {
+  static void gather(const LivePyramid<Camera>& ref, int l, Level& L, std::vector<std::int32_t>& pixels) {
     L.points.clear();
     L.normals.clear();
-    L.pixels.clear();
+    pixels.clear();
     const Image<Vector3<Scalar>>& V = ref.vertices(l);
     const Image<Vector3<Scalar>>& N = ref.normals(l);
     for (int y = 0; y < V.height(); ++y)
@@ -162,7 +159,7 @@ class FrameToFrameTracker {
         if (!all_finite(N(x, y))) continue;  // a valid normal implies a valid vertex
         L.points.push_back(V(x, y));
         L.normals.push_back(N(x, y));
-        L.pixels.push_back(y * V.width() + x);
+        pixels.push_back(y * V.width() + x);
       }
   }
 

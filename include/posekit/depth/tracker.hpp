@@ -27,9 +27,7 @@
 ///
 /// The metric is a template parameter. S0 and KinectFusion use point-to-plane
 /// (`icp::PointToPlane`); the default is the symmetric metric (Rusinkiewicz 2019,
-/// `icp::Symmetric`), which uses the model's normals too and measured better here: on the
-/// synthetic sequence 0.048 vs 0.054 deg median error, and on the real visp_rbt_rgbd_sequence
-/// cube 26 vs 36 mm 90th-percentile error (docs/depth.md).
+/// `icp::Symmetric`), which uses the model's normals too (docs/depth.md compares the two).
 ///
 /// The tracker owns every buffer; after the first frame (which sizes them) tracking allocates
 /// nothing. Not thread-safe; ICP threads via Options::threads (OpenMP).
@@ -66,24 +64,20 @@ using posekit::to_string;
 /// point came from. `source_pixels[i]` is source point i's pixel index (v * width + u) and
 /// `width` the image width; both clouds' pixels are in the same image.
 struct ReprojectionRejector {
-  double max_pixel_shift = 20;
-  const std::int32_t* source_pixels = nullptr;
+  double max_pixel_shift = 20;             ///< pixels; > 0
+  std::vector<std::int32_t> source_pixels;  ///< one per source point
   int width = 0;
 
   template <typename S>
-  Status check(const icp::CloudView<S>&, const icp::CloudView<S>& target) const {
+  Status check(const icp::CloudView<S>& source, const icp::CloudView<S>& target) const {
     if (!(max_pixel_shift > 0)) return Status(StatusCode::InvalidArgument, "ReprojectionRejector::max_pixel_shift must be > 0");
-    if (source_pixels == nullptr || width <= 0 || target.width != width)
-      return Status(StatusCode::InvalidArgument, "ReprojectionRejector needs the source pixels and an organised target of their width");
+    if (source_pixels.size() != source.size() || width <= 0 || target.width != width)
+      return Status(StatusCode::InvalidArgument, "ReprojectionRejector needs a pixel per source point and an organised target of their width");
     return Status::ok();
   }
   template <typename S>
-  std::size_t apply(const icp::RejectionContext<S>& context, icp::Correspondence<S>* pairs, std::size_t n) const {
-    return icp::detail::compact(pairs, n, gate(context));
-  }
-  template <typename S>
-  auto gate(const icp::RejectionContext<S>&) const {
-    return [bound2 = max_pixel_shift * max_pixel_shift, pixels = source_pixels, w = static_cast<std::int64_t>(width)](
+  auto gate(const icp::PairContext<S>&) const {
+    return [bound2 = max_pixel_shift * max_pixel_shift, pixels = source_pixels.data(), w = static_cast<std::int64_t>(width)](
                const icp::Correspondence<S>& c) {
       const std::int64_t from = pixels[c.source], to = static_cast<std::int64_t>(c.target);
       const double du = double(from % w - to % w), dv = double(from / w - to / w);
@@ -92,58 +86,66 @@ struct ReprojectionRejector {
   }
 };
 
+/// Each level's ICP solver, l = 0 the finest: KinectFusion's 4 / 5 / 10 (/ 10) iterations,
+/// 1e-5 tolerances, a stall after 10 iterations without a new best cost (pairs join as the
+/// model slides into place, so a rising cost is not yet a stall), rank-deficient equations refused.
+template <typename Scalar, std::size_t N>
+std::array<solve::Options<Scalar>, N> default_level_solvers() {
+  std::array<solve::Options<Scalar>, N> levels;
+  const int iterations[] = {4, 5, 10, 10};
+  for (std::size_t l = 0; l < N; ++l) {
+    solve::Options<Scalar>& o = levels[l];
+    o = icp::default_solver_options<Scalar>();
+    o.max_iterations = iterations[std::min<std::size_t>(l, 3)];
+    o.rotation_tolerance = o.translation_tolerance = o.relative_cost_tolerance = Scalar(1e-5);
+    o.stall_iterations = 10;
+  }
+  return levels;
+}
+
 template <typename Scalar>
 struct TrackerOptions {
   static constexpr int kMaxLevels = PyramidOptions<Scalar>::kMaxLevels;  ///< the live pyramid's
-  int levels = 3;                                          ///< pyramid levels, 1..kMaxLevels
-  std::array<int, kMaxLevels> iterations = {4, 5, 10, 10};  ///< ICP iterations per level (0 = finest)
-  bool filter = true;                                      ///< bilateral-filter the live depth first
-  BilateralOptions<Scalar> bilateral;
-  NormalOptions<Scalar> normals;
-  Scalar downsample_max_difference = Scalar(0.03);  ///< metres (KinectFusion: 3 sigma_depth)
-  Scalar max_distance = Scalar(0.02);               ///< pair gate at level 0, metres (x2 per coarser level)
-  /// radians (45 degrees): a sensor smooths a finely detailed model's relief, and with 30
-  /// degrees only ~47% of the real dragon's visible model pixels kept a pair (fitness 0.70
-  /// with 45; docs/depth.md)
-  Scalar max_normal_angle = Scalar(0.7854);
-  Scalar max_pixel_shift = Scalar(24);              ///< S0 reprojection check, level-0 pixels (halved per level)
-  Scalar kernel_threshold = Scalar(0.01);           ///< Tukey's c, metres
-  bool constant_velocity = true;                    ///< predict T_pred = V T_last (else T_last)
-  int min_model_points = 50;                        ///< fewer visible model pixels at level 0: Lost
-  /// A coarser level with fewer model points than this is skipped (the finer ones decide): a
-  /// small, finely detailed object blurred to a few hundred pixels no longer fixes its
-  /// rotation there, and the coarse ICP turned the real dragon by 35-58 degrees on fast-motion
-  /// frames (10 frames Lost, docs/depth.md). At least 6.
+  PyramidOptions<Scalar> pyramid;  ///< the live side: levels, bilateral filter, normals, downsampling
+  /// Each level's ICP solver (l = 0 the finest): its iterations, tolerances and degeneracy policy.
+  std::array<solve::Options<Scalar>, kMaxLevels> solver = default_level_solvers<Scalar, kMaxLevels>();
+  Scalar max_distance = Scalar(0.02);       ///< pair gate at level 0, metres (x2 per coarser level)
+  Scalar max_normal_angle = Scalar(0.7854); ///< normal-angle gate, radians (45 degrees)
+  Scalar max_pixel_shift = Scalar(24);      ///< S0 reprojection check, level-0 pixels (halved per level)
+  Scalar kernel_threshold = Scalar(0.01);   ///< Tukey's c at level 0, metres (x2 per coarser level)
+  bool constant_velocity = true;            ///< predict T_pred = V T_last (else T_last)
+  int min_model_points = 50;                ///< fewer visible model pixels at level 0: Lost; >= 6
+  /// A coarser level with fewer model points than this is skipped (the finer ones decide); >= 6.
   int min_coarse_model_points = 600;
   /// Per level, at most about this many model points: a larger view of the model is taken on
-  /// an s x s pixel grid (s the smallest that fits). An object filling the image (the castle of
-  /// visp_castel_rgbd, 73k pixels) then costs what a smaller one does. 0: every pixel.
+  /// an s x s pixel grid (s the smallest that fits). 0: every pixel.
   std::size_t max_model_points = 20000;
-  Scalar min_fitness_tracking = Scalar(0.5);        ///< Tracking needs fitness >= this ...
-  Scalar max_rmse_tracking = Scalar(0.006);         ///< ... inlier RMSE <= this (metres) ...
-  Scalar min_conditioning = Scalar(0.02);           ///< ... and min normalised eigenvalue >= this
-  Scalar min_fitness_uncertain = Scalar(0.25);      ///< below: Lost
-  Scalar see_through_gap = Scalar(0.02);            ///< metres: live depth this far behind the model is "seen through"
-  Scalar max_see_through = Scalar(0.1);             ///< Tracking needs at most this fraction seen through ...
-  Scalar max_see_through_uncertain = Scalar(0.3);   ///< ... and above this it is Lost
-  Scalar max_step_rotation = Scalar(0.35);          ///< a frame's correction beyond this (rad) ...
-  Scalar max_step_translation = Scalar(0.08);       ///< ... or this (m) is not believed: Lost
+  Scalar min_fitness_tracking = Scalar(0.5);       ///< Tracking needs fitness >= this ...
+  Scalar max_rmse_tracking = Scalar(0.006);        ///< ... inlier RMSE <= this (metres) ...
+  Scalar min_conditioning = Scalar(0.02);          ///< ... and min normalised eigenvalue >= this
+  Scalar min_fitness_uncertain = Scalar(0.25);     ///< below: Lost
+  Scalar see_through_gap = Scalar(0.02);           ///< metres: live depth this far behind the model is "seen through"
+  Scalar max_see_through = Scalar(0.1);            ///< Tracking needs at most this fraction seen through ...
+  Scalar max_see_through_uncertain = Scalar(0.3);  ///< ... and above this it is Lost
+  Scalar max_step_rotation = Scalar(0.35);         ///< a frame's correction beyond this (rad) ...
+  Scalar max_step_translation = Scalar(0.08);      ///< ... or this (m) is not believed: Lost
   /// The live maps are computed only within the model's predicted bounding box grown by this
-  /// many level-0 pixels; < 0: the whole image. Pairs farther than max_pixel_shift from their
-  /// model pixel are rejected anyway, so max_pixel_shift plus the filter's and normals'
-  /// support (4 px) loses nothing.
+  /// many level-0 pixels (max_pixel_shift plus the filter's and normals' support); < 0: the
+  /// whole image.
   int roi_margin = 28;
-  int threads = 1;
+  int threads = 1;  ///< ICP threads (OpenMP)
 };
 
 template <typename Scalar>
 Status validate(const TrackerOptions<Scalar>& o) {
-  if (o.levels < 1 || o.levels > TrackerOptions<Scalar>::kMaxLevels)
-    return Status(StatusCode::InvalidArgument, "DepthTracker: levels must be in [1, 4]");
-  for (int l = 0; l < o.levels; ++l)
-    if (o.iterations[static_cast<std::size_t>(l)] < 1) return Status(StatusCode::InvalidArgument, "DepthTracker: iterations must be >= 1");
-  if (!(o.max_distance > 0) || !(o.max_normal_angle > 0) || !(o.max_pixel_shift > 0) || !(o.kernel_threshold > 0) ||
-      !(o.downsample_max_difference > 0))
+  if (o.pyramid.levels < 1 || o.pyramid.levels > TrackerOptions<Scalar>::kMaxLevels)
+    return Status(StatusCode::InvalidArgument, "DepthTracker: pyramid.levels must be in [1, 4]");
+  for (int l = 0; l < o.pyramid.levels; ++l) {
+    const solve::Options<Scalar>& so = o.solver[static_cast<std::size_t>(l)];
+    if (so.max_iterations < 1) return Status(StatusCode::InvalidArgument, "DepthTracker: solver[l].max_iterations must be >= 1");
+    if (Status s = solve::validate(so); !s) return s;
+  }
+  if (!(o.max_distance > 0) || !(o.max_normal_angle > 0) || !(o.max_pixel_shift > 0) || !(o.kernel_threshold > 0))
     return Status(StatusCode::InvalidArgument, "DepthTracker: distances, angle, pixel shift and kernel threshold must be > 0");
   if (!(o.min_fitness_uncertain >= 0) || !(o.min_fitness_tracking >= o.min_fitness_uncertain) || !(o.max_rmse_tracking > 0) ||
       !(o.min_conditioning >= 0) || o.min_model_points < 6 || o.min_coarse_model_points < 6)
@@ -153,53 +155,47 @@ Status validate(const TrackerOptions<Scalar>& o) {
   if (!(o.max_step_rotation > 0) || !(o.max_step_translation > 0))
     return Status(StatusCode::InvalidArgument, "DepthTracker: max_step_* must be > 0");
   if (o.threads < 0) return Status(StatusCode::InvalidArgument, "DepthTracker: threads must be >= 0");
-  if (Status s = validate(o.bilateral); o.filter && !s) return s;
   return Status::ok();
 }
 
-/// The live pyramid's part of the tracker options.
-template <typename Scalar>
-PyramidOptions<Scalar> pyramid_options(const TrackerOptions<Scalar>& o) {
-  PyramidOptions<Scalar> p;
-  p.levels = o.levels;
-  p.filter = o.filter;
-  p.bilateral = o.bilateral;
-  p.normals = o.normals;
-  p.downsample_max_difference = o.downsample_max_difference;
-  return p;
-}
-
 namespace detail {
-/// The ICP of pyramid level l: projective association through that level's camera, gates and
-/// kernel doubled per coarser level, the pixel gate halved, KinectFusion's iteration counts.
+/// The ICP of pyramid level l: projective association through that level's camera, the
+/// distance gate and the kernel doubled per coarser level, the pixel gate halved.
 template <typename Icp, typename Camera, typename Scalar = typename Camera::Scalar>
 Icp make_level_icp(const Camera& level_camera, const TrackerOptions<Scalar>& options, int l) {
-  icp::Options<Scalar> io;
-  io.max_iterations = options.iterations[static_cast<std::size_t>(l)];
-  io.max_correspondence_distance = options.max_distance * std::pow(Scalar(2), Scalar(l));
-  io.rotation_tolerance = Scalar(1e-5);
-  io.translation_tolerance = Scalar(1e-5);
-  io.relative_cost_tolerance = Scalar(1e-5);
-  io.stall_iterations = 10;  // pairs join as the model slides into place: a rising cost is not a stall
-  io.threads = options.threads;
+  const Scalar factor = Scalar(1 << l);
+  typename Icp::Association::Options association;
+  association.max_distance = options.max_distance * factor;
   typename Icp::Rejector rejector;
-  std::get<0>(rejector.parts).max_angle = double(options.max_normal_angle);
-  std::get<1>(rejector.parts).max_pixel_shift = double(options.max_pixel_shift) / double(1 << l);
-  std::get<1>(rejector.parts).width = level_camera.width();
-  return Icp(typename Icp::Association(level_camera), io, typename Icp::Kernel(options.kernel_threshold * std::pow(Scalar(2), Scalar(l))),
-             rejector);
+  rejector.template get<icp::NormalAngleRejector>().max_angle = double(options.max_normal_angle);
+  ReprojectionRejector& reprojection = rejector.template get<ReprojectionRejector>();
+  reprojection.max_pixel_shift = double(options.max_pixel_shift) / double(1 << l);
+  reprojection.width = level_camera.width();
+  const std::size_t pixels = static_cast<std::size_t>(level_camera.width()) * static_cast<std::size_t>(level_camera.height());
+  reprojection.source_pixels.reserve(pixels);  // the model can cover at most every pixel
+  icp::Options<Scalar> icp_options;
+  icp_options.threads = options.threads;
+  Icp icp(typename Icp::Association(level_camera, association), typename Icp::Kernel(options.kernel_threshold * factor),
+          std::move(rejector), icp_options, typename Icp::Solver(options.solver[static_cast<std::size_t>(l)]));
+  icp.reserve(pixels);
+  return icp;
 }
 
-/// One pyramid level's ICP: the source points (with normals, and the pixels the reprojection
-/// gate compares against) aligned to the target already set, from T. T is written only when
-/// the Report is usable (as Icp::align); `iterations` accumulates. True when usable.
+/// The pixel table of a level ICP's reprojection gate (filled with the source points).
+template <typename Icp>
+std::vector<std::int32_t>& source_pixels(Icp& icp) {
+  return icp.rejector().template get<ReprojectionRejector>().source_pixels;
+}
+
+/// One pyramid level's ICP: the source points (with normals, and the pixels in the rejector)
+/// aligned to the target already set, from T. T is written only when the Report is usable
+/// (as Icp::align); `iterations` accumulates. True when usable.
 template <typename Icp, typename Scalar>
 bool align_level(Icp& icp, const std::vector<Vector3<Scalar>>& points, const std::vector<Vector3<Scalar>>& normals,
-                 const std::vector<std::int32_t>& pixels, Isometry3<Scalar>& T, icp::Report<Scalar>& report, int& iterations) {
+                 Isometry3<Scalar>& T, icp::Report<Scalar>& report, int& iterations) {
   icp::CloudView<Scalar> source;
   source.points = geometry::make_view(points);
   source.normals = geometry::make_view(normals);
-  std::get<1>(icp.rejector().parts).source_pixels = pixels.data();
   icp.align(source, T, report);
   iterations += report.iterations;
   return report.usable();
@@ -238,15 +234,13 @@ class DepthTracker {
     status_ = camera_.validate();
     if (status_) status_ = validate(options_);
     if (!status_) return;
-    if (status_ = live_.configure(camera_, pyramid_options(options_)); !status_) return;
-    for (int l = 0; l < options_.levels; ++l) {
+    if (status_ = live_.configure(camera_, options_.pyramid); !status_) return;
+    for (int l = 0; l < options_.pyramid.levels; ++l) {
       Level& L = levels_[static_cast<std::size_t>(l)];
       icps_.push_back(detail::make_level_icp<Icp>(live_.camera(l), options_, l));
       const std::size_t pixels = static_cast<std::size_t>(live_.camera(l).width()) * static_cast<std::size_t>(live_.camera(l).height());
       L.source_points.reserve(pixels);
       L.source_normals.reserve(pixels);
-      L.source_pixels.reserve(pixels);
-      icps_.back().reserve(pixels);  // the model can cover at most every pixel
     }
   }
 
@@ -307,8 +301,7 @@ class DepthTracker {
   struct Level {  ///< the model side of one pyramid level (the live side is live_)
     render::RenderMaps<Scalar> render;
     std::vector<Vector3<Scalar>> source_points;
-    std::vector<Vector3<Scalar>> source_normals;
-    std::vector<std::int32_t> source_pixels;
+    std::vector<Vector3<Scalar>> source_normals;  ///< (their pixels are in the level ICP's reprojection gate)
   };
 
   Status construction_status() const { return status_; }
@@ -333,7 +326,7 @@ class DepthTracker {
     // 1. The model rendered at the prediction, every level.
     const Isometry3<Scalar> T_pred = se3::normalized(
         prediction ? *prediction : (options_.constant_velocity ? Isometry3<Scalar>(velocity_ * T_camera_object_) : T_camera_object_));
-    for (int l = 0; l < options_.levels; ++l)
+    for (int l = 0; l < options_.pyramid.levels; ++l)
       if (Status s = model_source(l, T_pred); !s) return refuse(s);
 
     // 2. The live pyramid, within the region the model can be in.
@@ -344,7 +337,7 @@ class DepthTracker {
     Isometry3<Scalar> T_live_ref = Isometry3<Scalar>::Identity();
     icp::Report<Scalar>& fine = icp_report_;
     bool aligned = true;
-    for (int l = options_.levels - 1; l >= 0; --l) {
+    for (int l = options_.pyramid.levels - 1; l >= 0; --l) {
       Level& L = levels_[static_cast<std::size_t>(l)];
       if (l == 0) report.model_points = L.source_points.size();
       if (L.source_points.size() < static_cast<std::size_t>(l == 0 ? options_.min_model_points : options_.min_coarse_model_points)) {
@@ -355,7 +348,7 @@ class DepthTracker {
       }
       Icp& icp = icps_[static_cast<std::size_t>(l)];
       if (Status s = icp.set_target(live_.cloud(l)); !s) return refuse(s);
-      if (!detail::align_level(icp, L.source_points, L.source_normals, L.source_pixels, T_live_ref, fine, report.iterations)) {
+      if (!detail::align_level(icp, L.source_points, L.source_normals, T_live_ref, fine, report.iterations)) {
         if (l > 0) continue;
         aligned = false;
         report.status = fine.status;
@@ -427,9 +420,10 @@ class DepthTracker {
   Status model_source(int l, const Isometry3<Scalar>& T_pred) {
     Level& L = levels_[static_cast<std::size_t>(l)];
     if (Status s = renderer_.render(mesh_, live_.camera(l).projection(), T_pred, L.render); !s) return s;
+    std::vector<std::int32_t>& pixels = detail::source_pixels(icps_[static_cast<std::size_t>(l)]);
     L.source_points.clear();
     L.source_normals.clear();
-    L.source_pixels.clear();
+    pixels.clear();
     const render::PixelBox& b = L.render.bounds;
     if (b.empty()) return Status::ok();
     const int W = L.render.depth.width();
@@ -447,7 +441,7 @@ class DepthTracker {
         if (x % stride != 0 || L.render.face(x, y) < 0) continue;
         L.source_points.push_back(L.render.vertex(x, y));
         L.source_normals.push_back(L.render.normal(x, y));
-        L.source_pixels.push_back(y * W + x);
+        pixels.push_back(y * W + x);
       }
     }
     return Status::ok();

@@ -48,8 +48,7 @@ struct EdgeModelOptions {
   /// counts as not front-facing, so the edges only it would show are dropped: at grazing
   /// angles a face's two long edges project within a few pixels of each other and confuse
   /// the search (ViSP's "angle_disappear", 75 deg in its example settings). The default pi/2
-  /// is the pure back-face test: on visp_mbt_cube 75 deg dropped a face the edges still
-  /// needed, leaving one quad (more Lost frames).
+  /// is the pure back-face test (docs/edge.md, "Measured").
   Scalar max_face_angle = Scalar(1.5707964);
   /// Hysteresis (ViSP's "angle_appear"): a face that was not front-facing at the previous
   /// classify() becomes so only within this angle (<= max_face_angle), so a face near the

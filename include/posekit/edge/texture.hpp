@@ -59,8 +59,7 @@ struct TextureOptions {
   /// are not sampled: their texture is foreshortened and its sampling unstable.
   Scalar max_view_angle = Scalar(1.2);
   std::size_t max_points = 600;   ///< the grid is thinned evenly to at most this many samples
-  /// lambda: the photometric term's weight against the edges'. 0.05: on visp_mbt_cube 0.2 and 1
-  /// made every run worse than the edges alone (docs/edge.md).
+  /// lambda: the photometric term's weight against the edges' (docs/edge.md, "Measured").
   Scalar weight = Scalar(0.05);
   Scalar min_scale = Scalar(2);   ///< floor of sigma_p, grey levels (image noise)
   /// Keyframe: the texture points are kept (not resampled every frame) until the object has

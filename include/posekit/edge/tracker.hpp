@@ -70,9 +70,7 @@ struct EdgeTrackerOptions {
   EdgeModelOptions<Scalar> model;
   ControlPointOptions<Scalar> points;
   SearchOptions<Scalar> search;
-  /// Edge primitives (RANSAC line per model edge). Off by default: on the synthetic bracket, the
-  /// real tea box and the cube they made results worse (docs/edge.md); parallel distractor
-  /// lines are collinear too, and RANSAC may pick them.
+  /// Edge primitives (RANSAC line per model edge). Off by default (docs/edge.md, "Measured").
   PrimitiveOptions<Scalar> primitives = [] {
     PrimitiveOptions<Scalar> p;
     p.enabled = false;
@@ -89,20 +87,11 @@ struct EdgeTrackerOptions {
   Scalar coarse_below_fitness = Scalar(0.6);
   /// Each round's solve: IRLS rounds (scale re-estimated by MAD, floor min_scale pixels) of a
   /// few solver iterations.
-  ///
-  /// The degeneracy threshold is 1e-5 (or sqrt(eps) if smaller: 1.5e-8 in double) instead of
-  /// the solver's sqrt(eps), which is 3.5e-4 in float. A small, distant object seen by one
-  /// camera has a weak but real direction: turning about the camera's vertical axis while
-  /// sliding sideways changes its outline by a pixel or two. On visp_mbt_cube its eigenvalue
-  /// of the Jacobi-scaled H is 1e-4 to 3.5e-4 of the largest, so at sqrt(eps) the float
-  /// tracker never moved along it and kept whatever error the prediction had there (a 3 deg
-  /// start stayed 3 deg off). A truly unobservable direction (one straight edge's own line)
-  /// is expected near float's rounding, about 1e-7. See docs/edge.md, "The weak direction".
   solve::Options<Scalar> solver = [] {
     solve::Options<Scalar> o;
     o.max_iterations = 3;
     o.record_cost_history = false;  // keeps the frame allocation-free
-    o.degeneracy_threshold = std::min(o.degeneracy_threshold, Scalar(1e-5));
+    o.degeneracy_threshold = std::min(o.degeneracy_threshold, Scalar(1e-5));  // docs/edge.md, "The weak direction"
     return o;
   }();
   solve::IrlsOptions<Scalar> irls{3, Scalar(0.5), Scalar(0.05)};
@@ -113,32 +102,21 @@ struct EdgeTrackerOptions {
   bool use_appearance = true;
   Scalar match_distance = Scalar(2);       ///< pixels: a control point is matched within this
   std::size_t min_points = 12;             ///< fewer visible control points: Lost
-  /// matched / control points for Tracking. 0.6: on visp_mbt_cube every frame within 4 px of
-  /// ViSP's outline matched at least 0.61 and the misaligned ones a median 0.53 (0.5 called
-  /// 48 of those 63 Tracking, 0.6 calls 14); the tea boxes match 0.62-0.66 at their lowest.
-  Scalar min_matched_tracking = Scalar(0.6);
+  Scalar min_matched_tracking = Scalar(0.6);    ///< matched / control points for Tracking
   Scalar min_matched_uncertain = Scalar(0.25);  ///< below this: Lost
-  /// pixels: matched RMS residual for Tracking. On visp_mbt_cube the frames within 4 px of
-  /// ViSP's pose match to at most 0.66 px (90%), the misaligned ones to 0.79-0.94 px; the
-  /// tea boxes to at most 0.66 px. 0.8 calls 2 of the cube's 53 misaligned frames Tracking
-  /// (1.5 called 16).
-  Scalar max_rms_tracking = Scalar(0.8);
+  Scalar max_rms_tracking = Scalar(0.8);        ///< pixels: matched RMS residual for Tracking
   Scalar max_step_rotation = Scalar(0.35);      ///< radians: a larger correction of the prediction is not believed
   Scalar max_step_translation = Scalar(0.08);   ///< model units, at the model's origin
-  Scalar render_near_plane = Scalar(0.01);      ///< z-buffer near plane (model units)
   /// Pyramid level of the z-buffer for hidden edges: 0 draws it at full resolution, 1 at half
-  /// (a quarter of the pixels, the hidden-edge boundaries within a pixel). The synthetic
-  /// bracket's basin is the same at both (docs/edge.md); 0 stays the default, the exact one.
-  /// Convex models draw no z-buffer at all.
+  /// (a quarter of the pixels, the hidden-edge boundaries within a pixel). Convex models draw
+  /// no z-buffer at all. The z-buffer's near plane is points.near_plane.
   int visibility_level = 0;
   /// Shift search, on the first frame after reset() or a loss: before the coarsest level's
   /// round, the model's control points are tried at every image shift within +- this many
   /// coarsest-level pixels, scored by the edge strength |g . n| under them (each point's
   /// contribution capped at 4 x search.threshold), and the pose is moved sideways to the best
-  /// shift, if it scores 30% better than none. A lateral error beyond the coarse search's
-  /// reach (a 1 cm start at 45 cm is 13 px) then starts inside it: on the synthetic bracket
-  /// 34 of 40 starts from 5 deg / 1 cm converged without it and 40 with it, from 5 deg / 2 cm
-  /// 15 and 40 (docs/edge.md). 0: off.
+  /// shift if it scores 30% better than none, so a lateral error beyond the coarse search's
+  /// reach starts inside it. In [0, 64]; 0: off.
   int shift_search_radius = 8;
   /// The texture cue (texture.hpp): photometric residuals of surface points sampled in a
   /// keyframe, solved with the edges at full resolution. Off by default.
@@ -164,7 +142,7 @@ Status validate(const EdgeTrackerOptions<Scalar>& o) {
   if (o.irls.max_rounds < 1 || !(o.irls.min_scale > 0) || !(o.irls.max_scale >= o.irls.min_scale))
     return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions::irls needs max_rounds >= 1 and 0 < min_scale <= max_scale");
   if (!(o.match_distance > 0) || !(o.min_matched_uncertain >= 0) || !(o.min_matched_tracking >= o.min_matched_uncertain) ||
-      !(o.max_rms_tracking > 0) || !(o.max_step_rotation > 0) || !(o.max_step_translation > 0) || !(o.render_near_plane > 0))
+      !(o.max_rms_tracking > 0) || !(o.max_step_rotation > 0) || !(o.max_step_translation > 0))
     return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions: thresholds out of range");
   return Status::ok();
 }
@@ -470,7 +448,7 @@ class EdgeTracker {
     if (!(T.translation().z() > Scalar(0))) return Status(StatusCode::BehindCamera, "the model is behind the camera");
     if (maps_current_ && maps_pose_.matrix() == T.matrix()) return Status::ok();
     render::RenderOptions<Scalar> ro;
-    ro.near_plane = options_.render_near_plane;
+    ro.near_plane = options_.points.near_plane;
     ro.depth_only = true;  // the hidden-edge test reads depth only
     const Status s = renderer_.render(mesh_.view(), visibility_camera(), T, maps_, ro);
     maps_current_ = s.is_ok();
@@ -541,8 +519,6 @@ class EdgeTracker {
     }
     points_.clear();
     // A start already on its edges stays as it is: only a clearly better shift (30%) moves it.
-    // (visp_mbt_cube's given first pose scores 1.2x at a 1-pixel shift: moving it changed
-    // nothing at frame 0 but, through the chaotic frames from 140, 53 misaligned frames to 78.)
     if (!(best > Scalar(1.3) * at_zero)) return;
     T.translation() += Vector3<Scalar>(Scalar(best_dx) * Z / pinhole.fx, Scalar(best_dy) * Z / pinhole.fy, Scalar(0));
   }
@@ -591,7 +567,7 @@ class EdgeTracker {
   void learn_texture(const ImageView<const Pixel>& image, const Isometry3<Scalar>& T) {
     texture_points_.clear();
     render::RenderOptions<Scalar> ro;
-    ro.near_plane = options_.render_near_plane;
+    ro.near_plane = options_.points.near_plane;
     const auto& pinhole = detail::pinhole_of(levels_[0].camera);
     if (!renderer_.render(mesh_.view(), pinhole, T, texture_maps_, ro)) return;
     texture_box_ = texture_maps_.bounds;

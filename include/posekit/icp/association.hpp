@@ -1,7 +1,7 @@
 #pragma once
 /// \file
-/// Associations: how a source point, already moved into the target frame by the current
-/// T_target_source, finds its target point.
+/// Associations: how source points, already moved into the target frame by the current
+/// T_target_source, find their target points.
 ///
 /// **Association contract** (checked by `is_association_v`, with a readable static_assert in
 /// icp::Icp):
@@ -10,25 +10,20 @@
 ///       using Scalar = float;                                    // float or double
 ///       // Index the target once (may allocate). A non-Ok Status stops the registration.
 ///       posekit::Status set_target(const posekit::icp::CloudView<Scalar>& target);
-///       // The target point for `p_target` (a source point expressed in the target frame)
-///       // strictly within `max_distance` of it; false when there is none. Must not allocate;
-///       // called concurrently from several threads when OpenMP is on, so keep it const.
-///       bool find(const posekit::Vector3<Scalar>& p_target, Scalar max_distance,
-///                 posekit::geometry::Neighbor<Scalar>& out) const;
-///       // Optional, for an association that reads the target at a computed address: find()
-///       // split into locating the target index it reads first (no memory read; kNoSlot when
-///       // there is none) and the read itself. ICP then locates a block of points, prefetches
-///       // their slots, and reads them, so the gathers' memory latency overlaps.
-///       std::size_t locate(const posekit::Vector3<Scalar>& p_target) const;
-///       bool find_located(std::size_t slot, const posekit::Vector3<Scalar>& p_target, Scalar max_distance,
-///                         posekit::geometry::Neighbor<Scalar>& out) const;   // == find() for slot = locate(p_target)
-///       // Optional too: locate() for n points given as coordinate arrays (a point with a
-///       // NaN or Inf coordinate gets kNoSlot), so the arithmetic can run on vectors across points.
-///       void locate_block(const Scalar* x, const Scalar* y, const Scalar* z, std::size_t n,
-///                         std::size_t* slots) const;
+///       // For the n <= icp::kBlock points p[k] (in the target frame; NaN or Inf possible):
+///       // out[k] = the target point strictly within the association's own max distance, or
+///       // out[k].index = icp::kNoMatch. Must not allocate; called concurrently from several
+///       // threads when OpenMP is on, so keep it const.
+///       void find_block(const posekit::Vector3<Scalar>* p, std::size_t n,
+///                       posekit::geometry::Neighbor<Scalar>* out) const;
 ///     };
 ///
-/// Two are provided:
+/// A block, not a point, so that an association that reads the target at a computed address
+/// can compute all the addresses first (on vectors), prefetch them, then read. An association
+/// that finds one point at a time derives from `PointwiseAssociation<Self>`, which writes
+/// find_block from its `bool find(p, out) const`.
+///
+/// Two are provided, each with its `Options` (the max distance among them):
 /// - `KdTreeAssociation<Scalar>`: nearest neighbour, radius-bounded (geometry/kdtree.hpp).
 /// - `ProjectiveAssociation<Camera>`: KinectFusion's projective data association (Newcombe et
 ///   al., ISMAR 2011, sec. 3.5; Blais & Levine 1995): project the point through the target's
@@ -38,7 +33,7 @@
 #include <posekit/camera/camera.hpp>
 #include <posekit/core/traits.hpp>
 #include <posekit/geometry/kdtree.hpp>
-#include <posekit/icp/cloud.hpp>
+#include <posekit/icp/pairs.hpp>
 
 #include <cmath>
 #include <cstddef>
@@ -50,27 +45,31 @@
 namespace posekit {
 namespace icp {
 
-/// What an association's optional locate() returns when a point has no target candidate.
-inline constexpr std::size_t kNoSlot = std::numeric_limits<std::size_t>::max();
+/// Mixin: find_block() of the association contract from the derived class's
+/// `bool find(const Vector3<Scalar>& p, geometry::Neighbor<Scalar>& out) const` (false: no match).
+template <typename Derived>
+struct PointwiseAssociation {
+  template <typename Scalar>
+  void find_block(const Vector3<Scalar>* p, std::size_t n, geometry::Neighbor<Scalar>* out) const {
+    for (std::size_t k = 0; k < n; ++k)
+      if (!all_finite(p[k]) || !static_cast<const Derived&>(*this).find(p[k], out[k])) out[k].index = kNoMatch;
+  }
+};
 
 namespace detail {
-/// locate_block() from an association's locate(), a point at a time (kNoSlot for a point with
-/// a NaN or Inf coordinate).
-template <typename Association, typename Scalar>
-void locate_each(const Association& association, const Scalar* x, const Scalar* y, const Scalar* z, std::size_t n,
-                 std::size_t* slots) {
-  for (std::size_t k = 0; k < n; ++k) {
-    const Vector3<Scalar> p(x[k], y[k], z[k]);
-    slots[k] = all_finite(p) ? association.locate(p) : kNoSlot;
-  }
+template <typename Scalar>
+Status check_max_distance(Scalar d) {
+  return d > Scalar(0) ? Status::ok() : Status(StatusCode::InvalidArgument, "association Options::max_distance must be > 0");
 }
 }  // namespace detail
 
 template <typename Scalar_>
-class KdTreeAssociation {
+class KdTreeAssociation : public PointwiseAssociation<KdTreeAssociation<Scalar_>> {
  public:
   using Scalar = Scalar_;
   struct Options {
+    /// Pairs are strictly closer than this (the clouds' unit); > 0, infinity: unbounded.
+    Scalar max_distance = std::numeric_limits<Scalar>::infinity();
     int leaf_max_size = 10;  ///< nanoflann leaf size
   };
 
@@ -81,15 +80,23 @@ class KdTreeAssociation {
   explicit KdTreeAssociation(geometry::KdTree<Scalar>&& tree, const Options& options = {})
       : options_(options), tree_(std::move(tree)) {}
 
+  Options& options() { return options_; }
+  const Options& options() const { return options_; }
+
   /// Builds the kd-tree over the target's valid points (unless it already indexes exactly
-  /// these points). The target must outlive the association.
+  /// these points). The target must outlive the association. InvalidArgument for max_distance <= 0.
   Status set_target(const CloudView<Scalar>& target) {
+    if (Status s = detail::check_max_distance(options_.max_distance); !s) return s;
+    target_ = target;
     if (tree_.indexes(target.points)) return tree_.status();
     return tree_.build(target.points, options_.leaf_max_size);
   }
 
-  bool find(const Vector3<Scalar>& p_target, Scalar max_distance, geometry::Neighbor<Scalar>& out) const {
-    return tree_.nearest(p_target, max_distance, out);
+  /// The nearest target point strictly within max_distance; prefetches what the metric reads of it.
+  bool find(const Vector3<Scalar>& p_target, geometry::Neighbor<Scalar>& out) const {
+    if (!tree_.nearest(p_target, options_.max_distance, out)) return false;
+    target_.prefetch(out.index);
+    return true;
   }
 
   /// The tree (for normal estimation on the same target without building a second one).
@@ -100,6 +107,7 @@ class KdTreeAssociation {
 
  private:
   Options options_;
+  CloudView<Scalar> target_;
   geometry::KdTree<Scalar> tree_;
 };
 
@@ -109,25 +117,29 @@ class ProjectiveAssociation {
   using Camera = Camera_;
   using Scalar = typename Camera::Scalar;
   struct Options {
+    /// Pairs are strictly closer than this (the clouds' unit); > 0, infinity: unbounded.
+    Scalar max_distance = std::numeric_limits<Scalar>::infinity();
     /// Also search a (2r+1)^2 pixel window around the projection for the nearest valid target
-    /// point (0: the projected pixel only, as KinectFusion).
+    /// point; in [0, 16] (0: the projected pixel only, as KinectFusion).
     int window_radius = 0;
   };
 
-  explicit ProjectiveAssociation(const Camera& camera, const Options& options = {})
-      : camera_(camera), options_(options) {}
+  explicit ProjectiveAssociation(const Camera& camera, const Options& options = {}) : camera_(camera), options_(options) {}
+
+  Options& options() { return options_; }
+  const Options& options() const { return options_; }
+  const Camera& camera() const { return camera_; }
 
   /// The target must be organised (width x height equal to the camera's image, below 2^32
   /// pixels) with points in the camera's frame; SizeMismatch otherwise, InvalidArgument for a
-  /// bad camera, window or size.
+  /// bad camera, window, distance or size.
   Status set_target(const CloudView<Scalar>& target) {
     target_ = CloudView<Scalar>{};
-    Status s = camera_.validate();
-    if (!s) return s;
+    if (Status s = camera_.validate(); !s) return s;
+    if (Status s = detail::check_max_distance(options_.max_distance); !s) return s;
     if (options_.window_radius < 0 || options_.window_radius > 16)
       return Status(StatusCode::InvalidArgument, "ProjectiveAssociation: window_radius must be in [0, 16]");
-    s = target.validate();
-    if (!s) return s;
+    if (Status s = target.validate(); !s) return s;
     if (!target.organised() || target.width != camera_.width() || target.height != camera_.height())
       return Status(StatusCode::SizeMismatch, "ProjectiveAssociation: the target is not organised like the camera image");
     if (target.size() >= std::size_t(std::numeric_limits<std::uint32_t>::max()))
@@ -136,78 +148,92 @@ class ProjectiveAssociation {
     return Status::ok();
   }
 
-  POSEKIT_ALWAYS_INLINE bool find(const Vector3<Scalar>& p_target, Scalar max_distance, geometry::Neighbor<Scalar>& out) const {
-    return find_located(locate(p_target), p_target, max_distance, out);
+  /// find_block for one point.
+  bool find(const Vector3<Scalar>& p_target, geometry::Neighbor<Scalar>& out) const {
+    find_block(&p_target, 1, &out);
+    return out.index != kNoMatch;
   }
 
-  /// The target index of the pixel p_target projects to (kNoSlot outside the image or with
-  /// no target); reads no target memory.
-  POSEKIT_ALWAYS_INLINE std::size_t locate(const Vector3<Scalar>& p_target) const {
-    if constexpr (kPlainPinhole) {  // the arithmetic of locate_block, for one point
-      std::size_t slot = kNoSlot;
-      locate_block(&p_target.x(), &p_target.y(), &p_target.z(), 1, &slot);
-      return slot;
+  /// The association contract: every point's pixel first (straight-line arithmetic on vectors
+  /// across the block for a distortion-free pinhole), their target slots prefetched, then read.
+  void find_block(const Vector3<Scalar>* p, std::size_t n, geometry::Neighbor<Scalar>* out) const {
+    std::uint32_t slots[kBlock];
+    for (std::size_t b = 0; b < n; b += kBlock) {
+      const std::size_t m = std::min(n - b, kBlock);
+      locate(p + b, m, slots);
+      for (std::size_t k = 0; k < m; ++k)
+        if (slots[k] != kNone) target_.prefetch(slots[k]);
+      for (std::size_t k = 0; k < m; ++k) read(slots[k], p[b + k], out[b + k]);
     }
-    int u = 0, v = 0;
-    if (target_.points.empty() || !pixel_of(p_target, u, v)) return kNoSlot;
-    return static_cast<std::size_t>(v) * static_cast<std::size_t>(target_.width) + static_cast<std::size_t>(u);
   }
 
-  /// locate() for points (x[k], y[k], z[k]), k < n; kNoSlot for a point with a NaN or
-  /// Inf coordinate. With a distortion-free pinhole it is branch-free arithmetic, which the
-  /// compiler runs on vectors across the points.
-  void locate_block(const Scalar* x, const Scalar* y, const Scalar* z, std::size_t n, std::size_t* slots) const {
+ private:
+  static constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
+  /// A distortion-free pinhole: locate() is straight-line arithmetic.
+  static constexpr bool kPlainPinhole =
+      std::is_same_v<Camera, camera::Camera<camera::Pinhole<Scalar>, camera::NoDistortion<Scalar>>>;
+
+  /// slots[k]: the target index of the pixel nearest to p[k]'s projection (set_target keeps
+  /// it below 2^32), kNone outside the image, behind the camera, for a NaN or Inf coordinate
+  /// or without a target. Reads no target memory.
+  void locate(const Vector3<Scalar>* p, std::size_t n, std::uint32_t* slots) const {
+    const bool empty = target_.points.empty();
     if constexpr (kPlainPinhole) {
+      Scalar x[kBlock], y[kBlock], z[kBlock];
+      for (std::size_t k = 0; k < n; ++k) x[k] = p[k].x(), y[k] = p[k].y(), z[k] = p[k].z();
       const auto& pin = camera_.projection();
-      const bool empty = target_.points.empty();
       const Scalar fx = pin.fx, fy = pin.fy, cx = pin.cx, cy = pin.cy, min_depth = pin.min_depth;
       const Scalar width = Scalar(pin.width), height = Scalar(pin.height);
       const int u_max = target_.width - 1, v_max = target_.height - 1;
       const auto stride = static_cast<std::uint32_t>(target_.width);
-      constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
       constexpr Scalar kInf = std::numeric_limits<Scalar>::infinity();
-      if (n > 64) {  // in blocks of 64 (the loop below then has no outer loop, and vectorises)
-        for (std::size_t b = 0; b < n; b += 64) locate_block(x + b, y + b, z + b, std::min<std::size_t>(n - b, 64), slots + b);
-        return;
-      }
-      std::uint32_t slot32[64];  // 32-bit indices: set_target keeps the image below 2^32 pixels
       for (std::size_t k = 0; k < n; ++k) {
-        const Scalar xk = x[k], yk = y[k], zk = z[k];
-        const Scalar inv_z = Scalar(1) / zk;
-        // Camera::project and Pinhole::in_image as straight-line arithmetic: pixel + 0.5 in
-        // [0, size), whose floor is the nearest pixel. No branches (& not &&), so the loop
-        // vectorises. A NaN coordinate fails the tests, an infinite x or y too (u or v is
-        // then infinite or NaN), and an infinite z the test z < inf.
-        const Scalar u = fx * (xk * inv_z) + cx + Scalar(0.5), v = fy * (yk * inv_z) + cy + Scalar(0.5);
+        // Camera::project and Pinhole::in_image as branch-free arithmetic (& not &&), so the
+        // loop vectorises: pixel + 0.5 in [0, size), whose floor is the nearest pixel. A NaN
+        // coordinate fails the tests, an infinite x or y too (u or v is then infinite or NaN),
+        // and an infinite z the test z < inf.
+        const Scalar inv_z = Scalar(1) / z[k];
+        const Scalar u = fx * (x[k] * inv_z) + cx + Scalar(0.5), v = fy * (y[k] * inv_z) + cy + Scalar(0.5);
         const bool inside =
-            !empty & (zk > min_depth) & (zk < kInf) & (u >= Scalar(0)) & (v >= Scalar(0)) & (u < width) & (v < height);
+            !empty & (z[k] > min_depth) & (z[k] < kInf) & (u >= Scalar(0)) & (v >= Scalar(0)) & (u < width) & (v < height);
         const int ui = std::min(static_cast<int>(inside ? u : Scalar(0)), u_max);
         const int vi = std::min(static_cast<int>(inside ? v : Scalar(0)), v_max);
-        slot32[k] = inside ? static_cast<std::uint32_t>(vi) * stride + static_cast<std::uint32_t>(ui) : kNone;
+        slots[k] = inside ? static_cast<std::uint32_t>(vi) * stride + static_cast<std::uint32_t>(ui) : kNone;
       }
-      for (std::size_t k = 0; k < n; ++k) slots[k] = slot32[k] == kNone ? kNoSlot : std::size_t(slot32[k]);
     } else {
-      detail::locate_each(*this, x, y, z, n, slots);
+      for (std::size_t k = 0; k < n; ++k) {
+        Vector2<Scalar> pixel;
+        if (empty || !all_finite(p[k]) || !camera_.project(p[k], pixel)) {
+          slots[k] = kNone;
+          continue;
+        }
+        // In the image, so pixel >= -0.5 and the truncation of pixel + 0.5 is its floor.
+        const int u = std::min(static_cast<int>(pixel.x() + Scalar(0.5)), target_.width - 1);
+        const int v = std::min(static_cast<int>(pixel.y() + Scalar(0.5)), target_.height - 1);
+        slots[k] = static_cast<std::uint32_t>(v) * static_cast<std::uint32_t>(target_.width) + static_cast<std::uint32_t>(u);
+      }
     }
   }
 
-  /// find() from the pixel `slot` = locate(p_target).
-  POSEKIT_ALWAYS_INLINE bool find_located(std::size_t slot, const Vector3<Scalar>& p_target, Scalar max_distance,
-                                          geometry::Neighbor<Scalar>& out) const {
-    if (slot == kNoSlot || !(max_distance > Scalar(0))) return false;
-    const int r = options_.window_radius;
-    const Scalar bound2 = max_distance * max_distance;
-    if (r == 0) {  // KinectFusion's case: the projected pixel only
+  /// The match of p_target at pixel `slot` (or the nearest valid one in the window around it).
+  POSEKIT_ALWAYS_INLINE void read(std::uint32_t slot, const Vector3<Scalar>& p_target, geometry::Neighbor<Scalar>& out) const {
+    out.index = kNoMatch;
+    if (slot == kNone) return;
+    const Scalar bound2 = options_.max_distance * options_.max_distance;
+    if (options_.window_radius == 0) {  // KinectFusion's case: the projected pixel only
       const Scalar d2 = (target_.points[slot] - p_target).squaredNorm();
-      if (!(d2 < bound2)) return false;  // also rejects an invalid (NaN) target pixel
+      if (!(d2 < bound2)) return;  // also rejects an invalid (NaN) target pixel
       out.index = slot;
       out.squared_distance = d2;
-      return true;
+      return;
     }
-    const int width = target_.width;
-    const int u0 = static_cast<int>(slot % static_cast<std::size_t>(width)), v0 = static_cast<int>(slot / static_cast<std::size_t>(width));
+    search_window(slot, p_target, bound2, out);
+  }
+
+  void search_window(std::uint32_t slot, const Vector3<Scalar>& p_target, Scalar bound2, geometry::Neighbor<Scalar>& out) const {
+    const int r = options_.window_radius, width = target_.width;
+    const int u0 = static_cast<int>(slot % static_cast<std::uint32_t>(width)), v0 = static_cast<int>(slot / static_cast<std::uint32_t>(width));
     Scalar best = bound2;
-    bool found = false;
     for (int v = std::max(0, v0 - r); v <= std::min(target_.height - 1, v0 + r); ++v) {
       for (int u = std::max(0, u0 - r); u <= std::min(width - 1, u0 + r); ++u) {
         const std::size_t j = static_cast<std::size_t>(v) * static_cast<std::size_t>(width) + static_cast<std::size_t>(u);
@@ -218,28 +244,9 @@ class ProjectiveAssociation {
           best = d2;
           out.index = j;
           out.squared_distance = d2;
-          found = true;
         }
       }
     }
-    return found;
-  }
-
-  const Camera& camera() const { return camera_; }
-
- private:
-  /// A distortion-free pinhole: locate() and locate_block() are straight-line arithmetic.
-  static constexpr bool kPlainPinhole =
-      std::is_same_v<Camera, camera::Camera<camera::Pinhole<Scalar>, camera::NoDistortion<Scalar>>>;
-
-  /// The pixel (u, v) nearest to the projection of p_target, false outside the image.
-  POSEKIT_ALWAYS_INLINE bool pixel_of(const Vector3<Scalar>& p_target, int& u, int& v) const {
-    Vector2<Scalar> pixel;
-    if (!camera_.project(p_target, pixel)) return false;
-    // In the image, so pixel >= -0.5 and the truncation of pixel + 0.5 is its floor.
-    u = std::min(static_cast<int>(pixel.x() + Scalar(0.5)), target_.width - 1);
-    v = std::min(static_cast<int>(pixel.y() + Scalar(0.5)), target_.height - 1);
-    return true;
   }
 
   Camera camera_;
@@ -250,38 +257,14 @@ class ProjectiveAssociation {
 namespace detail {
 template <typename A>
 using association_ops = decltype(Status(std::declval<A&>().set_target(std::declval<const CloudView<typename A::Scalar>&>())),
-                                 bool(std::declval<const A&>().find(std::declval<const Vector3<typename A::Scalar>&>(),
-                                                                    typename A::Scalar{},
-                                                                    std::declval<geometry::Neighbor<typename A::Scalar>&>())));
+                                 std::declval<const A&>().find_block(static_cast<const Vector3<typename A::Scalar>*>(nullptr),
+                                                                     std::size_t{},
+                                                                     static_cast<geometry::Neighbor<typename A::Scalar>*>(nullptr)));
 }  // namespace detail
 
 /// True when A meets the association contract above.
 template <typename A>
 inline constexpr bool is_association_v = traits::is_detected_v<detail::association_ops, A>;
-
-namespace detail {
-template <typename A>
-using association_locate_ops = decltype(
-    std::size_t(std::declval<const A&>().locate(std::declval<const Vector3<typename A::Scalar>&>())),
-    bool(std::declval<const A&>().find_located(std::size_t{}, std::declval<const Vector3<typename A::Scalar>&>(),
-                                               typename A::Scalar{}, std::declval<geometry::Neighbor<typename A::Scalar>&>())));
-}  // namespace detail
-
-/// True when A has the optional `locate(p_target)` / `find_located(slot, ...)` pair.
-template <typename A>
-inline constexpr bool has_association_locate_v = traits::is_detected_v<detail::association_locate_ops, A>;
-
-namespace detail {
-template <typename A>
-using association_locate_block_ops = decltype(std::declval<const A&>().locate_block(
-    std::declval<const typename A::Scalar*>(), std::declval<const typename A::Scalar*>(),
-    std::declval<const typename A::Scalar*>(), std::size_t{}, std::declval<std::size_t*>()));
-}  // namespace detail
-
-/// True when A has locate() / find_located() and the optional locate_block().
-template <typename A>
-inline constexpr bool has_association_locate_block_v =
-    has_association_locate_v<A> && traits::is_detected_v<detail::association_locate_block_ops, A>;
 
 }  // namespace icp
 }  // namespace posekit

@@ -19,28 +19,20 @@
 ///       static constexpr bool kNeedsSourceNormals = false;
 ///       static constexpr bool kNeedsTargetNormals = true;
 ///       static constexpr bool kNeedsCovariances = false;        // both clouds' covariances
-///       // r (M x 1) and, when J is not null, J_residual_pose (M x 6) for the pair; false
-///       // skips the pair (e.g. a NaN normal). Must not allocate; const (called from threads).
-///       bool evaluate(const posekit::Isometry3<Scalar>& T_target_source, const posekit::Vector3<Scalar>& pivot,
-///                     const posekit::icp::CloudView<Scalar>& source, std::size_t i,
-///                     const posekit::icp::CloudView<Scalar>& target, std::size_t j,
-///                     Eigen::Matrix<Scalar, M, 1>& r, Eigen::Matrix<Scalar, M, 6>* J) const;
-///       // Optional: the same with the moved source point p_target = T_target_source p_i
-///       // given (ICP has it from the association and need not move the point again).
-///       bool evaluate_moved(const posekit::Isometry3<Scalar>& T_target_source, const posekit::Vector3<Scalar>& p_target,
-///                           const posekit::Vector3<Scalar>& pivot, const posekit::icp::CloudView<Scalar>& source,
-///                           std::size_t i, const posekit::icp::CloudView<Scalar>& target, std::size_t j,
-///                           Eigen::Matrix<Scalar, M, 1>& r, Eigen::Matrix<Scalar, M, 6>* J) const;
+///       // r (M x 1) and, when J is not null, J_residual_pose (M x 6) about c.pivot for source
+///       // point i, moved into the target frame (p = c.R p_i + c.t, given), and target point
+///       // j; false skips the pair (e.g. a NaN normal). Must not allocate; const (called
+///       // from threads).
+///       bool evaluate(const posekit::icp::PairContext<Scalar>& c, std::size_t i, const posekit::Vector3<Scalar>& p,
+///                     std::size_t j, Eigen::Matrix<Scalar, M, 1>& r, Eigen::Matrix<Scalar, M, 6>* J) const;
 ///     };
 ///
-/// A metric that writes only evaluate_moved() derives from `EvaluateFromMoved<Self, Scalar, M>`
-/// for the evaluate() of the contract (as the four below do). `point_jacobian(Tp - c)` gives
-/// the 3x6 block [I | -hat(Tp - c)] for users' own metrics.
+/// `point_jacobian(p - c)` gives the 3x6 block [I | -hat(p - c)] for users' own metrics.
 
 #include <posekit/core/se3.hpp>
 #include <posekit/core/so3.hpp>
 #include <posekit/core/traits.hpp>
-#include <posekit/icp/cloud.hpp>
+#include <posekit/icp/pairs.hpp>
 
 #include <Eigen/Cholesky>
 
@@ -56,33 +48,21 @@ Matrix36<Scalar> point_jacobian(const Vector3<Scalar>& x) {
   return J;
 }
 
-/// Mixin: evaluate() of the metric contract from the metric's evaluate_moved(), moving the
-/// source point itself.
-template <typename Derived, typename Scalar, int M>
-struct EvaluateFromMoved {
-  POSEKIT_ALWAYS_INLINE bool evaluate(const Isometry3<Scalar>& T, const Vector3<Scalar>& pivot, const CloudView<Scalar>& source,
-                                      std::size_t i, const CloudView<Scalar>& target, std::size_t j,
-                                      Eigen::Matrix<Scalar, M, 1>& r, Eigen::Matrix<Scalar, M, 6>* J) const {
-    const Vector3<Scalar> p = T.linear() * source.points[i] + T.translation();  // inline, unlike Isometry * vector
-    return static_cast<const Derived&>(*this).evaluate_moved(T, p, pivot, source, i, target, j, r, J);
-  }
-};
-
-/// Point-to-point (Besl & McKay, PAMI 1992): r = Tp - q (3 x 1). Closed form per iteration:
-/// icp::ClosedForm solver (Umeyama / Horn) instead of Gauss-Newton.
+/// Point-to-point (Besl & McKay, PAMI 1992): r = Tp - q (3 x 1). Its Gauss-Newton step about
+/// the pivot is, for the current pairs, the small-angle form of the closed-form (Umeyama /
+/// Horn) alignment of geometry/alignment.hpp.
 template <typename Scalar_>
-struct PointToPoint : EvaluateFromMoved<PointToPoint<Scalar_>, Scalar_, 3> {
+struct PointToPoint {
   using Scalar = Scalar_;
   static constexpr int kResidualDim = 3;
   static constexpr bool kNeedsSourceNormals = false;
   static constexpr bool kNeedsTargetNormals = false;
   static constexpr bool kNeedsCovariances = false;
 
-  POSEKIT_ALWAYS_INLINE bool evaluate_moved(const Isometry3<Scalar>&, const Vector3<Scalar>& p, const Vector3<Scalar>& pivot,
-                                            const CloudView<Scalar>&, std::size_t, const CloudView<Scalar>& target, std::size_t j,
-                                            Vector3<Scalar>& r, Matrix36<Scalar>* J) const {
-    r = p - target.points[j];
-    if (J) *J = point_jacobian<Scalar>(p - pivot);
+  POSEKIT_ALWAYS_INLINE bool evaluate(const PairContext<Scalar>& c, std::size_t, const Vector3<Scalar>& p, std::size_t j,
+                                      Vector3<Scalar>& r, Matrix36<Scalar>* J) const {
+    r = p - c.target.points[j];
+    if (J) *J = point_jacobian<Scalar>(p - c.pivot);
     return true;
   }
 };
@@ -90,22 +70,21 @@ struct PointToPoint : EvaluateFromMoved<PointToPoint<Scalar_>, Scalar_, 3> {
 /// Point-to-plane (Chen & Medioni, IVC 1992): r = n_q . (Tp - q) (1 x 1), with
 /// J = [ n_q^T | ((Tp - c) x n_q)^T ].
 template <typename Scalar_>
-struct PointToPlane : EvaluateFromMoved<PointToPlane<Scalar_>, Scalar_, 1> {
+struct PointToPlane {
   using Scalar = Scalar_;
   static constexpr int kResidualDim = 1;
   static constexpr bool kNeedsSourceNormals = false;
   static constexpr bool kNeedsTargetNormals = true;
   static constexpr bool kNeedsCovariances = false;
 
-  POSEKIT_ALWAYS_INLINE bool evaluate_moved(const Isometry3<Scalar>&, const Vector3<Scalar>& p, const Vector3<Scalar>& pivot,
-                                            const CloudView<Scalar>&, std::size_t, const CloudView<Scalar>& target, std::size_t j,
-                                            Eigen::Matrix<Scalar, 1, 1>& r, Eigen::Matrix<Scalar, 1, 6>* J) const {
-    const Vector3<Scalar> n = target.normals[j];
+  POSEKIT_ALWAYS_INLINE bool evaluate(const PairContext<Scalar>& c, std::size_t, const Vector3<Scalar>& p, std::size_t j,
+                                      Eigen::Matrix<Scalar, 1, 1>& r, Eigen::Matrix<Scalar, 1, 6>* J) const {
+    const Vector3<Scalar> n = c.target.normals[j];
     if (!all_finite(n)) return false;
-    r(0) = n.dot(p - target.points[j]);
+    r(0) = n.dot(p - c.target.points[j]);
     if (J) {
       J->template leftCols<3>() = n.transpose();
-      J->template rightCols<3>() = (p - pivot).cross(n).transpose();
+      J->template rightCols<3>() = (p - c.pivot).cross(n).transpose();
     }
     return true;
   }
@@ -119,27 +98,26 @@ struct PointToPlane : EvaluateFromMoved<PointToPlane<Scalar_>, Scalar_, 1> {
 ///
 ///     J = [ n_s^T | ((Tp - c) x n_s + (R n_p) x (Tp - q))^T ],  n_s = R n_p + n_q.
 template <typename Scalar_>
-struct Symmetric : EvaluateFromMoved<Symmetric<Scalar_>, Scalar_, 1> {
+struct Symmetric {
   using Scalar = Scalar_;
   static constexpr int kResidualDim = 1;
   static constexpr bool kNeedsSourceNormals = true;
   static constexpr bool kNeedsTargetNormals = true;
   static constexpr bool kNeedsCovariances = false;
 
-  POSEKIT_ALWAYS_INLINE bool evaluate_moved(const Isometry3<Scalar>& T, const Vector3<Scalar>& p, const Vector3<Scalar>& pivot,
-                                            const CloudView<Scalar>& source, std::size_t i, const CloudView<Scalar>& target,
-                                            std::size_t j, Eigen::Matrix<Scalar, 1, 1>& r, Eigen::Matrix<Scalar, 1, 6>* J) const {
-    const Vector3<Scalar> nq = target.normals[j];
-    const Vector3<Scalar> np_source = source.normals[i];
+  POSEKIT_ALWAYS_INLINE bool evaluate(const PairContext<Scalar>& c, std::size_t i, const Vector3<Scalar>& p, std::size_t j,
+                                      Eigen::Matrix<Scalar, 1, 1>& r, Eigen::Matrix<Scalar, 1, 6>* J) const {
+    const Vector3<Scalar> nq = c.target.normals[j];
+    const Vector3<Scalar> np_source = c.source.normals[i];
     if (!all_finite(nq) || !all_finite(np_source)) return false;
-    Vector3<Scalar> np = T.linear() * np_source;
+    Vector3<Scalar> np = c.R * np_source;
     if (np.dot(nq) < Scalar(0)) np = -np;
     const Vector3<Scalar> ns = np + nq;
-    const Vector3<Scalar> e = p - target.points[j];
+    const Vector3<Scalar> e = p - c.target.points[j];
     r(0) = e.dot(ns);
     if (J) {
       J->template leftCols<3>() = ns.transpose();
-      J->template rightCols<3>() = ((p - pivot).cross(ns) + np.cross(e)).transpose();
+      J->template rightCols<3>() = ((p - c.pivot).cross(ns) + np.cross(e)).transpose();
     }
     return true;
   }
@@ -150,56 +128,41 @@ struct Symmetric : EvaluateFromMoved<Symmetric<Scalar_>, Scalar_, 1> {
 /// whitened residual r = L^{-1} (Tp - q) has |r|^2 = d^T M d, and J = L^{-1} [I | -hat(Tp - c)]
 /// (M is held fixed within a linearisation, as Segal et al. and small_gicp do).
 template <typename Scalar_>
-struct Gicp : EvaluateFromMoved<Gicp<Scalar_>, Scalar_, 3> {
+struct Gicp {
   using Scalar = Scalar_;
   static constexpr int kResidualDim = 3;
   static constexpr bool kNeedsSourceNormals = false;
   static constexpr bool kNeedsTargetNormals = false;
   static constexpr bool kNeedsCovariances = true;
 
-  POSEKIT_ALWAYS_INLINE bool evaluate_moved(const Isometry3<Scalar>& T, const Vector3<Scalar>& p, const Vector3<Scalar>& pivot,
-                                            const CloudView<Scalar>& source, std::size_t i, const CloudView<Scalar>& target,
-                                            std::size_t j, Vector3<Scalar>& r, Matrix36<Scalar>* J) const {
-    const Matrix3<Scalar>& Cp = source.covariances[i];
-    const Matrix3<Scalar>& Cq = target.covariances[j];
+  POSEKIT_ALWAYS_INLINE bool evaluate(const PairContext<Scalar>& c, std::size_t i, const Vector3<Scalar>& p, std::size_t j,
+                                      Vector3<Scalar>& r, Matrix36<Scalar>* J) const {
+    const Matrix3<Scalar>& Cp = c.source.covariances[i];
+    const Matrix3<Scalar>& Cq = c.target.covariances[j];
     if (!Cp.allFinite() || !Cq.allFinite()) return false;
-    const Matrix3<Scalar> C = Cq + T.linear() * Cp * T.linear().transpose();
+    const Matrix3<Scalar> C = Cq + c.R * Cp * c.R.transpose();
     const Eigen::LLT<Matrix3<Scalar>> llt(C);
     if (llt.info() != Eigen::Success) return false;
-    r = llt.matrixL().solve(Vector3<Scalar>(p - target.points[j]));
-    if (J) *J = llt.matrixL().solve(point_jacobian<Scalar>(p - pivot));
+    r = llt.matrixL().solve(Vector3<Scalar>(p - c.target.points[j]));
+    if (J) *J = llt.matrixL().solve(point_jacobian<Scalar>(p - c.pivot));
     return true;
   }
 };
 
 namespace detail {
 template <typename M>
-using metric_ops = decltype(
-    M::kResidualDim, bool(M::kNeedsSourceNormals), bool(M::kNeedsTargetNormals), bool(M::kNeedsCovariances),
-    bool(std::declval<const M&>().evaluate(
-        std::declval<const Isometry3<typename M::Scalar>&>(), std::declval<const Vector3<typename M::Scalar>&>(),
-        std::declval<const CloudView<typename M::Scalar>&>(), std::size_t{}, std::declval<const CloudView<typename M::Scalar>&>(),
-        std::size_t{}, std::declval<Eigen::Matrix<typename M::Scalar, M::kResidualDim, 1>&>(),
-        static_cast<Eigen::Matrix<typename M::Scalar, M::kResidualDim, 6>*>(nullptr))));
+using metric_ops = decltype(M::kResidualDim, bool(M::kNeedsSourceNormals), bool(M::kNeedsTargetNormals),
+                            bool(M::kNeedsCovariances),
+                            bool(std::declval<const M&>().evaluate(
+                                std::declval<const PairContext<typename M::Scalar>&>(), std::size_t{},
+                                std::declval<const Vector3<typename M::Scalar>&>(), std::size_t{},
+                                std::declval<Eigen::Matrix<typename M::Scalar, M::kResidualDim, 1>&>(),
+                                static_cast<Eigen::Matrix<typename M::Scalar, M::kResidualDim, 6>*>(nullptr))));
 }  // namespace detail
 
 /// True when M meets the metric contract above.
 template <typename M>
 inline constexpr bool is_metric_v = traits::is_detected_v<detail::metric_ops, M>;
-
-namespace detail {
-template <typename M>
-using metric_moved_ops = decltype(bool(std::declval<const M&>().evaluate_moved(
-    std::declval<const Isometry3<typename M::Scalar>&>(), std::declval<const Vector3<typename M::Scalar>&>(),
-    std::declval<const Vector3<typename M::Scalar>&>(), std::declval<const CloudView<typename M::Scalar>&>(), std::size_t{},
-    std::declval<const CloudView<typename M::Scalar>&>(), std::size_t{},
-    std::declval<Eigen::Matrix<typename M::Scalar, M::kResidualDim, 1>&>(),
-    static_cast<Eigen::Matrix<typename M::Scalar, M::kResidualDim, 6>*>(nullptr))));
-}  // namespace detail
-
-/// True when M has the optional evaluate_moved().
-template <typename M>
-inline constexpr bool has_evaluate_moved_v = traits::is_detected_v<detail::metric_moved_ops, M>;
 
 /// Ok, or InvalidArgument naming what the metric needs and the clouds lack.
 template <typename Metric, typename Scalar>

@@ -3,26 +3,26 @@
 /// `icp::register_clouds`: the common case in one call. From two raw point clouds it builds a
 /// coarse-to-fine voxel pyramid, estimates what the chosen metric needs (normals by PCA,
 /// GICP covariances), and runs icp::Icp level by level with kd-tree association, the chosen
-/// kernel with a MAD-adaptive, annealed scale, and Gauss-Newton:
+/// kernel with its schedule (by default MAD-adaptive and annealed) and Gauss-Newton:
 ///
 ///     icp::RegistrationOptions<float> options;        // symmetric metric, Tukey, 3 (+1 compared) levels
 ///     options.voxel_size = 0.002f;                    // finest level, in the clouds' unit
 ///     options.max_correspondence_distance = 0.01f;    // at the finest level (x2 per coarser level)
 ///     Isometry3f T = initial_guess;                   // p_target = T p_source
-///     icp::Report<float> report;
-///     Status s = icp::register_clouds(source_points, target_points, T, options, &report);
+///     icp::Report<float> report = icp::register_clouds(source_points, target_points, T, options);
 ///
-/// Level l (l = levels-1 ... 0) uses voxels of voxel_size * 2^l and a max correspondence
-/// distance of max_correspondence_distance * 2^l: the coarse levels see far and cheaply, so
-/// large initial errors (30-40 degrees) converge, and the finest level gives the accuracy.
-/// This function allocates (it owns the pyramid); compose icp::Icp directly for a
-/// steady-state loop. The Status is the last level's; T is written only when it is Ok (or
-/// the iteration limit was reached with a usable pose, reported as NotConverged). The Report
-/// is the finest level's, except `iterations`, which counts all levels of all runs.
+/// Level l (l = levels-1 ... 0) uses voxels of voxel_size * 2^l, a max correspondence distance
+/// of max_correspondence_distance * 2^l and a scale floor of schedule.min_scale * 2^l: the
+/// coarse levels see far and cheaply, so large initial errors (30-40 degrees) converge, and
+/// the finest level gives the accuracy. The kernel is a robust::RuntimeKernel, so the metric
+/// alone decides which Icp is compiled (four per Scalar). This function allocates (it owns
+/// the pyramid); compose icp::Icp directly for a steady-state loop. The Report is the finest
+/// level's, except `iterations`, which counts all levels of all runs; T is written only when
+/// it is usable().
 
 #include <posekit/geometry/voxel_grid.hpp>
 #include <posekit/icp/icp.hpp>
-#include <posekit/solve/levenberg_marquardt.hpp>
+#include <posekit/robust/kernels.hpp>
 
 #include <vector>
 
@@ -30,7 +30,6 @@ namespace posekit {
 namespace icp {
 
 enum class Method { PointToPoint, PointToPlane, Symmetric, Gicp };
-enum class KernelType { None, Huber, Tukey, Cauchy, GemanMcClure };
 
 constexpr const char* to_string(Method m) noexcept {
   switch (m) {
@@ -42,50 +41,76 @@ constexpr const char* to_string(Method m) noexcept {
   return "unknown";
 }
 
-constexpr const char* to_string(KernelType k) noexcept {
-  switch (k) {
-    case KernelType::None: return "none";
-    case KernelType::Huber: return "huber";
-    case KernelType::Tukey: return "tukey";
-    case KernelType::Cauchy: return "cauchy";
-    case KernelType::GemanMcClure: return "geman_mcclure";
-  }
-  return "unknown";
+/// register_clouds' solver at every level: 30 iterations, 1e-6 rad / 1e-7 unit steps, a stall
+/// after 10 iterations without a new best cost (pairs keep joining while a far start slides
+/// into place, so the summed cost can rise for a while), rank-deficient equations refused.
+template <typename Scalar>
+solve::Options<Scalar> registration_solver_options() {
+  solve::Options<Scalar> o = default_solver_options<Scalar>();
+  o.max_iterations = 30;
+  o.translation_tolerance = Scalar(1e-7);
+  o.stall_iterations = 10;
+  return o;
+}
+
+/// register_clouds' kernel scale: the MAD of the residuals, annealed from 4x over 5 iterations.
+template <typename Scalar>
+KernelSchedule<Scalar> registration_schedule() {
+  KernelSchedule<Scalar> s;
+  s.estimate = KernelSchedule<Scalar>::Estimate::Mad;
+  s.anneal_factor = Scalar(4);
+  s.anneal_iterations = 5;
+  return s;
 }
 
 template <typename Scalar>
 struct RegistrationOptions {
   Method method = Method::Symmetric;
-  KernelType kernel = KernelType::Tukey;
+  robust::RuntimeKernel<Scalar> kernel = robust::RuntimeKernel<Scalar>(robust::KernelShape::Tukey);
+  /// The kernel's scale per iteration. min_scale is the finest level's floor, doubled per
+  /// coarser level; 0: voxel_size / 4. (With the L2 kernel the scale changes nothing, and the
+  /// schedule is not run.)
+  KernelSchedule<Scalar> schedule = registration_schedule<Scalar>();
+  solve::Options<Scalar> solver = registration_solver_options<Scalar>();  ///< every level's
   /// Finest voxel size; 0 keeps every point (and then there is a single level).
   Scalar voxel_size = Scalar(0);
-  int levels = 3;                       ///< pyramid levels when voxel_size > 0
+  int levels = 3;  ///< pyramid levels when voxel_size > 0, in [1, 8]
   /// At the finest level; doubled per coarser level. Must be > 0.
   Scalar max_correspondence_distance = std::numeric_limits<Scalar>::infinity();
-  int max_iterations = 30;              ///< per level
-  int neighbors = 10;                   ///< k for normals / covariances
-  /// Kernel scale: MAD of the residuals at each iteration, floored at this (0: voxel_size / 4).
-  Scalar min_kernel_scale = Scalar(0);
-  bool adaptive_scale = true;           ///< false: the kernel's default scale 1 (in the clouds' unit)
-  Scalar anneal_factor = Scalar(4);     ///< kernel scale multiplier at a level's first iteration
-  int anneal_iterations = 5;            ///< ... decaying to 1 over this many iterations
-  Scalar rotation_tolerance = Scalar(1e-6);
-  Scalar translation_tolerance = Scalar(1e-7);
-  /// icp::Options::stall_iterations per level: higher than its default 3, because while a far
-  /// start slides into place pairs keep joining and the summed cost rises (10 took bun090 from
-  /// 40 deg from 60% to 80% success, docs/icp.md).
-  int stall_iterations = 10;
+  int neighbors = 10;  ///< k for normals / covariances
   /// Also register with one level more (a coarser first level, from the same start), compare
   /// the two at the second-finest level by fitness and refine only the fitter one at the
-  /// finest: for partial overlaps whose false minima have the lower fitness (bun090 from
-  /// 30-40 deg, docs/icp.md), at the cost of the coarse levels twice (~1.15x the time).
+  /// finest: for partial overlaps whose false minima have the lower fitness (docs/icp.md).
   bool compare_deeper_pyramid = true;
   int threads = 1;
 };
 
-namespace detail {
+/// Ok, or InvalidArgument naming the first out-of-range field.
 template <typename Scalar>
-Status build_level(const geometry::PointCloudView<Scalar>& points, Scalar voxel, const PrepareOptions& prepare,
+Status validate(const RegistrationOptions<Scalar>& o) {
+  if (!(o.voxel_size >= 0) || !std::isfinite(o.voxel_size))
+    return Status(StatusCode::InvalidArgument, "RegistrationOptions::voxel_size must be finite and >= 0");
+  if (o.levels < 1 || o.levels > 8) return Status(StatusCode::InvalidArgument, "RegistrationOptions::levels must be in [1, 8]");
+  if (!(o.max_correspondence_distance > 0))
+    return Status(StatusCode::InvalidArgument, "RegistrationOptions::max_correspondence_distance must be > 0");
+  if (o.neighbors < 3 || o.neighbors > geometry::kMaxNormalNeighbors)
+    return Status(StatusCode::InvalidArgument, "RegistrationOptions::neighbors must be in [3, kMaxNormalNeighbors]");
+  if (o.threads < 0) return Status(StatusCode::InvalidArgument, "RegistrationOptions::threads must be >= 0");
+  if (Status s = validate(o.schedule); !s) return s;
+  return solve::validate(o.solver);
+}
+
+namespace detail {
+/// One pyramid level: the downsampled clouds (with what the metric needs) and the target's
+/// kd-tree, built once and lent to every run on the level.
+template <typename Scalar>
+struct Level {
+  Cloud<Scalar> source, target;
+  geometry::KdTree<Scalar> target_tree;
+};
+
+template <typename Scalar>
+Status build_cloud(const geometry::PointCloudView<Scalar>& points, Scalar voxel, const PrepareOptions& prepare,
                    Cloud<Scalar>& out, geometry::KdTree<Scalar>& tree) {
   if (voxel > 0) {
     if (Status s = geometry::voxel_downsample(points, voxel, out.points); !s) return s;
@@ -100,139 +125,99 @@ Status build_level(const geometry::PointCloudView<Scalar>& points, Scalar voxel,
   return prepare_cloud(out, tree, prepare);
 }
 
-/// One pyramid level: the downsampled clouds (with what the metric needs) and the target's
-/// kd-tree, built once and lent to every run on the level.
+/// The pyramid, level l with voxels of voxel_size * 2^l (a single level of all points when
+/// voxel_size is 0), `extra` levels above options.levels where they can be built.
 template <typename Scalar>
-struct Level {
-  Cloud<Scalar> source, target;
-  geometry::KdTree<Scalar> target_tree;
-};
-
-template <typename Metric, typename Kernel, typename Scalar>
-Status run_level(Level<Scalar>& level, const Options<Scalar>& options, const Kernel& kernel, Isometry3<Scalar>& T,
-                 Report<Scalar>& report) {
-  using IcpType = Icp<Metric, KdTreeAssociation<Scalar>, Kernel, solve::GaussNewton<Scalar>>;
-  IcpType icp(options, KdTreeAssociation<Scalar>(std::move(level.target_tree)), kernel);
-  if (Status s = icp.set_target(level.target.view()); !s) {
-    report = Report<Scalar>{};
-    report.status = s;
-  } else {
-    icp.align(level.source.view(), T, report);
-  }
-  level.target_tree = icp.association().release_tree();  // lent, not consumed
-  return report.status;
-}
-
-template <typename Metric, typename Scalar>
-Status dispatch_kernel(KernelType k, Level<Scalar>& level, const Options<Scalar>& options, Isometry3<Scalar>& T,
-                       Report<Scalar>& report) {
-  switch (k) {
-    case KernelType::None: return run_level<Metric>(level, options, robust::L2<Scalar>{}, T, report);
-    case KernelType::Huber: return run_level<Metric>(level, options, robust::Huber<Scalar>{}, T, report);
-    case KernelType::Tukey: return run_level<Metric>(level, options, robust::Tukey<Scalar>{}, T, report);
-    case KernelType::Cauchy: return run_level<Metric>(level, options, robust::Cauchy<Scalar>{}, T, report);
-    case KernelType::GemanMcClure: return run_level<Metric>(level, options, robust::GemanMcClure<Scalar>{}, T, report);
-  }
-  return Status(StatusCode::InvalidArgument, "unknown kernel");
-}
-}  // namespace detail
-
-/// Ok, or InvalidArgument naming the first out-of-range field.
-template <typename Scalar>
-Status validate(const RegistrationOptions<Scalar>& o) {
-  if (!(o.voxel_size >= 0) || !std::isfinite(o.voxel_size))
-    return Status(StatusCode::InvalidArgument, "RegistrationOptions::voxel_size must be finite and >= 0");
-  if (o.levels < 1 || o.levels > 8) return Status(StatusCode::InvalidArgument, "RegistrationOptions::levels must be in [1, 8]");
-  if (!(o.max_correspondence_distance > 0))
-    return Status(StatusCode::InvalidArgument, "RegistrationOptions::max_correspondence_distance must be > 0");
-  if (o.max_iterations < 1) return Status(StatusCode::InvalidArgument, "RegistrationOptions::max_iterations must be >= 1");
-  if (o.neighbors < 3 || o.neighbors > geometry::kMaxNormalNeighbors)
-    return Status(StatusCode::InvalidArgument, "RegistrationOptions::neighbors must be in [3, kMaxNormalNeighbors]");
-  if (!(o.min_kernel_scale >= 0)) return Status(StatusCode::InvalidArgument, "RegistrationOptions::min_kernel_scale must be >= 0");
-  if (!(o.anneal_factor >= 1) || o.anneal_iterations < 0)
-    return Status(StatusCode::InvalidArgument, "RegistrationOptions: anneal_factor must be >= 1, anneal_iterations >= 0");
-  if (o.threads < 0) return Status(StatusCode::InvalidArgument, "RegistrationOptions::threads must be >= 0");
-  if (o.stall_iterations < 1) return Status(StatusCode::InvalidArgument, "RegistrationOptions::stall_iterations must be >= 1");
-  return Status::ok();
-}
-
-template <typename Scalar>
-Status register_clouds(const geometry::PointCloudView<Scalar>& source, const geometry::PointCloudView<Scalar>& target,
-                       Isometry3<Scalar>& T_target_source, const RegistrationOptions<Scalar>& options,
-                       Report<Scalar>* report_out = nullptr) {
-  Report<Scalar> local;
-  Report<Scalar>& result = report_out ? *report_out : local;
-  result = Report<Scalar>{};
-  auto fail = [&](const Status& s) {
-    result.termination = Termination::InvalidInput;
-    result.status = s;
-    return s;
-  };
-  if (Status s = validate(options); !s) return fail(s);
-  if (Status s = source.validate(); !s) return fail(s);
-  if (Status s = target.validate(); !s) return fail(s);
-  if (!T_target_source.matrix().allFinite()) return fail(Status(StatusCode::NonFinite, "the initial ICP pose has a NaN or Inf"));
-
+Status build_pyramid(const geometry::PointCloudView<Scalar>& source, const geometry::PointCloudView<Scalar>& target,
+                     const RegistrationOptions<Scalar>& options, int extra, std::vector<Level<Scalar>>& pyramid) {
   PrepareOptions prepare;
   prepare.k = options.neighbors;
   prepare.normals = options.method == Method::PointToPlane || options.method == Method::Symmetric;
   prepare.covariances = options.method == Method::Gicp;
   PrepareOptions prepare_source = prepare;
   if (options.method == Method::PointToPlane) prepare_source.normals = false;  // only the target's are used
-
-  // The pyramid, built once: level l has voxels of voxel_size * 2^l. With the comparison it has
-  // one level more; if that extra level cannot be built (too few points), there is no comparison.
   const int levels = options.voxel_size > 0 ? options.levels : 1;
-  bool compare = options.compare_deeper_pyramid && options.voxel_size > 0 && levels < 8;
-  std::vector<detail::Level<Scalar>> pyramid(static_cast<std::size_t>(levels + (compare ? 1 : 0)));
-  for (int level = static_cast<int>(pyramid.size()) - 1; level >= 0; --level) {
-    const Scalar voxel = options.voxel_size * Scalar(1 << level);
-    detail::Level<Scalar>& L = pyramid[static_cast<std::size_t>(level)];
+  pyramid.resize(static_cast<std::size_t>(levels + extra));
+  for (int l = levels + extra - 1; l >= 0; --l) {
+    const Scalar voxel = options.voxel_size * Scalar(1 << l);
+    Level<Scalar>& L = pyramid[static_cast<std::size_t>(l)];
     geometry::KdTree<Scalar> source_tree;
-    Status s = detail::build_level(source, voxel, prepare_source, L.source, source_tree);
-    if (s) s = detail::build_level(target, voxel, prepare, L.target, L.target_tree);
-    if (!s && compare && level == levels) {
-      compare = false;
-      pyramid.pop_back();
+    Status s = build_cloud(source, voxel, prepare_source, L.source, source_tree);
+    if (s) s = build_cloud(target, voxel, prepare, L.target, L.target_tree);
+    if (!s && l >= levels) {  // an extra level too small to build: there is none
+      pyramid.resize(static_cast<std::size_t>(l));
     } else if (!s) {
-      return fail(s);
+      return s;
     }
   }
+  return Status::ok();
+}
 
-  int iterations = 0;
-  // Runs levels `top` down to `bottom` from T (in place); the Report is level `bottom`'s.
-  auto run = [&](int top, int bottom, Isometry3<Scalar>& T, Report<Scalar>& report) -> Status {
-    Status status = Status::ok();
-    for (int level = top; level >= bottom; --level) {
-      const Scalar factor = Scalar(1 << level);
-      Options<Scalar> o;
-      o.max_iterations = options.max_iterations;
-      o.max_correspondence_distance = options.max_correspondence_distance * factor;
-      o.rotation_tolerance = options.rotation_tolerance;
-      o.translation_tolerance = options.translation_tolerance;
-      o.stall_iterations = options.stall_iterations;
-      o.kernel_scale = options.adaptive_scale && options.kernel != KernelType::None ? KernelScale::Mad : KernelScale::Fixed;
-      o.min_kernel_scale = options.min_kernel_scale > 0 ? options.min_kernel_scale * factor : options.voxel_size * factor / Scalar(4);
-      o.anneal_factor = options.anneal_factor;
-      o.anneal_iterations = options.anneal_iterations;
-      o.threads = options.threads;
-      detail::Level<Scalar>& L = pyramid[static_cast<std::size_t>(level)];
-      switch (options.method) {
-        case Method::PointToPoint: status = detail::dispatch_kernel<PointToPoint<Scalar>>(options.kernel, L, o, T, report); break;
-        case Method::PointToPlane: status = detail::dispatch_kernel<PointToPlane<Scalar>>(options.kernel, L, o, T, report); break;
-        case Method::Symmetric: status = detail::dispatch_kernel<Symmetric<Scalar>>(options.kernel, L, o, T, report); break;
-        case Method::Gicp: status = detail::dispatch_kernel<Gicp<Scalar>>(options.kernel, L, o, T, report); break;
-      }
-      iterations += report.iterations;
-      if (!report.usable()) return status;
+/// One level's ICP from T (in place when usable), its kd-tree lent.
+template <typename Metric, typename Scalar>
+void run_level(Level<Scalar>& level, int l, const RegistrationOptions<Scalar>& options, Isometry3<Scalar>& T,
+               Report<Scalar>& report) {
+  using IcpType = Icp<Metric, KdTreeAssociation<Scalar>, robust::RuntimeKernel<Scalar>>;
+  const Scalar factor = Scalar(1 << l);
+  typename KdTreeAssociation<Scalar>::Options association;
+  association.max_distance = options.max_correspondence_distance * factor;
+  Options<Scalar> icp_options;
+  icp_options.schedule = options.schedule;
+  icp_options.schedule.min_scale = factor * (options.schedule.min_scale > 0 ? options.schedule.min_scale : options.voxel_size / Scalar(4));
+  if (options.kernel.shape == robust::KernelShape::L2) icp_options.schedule.estimate = KernelSchedule<Scalar>::Estimate::Fixed;
+  icp_options.threads = options.threads;
+  IcpType icp(KdTreeAssociation<Scalar>(std::move(level.target_tree), association), options.kernel, NoRejection{}, icp_options,
+              solve::GaussNewton<Scalar>(options.solver));
+  if (Status s = icp.set_target(level.target.view()); !s) {
+    report = Report<Scalar>{};
+    solve::detail::fail(report, s);
+  } else {
+    icp.align(level.source.view(), T, report);
+  }
+  level.target_tree = icp.association().release_tree();  // lent, not consumed
+}
+
+/// Levels `top` down to `bottom` from T (in place); the Report is level `bottom`'s.
+template <typename Scalar>
+void run_levels(std::vector<Level<Scalar>>& pyramid, int top, int bottom, const RegistrationOptions<Scalar>& options,
+                Isometry3<Scalar>& T, Report<Scalar>& report, int& iterations) {
+  for (int l = top; l >= bottom; --l) {
+    Level<Scalar>& L = pyramid[static_cast<std::size_t>(l)];
+    switch (options.method) {
+      case Method::PointToPoint: run_level<PointToPoint<Scalar>>(L, l, options, T, report); break;
+      case Method::PointToPlane: run_level<PointToPlane<Scalar>>(L, l, options, T, report); break;
+      case Method::Symmetric: run_level<Symmetric<Scalar>>(L, l, options, T, report); break;
+      case Method::Gicp: run_level<Gicp<Scalar>>(L, l, options, T, report); break;
     }
-    return status;
-  };
+    iterations += report.iterations;
+    if (!report.usable()) return;
+  }
+}
+}  // namespace detail
 
+/// Registers `source` onto `target` from T_target_source (p_target = T p_source), written only
+/// when the Report is usable(). Bad options or clouds: the Report's Status, T unchanged.
+template <typename Scalar>
+Report<Scalar> register_clouds(const geometry::PointCloudView<Scalar>& source, const geometry::PointCloudView<Scalar>& target,
+                               Isometry3<Scalar>& T_target_source, const RegistrationOptions<Scalar>& options = {}) {
+  Report<Scalar> result;
+  Status s = validate(options);
+  if (s) s = source.validate();
+  if (s) s = target.validate();
+  if (s && !T_target_source.matrix().allFinite()) s = Status(StatusCode::NonFinite, "the initial ICP pose has a NaN or Inf");
+  // With the comparison the pyramid has one level more, if it can be built.
+  std::vector<detail::Level<Scalar>> pyramid;
+  const int extra = options.compare_deeper_pyramid && options.voxel_size > 0 && options.levels < 8 ? 1 : 0;
+  if (s) s = detail::build_pyramid(source, target, options, extra, pyramid);
+  if (!s) {
+    solve::detail::fail(result, s);
+    return result;
+  }
+  const int levels = options.voxel_size > 0 ? options.levels : 1;
+  int iterations = 0;
   Isometry3<Scalar> T = T_target_source;
-  Status status = Status::ok();
-  if (!compare) {
-    status = run(levels - 1, 0, T, result);
+  if (static_cast<int>(pyramid.size()) == levels) {
+    detail::run_levels(pyramid, levels - 1, 0, options, T, result, iterations);
   } else {
     // Both pyramids (levels and levels + 1) run down to the compare level (the second finest;
     // the finest when there is one level), where their fitness is measured on the same clouds
@@ -241,18 +226,17 @@ Status register_clouds(const geometry::PointCloudView<Scalar>& source, const geo
     const int compare_level = levels > 1 ? 1 : 0;
     Isometry3<Scalar> T_deeper = T_target_source;
     Report<Scalar> deeper;
-    status = run(levels - 1, compare_level, T, result);
-    const Status deeper_status = run(levels, compare_level, T_deeper, deeper);
+    detail::run_levels(pyramid, levels - 1, compare_level, options, T, result, iterations);
+    detail::run_levels(pyramid, levels, compare_level, options, T_deeper, deeper, iterations);
     if (deeper.usable() && (!result.usable() || deeper.fitness > result.fitness)) {
       T = T_deeper;
       result = std::move(deeper);
-      status = deeper_status;
     }
-    if (compare_level > 0 && result.usable()) status = run(compare_level - 1, 0, T, result);
+    if (compare_level > 0 && result.usable()) detail::run_levels(pyramid, compare_level - 1, 0, options, T, result, iterations);
   }
   result.iterations = iterations;  // over all levels and runs; the rest of the Report is the finest level's
-  if (result.usable()) T_target_source = T;  // unchanged otherwise
-  return status;
+  if (result.usable()) T_target_source = T;
+  return result;
 }
 
 }  // namespace icp

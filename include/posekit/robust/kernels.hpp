@@ -197,6 +197,87 @@ struct Truncated : detail::KernelBase<Truncated<Scalar_>, Scalar_> {
   Scalar d2rho(Scalar) const { return Scalar(0); }
 };
 
+/// The kernels above by name, for a kernel chosen at run time (RuntimeKernel).
+enum class KernelShape { L2, Huber, Tukey, Cauchy, GemanMcClure, Welsch, Truncated };
+
+constexpr const char* to_string(KernelShape k) noexcept {
+  switch (k) {
+    case KernelShape::L2: return "l2";
+    case KernelShape::Huber: return "huber";
+    case KernelShape::Tukey: return "tukey";
+    case KernelShape::Cauchy: return "cauchy";
+    case KernelShape::GemanMcClure: return "geman_mcclure";
+    case KernelShape::Welsch: return "welsch";
+    case KernelShape::Truncated: return "truncated";
+  }
+  return "unknown";
+}
+
+/// One kernel type whose shape is data: a code that chooses its kernel at run time (a
+/// command-line flag, a configuration) compiles its solver once instead of once per kernel.
+/// The formulas are the typed kernels' above (a switch per call, which the branch predictor
+/// makes nearly free in a loop over residuals).
+///
+///     robust::RuntimeKernel<float> kernel(robust::KernelShape::Tukey);   // c = 4.6851, scale 1
+template <typename Scalar_>
+struct RuntimeKernel {
+  using Scalar = Scalar_;
+  static_assert(is_supported_scalar_v<Scalar>, "posekit::robust kernels: Scalar must be float or double");
+  KernelShape shape = KernelShape::L2;
+  Scalar c = Scalar(1);  ///< tuning constant, in units of `scale`
+  Scalar scale = 1;      ///< residual standard deviation
+
+  constexpr RuntimeKernel() = default;
+  /// The shape with its default tuning constant (95% Gaussian efficiency, as the typed kernels).
+  explicit RuntimeKernel(KernelShape s) : shape(s), c(default_c(s)) {}
+  RuntimeKernel(KernelShape s, Scalar c_) : shape(s), c(c_) {}
+
+  Scalar rho(Scalar s) const {
+    return visit([s](const auto& k) { return k.rho(s); });
+  }
+  Scalar weight(Scalar s) const {
+    return visit([s](const auto& k) { return k.weight(s); });
+  }
+  Scalar d2rho(Scalar s) const {
+    return visit([s](const auto& k) { return k.d2rho(s); });
+  }
+  Scalar threshold() const { return c * scale; }
+  KernelValue<Scalar> evaluate(Scalar s) const { return {rho(s), weight(s), d2rho(s)}; }
+  RuntimeKernel with_scale(Scalar sigma) const {
+    RuntimeKernel k = *this;
+    k.scale = sigma;
+    return k;
+  }
+
+  /// f(kernel) with the typed kernel of this shape, tuning constant and scale.
+  template <typename F>
+  POSEKIT_ALWAYS_INLINE auto visit(F&& f) const {
+    switch (shape) {
+      case KernelShape::Huber: return f(Huber<Scalar>(c).with_scale(scale));
+      case KernelShape::Tukey: return f(Tukey<Scalar>(c).with_scale(scale));
+      case KernelShape::Cauchy: return f(Cauchy<Scalar>(c).with_scale(scale));
+      case KernelShape::GemanMcClure: return f(GemanMcClure<Scalar>(c).with_scale(scale));
+      case KernelShape::Welsch: return f(Welsch<Scalar>(c).with_scale(scale));
+      case KernelShape::Truncated: return f(Truncated<Scalar>(c).with_scale(scale));
+      case KernelShape::L2: break;
+    }
+    return f(L2<Scalar>{});
+  }
+
+  static Scalar default_c(KernelShape s) {
+    switch (s) {
+      case KernelShape::Huber: return Huber<Scalar>().c;
+      case KernelShape::Tukey: return Tukey<Scalar>().c;
+      case KernelShape::Cauchy: return Cauchy<Scalar>().c;
+      case KernelShape::GemanMcClure: return GemanMcClure<Scalar>().c;
+      case KernelShape::Welsch: return Welsch<Scalar>().c;
+      case KernelShape::Truncated: return Truncated<Scalar>().c;
+      case KernelShape::L2: break;
+    }
+    return Scalar(1);
+  }
+};
+
 namespace detail {
 template <typename K>
 using kernel_ops = decltype(std::declval<const K&>().rho(typename K::Scalar{}),
@@ -207,6 +288,17 @@ using kernel_ops = decltype(std::declval<const K&>().rho(typename K::Scalar{}),
 /// True when K meets the kernel contract: `Scalar`, and `rho(s)`, `weight(s)`, `d2rho(s)`.
 template <typename K>
 inline constexpr bool is_kernel_v = traits::is_detected_v<detail::kernel_ops, K>;
+
+namespace detail {
+template <typename K>
+using scalable_kernel_ops = decltype(typename K::Scalar(std::declval<const K&>().scale),
+                                     K(std::declval<const K&>().with_scale(typename K::Scalar{})));
+}  // namespace detail
+
+/// True when K is a kernel with a `scale` member and `K with_scale(Scalar) const` (every
+/// kernel here): what a driver that sets the scale per iteration (ICP, IRLS) needs.
+template <typename K>
+inline constexpr bool is_scalable_kernel_v = is_kernel_v<K> && traits::is_detected_v<detail::scalable_kernel_ops, K>;
 
 }  // namespace robust
 }  // namespace posekit

@@ -53,7 +53,7 @@ struct IrlsSummary {
 /// the scaled-problem contract (solve/problem.hpp). The pose is written back only when the
 /// result is usable; otherwise `status` names the failure and T is unchanged.
 template <typename Solver, typename Problem, typename Scalar = typename Problem::Scalar>
-IrlsSummary<Scalar> irls(const Solver& solver, Problem& problem, Isometry3<Scalar>& T_inout,
+IrlsSummary<Scalar> irls(Solver&& solver, Problem& problem, Isometry3<Scalar>& T_inout,
                          const IrlsOptions<Scalar>& options = IrlsOptions<Scalar>{}) {
   static_assert(is_scaled_problem_v<Problem>,
                 "posekit::solve::irls: the Problem must provide linearize(T, ne), "

@@ -1,6 +1,8 @@
 #pragma once
 /// \file
-/// `Options`, `Summary` and `Termination` shared by the SE(3) solvers (Ceres tiny_solver style).
+/// `Options`, `Summary` and `Termination` of the SE(3) solvers (Ceres tiny_solver style): one
+/// Options for the iteration (criteria) and the step, one Summary holding one Status and the
+/// one test that ended the iteration.
 
 #include <posekit/core/status.hpp>
 #include <posekit/core/types.hpp>
@@ -12,26 +14,25 @@
 namespace posekit {
 namespace solve {
 
-/// Why a solve stopped.
+/// Which test ended a solve. The Summary's Status is Ok for the four convergence tests,
+/// NotConverged for MaxIterations, and names the failure for Failed.
 enum class Termination {
-  Converged,         ///< a convergence test passed (cost change, step size or zero cost)
-  MaxIterations,     ///< the iteration limit came first; the pose is the best found
-  Diverged,          ///< the cost became non-finite or grew past Options::divergence_factor
-  Degenerate,        ///< no observable direction (rank 0), or rank-deficient with DegeneracyPolicy::Refuse
-  NumericalFailure,  ///< non-finite normal equations or a failed eigen-decomposition
-  ProblemFailed,     ///< the problem's linearize() returned a non-Ok Status (in Summary::status)
-  InvalidOptions,    ///< an Options field is out of range (Summary::status names it); nothing was run
+  StepTolerance,  ///< converged: a step below rotation_tolerance and translation_tolerance
+  CostTolerance,  ///< converged: the cost changed by at most relative_cost_tolerance of itself
+  Stalled,        ///< converged: no new best cost for stall_iterations iterations
+  ExactFit,       ///< converged: the cost reached 0
+  MaxIterations,  ///< the iteration limit came first; the pose is the last iterate (usable)
+  Failed,         ///< the Status says why; the caller's pose is unchanged
 };
 
 constexpr const char* to_string(Termination t) noexcept {
   switch (t) {
-    case Termination::Converged: return "Converged";
+    case Termination::StepTolerance: return "StepTolerance";
+    case Termination::CostTolerance: return "CostTolerance";
+    case Termination::Stalled: return "Stalled";
+    case Termination::ExactFit: return "ExactFit";
     case Termination::MaxIterations: return "MaxIterations";
-    case Termination::Diverged: return "Diverged";
-    case Termination::Degenerate: return "Degenerate";
-    case Termination::NumericalFailure: return "NumericalFailure";
-    case Termination::ProblemFailed: return "ProblemFailed";
-    case Termination::InvalidOptions: return "InvalidOptions";
+    case Termination::Failed: return "Failed";
   }
   return "Unknown";
 }
@@ -43,68 +44,83 @@ enum class DegeneracyPolicy {
   /// Jacobi-scaled H; the unobservable directions keep their current value) and report the
   /// rank in the Summary. The default: the observable part of the pose is still refined.
   ObservableSubspace,
-  /// Refuse: stop with Termination::Degenerate / StatusCode::Degenerate, pose unchanged.
+  /// Refuse: fail with StatusCode::Degenerate, pose unchanged.
   Refuse,
 };
 
+/// The default degeneracy threshold: sqrt(epsilon).
+template <typename Scalar>
+Scalar default_degeneracy_threshold() {
+  return std::sqrt(std::numeric_limits<Scalar>::epsilon());
+}
+
 template <typename Scalar>
 struct Options {
-  int max_iterations = 50;
-  /// Converged when the cost decreases by at most this fraction of itself.
+  int max_iterations = 50;  ///< steps (Levenberg-Marquardt: trials, accepted or not)
+  /// Converged when an accepted step changes the cost by at most this fraction of it.
   Scalar relative_cost_tolerance = Scalar(std::pow(std::numeric_limits<Scalar>::epsilon(), Scalar(0.75)));
-  /// Converged when the rotation part of the step is below this many radians ...
+  /// Converged when a step rotates less than this (radians) ...
   Scalar rotation_tolerance = Scalar(std::pow(std::numeric_limits<Scalar>::epsilon(), Scalar(0.75)));
-  /// ... and its translation part below this (in the problem's length unit).
+  /// ... and translates less than this (the problem's length unit).
   Scalar translation_tolerance = Scalar(std::pow(std::numeric_limits<Scalar>::epsilon(), Scalar(0.75)));
+  /// Converged when the cost has not gone below its best (by relative_cost_tolerance) for this
+  /// many accepted steps; 0: off. For problems whose residual set changes between
+  /// linearisations (ICP's pairs), whose cost can cycle instead of settling.
+  int stall_iterations = 0;
   /// A direction is unobservable when its eigenvalue of the Jacobi-scaled H (unit diagonal,
-  /// so eigenvalues lie in [0, 6]) is below this fraction of the largest.
-  Scalar degeneracy_threshold = std::sqrt(std::numeric_limits<Scalar>::epsilon());
+  /// so eigenvalues lie in [0, 6]) is at most this fraction of the largest.
+  Scalar degeneracy_threshold = default_degeneracy_threshold<Scalar>();
   DegeneracyPolicy degeneracy = DegeneracyPolicy::ObservableSubspace;
-  /// Gauss-Newton stops with Diverged when the cost exceeds this multiple of the initial cost.
+  /// Failed (Diverged) when an accepted cost exceeds this multiple of the initial cost.
   Scalar divergence_factor = Scalar(1e6);
   /// Levenberg-Marquardt: initial damping mu = tau * max(diag(scaled H)) (Nielsen 1999).
   Scalar initial_damping_tau = Scalar(1e-4);
-  /// Levenberg-Marquardt: consecutive rejected steps before stopping (Diverged).
+  /// Levenberg-Marquardt: consecutive rejected trials before failing (Diverged).
   int max_rejections = 20;
-  /// Keep the per-iteration cost in Summary::cost_history (reserved before the loop).
+  /// Keep the cost after each accepted step in Summary::cost_history (reserved up front).
   bool record_cost_history = true;
 };
 
 /// Ok, or InvalidArgument naming the first out-of-range field (NaN counts as out of range).
 template <typename Scalar>
 Status validate(const Options<Scalar>& o) {
-  if (o.max_iterations < 0) return Status(StatusCode::InvalidArgument, "Options::max_iterations must be >= 0");
+  if (o.max_iterations < 0) return Status(StatusCode::InvalidArgument, "solve::Options::max_iterations must be >= 0");
   if (!(o.relative_cost_tolerance >= 0) || !(o.rotation_tolerance >= 0) || !(o.translation_tolerance >= 0))
-    return Status(StatusCode::InvalidArgument, "Options tolerances must be >= 0");
+    return Status(StatusCode::InvalidArgument, "solve::Options tolerances must be >= 0");
+  if (o.stall_iterations < 0) return Status(StatusCode::InvalidArgument, "solve::Options::stall_iterations must be >= 0");
   if (!(o.degeneracy_threshold >= 0 && o.degeneracy_threshold < 1))
-    return Status(StatusCode::InvalidArgument, "Options::degeneracy_threshold must be in [0, 1)");
-  if (!(o.divergence_factor > 1)) return Status(StatusCode::InvalidArgument, "Options::divergence_factor must be > 1");
-  if (!(o.initial_damping_tau > 0)) return Status(StatusCode::InvalidArgument, "Options::initial_damping_tau must be > 0");
-  if (o.max_rejections < 0) return Status(StatusCode::InvalidArgument, "Options::max_rejections must be >= 0");
+    return Status(StatusCode::InvalidArgument, "solve::Options::degeneracy_threshold must be in [0, 1)");
+  if (!(o.divergence_factor > 1))
+    return Status(StatusCode::InvalidArgument, "solve::Options::divergence_factor must be > 1");
+  if (!(o.initial_damping_tau > 0))
+    return Status(StatusCode::InvalidArgument, "solve::Options::initial_damping_tau must be > 0");
+  if (o.max_rejections < 0) return Status(StatusCode::InvalidArgument, "solve::Options::max_rejections must be >= 0");
   return Status::ok();
 }
 
 template <typename Scalar>
 struct Summary {
-  Termination termination = Termination::ProblemFailed;
-  /// Ok for Converged; NotConverged for MaxIterations and Diverged; Degenerate;
-  /// NumericalFailure; or the problem's own Status for ProblemFailed.
+  /// Ok when converged, NotConverged at the iteration limit, otherwise why the solve failed
+  /// (InvalidArgument, NonFinite, Degenerate, NumericalFailure, Diverged, or the problem's own).
   Status status = Status(StatusCode::NotConverged, "solver not run");
-  int iterations = 0;               ///< iterations taken (LM: accepted and rejected steps)
-  int rejected_steps = 0;           ///< LM trials whose cost did not decrease
+  Termination termination = Termination::Failed;
+  int iterations = 0;                ///< steps taken (Levenberg-Marquardt: trials)
+  int rejected_steps = 0;            ///< Levenberg-Marquardt trials whose cost did not decrease
   Scalar initial_cost = 0;
   Scalar final_cost = 0;
-  std::vector<Scalar> cost_history; ///< cost at the start and after each accepted step
-  int rank = 0;                     ///< rank of the last normal equations (6 = fully observable)
-  bool degenerate = false;          ///< some step saw rank < 6
-  Vector6<Scalar> eigenvalues = Vector6<Scalar>::Zero();  ///< of the last Jacobi-scaled H, ascending
+  std::vector<Scalar> cost_history;  ///< cost at the start and after each accepted step
+  int rank = 0;                      ///< rank of the final normal equations (6 = fully observable)
+  bool degenerate = false;           ///< some step saw rank < 6
+  /// Eigenvalues of the final Jacobi-scaled H (unit diagonal, so in [0, 6]), ascending: a
+  /// value near 0 is a direction the residuals do not constrain.
+  Vector6<Scalar> normalized_eigenvalues = Vector6<Scalar>::Zero();
   Matrix6<Scalar> information = Matrix6<Scalar>::Zero();  ///< H at the final pose (J^T W J)
-  int count = 0;                    ///< residual blocks at the final pose
-  int inliers = 0;                  ///< of which with a positive weight
+  int count = 0;                     ///< residual blocks at the final pose
+  int inliers = 0;                   ///< of which with a positive weight
 
-  /// Converged, or stopped at the iteration limit with the best pose found.
-  bool usable() const { return termination == Termination::Converged || termination == Termination::MaxIterations; }
-  bool converged() const { return termination == Termination::Converged; }
+  /// Converged, or stopped at the iteration limit with the last pose.
+  bool usable() const { return termination != Termination::Failed; }
+  bool converged() const { return usable() && termination != Termination::MaxIterations; }
 };
 
 }  // namespace solve

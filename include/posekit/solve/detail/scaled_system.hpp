@@ -70,17 +70,6 @@ class ScaledSystem {
   int rank_ = 0;
 };
 
-/// The quadratic model's predicted cost decrease for step delta: -(delta^T g + 0.5 delta^T H delta).
-template <typename Scalar>
-Scalar predicted_decrease(const NormalEquations<Scalar, 6>& ne, const Vector6<Scalar>& delta) {
-  return -(delta.dot(ne.g) + Scalar(0.5) * delta.dot(ne.H * delta));
-}
-
-template <typename Scalar>
-bool step_is_small(const Vector6<Scalar>& delta, const Options<Scalar>& o) {
-  return delta.template head<3>().norm() <= o.translation_tolerance && delta.template tail<3>().norm() <= o.rotation_tolerance;
-}
-
 }  // namespace detail
 }  // namespace solve
 }  // namespace posekit
