@@ -3,6 +3,20 @@ include(Catch)
 
 add_library(posekit_catch_main OBJECT test_main.cpp)
 target_link_libraries(posekit_catch_main PUBLIC Catch2::Catch2 posekit_warnings)
+# Catch2's own implementation: nothing in it is timed, so it is compiled for compile speed.
+target_compile_options(posekit_catch_main PRIVATE $<$<NOT:$<CONFIG:Debug>>:-O1>)
+
+# The test programs are built as a few large translation units (unity groups of the files that
+# instantiate the same parts, so each part is compiled once per group) at -O2: with GCC 12
+# that is under half the compile time of -O3, and nothing in a test is timed (bench/ and
+# examples/ keep the build type's flags).
+function(posekit_test_target target)
+  target_compile_options(${target} PRIVATE $<$<CONFIG:Release>:-O2>)
+  set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
+endfunction()
+function(posekit_unity_group group)
+  set_source_files_properties(${ARGN} PROPERTIES UNITY_GROUP ${group})
+endfunction()
 
 add_executable(posekit_tests
   test_core.cpp
@@ -20,6 +34,12 @@ add_executable(posekit_tests
   test_edge_texture.cpp
   $<TARGET_OBJECTS:posekit_catch_main>)
 target_link_libraries(posekit_tests PRIVATE posekit::posekit Catch2::Catch2 posekit_warnings)
+posekit_test_target(posekit_tests)
+posekit_unity_group(core test_core.cpp test_camera.cpp test_robust.cpp)
+posekit_unity_group(solve test_solve.cpp test_pnp.cpp test_geometry.cpp)
+posekit_unity_group(icp test_icp_metrics.cpp test_icp_parts.cpp test_icp_driver.cpp)
+posekit_unity_group(depth test_render.cpp test_depth.cpp)
+posekit_unity_group(edge test_edge.cpp test_edge_texture.cpp)
 # OpenMP is optional for the library; the tests use it when present, so the thread-count
 # determinism test runs two real threads.
 find_package(OpenMP)
@@ -43,11 +63,15 @@ target_include_directories(posekit_data_tests SYSTEM PRIVATE ${LZF_INCLUDE_DIR} 
 target_compile_definitions(posekit_data_tests PRIVATE "POSEKIT_SHARED_DATA=\"${PROJECT_SOURCE_DIR}/../shared/data\"")
 target_link_libraries(posekit_data_tests PRIVATE posekit::posekit Catch2::Catch2 ${LZF_LIBRARY} ${STB_LIBRARY}
                       nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader posekit_warnings)
+posekit_test_target(posekit_data_tests)
+posekit_unity_group(data_icp test_icp_data.cpp)
+posekit_unity_group(data_trackers test_depth_data.cpp test_edge_data.cpp)
 catch_discover_tests(posekit_data_tests TEST_PREFIX "data: " EXTRA_ARGS -w NoTests)
 
 # Steady-state allocation checks replace the global operator new: a binary of their own.
 add_executable(posekit_alloc_tests test_allocation.cpp $<TARGET_OBJECTS:posekit_catch_main>)
 target_link_libraries(posekit_alloc_tests PRIVATE posekit::posekit Catch2::Catch2 posekit_warnings)
+posekit_test_target(posekit_alloc_tests)
 catch_discover_tests(posekit_alloc_tests TEST_PREFIX "alloc: " EXTRA_ARGS -w NoTests)
 
 # A separate project consumes posekit (1) through its installed package config and (2) through

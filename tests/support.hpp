@@ -83,4 +83,14 @@ Isometry3<Scalar> random_pose(std::mt19937& rng, double max_angle = 3.0, double 
   return posekit::se3::exp(xi);
 }
 
+/// A rotation taking the z axis to the unit vector n (about z x n; Eigen's FromTwoVectors
+/// would instantiate an SVD for the antiparallel case, seconds of compile time per Scalar).
+template <typename Scalar>
+posekit::Matrix3<Scalar> rotation_from_z(const Vector3<Scalar>& n) {
+  const Vector3<Scalar> axis = Vector3<Scalar>::UnitZ().cross(n);
+  const Scalar s = axis.norm(), c = n.z();
+  if (!(s > Scalar(1e-12))) return c > 0 ? posekit::Matrix3<Scalar>::Identity() : posekit::Matrix3<Scalar>(Vector3<Scalar>(1, -1, -1).asDiagonal());
+  return posekit::so3::exp(Vector3<Scalar>(axis / s * std::atan2(s, c)));
+}
+
 }  // namespace posekit_test

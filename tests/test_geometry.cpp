@@ -212,7 +212,7 @@ TEMPLATE_TEST_CASE("PCA normals: exact on a plane, radial on a sphere, oriented 
   std::uniform_real_distribution<double> u(-1, 1);
   // A tilted plane through (0, 0, 2), seen from the origin.
   const Vector3<S> n_true = Vector3<S>(S(0.2), S(-0.3), S(1)).normalized();
-  const Matrix3<S> basis = Eigen::Quaternion<S>::FromTwoVectors(Vector3<S>::UnitZ(), n_true).toRotationMatrix();
+  const Matrix3<S> basis = rotation_from_z<S>(n_true);
   std::vector<Vector3<S>> plane;
   for (int i = 0; i < 500; ++i) plane.push_back(basis * Vector3<S>(S(u(rng)), S(u(rng)), 0) + Vector3<S>(0, 0, S(2)));
   plane[3] = Vector3<S>::Constant(std::numeric_limits<S>::quiet_NaN());

@@ -224,7 +224,8 @@ TEST_CASE("Real data: compare_deeper_pyramid escapes bun090's second minimum fro
   REQUIRE(compared.status);
   o.compare_deeper_pyramid = false;
   const Report<float> plain = register_clouds(geometry::make_view(source.points), geometry::make_view(target.points), T_plain, o);
-  REQUIRE(plain.status);
+  INFO("3 levels alone: " << plain.status.message());
+  REQUIRE(plain.usable());  // the wrong minimum is a usable pose: only the fitness tells
   const auto [deg_plain, mm_plain] = error_deg_mm(T_plain.cast<double>(), T_gt);
   const auto [deg, mm] = error_deg_mm(T_compared.cast<double>(), T_gt);
   INFO("3 levels: " << deg_plain << " deg, " << mm_plain << " mm, fitness " << plain.fitness << "; compared: " << deg << " deg, "

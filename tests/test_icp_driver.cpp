@@ -81,7 +81,9 @@ TEMPLATE_TEST_CASE("The Report: exact data gives fitness 1, RMSE 0 and a full-ra
   CHECK(report.normalized_eigenvalues.minCoeff() > S(0.01));
   CHECK(report.rank == 6);
   CHECK((report.information - report.information.transpose()).norm() <= S(1e-6) * report.information.norm());
-  for (std::size_t k = 1; k < report.cost_history.size(); ++k) CHECK(report.cost_history[k] <= report.cost_history[k - 1] * S(1.0001));
+  // Non-increasing, to the rounding of the exact fit (a cost near 0 moves by its last bits).
+  const S floor = S(1e-9) * report.cost_history.front();
+  for (std::size_t k = 1; k < report.cost_history.size(); ++k) CHECK(report.cost_history[k] <= report.cost_history[k - 1] * S(1.0001) + floor);
 }
 
 namespace {

@@ -194,8 +194,11 @@ void check_find_block(const camera::Pinhole<S>& pinhole) {
   for (std::size_t b = 0; b < points.size(); b += 50) {
     const std::size_t n = std::min<std::size_t>(50, points.size() - b);
     std::vector<geometry::Neighbor<S>> block(n), other(n);
-    plain.find_block(points.data() + b, n, block.data());
-    general.find_block(points.data() + b, n, other.data());
+    std::vector<std::size_t> slots(n), other_slots(n);
+    plain.locate_block(points.data() + b, n, slots.data());
+    plain.find_block(points.data() + b, slots.data(), n, block.data());
+    general.locate_block(points.data() + b, n, other_slots.data());
+    general.find_block(points.data() + b, other_slots.data(), n, other.data());
     for (std::size_t k = 0; k < n; ++k) {
       geometry::Neighbor<S> one;
       const bool found = plain.find(points[b + k], one);

@@ -258,7 +258,7 @@ TEMPLATE_TEST_CASE("point-to-plane on one plane: rank 3 detected, then a subspac
   // the normal are not.
   SinglePlane<S> problem;
   problem.normal = Vector3<S>(S(0.3), S(-0.5), S(0.81)).normalized();
-  const Matrix3<S> basis = Eigen::Quaternion<S>::FromTwoVectors(Vector3<S>::UnitZ(), problem.normal).toRotationMatrix();
+  const Matrix3<S> basis = rotation_from_z<S>(problem.normal);
   std::uniform_real_distribution<double> u(-1, 1);
   for (int i = 0; i < 100; ++i) {
     const Vector3<S> q = basis * Vector3<S>(S(u(rng)), S(u(rng)), S(0)) + problem.normal * S(0.2);

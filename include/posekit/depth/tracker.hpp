@@ -309,66 +309,83 @@ class DepthTracker {
   Status track(const ImageView<const Scalar>& depth, const Isometry3<Scalar>* prediction, FrameReport<Scalar>& report) {
     report = FrameReport<Scalar>{};
     report.T_camera_object = T_camera_object_;
-    auto refuse = [&](Status s) {
-      report.status = s;
-      report.state = TrackingState::Lost;
-      return s;
-    };
-    if (Status s = construction_status(); !s) return refuse(s);
-    if (!has_model_) return refuse(Status(StatusCode::InvalidArgument, "DepthTracker: no model (call set_model)"));
-    if (!has_pose_) return refuse(Status(StatusCode::InvalidArgument, "DepthTracker: no initial pose (call reset)"));
-    if (Status s = depth.validate(); !s) return refuse(s);
-    if (depth.width() != camera_.width() || depth.height() != camera_.height())
-      return refuse(Status(StatusCode::SizeMismatch, "DepthTracker: the depth image is not the camera's size"));
-    if (prediction && !prediction->matrix().allFinite())
-      return refuse(Status(StatusCode::NonFinite, "DepthTracker: the prediction is not finite"));
+    if (Status s = check_frame(depth, prediction); !s) return refuse(s, report);
 
     // 1. The model rendered at the prediction, every level.
     const Isometry3<Scalar> T_pred = se3::normalized(
         prediction ? *prediction : (options_.constant_velocity ? Isometry3<Scalar>(velocity_ * T_camera_object_) : T_camera_object_));
     for (int l = 0; l < options_.pyramid.levels; ++l)
-      if (Status s = model_source(l, T_pred); !s) return refuse(s);
+      if (Status s = model_source(l, T_pred); !s) return refuse(s, report);
 
     // 2. The live pyramid, within the region the model can be in.
     const int W = camera_.width(), H = camera_.height();
     const PixelBox roi = options_.roi_margin < 0 ? PixelBox::whole(W, H) : levels_[0].render.bounds.dilated(options_.roi_margin, W, H);
-    if (Status s = live_.compute(depth, &roi); !s) return refuse(s);
+    if (Status s = live_.compute(depth, &roi); !s) return refuse(s, report);
 
+    // 3. ICP coarse to fine; 4. confidence and state.
     Isometry3<Scalar> T_live_ref = Isometry3<Scalar>::Identity();
-    icp::Report<Scalar>& fine = icp_report_;
-    bool aligned = true;
+    Status aligned = Status::ok();
+    if (Status s = align_levels(T_live_ref, report, aligned); !s) return refuse(s, report);
+    report.status = aligned;
+    if (aligned) measure_confidence(T_live_ref, T_pred, report);
+    update_state(aligned.is_ok(), T_live_ref, T_pred, report);
+    // A processed frame is Ok even when Lost (the state says so); report.status keeps why.
+    return Status::ok();
+  }
+
+  static Status refuse(const Status& s, FrameReport<Scalar>& report) {
+    report.status = s;
+    report.state = TrackingState::Lost;
+    return s;
+  }
+
+  Status check_frame(const ImageView<const Scalar>& depth, const Isometry3<Scalar>* prediction) const {
+    if (Status s = construction_status(); !s) return s;
+    if (!has_model_) return Status(StatusCode::InvalidArgument, "DepthTracker: no model (call set_model)");
+    if (!has_pose_) return Status(StatusCode::InvalidArgument, "DepthTracker: no initial pose (call reset)");
+    if (Status s = depth.validate(); !s) return s;
+    if (depth.width() != camera_.width() || depth.height() != camera_.height())
+      return Status(StatusCode::SizeMismatch, "DepthTracker: the depth image is not the camera's size");
+    if (prediction && !prediction->matrix().allFinite()) return Status(StatusCode::NonFinite, "DepthTracker: the prediction is not finite");
+    return Status::ok();
+  }
+
+  /// ICP from the coarsest level to level 0, refining T_live_ref; `aligned` says whether level
+  /// 0 gave a usable fit (a coarse level that cannot is skipped). The returned Status is a
+  /// failure to set a level's target.
+  Status align_levels(Isometry3<Scalar>& T_live_ref, FrameReport<Scalar>& report, Status& aligned) {
     for (int l = options_.pyramid.levels - 1; l >= 0; --l) {
       Level& L = levels_[static_cast<std::size_t>(l)];
       if (l == 0) report.model_points = L.source_points.size();
       if (L.source_points.size() < static_cast<std::size_t>(l == 0 ? options_.min_model_points : options_.min_coarse_model_points)) {
         if (l > 0) continue;  // a coarse level too small to help: the finer ones decide
-        aligned = false;
-        report.status = Status(StatusCode::TooFewCorrespondences, "DepthTracker: too little of the model is visible");
-        break;
+        aligned = Status(StatusCode::TooFewCorrespondences, "DepthTracker: too little of the model is visible");
+        return Status::ok();
       }
       Icp& icp = icps_[static_cast<std::size_t>(l)];
-      if (Status s = icp.set_target(live_.cloud(l)); !s) return refuse(s);
-      if (!detail::align_level(icp, L.source_points, L.source_normals, T_live_ref, fine, report.iterations)) {
-        if (l > 0) continue;
-        aligned = false;
-        report.status = fine.status;
-        break;
-      }
+      if (Status s = icp.set_target(live_.cloud(l)); !s) return s;
+      if (!detail::align_level(icp, L.source_points, L.source_normals, T_live_ref, icp_report_, report.iterations) && l == 0)
+        aligned = icp_report_.status;
     }
+    return Status::ok();
+  }
 
-    // 4. Confidence and state.
-    report.status = aligned ? Status::ok() : report.status;
-    if (aligned) {
-      report.inliers = fine.inliers;
-      report.fitness = report.model_points ? Scalar(fine.inliers) / Scalar(report.model_points) : Scalar(0);
-      report.rmse = fine.inlier_rmse;
-      report.conditioning = fine.normalized_eigenvalues(0);
-      report.step_rotation = so3::angle(so3::log(T_live_ref.linear()));
-      // How far the correction moves the model's origin (not the camera's, which a rotation
-      // about the model would swing by its distance).
-      report.step_translation = (T_live_ref * T_pred.translation() - T_pred.translation()).norm();
-      report.see_through = see_through_fraction(levels_[0], T_live_ref);
-    }
+  /// The fit of level 0's ICP (icp_report_) and the correction's size, for the state.
+  void measure_confidence(const Isometry3<Scalar>& T_live_ref, const Isometry3<Scalar>& T_pred, FrameReport<Scalar>& report) const {
+    const icp::Report<Scalar>& fine = icp_report_;
+    report.inliers = static_cast<std::size_t>(fine.inliers);
+    report.fitness = report.model_points ? Scalar(fine.inliers) / Scalar(report.model_points) : Scalar(0);
+    report.rmse = fine.inlier_rmse;
+    report.conditioning = fine.normalized_eigenvalues(0);
+    report.step_rotation = so3::angle(so3::log(T_live_ref.linear()));
+    // How far the correction moves the model's origin (not the camera's, which a rotation
+    // about the model would swing by its distance).
+    report.step_translation = (T_live_ref * T_pred.translation() - T_pred.translation()).norm();
+    report.see_through = see_through_fraction(levels_[0], T_live_ref);
+  }
+
+  /// Tracking / Uncertain / Lost from the confidence; the pose and velocity follow.
+  void update_state(bool aligned, const Isometry3<Scalar>& T_live_ref, const Isometry3<Scalar>& T_pred, FrameReport<Scalar>& report) {
     const bool believable = aligned && report.step_rotation <= options_.max_step_rotation &&
                             report.step_translation <= options_.max_step_translation &&
                             report.see_through <= options_.max_see_through_uncertain;
@@ -388,8 +405,6 @@ class DepthTracker {
       T_camera_object_ = T_new;
     }
     report.T_camera_object = T_camera_object_;
-    // A processed frame is Ok even when Lost (the state says so); report.status keeps why.
-    return Status::ok();
   }
 
   /// Free-space check: the fraction of the visible model points (moved by T_live_ref) where the

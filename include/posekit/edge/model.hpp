@@ -86,63 +86,14 @@ class EdgeModel {
   /// the model is left unchanged.
   Status build(const render::MeshView<Scalar>& mesh, const EdgeModelOptions<Scalar>& options = {},
                const std::vector<ModelLine<Scalar>>& lines = {}) {
-    if (const Status s = mesh.validate(); !s) return s;
-    for (const ModelLine<Scalar>& l : lines)
-      if (!l.a.allFinite() || !l.b.allFinite() || !((l.b - l.a).norm() > 0))
-        return Status(StatusCode::InvalidArgument, "EdgeModel: a free line is not finite or has zero length");
-    if (!(options.crease_angle >= 0) || !(options.weld_tolerance >= 0) || !(options.max_face_angle > 0) ||
-        !(options.max_face_angle <= Scalar(1.5707964)) || !(options.appear_face_angle > 0) ||
-        !(options.appear_face_angle <= options.max_face_angle))
-      return Status(StatusCode::InvalidArgument,
-                    "EdgeModelOptions: crease_angle and weld_tolerance must be >= 0, max_face_angle in (0, pi/2], "
-                    "appear_face_angle in (0, max_face_angle]");
+    if (const Status s = check_inputs(mesh, options, lines); !s) return s;
     std::vector<std::int32_t> weld;
     std::vector<Vector3<Scalar>> vertices;
     weld_vertices(mesh, options.weld_tolerance, weld, vertices);
-
-    std::vector<Vector3<Scalar>> normals(mesh.triangle_count, Vector3<Scalar>::Zero());
-    struct Half { std::int32_t lo, hi, face; };
-    std::vector<Half> halves;
-    halves.reserve(3 * mesh.triangle_count);
-    for (std::size_t t = 0; t < mesh.triangle_count; ++t) {
-      const render::Triangle& tri = mesh.triangles[t];
-      const std::int32_t w[3] = {weld[static_cast<std::size_t>(tri[0])], weld[static_cast<std::size_t>(tri[1])],
-                                 weld[static_cast<std::size_t>(tri[2])]};
-      const Vector3<Scalar>& A = vertices[static_cast<std::size_t>(w[0])];
-      const Vector3<Scalar> n = (vertices[static_cast<std::size_t>(w[1])] - A).cross(vertices[static_cast<std::size_t>(w[2])] - A);
-      const Scalar len = n.norm();
-      if (!(len > 0) || w[0] == w[1] || w[1] == w[2] || w[0] == w[2]) continue;  // degenerate: no edges, no facing
-      normals[t] = n / len;
-      for (int k = 0; k < 3; ++k) {
-        const std::int32_t i = w[k], j = w[(k + 1) % 3];
-        halves.push_back(Half{std::min(i, j), std::max(i, j), static_cast<std::int32_t>(t)});
-      }
-    }
-    if (halves.empty()) return Status(StatusCode::Degenerate, "EdgeModel: every triangle of the mesh is degenerate");
-    std::sort(halves.begin(), halves.end(), [](const Half& x, const Half& y) {
-      return x.lo != y.lo ? x.lo < y.lo : (x.hi != y.hi ? x.hi < y.hi : x.face < y.face);
-    });
-
-    const Scalar cos_crease = std::cos(options.crease_angle);
+    std::vector<Vector3<Scalar>> normals;
     std::vector<ModelEdge> edges;
-    for (std::size_t i = 0; i < halves.size();) {
-      std::size_t j = i + 1;
-      while (j < halves.size() && halves[j].lo == halves[i].lo && halves[j].hi == halves[i].hi) ++j;
-      ModelEdge e;
-      e.a = halves[i].lo;
-      e.b = halves[i].hi;
-      e.face0 = halves[i].face;
-      if (j - i == 2) {
-        e.face1 = halves[i + 1].face;
-        const Scalar c = normals[static_cast<std::size_t>(e.face0)].dot(normals[static_cast<std::size_t>(e.face1)]);
-        e.crease = c < cos_crease;
-      } else {
-        e.crease = true;
-        e.always = true;  // a boundary (1 face) or non-manifold (3+) edge
-      }
-      edges.push_back(e);
-      i = j;
-    }
+    if (!collect_edges(mesh, weld, vertices, std::cos(options.crease_angle), normals, edges))
+      return Status(StatusCode::Degenerate, "EdgeModel: every triangle of the mesh is degenerate");
     for (const ModelLine<Scalar>& l : lines) {
       ModelEdge e;
       e.a = static_cast<std::int32_t>(vertices.size());
@@ -225,6 +176,70 @@ class EdgeModel {
   std::size_t free_line_count() const noexcept { return free_line_count_; }
 
  private:
+  static Status check_inputs(const render::MeshView<Scalar>& mesh, const EdgeModelOptions<Scalar>& options,
+                             const std::vector<ModelLine<Scalar>>& lines) {
+    if (const Status s = mesh.validate(); !s) return s;
+    for (const ModelLine<Scalar>& l : lines)
+      if (!l.a.allFinite() || !l.b.allFinite() || !((l.b - l.a).norm() > 0))
+        return Status(StatusCode::InvalidArgument, "EdgeModel: a free line is not finite or has zero length");
+    if (!(options.crease_angle >= 0) || !(options.weld_tolerance >= 0) || !(options.max_face_angle > 0) ||
+        !(options.max_face_angle <= Scalar(1.5707964)) || !(options.appear_face_angle > 0) ||
+        !(options.appear_face_angle <= options.max_face_angle))
+      return Status(StatusCode::InvalidArgument,
+                    "EdgeModelOptions: crease_angle and weld_tolerance must be >= 0, max_face_angle in (0, pi/2], "
+                    "appear_face_angle in (0, max_face_angle]");
+    return Status::ok();
+  }
+
+  /// Each non-degenerate triangle's unit normal (zero for a degenerate one) and the edges of
+  /// the welded mesh, one per vertex pair: a crease between two faces that meet at more than
+  /// the crease angle (cosine below cos_crease), always a candidate when it bounds one face or
+  /// three or more. False when every triangle is degenerate.
+  static bool collect_edges(const render::MeshView<Scalar>& mesh, const std::vector<std::int32_t>& weld,
+                            const std::vector<Vector3<Scalar>>& vertices, Scalar cos_crease, std::vector<Vector3<Scalar>>& normals,
+                            std::vector<ModelEdge>& edges) {
+    normals.assign(mesh.triangle_count, Vector3<Scalar>::Zero());
+    struct Half { std::int32_t lo, hi, face; };
+    std::vector<Half> halves;
+    halves.reserve(3 * mesh.triangle_count);
+    for (std::size_t t = 0; t < mesh.triangle_count; ++t) {
+      const render::Triangle& tri = mesh.triangles[t];
+      const std::int32_t w[3] = {weld[static_cast<std::size_t>(tri[0])], weld[static_cast<std::size_t>(tri[1])],
+                                 weld[static_cast<std::size_t>(tri[2])]};
+      const Vector3<Scalar>& A = vertices[static_cast<std::size_t>(w[0])];
+      const Vector3<Scalar> n = (vertices[static_cast<std::size_t>(w[1])] - A).cross(vertices[static_cast<std::size_t>(w[2])] - A);
+      const Scalar len = n.norm();
+      if (!(len > 0) || w[0] == w[1] || w[1] == w[2] || w[0] == w[2]) continue;  // degenerate: no edges, no facing
+      normals[t] = n / len;
+      for (int k = 0; k < 3; ++k) {
+        const std::int32_t i = w[k], j = w[(k + 1) % 3];
+        halves.push_back(Half{std::min(i, j), std::max(i, j), static_cast<std::int32_t>(t)});
+      }
+    }
+    if (halves.empty()) return false;
+    std::sort(halves.begin(), halves.end(), [](const Half& x, const Half& y) {
+      return x.lo != y.lo ? x.lo < y.lo : (x.hi != y.hi ? x.hi < y.hi : x.face < y.face);
+    });
+    for (std::size_t i = 0; i < halves.size();) {
+      std::size_t j = i + 1;
+      while (j < halves.size() && halves[j].lo == halves[i].lo && halves[j].hi == halves[i].hi) ++j;
+      ModelEdge e;
+      e.a = halves[i].lo;
+      e.b = halves[i].hi;
+      e.face0 = halves[i].face;
+      if (j - i == 2) {
+        e.face1 = halves[i + 1].face;
+        e.crease = normals[static_cast<std::size_t>(e.face0)].dot(normals[static_cast<std::size_t>(e.face1)]) < cos_crease;
+      } else {
+        e.crease = true;
+        e.always = true;  // a boundary (1 face) or non-manifold (3+) edge
+      }
+      edges.push_back(e);
+      i = j;
+    }
+    return true;
+  }
+
   bool is_convex(const render::MeshView<Scalar>& mesh) const {
     for (const ModelEdge& e : edges_)
       if (e.always) return false;  // open or non-manifold

@@ -46,6 +46,77 @@ Status validate(const PrimitiveOptions<Scalar>& o) {
   return Status::ok();
 }
 
+namespace detail {
+/// The image line through the most hypotheses of measurements [begin, end) of one model edge
+/// (RANSAC over pairs of hypotheses, lines within max_angle of the edge's direction only), as a
+/// point and a unit normal; `count` is how many measurements have a hypothesis on it.
+template <typename Scalar>
+struct EdgeLine {
+  std::size_t count = 0;
+  Vector2<Scalar> origin = Vector2<Scalar>::Zero(), normal = Vector2<Scalar>::Zero();
+};
+
+/// A measurement's hypothesis j as an image point.
+template <typename Scalar>
+Vector2<Scalar> hypothesis_point(const std::vector<ControlPoint<Scalar>>& points, const EdgeMeasurement<Scalar>& m, int j) {
+  const ControlPoint<Scalar>& cp = points[static_cast<std::size_t>(m.point)];
+  return Vector2<Scalar>(cp.pixel + m.offset[static_cast<std::size_t>(j)] * cp.normal);
+}
+
+template <typename Scalar, typename Random>
+EdgeLine<Scalar> fit_edge_line(const std::vector<ControlPoint<Scalar>>& points, const std::vector<EdgeMeasurement<Scalar>>& measurements,
+                               std::size_t begin, std::size_t end, const PrimitiveOptions<Scalar>& options, Random& next) {
+  const std::size_t n = end - begin;
+  const Scalar cos_max = std::cos(options.max_angle);
+  // The projected model edge's direction, from the first point's normal.
+  const Vector2<Scalar> n0 = points[static_cast<std::size_t>(measurements[begin].point)].normal;
+  const Vector2<Scalar> edge_dir(-n0.y(), n0.x());
+  EdgeLine<Scalar> best;
+  for (int it = 0; it < options.iterations; ++it) {
+    const std::size_t a = begin + next() % n, b = begin + next() % n;
+    if (a == b) continue;
+    const Vector2<Scalar> qa = hypothesis_point(points, measurements[a], int(next() % std::uint32_t(measurements[a].count)));
+    const Vector2<Scalar> qb = hypothesis_point(points, measurements[b], int(next() % std::uint32_t(measurements[b].count)));
+    const Vector2<Scalar> d = qb - qa;
+    const Scalar len = d.norm();
+    if (!(len > Scalar(2) * options.inlier_distance)) continue;
+    if (std::abs(d.dot(edge_dir)) < cos_max * len) continue;  // not along the model edge
+    const Vector2<Scalar> normal(-d.y() / len, d.x() / len);
+    std::size_t count = 0;
+    for (std::size_t i = begin; i < end; ++i)
+      for (int j = 0; j < measurements[i].count; ++j)
+        if (std::abs(normal.dot(hypothesis_point(points, measurements[i], j) - qa)) <= options.inlier_distance) {
+          ++count;
+          break;
+        }
+    if (count > best.count) best = EdgeLine<Scalar>{count, qa, normal};
+  }
+  return best;
+}
+
+/// Measurement m reduced to its hypothesis nearest to `line` if within inlier_distance; false otherwise.
+template <typename Scalar>
+bool keep_on_line(const std::vector<ControlPoint<Scalar>>& points, const EdgeLine<Scalar>& line, const PrimitiveOptions<Scalar>& options,
+                  EdgeMeasurement<Scalar>& m) {
+  int keep = -1;
+  Scalar keep_distance = options.inlier_distance;
+  for (int j = 0; j < m.count; ++j) {
+    const Scalar dist = std::abs(line.normal.dot(hypothesis_point(points, m, j) - line.origin));
+    if (dist <= keep_distance) {
+      keep = j;
+      keep_distance = dist;
+    }
+  }
+  if (keep < 0) return false;
+  const auto k = static_cast<std::size_t>(keep);
+  m.offset[0] = m.offset[k];
+  m.strength[0] = m.strength[k];
+  m.sign[0] = m.sign[k];
+  m.count = 1;
+  return true;
+}
+}  // namespace detail
+
 /// Applies the edge-primitive test to `measurements` (see the file comment), in place.
 /// Returns the number of model edges dropped; InvalidArgument for bad options (nothing changed).
 template <typename Scalar>
@@ -61,73 +132,26 @@ Result<std::size_t> fit_edge_primitives(const std::vector<ControlPoint<Scalar>>&
     state ^= state << 5;
     return state;
   };
-  auto hypothesis_point = [&](const EdgeMeasurement<Scalar>& m, int j) {
-    const ControlPoint<Scalar>& cp = points[static_cast<std::size_t>(m.point)];
-    return Vector2<Scalar>(cp.pixel + m.offset[static_cast<std::size_t>(j)] * cp.normal);
-  };
-  const Scalar cos_max = std::cos(options.max_angle);
   std::size_t dropped = 0, write = 0;
   for (std::size_t begin = 0; begin < measurements.size();) {
     const std::int32_t edge = points[static_cast<std::size_t>(measurements[begin].point)].edge;
     std::size_t end = begin + 1;
     while (end < measurements.size() && points[static_cast<std::size_t>(measurements[end].point)].edge == edge) ++end;
     const std::size_t n = end - begin;
-    if (n < static_cast<std::size_t>(options.min_points)) {
+    if (n < static_cast<std::size_t>(options.min_points)) {  // too few to test: kept as they are
       for (std::size_t i = begin; i < end; ++i) measurements[write++] = measurements[i];
       begin = end;
       continue;
     }
-    // The projected model edge's direction, from the first point's normal.
-    const Vector2<Scalar> n0 = points[static_cast<std::size_t>(measurements[begin].point)].normal;
-    const Vector2<Scalar> edge_dir(-n0.y(), n0.x());
-    std::size_t best_count = 0;
-    Vector2<Scalar> best_origin = Vector2<Scalar>::Zero(), best_normal = Vector2<Scalar>::Zero();
-    for (int it = 0; it < options.iterations; ++it) {
-      const std::size_t a = begin + next() % n, b = begin + next() % n;
-      if (a == b) continue;
-      const Vector2<Scalar> qa = hypothesis_point(measurements[a], int(next() % std::uint32_t(measurements[a].count)));
-      const Vector2<Scalar> qb = hypothesis_point(measurements[b], int(next() % std::uint32_t(measurements[b].count)));
-      const Vector2<Scalar> d = qb - qa;
-      const Scalar len = d.norm();
-      if (!(len > Scalar(2) * options.inlier_distance)) continue;
-      if (std::abs(d.dot(edge_dir)) < cos_max * len) continue;  // not along the model edge
-      const Vector2<Scalar> normal(-d.y() / len, d.x() / len);
-      std::size_t count = 0;
-      for (std::size_t i = begin; i < end; ++i)
-        for (int j = 0; j < measurements[i].count; ++j)
-          if (std::abs(normal.dot(hypothesis_point(measurements[i], j) - qa)) <= options.inlier_distance) {
-            ++count;
-            break;
-          }
-      if (count > best_count) {
-        best_count = count;
-        best_origin = qa;
-        best_normal = normal;
-      }
-    }
-    if (Scalar(best_count) < options.min_inlier_fraction * Scalar(n) || best_count < 2) {
+    const detail::EdgeLine<Scalar> line = detail::fit_edge_line(points, measurements, begin, end, options, next);
+    if (Scalar(line.count) < options.min_inlier_fraction * Scalar(n) || line.count < 2) {
       ++dropped;  // no line explains this edge's matches: drop them all
       begin = end;
       continue;
     }
     for (std::size_t i = begin; i < end; ++i) {
       EdgeMeasurement<Scalar> m = measurements[i];
-      int keep = -1;
-      Scalar keep_distance = options.inlier_distance;
-      for (int j = 0; j < m.count; ++j) {
-        const Scalar dist = std::abs(best_normal.dot(hypothesis_point(m, j) - best_origin));
-        if (dist <= keep_distance) {
-          keep = j;
-          keep_distance = dist;
-        }
-      }
-      if (keep < 0) continue;
-      const auto k = static_cast<std::size_t>(keep);
-      m.offset[0] = m.offset[k];
-      m.strength[0] = m.strength[k];
-      m.sign[0] = m.sign[k];
-      m.count = 1;
-      measurements[write++] = m;
+      if (detail::keep_on_line(points, line, options, m)) measurements[write++] = m;
     }
     begin = end;
   }

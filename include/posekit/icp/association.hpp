@@ -10,18 +10,21 @@
 ///       using Scalar = float;                                    // float or double
 ///       // Index the target once (may allocate). A non-Ok Status stops the registration.
 ///       posekit::Status set_target(const posekit::icp::CloudView<Scalar>& target);
-///       // For the n <= icp::kBlock points p[k] (in the target frame; NaN or Inf possible):
-///       // out[k] = the target point strictly within the association's own max distance, or
-///       // out[k].index = icp::kNoMatch. Must not allocate; called concurrently from several
-///       // threads when OpenMP is on, so keep it const.
-///       void find_block(const posekit::Vector3<Scalar>* p, std::size_t n,
+///       // For the n <= icp::kBlock points p[k] (in the target frame; NaN or Inf possible), a
+///       // slot each without reading the target (the target index that will be read, say;
+///       // icp::kNoMatch: no match is possible), with what will be read prefetched.
+///       void locate_block(const posekit::Vector3<Scalar>* p, std::size_t n, std::size_t* slots) const;
+///       // out[k] = the target point strictly within the association's own max distance of
+///       // p[k], found from slots[k], or out[k].index = icp::kNoMatch.
+///       void find_block(const posekit::Vector3<Scalar>* p, const std::size_t* slots, std::size_t n,
 ///                       posekit::geometry::Neighbor<Scalar>* out) const;
 ///     };
 ///
-/// A block, not a point, so that an association that reads the target at a computed address
-/// can compute all the addresses first (on vectors), prefetch them, then read. An association
-/// that finds one point at a time derives from `PointwiseAssociation<Self>`, which writes
-/// find_block from its `bool find(p, out) const`.
+/// Both must not allocate and are called concurrently from several threads when OpenMP is on
+/// (keep them const). ICP locates block b + 1 before it finds block b, so the target reads of
+/// one block overlap the work on the other. An association that finds one point at a time
+/// derives from `PointwiseAssociation<Self>`, which writes both from its
+/// `bool find(p, out) const`.
 ///
 /// Two are provided, each with its `Options` (the max distance among them):
 /// - `KdTreeAssociation<Scalar>`: nearest neighbour, radius-bounded (geometry/kdtree.hpp).
@@ -45,12 +48,17 @@
 namespace posekit {
 namespace icp {
 
-/// Mixin: find_block() of the association contract from the derived class's
-/// `bool find(const Vector3<Scalar>& p, geometry::Neighbor<Scalar>& out) const` (false: no match).
+/// Mixin: locate_block() and find_block() of the association contract from the derived
+/// class's `bool find(const Vector3<Scalar>& p, geometry::Neighbor<Scalar>& out) const` (false:
+/// no match); it locates nothing ahead.
 template <typename Derived>
 struct PointwiseAssociation {
   template <typename Scalar>
-  void find_block(const Vector3<Scalar>* p, std::size_t n, geometry::Neighbor<Scalar>* out) const {
+  void locate_block(const Vector3<Scalar>*, std::size_t n, std::size_t* slots) const {
+    for (std::size_t k = 0; k < n; ++k) slots[k] = 0;
+  }
+  template <typename Scalar>
+  void find_block(const Vector3<Scalar>* p, const std::size_t*, std::size_t n, geometry::Neighbor<Scalar>* out) const {
     for (std::size_t k = 0; k < n; ++k)
       if (!all_finite(p[k]) || !static_cast<const Derived&>(*this).find(p[k], out[k])) out[k].index = kNoMatch;
   }
@@ -148,23 +156,33 @@ class ProjectiveAssociation {
     return Status::ok();
   }
 
-  /// find_block for one point.
+  /// One point located and found.
   bool find(const Vector3<Scalar>& p_target, geometry::Neighbor<Scalar>& out) const {
-    find_block(&p_target, 1, &out);
+    std::size_t slot;
+    locate_block(&p_target, 1, &slot);
+    find_block(&p_target, &slot, 1, &out);
     return out.index != kNoMatch;
   }
 
-  /// The association contract: every point's pixel first (straight-line arithmetic on vectors
-  /// across the block for a distortion-free pinhole), their target slots prefetched, then read.
-  void find_block(const Vector3<Scalar>* p, std::size_t n, geometry::Neighbor<Scalar>* out) const {
-    std::uint32_t slots[kBlock];
+  /// The pixel index each point projects to (kNoMatch outside the image, behind the camera,
+  /// for a NaN or Inf coordinate), its target point and normal prefetched: for a
+  /// distortion-free pinhole, straight-line arithmetic on vectors across the block.
+  void locate_block(const Vector3<Scalar>* p, std::size_t n, std::size_t* slots) const {
+    std::uint32_t pixels[kBlock];
     for (std::size_t b = 0; b < n; b += kBlock) {
       const std::size_t m = std::min(n - b, kBlock);
-      locate(p + b, m, slots);
-      for (std::size_t k = 0; k < m; ++k)
-        if (slots[k] != kNone) target_.prefetch(slots[k]);
-      for (std::size_t k = 0; k < m; ++k) read(slots[k], p[b + k], out[b + k]);
+      locate(p + b, m, pixels);
+      for (std::size_t k = 0; k < m; ++k) {
+        slots[b + k] = pixels[k] == kNone ? kNoMatch : std::size_t(pixels[k]);
+        if (pixels[k] != kNone) target_.prefetch(pixels[k]);
+      }
     }
+  }
+
+  /// The target point at each located pixel if within max_distance (or the nearest valid one
+  /// in the window around it).
+  void find_block(const Vector3<Scalar>* p, const std::size_t* slots, std::size_t n, geometry::Neighbor<Scalar>* out) const {
+    for (std::size_t k = 0; k < n; ++k) read(slots[k], p[k], out[k]);
   }
 
  private:
@@ -216,9 +234,9 @@ class ProjectiveAssociation {
   }
 
   /// The match of p_target at pixel `slot` (or the nearest valid one in the window around it).
-  POSEKIT_ALWAYS_INLINE void read(std::uint32_t slot, const Vector3<Scalar>& p_target, geometry::Neighbor<Scalar>& out) const {
+  POSEKIT_ALWAYS_INLINE void read(std::size_t slot, const Vector3<Scalar>& p_target, geometry::Neighbor<Scalar>& out) const {
     out.index = kNoMatch;
-    if (slot == kNone) return;
+    if (slot == kNoMatch) return;
     const Scalar bound2 = options_.max_distance * options_.max_distance;
     if (options_.window_radius == 0) {  // KinectFusion's case: the projected pixel only
       const Scalar d2 = (target_.points[slot] - p_target).squaredNorm();
@@ -230,9 +248,9 @@ class ProjectiveAssociation {
     search_window(slot, p_target, bound2, out);
   }
 
-  void search_window(std::uint32_t slot, const Vector3<Scalar>& p_target, Scalar bound2, geometry::Neighbor<Scalar>& out) const {
+  void search_window(std::size_t slot, const Vector3<Scalar>& p_target, Scalar bound2, geometry::Neighbor<Scalar>& out) const {
     const int r = options_.window_radius, width = target_.width;
-    const int u0 = static_cast<int>(slot % static_cast<std::uint32_t>(width)), v0 = static_cast<int>(slot / static_cast<std::uint32_t>(width));
+    const int u0 = static_cast<int>(slot % static_cast<std::size_t>(width)), v0 = static_cast<int>(slot / static_cast<std::size_t>(width));
     Scalar best = bound2;
     for (int v = std::max(0, v0 - r); v <= std::min(target_.height - 1, v0 + r); ++v) {
       for (int u = std::max(0, u0 - r); u <= std::min(width - 1, u0 + r); ++u) {
@@ -257,8 +275,10 @@ class ProjectiveAssociation {
 namespace detail {
 template <typename A>
 using association_ops = decltype(Status(std::declval<A&>().set_target(std::declval<const CloudView<typename A::Scalar>&>())),
+                                 std::declval<const A&>().locate_block(static_cast<const Vector3<typename A::Scalar>*>(nullptr),
+                                                                       std::size_t{}, static_cast<std::size_t*>(nullptr)),
                                  std::declval<const A&>().find_block(static_cast<const Vector3<typename A::Scalar>*>(nullptr),
-                                                                     std::size_t{},
+                                                                     static_cast<const std::size_t*>(nullptr), std::size_t{},
                                                                      static_cast<geometry::Neighbor<typename A::Scalar>*>(nullptr)));
 }  // namespace detail
 

@@ -112,7 +112,9 @@ class Icp {
                 "kNeedsCovariances and `bool evaluate(const PairContext<Scalar>&, i, p, j, r, J*) const` (see icp/metrics.hpp)");
   static_assert(is_association_v<Association>,
                 "posekit::icp::Icp: Association must provide Scalar, `Status set_target(const CloudView<Scalar>&)` and "
-                "`void find_block(const Vector3<Scalar>*, std::size_t, geometry::Neighbor<Scalar>*) const` (see icp/association.hpp)");
+                "`locate_block(const Vector3<Scalar>*, std::size_t, std::size_t* slots) const` and "
+                "`find_block(const Vector3<Scalar>*, const std::size_t* slots, std::size_t, geometry::Neighbor<Scalar>*) const` "
+                "(see icp/association.hpp)");
   static_assert(robust::is_scalable_kernel_v<Kernel>,
                 "posekit::icp::Icp: Kernel must be a robust kernel with a `scale` and `with_scale(s)` (see robust/kernels.hpp)");
   static_assert(is_rejector_v<Rejector, Scalar>,

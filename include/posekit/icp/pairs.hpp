@@ -13,10 +13,11 @@
 namespace posekit {
 namespace icp {
 
-/// A found neighbour's index when there is none (Association::find_block).
+/// A slot or a found neighbour's index when there is none (Association::locate_block, find_block).
 inline constexpr std::size_t kNoMatch = std::numeric_limits<std::size_t>::max();
 
-/// Source points per Association::find_block call (ICP moves, finds and evaluates in blocks).
+/// Source points per Association::locate_block / find_block call (ICP moves, locates, finds
+/// and evaluates in blocks).
 inline constexpr std::size_t kBlock = 32;
 
 /// A source point i and its target point j at squared distance (in the target frame).

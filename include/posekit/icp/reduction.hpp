@@ -2,7 +2,7 @@
 /// \file
 /// `Reduction<Metric, Association, Rejector>`: the one pass of an ICP linearisation, and the
 /// owner of the three parts it runs. Every
-/// source point is moved by T_target_source, matched (Association::find_block), gated
+/// source point is moved by T_target_source, matched (Association::locate_block, find_block), gated
 /// (Rejector::gate), evaluated (Metric::evaluate) and accumulated through the kernel, in
 /// chunks:
 ///
@@ -108,9 +108,11 @@ class Reduction {
     const auto gate = rejector_.gate(ctx);
     const auto n = static_cast<std::ptrdiff_t>(ctx.source.size());
     detail::for_chunks(n, threads, [&](std::ptrdiff_t k, std::ptrdiff_t begin, std::ptrdiff_t end) {
-      Accumulator<Kernel> acc(metric_, ctx, kernel);
-      for_each_match(ctx, begin, end, [&](std::size_t i, const Vector3<Scalar>& p, const geometry::Neighbor<Scalar>& nb) {
-        if (gate(Correspondence<Scalar>{i, nb.index, nb.squared_distance})) acc.add(i, p, nb.index);
+      const PairContext<Scalar> c = ctx;  // a chunk's own copy: no store in the loop can alias the pose
+      const Kernel kernel_copy = kernel;
+      Accumulator<Kernel> acc(metric_, c, kernel_copy);
+      for_each_match(c, begin, end, [&](std::size_t i, const Vector3<Scalar>& p, const geometry::Neighbor<Scalar>& nb) {
+        if (gate(Correspondence<Scalar>{i, nb.index, nb.squared_distance})) acc.add(i, p, nb.index, nb.squared_distance);
       });
       partial_[static_cast<std::size_t>(k)] = acc.finish();
     });
@@ -125,12 +127,13 @@ class Reduction {
     Correspondence<Scalar>* pairs = pairs_.data();
     Scalar* norms = residuals_.data();
     detail::for_chunks(n, threads, [&](std::ptrdiff_t, std::ptrdiff_t begin, std::ptrdiff_t end) {
+      const PairContext<Scalar> c = ctx;  // a chunk's own copy: no store in the loop can alias the pose
       Eigen::Matrix<Scalar, M, 1> r;
       for (std::ptrdiff_t i = begin; i < end; ++i) pairs[i].source = kNoMatch;
-      for_each_match(ctx, begin, end, [&](std::size_t i, const Vector3<Scalar>& p, const geometry::Neighbor<Scalar>& nb) {
-        const Correspondence<Scalar> c{i, nb.index, nb.squared_distance};
-        if (!gate(c) || !metric_.evaluate(ctx, i, p, nb.index, r, nullptr)) return;
-        pairs[i] = c;
+      for_each_match(c, begin, end, [&](std::size_t i, const Vector3<Scalar>& p, const geometry::Neighbor<Scalar>& nb) {
+        const Correspondence<Scalar> pair{i, nb.index, nb.squared_distance};
+        if (!gate(pair) || !metric_.evaluate(c, i, p, nb.index, r, nullptr)) return;
+        pairs[i] = pair;
         norms[i] = r.norm();
       });
     });
@@ -152,11 +155,13 @@ class Reduction {
     const auto n = static_cast<std::ptrdiff_t>(stored_);
     const Correspondence<Scalar>* pairs = pairs_.data();
     detail::for_chunks(n, threads, [&](std::ptrdiff_t k, std::ptrdiff_t begin, std::ptrdiff_t end) {
-      Accumulator<Kernel> acc(metric_, ctx, kernel);
+      const PairContext<Scalar> c = ctx;  // a chunk's own copy: no store in the loop can alias the pose
+      const Kernel kernel_copy = kernel;
+      Accumulator<Kernel> acc(metric_, c, kernel_copy);
       for (std::ptrdiff_t t = begin; t < end; ++t) {
-        if (t + std::ptrdiff_t(detail::kPrefetchDistance) < end) ctx.target.prefetch(pairs[t + detail::kPrefetchDistance].target);
-        const Correspondence<Scalar>& c = pairs[t];
-        acc.add(c.source, ctx.R * ctx.source.points[c.source] + ctx.t, c.target);
+        if (t + std::ptrdiff_t(detail::kPrefetchDistance) < end) c.target.prefetch(pairs[t + detail::kPrefetchDistance].target);
+        const Correspondence<Scalar>& pair = pairs[t];
+        acc.add(pair.source, c.R * c.source.points[pair.source] + c.t, pair.target, pair.squared_distance);
       }
       partial_[static_cast<std::size_t>(k)] = acc.finish();
     });
@@ -179,39 +184,42 @@ class Reduction {
 
     Accumulator(const Metric& m, const PairContext<Scalar>& c, const Kernel& k) : metric(m), ctx(c), kernel(k) { rows.set_zero(); }
 
-    POSEKIT_ALWAYS_INLINE void add(std::size_t i, const Vector3<Scalar>& p, std::size_t j) {
+    /// Pair (i, j) at squared point distance d2, p = T p_i.
+    POSEKIT_ALWAYS_INLINE void add(std::size_t i, const Vector3<Scalar>& p, std::size_t j, Scalar d2) {
       ++pairs;
       if (!metric.evaluate(ctx, i, p, j, r, &J)) return;
       const Scalar s = r.squaredNorm();
       const Scalar w = kernel.weight(s);
       rows.add_with_cost(J, r, w, kernel.rho(s));
-      if (w > Scalar(0)) squared_distance += double((p - ctx.target.points[j]).squaredNorm());
+      if (w > Scalar(0)) squared_distance += double(d2);
     }
     PassResult<Scalar> finish() { return PassResult<Scalar>{rows.finish(), pairs, squared_distance}; }
   };
 
   /// visit(i, p, neighbour) for the source points [begin, end) that found a target point, p the
-  /// point moved into the target frame. Blocks of kBlock points: block b + 1 is moved and
-  /// matched before block b is visited (two blocks in a ring).
+  /// point moved into the target frame. Blocks of kBlock points, in a ring of two: block b + 1
+  /// is moved and located (its target reads prefetched) before block b is found and visited.
   template <typename Visit>
   POSEKIT_ALWAYS_INLINE void for_each_match(const PairContext<Scalar>& ctx, std::ptrdiff_t begin, std::ptrdiff_t end,
                                             Visit&& visit) const {
     constexpr auto kB = static_cast<std::ptrdiff_t>(kBlock);
     std::array<Vector3<Scalar>, 2 * kBlock> moved;
-    std::array<geometry::Neighbor<Scalar>, 2 * kBlock> found;
+    std::array<std::size_t, 2 * kBlock> slots;
+    std::array<geometry::Neighbor<Scalar>, kBlock> found;
     const auto stage = [&](std::ptrdiff_t b, std::size_t half) {
       const auto m = static_cast<std::size_t>(std::min(end - b, kB));
       for (std::size_t k = 0; k < m; ++k)
         moved[half + k] = ctx.R * ctx.source.points[static_cast<std::size_t>(b) + k] + ctx.t;  // NaN in, NaN out
-      association_.find_block(moved.data() + half, m, found.data() + half);
+      association_.locate_block(moved.data() + half, m, slots.data() + half);
+      return m;
     };
-    if (begin < end) stage(begin, 0);
-    std::size_t half = 0;
+    std::size_t half = 0, m = begin < end ? stage(begin, 0) : 0;
     for (std::ptrdiff_t b = begin; b < end; b += kB, half ^= kBlock) {
-      if (b + kB < end) stage(b + kB, half ^ kBlock);
-      const auto m = static_cast<std::size_t>(std::min(end - b, kB));
+      const std::size_t m_next = b + kB < end ? stage(b + kB, half ^ kBlock) : 0;
+      association_.find_block(moved.data() + half, slots.data() + half, m, found.data());
       for (std::size_t k = 0; k < m; ++k)
-        if (found[half + k].index != kNoMatch) visit(static_cast<std::size_t>(b) + k, moved[half + k], found[half + k]);
+        if (found[k].index != kNoMatch) visit(static_cast<std::size_t>(b) + k, moved[half + k], found[k]);
+      m = m_next;
     }
   }
 

@@ -205,71 +205,74 @@ class Renderer {
     const int y1 = static_cast<int>(std::floor(std::min(ymax, Scalar(H - 1))));
     if (x0 > x1 || y0 > y1) return;
 
-    // Edge functions E_ab(p) = (b - a) x (p - a), positive inside for a counter-clockwise triangle.
-    struct Edge {
-      Scalar dx, dy, c;  // E(x, y) = dx * x + dy * y + c
-      bool top_left;
-    };
-    auto make_edge = [](Scalar px, Scalar py, Scalar qx, Scalar qy) {
-      Edge e;
-      e.dx = -(qy - py);  // coefficient of x
-      e.dy = qx - px;     // coefficient of y
-      e.c = -(e.dx * px + e.dy * py);
-      // With this winding (clockwise on screen, y down) a top edge runs in +x and a left
-      // edge runs upward (-y); pixels on them are covered, on the others not.
-      e.top_left = (qy == py && qx > px) || (qy < py);
-      return e;
-    };
     // With a positive signed area (bx-ax)(cy-ay) - (by-ay)(cx-ax) > 0, the interior is where
     // (q - p) x (r - p) > 0 for each edge p->q: E(r) = (qx-px)(ry-py) - (qy-py)(rx-px).
-    const Edge e0 = make_edge(bx, by, cx, cy);  // opposite A: weight of A
-    const Edge e1 = make_edge(cx, cy, ax, ay);  // opposite B
-    const Edge e2 = make_edge(ax, ay, bx, by);  // opposite C
+    const EdgeFunction e[3] = {EdgeFunction(bx, by, cx, cy),   // opposite A: weight of A
+                               EdgeFunction(cx, cy, ax, ay),   // opposite B
+                               EdgeFunction(ax, ay, bx, by)};  // opposite C
     const Scalar inv_area = Scalar(1) / area;
-    const Scalar far = options_.far_plane;
     for (int y = y0; y <= y1; ++y) {
       const Scalar fy = Scalar(y);
-      Scalar* depth_row = maps.depth.view().row(y);
-      // The row's span: each edge function is affine in x, so l_i >= 0 bounds x on one side.
-      // The bounds are widened by a pixel and every pixel in the span still gets the exact
-      // test below (coverage and the top-left rule are unchanged); pixels outside are skipped.
       int xs = x0, xe = x1;
-      for (const Edge* e : {&e0, &e1, &e2}) {
-        const Scalar rest = e->dy * fy + e->c;
-        if (e->dx > 0) {
-          const Scalar lo = -rest / e->dx;  // l >= 0 for x >= lo
-          if (lo > Scalar(x1)) xs = x1 + 1;
-          else if (lo > Scalar(xs)) xs = std::max(xs, static_cast<int>(std::floor(lo)) - 1);
-        } else if (e->dx < 0) {
-          const Scalar hi = -rest / e->dx;  // l >= 0 for x <= hi
-          if (hi < Scalar(x0)) xe = x0 - 1;
-          else if (hi < Scalar(xe)) xe = std::min(xe, static_cast<int>(std::ceil(hi)) + 1);
-        }
-      }
+      row_span(e, fy, xs, xe);
       for (int x = xs; x <= xe; ++x) {
         const Scalar fx = Scalar(x);
-        const Scalar l0 = e0.dx * fx + e0.dy * fy + e0.c;
-        const Scalar l1 = e1.dx * fx + e1.dy * fy + e1.c;
-        const Scalar l2 = e2.dx * fx + e2.dy * fy + e2.c;
+        const Scalar l0 = e[0](fx, fy), l1 = e[1](fx, fy), l2 = e[2](fx, fy);
         if (l0 < 0 || l1 < 0 || l2 < 0) continue;
-        if ((l0 == 0 && !e0.top_left) || (l1 == 0 && !e1.top_left) || (l2 == 0 && !e2.top_left)) continue;
+        if ((l0 == 0 && !e[0].top_left) || (l1 == 0 && !e[1].top_left) || (l2 == 0 && !e[2].top_left)) continue;
         const Scalar w = (l0 * wa + l1 * wB + l2 * wC) * inv_area;  // 1/Z, affine in the image
-        if (!(w > Scalar(0))) continue;
-        const Scalar z = Scalar(1) / w;
-        if (z > far) continue;
-        Scalar& zbuf = depth_row[x];
-        if (!(z < zbuf) && !std::isnan(zbuf)) continue;  // NaN: nothing drawn yet
-        if (std::isnan(zbuf)) {
-          ++maps.covered;
-          maps.bounds.add(x, y);
-        }
-        zbuf = z;
-        if (options_.depth_only) continue;
-        maps.vertex(x, y) = Vector3<Scalar>((fx - K.cx) / K.fx * z, (fy - K.cy) / K.fy * z, z);
-        maps.normal(x, y) = n;
-        maps.face(x, y) = id + options_.face_id_offset;
+        if (w > Scalar(0)) write(x, y, Scalar(1) / w, n, id, maps);
       }
     }
+  }
+
+  /// An edge function E_pq(x, y) = dx x + dy y + c = (q - p) x ((x, y) - p): positive inside a
+  /// counter-clockwise triangle.
+  struct EdgeFunction {
+    Scalar dx, dy, c;
+    bool top_left;
+    EdgeFunction(Scalar px, Scalar py, Scalar qx, Scalar qy) : dx(-(qy - py)), dy(qx - px), c(-(dx * px + dy * py)) {
+      // With this winding (clockwise on screen, y down) a top edge runs in +x and a left
+      // edge runs upward (-y); pixels on them are covered, on the others not.
+      top_left = (qy == py && qx > px) || (qy < py);
+    }
+    POSEKIT_ALWAYS_INLINE Scalar operator()(Scalar x, Scalar y) const { return dx * x + dy * y + c; }
+  };
+
+  /// Narrows [xs, xe] to row y's span: each edge function is affine in x, so E >= 0 bounds x
+  /// on one side. The bounds are widened by a pixel and every pixel in the span still gets the
+  /// exact test (coverage and the top-left rule are unchanged); pixels outside are skipped.
+  static POSEKIT_ALWAYS_INLINE void row_span(const EdgeFunction (&e)[3], Scalar fy, int& xs, int& xe) {
+    const int x0 = xs, x1 = xe;
+    for (const EdgeFunction& f : e) {
+      const Scalar rest = f.dy * fy + f.c;
+      if (f.dx > 0) {
+        const Scalar lo = -rest / f.dx;  // E >= 0 for x >= lo
+        if (lo > Scalar(x1)) xs = x1 + 1;
+        else if (lo > Scalar(xs)) xs = std::max(xs, static_cast<int>(std::floor(lo)) - 1);
+      } else if (f.dx < 0) {
+        const Scalar hi = -rest / f.dx;  // E >= 0 for x <= hi
+        if (hi < Scalar(x0)) xe = x0 - 1;
+        else if (hi < Scalar(xe)) xe = std::min(xe, static_cast<int>(std::ceil(hi)) + 1);
+      }
+    }
+  }
+
+  /// The z-buffer test at pixel (x, y) for depth z, and the maps where it passes.
+  POSEKIT_ALWAYS_INLINE void write(int x, int y, Scalar z, const Vector3<Scalar>& n, std::int32_t id, RenderMaps<Scalar>& maps) const {
+    if (z > options_.far_plane) return;
+    Scalar& zbuf = maps.depth.view().row(y)[x];
+    if (!(z < zbuf) && !std::isnan(zbuf)) return;  // NaN: nothing drawn yet
+    if (std::isnan(zbuf)) {
+      ++maps.covered;
+      maps.bounds.add(x, y);
+    }
+    zbuf = z;
+    if (options_.depth_only) return;
+    const camera::Pinhole<Scalar>& K = camera_;
+    maps.vertex(x, y) = Vector3<Scalar>((Scalar(x) - K.cx) / K.fx * z, (Scalar(y) - K.cy) / K.fy * z, z);
+    maps.normal(x, y) = n;
+    maps.face(x, y) = id + options_.face_id_offset;
   }
 
   std::vector<Vector3<Scalar>> camera_vertices_;

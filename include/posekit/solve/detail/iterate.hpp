@@ -41,7 +41,8 @@ struct Step {
   bool accepted = false;   ///< T was moved by delta
   bool evaluated = false;  ///< ne now holds the problem linearised at the new T
   int rank = 6;            ///< of the normal equations the step was solved from
-  Vector6<Scalar> normalized_eigenvalues = Vector6<Scalar>::Zero();  ///< of their Jacobi-scaled H, ascending
+  /// Of their Jacobi-scaled H, ascending, when the step needed them (rank < 6); else NaN.
+  Vector6<Scalar> normalized_eigenvalues = Vector6<Scalar>::Zero();
 };
 
 namespace detail {
@@ -137,7 +138,7 @@ void describe_final(Summary<Scalar>& summary, const NormalEquations<Scalar, 6>& 
   summary.count = ne.count;
   summary.inliers = ne.inliers;
   ScaledSystem<Scalar> final_system;
-  if (final_system.decompose(ne, options.degeneracy_threshold)) {
+  if (final_system.decompose(ne, options.degeneracy_threshold, true)) {
     summary.rank = final_system.rank();
     summary.normalized_eigenvalues = final_system.eigenvalues();
     summary.degenerate = summary.degenerate || summary.rank < 6;
@@ -166,10 +167,29 @@ inline constexpr bool is_solver_v = traits::is_detected_v<detail::solver_ops, S>
 
 namespace detail {
 
+/// A non-owning handle to any Problem's linearize(): the loop below is compiled once per
+/// Solver and Scalar, not once per problem type (a linearisation is a pass over residuals, so
+/// the one indirect call it costs is nothing).
+template <typename Scalar>
+class ProblemRef {
+ public:
+  template <typename Problem>
+  explicit ProblemRef(Problem& problem) : problem_(&problem), linearize_(&call<Problem>) {}
+  Status linearize(const Isometry3<Scalar>& T, NormalEquations<Scalar, 6>& ne) const { return linearize_(problem_, T, ne); }
+
+ private:
+  template <typename Problem>
+  static Status call(void* problem, const Isometry3<Scalar>& T, NormalEquations<Scalar, 6>& ne) {
+    return static_cast<Problem*>(problem)->linearize(T, ne);
+  }
+  void* problem_;
+  Status (*linearize_)(void*, const Isometry3<Scalar>&, NormalEquations<Scalar, 6>&);
+};
+
 /// Runs `solver` on `problem` from T_inout under solver.options(); writes T_inout only when the
 /// Summary is usable().
-template <typename Solver, typename Problem, typename Scalar>
-void iterate(Solver& solver, Problem& problem, Isometry3<Scalar>& T_inout, Summary<Scalar>& summary) {
+template <typename Solver, typename Scalar>
+void iterate(Solver& solver, ProblemRef<Scalar> problem, Isometry3<Scalar>& T_inout, Summary<Scalar>& summary) {
   const Options<Scalar>& o = solver.options();
   begin(summary, o);
   NormalEquations<Scalar, 6> ne;
@@ -179,7 +199,7 @@ void iterate(Solver& solver, Problem& problem, Isometry3<Scalar>& T_inout, Summa
   summary.initial_cost = ne.cost;
   record_cost(summary, o, ne.cost);
   solver.reset();
-  const auto evaluate = [&problem](const Isometry3<Scalar>& T, NormalEquations<Scalar, 6>& out) {
+  const auto evaluate = [problem](const Isometry3<Scalar>& T, NormalEquations<Scalar, 6>& out) {
     return linearize_checked(problem, T, out);
   };
   Criteria<Scalar> criteria(o, ne.cost);
@@ -192,7 +212,7 @@ void iterate(Solver& solver, Problem& problem, Isometry3<Scalar>& T_inout, Summa
     step = Step<Scalar>{};
     const Status stepped = solver.step(ne, T, evaluate, step);
     summary.rank = step.rank;
-    summary.normalized_eigenvalues = step.normalized_eigenvalues;
+    if (step.rank < 6) summary.normalized_eigenvalues = step.normalized_eigenvalues;  // (computed only then)
     if (!stepped) return fail(summary, stepped);
     ++summary.iterations;
     summary.degenerate = summary.degenerate || step.rank < 6;
@@ -210,6 +230,12 @@ void iterate(Solver& solver, Problem& problem, Isometry3<Scalar>& T_inout, Summa
     if (criteria.converged(before, ne.cost, step.delta, why)) return finish(summary, why, ne, o, T, T_inout);
   }
   finish(summary, Termination::MaxIterations, ne, o, T, T_inout);
+}
+
+/// iterate() for any Problem (wrapped in a ProblemRef).
+template <typename Solver, typename Problem, typename Scalar>
+void iterate(Solver& solver, Problem& problem, Isometry3<Scalar>& T_inout, Summary<Scalar>& summary) {
+  iterate(solver, ProblemRef<Scalar>(problem), T_inout, summary);
 }
 
 /// What GaussNewton and LevenbergMarquardt share: options, the two solve() overloads (the loop
