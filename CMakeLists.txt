@@ -54,6 +54,15 @@ if(POSEKIT_BUILD_TESTS OR POSEKIT_BUILD_EXAMPLES OR POSEKIT_BUILD_BENCH)
       -fno-sanitize-recover=undefined -fno-omit-frame-pointer -Wno-maybe-uninitialized)
     target_link_options(posekit_warnings INTERFACE -fsanitize=address,undefined)
   endif()
+  # icp::register_clouds for float and double, compiled once for the programs that call it
+  # (examples/io/register_instances.hpp declares the instantiations).
+  # With OpenMP when it is installed, so RegistrationOptions::threads works in those programs.
+  add_library(posekit_register_instances OBJECT examples/io/register_instances.cpp)
+  target_link_libraries(posekit_register_instances PUBLIC posekit::posekit posekit_warnings)
+  find_package(OpenMP)
+  if(OpenMP_CXX_FOUND)
+    target_link_libraries(posekit_register_instances PUBLIC OpenMP::OpenMP_CXX)
+  endif()
 endif()
 
 if(POSEKIT_BUILD_TESTS)

@@ -13,7 +13,7 @@ if(CLI11_FOUND AND LZF_INCLUDE_DIR AND LZF_LIBRARY)
   # The convergence-basin study of docs/icp.md (bunny pairs; needs ../shared/data).
   add_executable(icp_basin icp_basin.cpp)
   target_include_directories(icp_basin SYSTEM PRIVATE ${LZF_INCLUDE_DIR})
-  target_link_libraries(icp_basin PRIVATE posekit::posekit CLI11::CLI11 ${LZF_LIBRARY} posekit_warnings)
+  target_link_libraries(icp_basin PRIVATE posekit_register_instances CLI11::CLI11 ${LZF_LIBRARY} posekit_warnings)
 endif()
 
 if(CLI11_FOUND)
@@ -78,7 +78,7 @@ if(POSEKIT_BENCH_PEERS)
       add_executable(icp_basin_peers icp_basin.cpp)
       target_compile_definitions(icp_basin_peers PRIVATE POSEKIT_WITH_PEERS)
       target_include_directories(icp_basin_peers SYSTEM PRIVATE ${POSEKIT_PCL_INCLUDE_DIR} ${POSEKIT_FLANN_INCLUDE_DIR} ${LZF_INCLUDE_DIR})
-      target_link_libraries(icp_basin_peers PRIVATE posekit::posekit CLI11::CLI11 ${POSEKIT_PCL_LIBRARIES} Open3D::Open3D
+      target_link_libraries(icp_basin_peers PRIVATE posekit_register_instances CLI11::CLI11 ${POSEKIT_PCL_LIBRARIES} Open3D::Open3D
                             OpenMP::OpenMP_CXX ${LZF_LIBRARY})
     endif()
   else()

@@ -15,7 +15,6 @@
 #include "../examples/io/icp_names.hpp"
 
 #include <posekit/core/se3.hpp>
-#include <posekit/icp/register.hpp>
 
 #include <CLI/CLI.hpp>
 

@@ -29,7 +29,7 @@ target_link_libraries(plot_kernels PRIVATE posekit::posekit posekit_warnings)
 # icp_register: PLY / PCD in, the transform out (readable or --json).
 add_executable(icp_register icp_register.cpp)
 target_include_directories(icp_register SYSTEM PRIVATE ${LZF_INCLUDE_DIR})
-target_link_libraries(icp_register PRIVATE posekit::posekit CLI11::CLI11 nlohmann_json::nlohmann_json ${LZF_LIBRARY} posekit_warnings)
+target_link_libraries(icp_register PRIVATE posekit_register_instances CLI11::CLI11 nlohmann_json::nlohmann_json ${LZF_LIBRARY} posekit_warnings)
 if(OpenMP_CXX_FOUND)
   target_link_libraries(icp_register PRIVATE OpenMP::OpenMP_CXX)
 endif()

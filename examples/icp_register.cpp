@@ -6,10 +6,8 @@
 // Without --voxel the finest voxel is 1/250 of the target's bounding-box diagonal; without
 // --max-distance the finest-level bound is 5 voxels. Exit status: 0 on success, 1 for a bad
 // file or a failed registration, 2 for bad flags (CLI11's usage errors also exit non-zero).
+#include "io/icp_names.hpp"  // register_clouds, compiled in posekit_register_instances
 #include "io/point_cloud_io.hpp"
-#include "io/icp_names.hpp"
-
-#include <posekit/icp/register.hpp>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>

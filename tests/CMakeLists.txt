@@ -33,7 +33,7 @@ add_executable(posekit_tests
   test_edge.cpp
   test_edge_texture.cpp
   $<TARGET_OBJECTS:posekit_catch_main>)
-target_link_libraries(posekit_tests PRIVATE posekit::posekit Catch2::Catch2 posekit_warnings)
+target_link_libraries(posekit_tests PRIVATE posekit_register_instances Catch2::Catch2 posekit_warnings)
 posekit_test_target(posekit_tests)
 posekit_unity_group(core test_core.cpp test_camera.cpp test_robust.cpp)
 posekit_unity_group(solve test_solve.cpp test_pnp.cpp test_geometry.cpp)
@@ -58,10 +58,11 @@ find_path(STB_INCLUDE_DIR stb/stb_image.h REQUIRED)
 find_library(STB_LIBRARY stb REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(tinyobjloader REQUIRED)
-add_executable(posekit_data_tests test_icp_data.cpp test_depth_data.cpp test_edge_data.cpp $<TARGET_OBJECTS:posekit_catch_main>)
+add_executable(posekit_data_tests test_icp_data.cpp test_depth_data.cpp test_edge_data.cpp $<TARGET_OBJECTS:posekit_catch_main>
+              )
 target_include_directories(posekit_data_tests SYSTEM PRIVATE ${LZF_INCLUDE_DIR} ${STB_INCLUDE_DIR})
 target_compile_definitions(posekit_data_tests PRIVATE "POSEKIT_SHARED_DATA=\"${PROJECT_SOURCE_DIR}/../shared/data\"")
-target_link_libraries(posekit_data_tests PRIVATE posekit::posekit Catch2::Catch2 ${LZF_LIBRARY} ${STB_LIBRARY}
+target_link_libraries(posekit_data_tests PRIVATE posekit_register_instances Catch2::Catch2 ${LZF_LIBRARY} ${STB_LIBRARY}
                       nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader posekit_warnings)
 posekit_test_target(posekit_data_tests)
 posekit_unity_group(data_icp test_icp_data.cpp)

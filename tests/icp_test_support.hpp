@@ -6,7 +6,7 @@
 
 #include <posekit/camera/camera.hpp>
 #include <posekit/icp/icp.hpp>
-#include <posekit/icp/register.hpp>
+#include "../examples/io/register_instances.hpp"  // register_clouds, compiled once
 #include <posekit/solve/levenberg_marquardt.hpp>
 
 #include <catch2/catch.hpp>

@@ -5,7 +5,7 @@
 #include "../examples/io/point_cloud_io.hpp"
 #include "support.hpp"
 
-#include <posekit/icp/register.hpp>
+#include "../examples/io/register_instances.hpp"  // register_clouds, compiled once
 
 #include <catch2/catch.hpp>
 

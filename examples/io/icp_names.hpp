@@ -1,7 +1,7 @@
 #pragma once
 // The command-line names of register_clouds' methods and kernels (their to_string's), for the
 // tools' flag checks and lookups.
-#include <posekit/icp/register.hpp>
+#include "register_instances.hpp"
 
 #include <map>
 #include <string>

@@ -43,10 +43,11 @@ struct IrlsSummary {
   int rounds = 0;
   Scalar initial_scale = 0;
   Scalar final_scale = 0;
-  Status status = Status(StatusCode::NotConverged, "IRLS not run");
+  /// Ok when the scale settled, NotConverged when it was still moving after max_rounds (the pose
+  /// is the last round's): both write the pose back; otherwise why not (the pose is unchanged).
+  Status status = Status(StatusCode::EmptyInput, "IRLS not run");
   Summary<Scalar> last;  ///< the solver summary of the last round
-  bool pose_updated = false;  ///< the pose was written back (status Ok, or NotConverged after max_rounds)
-  bool usable() const { return pose_updated; }
+  bool usable() const { return status.is_ok() || status == StatusCode::NotConverged; }
 };
 
 /// Runs IRLS rounds with `solver` (GaussNewton or LevenbergMarquardt) on a problem that meets
@@ -87,7 +88,6 @@ IrlsSummary<Scalar> irls(Solver&& solver, Problem& problem, Isometry3<Scalar>& T
     }
     if (round > 0 && std::abs(sigma - previous) <= options.scale_tolerance * previous) {
       report.status = Status::ok();
-      report.pose_updated = true;
       T_inout = T;
       return report;
     }
@@ -95,7 +95,6 @@ IrlsSummary<Scalar> irls(Solver&& solver, Problem& problem, Isometry3<Scalar>& T
   }
   // Scale still moving after max_rounds: the pose is the last round's, flagged NotConverged.
   report.status = Status(StatusCode::NotConverged, "IRLS scale did not settle within max_rounds");
-  report.pose_updated = true;
   T_inout = T;
   return report;
 }
