@@ -99,8 +99,9 @@ struct Rows {
     std::normal_distribution<double> g(0, 1);
     for (int i = 0; i < n; ++i) {
       const Vector3<S> p(S(g(rng)), S(g(rng)), S(g(rng) + 2)), nrm = posekit_test::random_unit<S>(rng);
-      const Vector3<S> pxn(p.y() * nrm.z() - p.z() * nrm.y(), p.z() * nrm.x() - p.x() * nrm.z(),
-                           p.x() * nrm.y() - p.y() * nrm.x());  // p x n, spelled out (GCC 12 -Warray-bounds false positive on Eigen's SSE cross)
+      const Vector3<S> pxn(
+          p.y() * nrm.z() - p.z() * nrm.y(), p.z() * nrm.x() - p.x() * nrm.z(),
+          p.x() * nrm.y() - p.y() * nrm.x());  // p x n, spelled out (GCC 12 -Warray-bounds false positive on Eigen's SSE cross)
       RowVector6<S> j;
       j << nrm(0), nrm(1), nrm(2), pxn(0), pxn(1), pxn(2);
       J.push_back(j);
@@ -174,10 +175,10 @@ void BM_PnP(benchmark::State& state) {
   const auto scene = posekit_test::make_pnp_scene<S>(rng, 200, kRobust ? 0.3 : 0.0);
   const Isometry3<S> start = posekit_test::perturb(rng, scene.T_camera_object, 10 * kPi / 180, 0.03);
   Solver solver;
-  pose::ReprojectionProblem<camera::PinholeCamera<S>, robust::Tukey<S>> tukey(
-      scene.camera, scene.points.data(), scene.pixels.data(), scene.points.size());
-  pose::ReprojectionProblem<camera::PinholeCamera<S>, robust::L2<S>> l2(scene.camera, scene.points.data(),
-                                                                       scene.pixels.data(), scene.points.size());
+  pose::ReprojectionProblem<camera::PinholeCamera<S>, robust::Tukey<S>> tukey(scene.camera, scene.points.data(),
+                                                                              scene.pixels.data(), scene.points.size());
+  pose::ReprojectionProblem<camera::PinholeCamera<S>, robust::L2<S>> l2(scene.camera, scene.points.data(), scene.pixels.data(),
+                                                                        scene.points.size());
   solve::IrlsOptions<S> irls_options;
   irls_options.min_scale = 0.5;
   double error = 0;
@@ -219,7 +220,11 @@ BENCHMARK_TEMPLATE(BM_AccumulateBlocked, double)->Arg(100000);
 BENCHMARK_TEMPLATE(BM_AccumulateRobustTukey, double)->Arg(100000);
 BENCHMARK_TEMPLATE(BM_PnP, solve::LevenbergMarquardt<double>, false)->Name("BM_PnP_LM_L2_clean")->Unit(benchmark::kMicrosecond);
 BENCHMARK_TEMPLATE(BM_PnP, solve::GaussNewton<double>, false)->Name("BM_PnP_GN_L2_clean")->Unit(benchmark::kMicrosecond);
-BENCHMARK_TEMPLATE(BM_PnP, solve::LevenbergMarquardt<double>, true)->Name("BM_PnP_LM_TukeyIRLS_30pct_outliers")->Unit(benchmark::kMicrosecond);
-BENCHMARK_TEMPLATE(BM_PnP, solve::GaussNewton<double>, true)->Name("BM_PnP_GN_TukeyIRLS_30pct_outliers")->Unit(benchmark::kMicrosecond);
+BENCHMARK_TEMPLATE(BM_PnP, solve::LevenbergMarquardt<double>, true)
+    ->Name("BM_PnP_LM_TukeyIRLS_30pct_outliers")
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_TEMPLATE(BM_PnP, solve::GaussNewton<double>, true)
+    ->Name("BM_PnP_GN_TukeyIRLS_30pct_outliers")
+    ->Unit(benchmark::kMicrosecond);
 
 BENCHMARK_MAIN();

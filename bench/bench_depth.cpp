@@ -89,7 +89,8 @@ void BM_Render_Bracket_3Levels(benchmark::State& state) {
   posekit::render::RenderMaps<S> maps[3];
   for (auto _ : state)
     for (int l = 0; l < 3; ++l)
-      renderer.render(scene.sequence.model().view(), posekit::depth::pyramid_camera(camera, l).projection(), scene.T_previous, maps[l]);
+      renderer.render(scene.sequence.model().view(), posekit::depth::pyramid_camera(camera, l).projection(), scene.T_previous,
+                      maps[l]);
   state.counters["triangles"] = double(scene.sequence.model().triangles.size());
   state.counters["pixels_l0"] = double(maps[0].covered);
 }

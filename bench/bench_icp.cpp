@@ -83,7 +83,8 @@ void BM_IcpIteration(benchmark::State& state) {
     iterations += report.iterations + 1;  // + the final evaluation pass
     benchmark::DoNotOptimize(T);
   }
-  state.counters["per_iteration"] = benchmark::Counter(double(iterations), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["per_iteration"] =
+      benchmark::Counter(double(iterations), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 
 template <typename Metric, typename Solver = solve::GaussNewton<S>>
@@ -161,7 +162,8 @@ void run_depth(benchmark::State& state, Association&& association) {
     iterations += report.iterations + 1;
     benchmark::DoNotOptimize(T);
   }
-  state.counters["per_iteration"] = benchmark::Counter(double(iterations), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["per_iteration"] =
+      benchmark::Counter(double(iterations), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
   state.counters["valid_points"] = double(scene.source.view().points.count_valid());
 }
 
@@ -272,7 +274,8 @@ void BM_S0_VectorisedFloor(benchmark::State& state) {
   std::vector<int> pixel(n);
   std::array<std::vector<S>, 7> rows;  // n_x n_y n_z (p x n)_x (p x n)_y (p x n)_z r
   for (auto& row : rows) row.resize(n + 8);
-  for (std::size_t i = 0; i < n; ++i) std::tie(X[i], Y[i], Z[i]) = std::make_tuple(model.points[i].x(), model.points[i].y(), model.points[i].z());
+  for (std::size_t i = 0; i < n; ++i)
+    std::tie(X[i], Y[i], Z[i]) = std::make_tuple(model.points[i].x(), model.points[i].y(), model.points[i].z());
   double deg = 0;
   for (auto _ : state) {
     Isometry3<S> T = Isometry3<S>::Identity();
@@ -319,8 +322,10 @@ void BM_S0_VectorisedFloor(benchmark::State& state) {
             for (std::size_t l = 0; l < 8; ++l) lane[l] += rows[std::size_t(a)][k + l] * rows[std::size_t(b)][k + l];
           S sum = 0;
           for (S x : lane) sum += x;
-          if (b < 6) H(a, b) = H(b, a) = sum;
-          else g(a) = sum;
+          if (b < 6)
+            H(a, b) = H(b, a) = sum;
+          else
+            g(a) = sum;
         }
       if (it < 10) T = se3::exp(Vector6<S>(H.ldlt().solve(-g))) * T;
     }

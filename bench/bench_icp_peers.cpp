@@ -112,7 +112,8 @@ void BM_PointToPlane_Posekit(benchmark::State& state) {
     posekit::icp::Cloud<S> target;
     target.points = p.target;
     posekit::geometry::KdTree<S> tree(posekit::geometry::make_view(target.points));
-    posekit::geometry::estimate_normals(posekit::geometry::make_view(target.points), tree, 10, posekit::Vector3<S>::Zero(), target.normals);
+    posekit::geometry::estimate_normals(posekit::geometry::make_view(target.points), tree, 10, posekit::Vector3<S>::Zero(),
+                                        target.normals);
     posekit::icp::Options<S> o;
     o.max_correspondence_distance = S(kMaxDistance);
     o.max_iterations = kMaxIterations;
@@ -145,7 +146,8 @@ void BM_Gicp_Posekit(benchmark::State& state) {
     posekit::icp::Options<S> o;
     o.max_correspondence_distance = S(kMaxDistance);
     o.max_iterations = kMaxIterations;
-    posekit::icp::Icp<posekit::icp::Gicp<S>, posekit::icp::KdTreeAssociation<S>> icp(o, posekit::icp::KdTreeAssociation<S>(std::move(tree)));
+    posekit::icp::Icp<posekit::icp::Gicp<S>, posekit::icp::KdTreeAssociation<S>> icp(
+        o, posekit::icp::KdTreeAssociation<S>(std::move(tree)));
     icp.set_target(target.view());
     posekit::Isometry3<S> T = p.start.cast<S>();
     const auto report = icp.align(source.view(), T);
@@ -177,7 +179,8 @@ void BM_PointToPlane_PCL(benchmark::State& state) {
     ne.setKSearch(10);
     ne.setViewPoint(0, 0, 0);
     ne.compute(*normals);
-    pcl::PointCloud<pcl::PointNormal>::Ptr target(new pcl::PointCloud<pcl::PointNormal>), source(new pcl::PointCloud<pcl::PointNormal>);
+    pcl::PointCloud<pcl::PointNormal>::Ptr target(new pcl::PointCloud<pcl::PointNormal>),
+        source(new pcl::PointCloud<pcl::PointNormal>);
     pcl::concatenateFields(*target_xyz, *normals, *target);
     pcl::copyPointCloud(*source_xyz, *source);
     pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal> icp;
@@ -232,8 +235,9 @@ void BM_PointToPlane_Open3D(benchmark::State& state) {
     open3d::geometry::PointCloud target = target0;
     target.EstimateNormals(open3d::geometry::KDTreeSearchParamKNN(10));
     target.OrientNormalsTowardsCameraLocation(Eigen::Vector3d::Zero());
-    const auto r = reg::RegistrationICP(source, target, kMaxDistance, p.start.matrix(), reg::TransformationEstimationPointToPlane(),
-                                        reg::ICPConvergenceCriteria(1e-10, 1e-10, kMaxIterations));
+    const auto r =
+        reg::RegistrationICP(source, target, kMaxDistance, p.start.matrix(), reg::TransformationEstimationPointToPlane(),
+                             reg::ICPConvergenceCriteria(1e-10, 1e-10, kMaxIterations));
     result.matrix() = r.transformation_;
   }
   report_error(state, result, -1);

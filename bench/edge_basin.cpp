@@ -41,8 +41,8 @@ int run(int starts, unsigned seed, const std::vector<double>& degrees, const std
       options.constant_velocity = false;  // the same frame again is no motion
       options.shift_search_radius = r;
       int converged = 0;
-      for (const posekit_test::StartOutcome& o :
-           posekit_test::track_starts<edge::EdgeTracker<camera::Pinhole<S>>>(scene, options, degrees[i], metres[i], starts, seed)) {
+      for (const posekit_test::StartOutcome& o : posekit_test::track_starts<edge::EdgeTracker<camera::Pinhole<S>>>(
+               scene, options, degrees[i], metres[i], starts, seed)) {
         if (!o.status) {
           std::fprintf(stderr, "edge_basin: a start could not be tracked: %s\n", o.status.message());
           return 1;

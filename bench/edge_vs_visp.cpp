@@ -40,7 +40,6 @@
 namespace {
 using Scalar = float;
 
-
 vpHomogeneousMatrix to_visp(const posekit::Isometry3<double>& T) {
   vpHomogeneousMatrix M;
   for (int r = 0; r < 3; ++r) {
@@ -110,7 +109,8 @@ int main(int argc, char** argv) {
   app.add_option("--csv", csv_path, "per-frame ms of both and the pose difference");
   app.add_option("--overlay", overlay_dir, "write PNGs of both poses' visible edges (posekit green, ViSP magenta)");
   app.add_option("--every", every, "overlay every K frames");
-  app.add_option("--visp-poses", visp_poses_path, "write ViSP's pose per frame: frame tx ty tz qx qy qz qw (cMo), as track_edges --poses");
+  app.add_option("--visp-poses", visp_poses_path,
+                 "write ViSP's pose per frame: frame tx ty tz qx qy qz qw (cMo), as track_edges --poses");
   int recovery = 0, recovery_step = 10;
   double recovery_deg = 4, recovery_mm = 4;
   app.add_option("--recovery", recovery, "recovery test: frames each tracker runs from a perturbed copy of ViSP's pose (0: off)")
@@ -122,7 +122,8 @@ int main(int argc, char** argv) {
 
   double fx = 0, fy = 0, cx = 0, cy = 0;
   if (!posekit_examples::parse_intrinsics(intrinsics_text, fx, fy, cx, cy)) {
-    std::fprintf(stderr, "edge_vs_visp: --intrinsics \"%s\": expected \"fx fy cx cy\" with fx, fy > 0\n", intrinsics_text.c_str());
+    std::fprintf(stderr, "edge_vs_visp: --intrinsics \"%s\": expected \"fx fy cx cy\" with fx, fy > 0\n",
+                 intrinsics_text.c_str());
     return 1;
   }
   std::string error;
@@ -173,7 +174,7 @@ int main(int argc, char** argv) {
     }
   }
   std::vector<double> ms_ours, ms_visp, diff_deg, diff_mm;
-  std::vector<posekit::Image<std::uint8_t>> frames;      // for --recovery
+  std::vector<posekit::Image<std::uint8_t>> frames;    // for --recovery
   std::vector<posekit::Isometry3<double>> visp_track;  // ViSP's pose per frame from `first`
   int counts[3] = {0, 0, 0};
   posekit::edge::EdgeFrameReport<Scalar> report;
@@ -207,7 +208,8 @@ int main(int argc, char** argv) {
       frames.push_back(grey);
       visp_track.push_back(B);
     }
-    const double deg = posekit::so3::angle(posekit::so3::log(Eigen::Matrix3d(A.linear() * B.linear().transpose()))) * 180 / posekit::kPi;
+    const double deg =
+        posekit::so3::angle(posekit::so3::log(Eigen::Matrix3d(A.linear() * B.linear().transpose()))) * 180 / posekit::kPi;
     const double mm = (A.translation() - B.translation()).norm() * 1000;
     if (visp_poses.is_open()) {
       const Eigen::Quaterniond q(B.linear());
@@ -243,7 +245,8 @@ int main(int argc, char** argv) {
     }
     if (csv.is_open()) {
       char row[160];
-      std::snprintf(row, sizeof row, "%d,%.3f,%.3f,%.3f,%.2f,%s\n", k, ms_ours.back(), ms_visp.back(), deg, mm, posekit::to_string(report.state));
+      std::snprintf(row, sizeof row, "%d,%.3f,%.3f,%.3f,%.2f,%s\n", k, ms_ours.back(), ms_visp.back(), deg, mm,
+                    posekit::to_string(report.state));
       csv << row;
     }
   }
@@ -255,8 +258,8 @@ int main(int argc, char** argv) {
   std::printf("%zu frames; posekit: Tracking %d, Uncertain %d, Lost %d\n", n, counts[0], counts[1], counts[2]);
   std::printf("median ms per frame: posekit %.3f, ViSP %.3f, ratio posekit/ViSP %.2f\n", mo, mv, mv > 0 ? mo / mv : 0.0);
   if (n)
-    std::printf("posekit vs ViSP pose: median %.2f deg / %.1f mm, p90 %.2f deg / %.1f mm, max %.2f deg / %.1f mm\n", sorted_deg[n / 2],
-                sorted_mm[n / 2], sorted_deg[p90], sorted_mm[p90], sorted_deg.back(), sorted_mm.back());
+    std::printf("posekit vs ViSP pose: median %.2f deg / %.1f mm, p90 %.2f deg / %.1f mm, max %.2f deg / %.1f mm\n",
+                sorted_deg[n / 2], sorted_mm[n / 2], sorted_deg[p90], sorted_mm[p90], sorted_deg.back(), sorted_mm.back());
   if (recovery > 0) {
     // The model's vertices, each once (the edge model's welded ones), and its centre, the
     // pivot of the perturbations.
@@ -313,9 +316,10 @@ int main(int argc, char** argv) {
         }
       }
     }
-    std::printf("recovery: from ViSP's pose moved %.1f deg / %.1f mm (4 directions, every %d frames), after %d frames, distance "
-                "from ViSP's unperturbed track (model vertices):\n",
-                recovery_deg, recovery_mm, recovery_step, recovery);
+    std::printf(
+        "recovery: from ViSP's pose moved %.1f deg / %.1f mm (4 directions, every %d frames), after %d frames, distance "
+        "from ViSP's unperturbed track (model vertices):\n",
+        recovery_deg, recovery_mm, recovery_step, recovery);
     stats_ours.print("posekit");
     stats_visp.print("ViSP");
   }

@@ -162,7 +162,8 @@ int main(int argc, char** argv) {
   for (const std::string& pair : pairs) {
     posekit_examples::PointCloudFile<float> source;
     Eigen::Isometry3d T_gt;
-    if (!posekit_examples::read_point_cloud(dir + "/" + pair + ".ply", source, error) || !ground_truth(dir, pair + ".ply", T_gt)) {
+    if (!posekit_examples::read_point_cloud(dir + "/" + pair + ".ply", source, error) ||
+        !ground_truth(dir, pair + ".ply", T_gt)) {
       std::cerr << "icp_basin: " << (error.empty() ? dir + ": no ground truth for " + pair : error) << "\n";
       return 1;
     }
@@ -186,8 +187,10 @@ int main(int argc, char** argv) {
             std::cerr << "icp_basin: unknown method or kernel '" << mname << "' / '" << kname << "'\n";
             return 2;
           }
-          if (peer) std::printf("| %s | %s | - | 1 |", pair.c_str(), mname.c_str());
-          else std::printf("| %s | %s | %s | %d |", pair.c_str(), mname.c_str(), kname.c_str(), levels);
+          if (peer)
+            std::printf("| %s | %s | - | 1 |", pair.c_str(), mname.c_str());
+          else
+            std::printf("| %s | %s | %s | %d |", pair.c_str(), mname.c_str(), kname.c_str(), levels);
           std::vector<double> deg_ok, mm_ok, deg_all, mm_all, ms;
           for (double angle : angles) {
             std::mt19937 rng(1000 + int(angle));  // the same starts for every configuration
@@ -213,19 +216,19 @@ int main(int argc, char** argv) {
               }
 #endif
               if (!peer) {
-              posekit::icp::RegistrationOptions<float> o;
-              o.method = methods.at(mname);
-              o.kernel = posekit::robust::RuntimeKernel<float>(kernels.at(kname));
-              o.voxel_size = float(voxel);
-              o.levels = levels;
-              o.max_correspondence_distance = float(max_distance);
-              o.solver.max_iterations = max_iterations;
-              o.solver.stall_iterations = stall;
-              o.solver.degeneracy_threshold = float(degeneracy_threshold);
-              o.schedule.anneal_factor = float(anneal);
-              o.compare_deeper_pyramid = compare_deeper;
-              report = posekit::icp::register_clouds(posekit::geometry::make_view(source.points),
-                                                     posekit::geometry::make_view(target.points), T, o);
+                posekit::icp::RegistrationOptions<float> o;
+                o.method = methods.at(mname);
+                o.kernel = posekit::robust::RuntimeKernel<float>(kernels.at(kname));
+                o.voxel_size = float(voxel);
+                o.levels = levels;
+                o.max_correspondence_distance = float(max_distance);
+                o.solver.max_iterations = max_iterations;
+                o.solver.stall_iterations = stall;
+                o.solver.degeneracy_threshold = float(degeneracy_threshold);
+                o.schedule.anneal_factor = float(anneal);
+                o.compare_deeper_pyramid = compare_deeper;
+                report = posekit::icp::register_clouds(posekit::geometry::make_view(source.points),
+                                                       posekit::geometry::make_view(target.points), T, o);
               }
               ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
               const Eigen::Isometry3d Td = T.cast<double>();

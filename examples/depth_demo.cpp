@@ -44,9 +44,8 @@ double percentile(std::vector<double> v, double q) {
 }
 
 /// Depth in grey (near bright), the tracked model's silhouette outline, the occluder tinted.
-bool write_overlay(const std::string& path, const posekit::Image<Scalar>& depth,
-                   const posekit::render::RenderMaps<Scalar>& scene, const posekit::render::RenderMaps<Scalar>& tracked,
-                   bool tracking) {
+bool write_overlay(const std::string& path, const posekit::Image<Scalar>& depth, const posekit::render::RenderMaps<Scalar>& scene,
+                   const posekit::render::RenderMaps<Scalar>& tracked, bool tracking) {
   const int W = depth.width(), H = depth.height();
   std::vector<unsigned char> rgb(static_cast<std::size_t>(W * H * 3));
   for (int y = 0; y < H; ++y)
@@ -116,8 +115,9 @@ int main(int argc, char** argv) {
   // The initial pose: the ground truth of frame 0 perturbed by init_deg about a fixed oblique
   // axis and init_mm along another (as a detector or a user's click would give).
   Pose T0 = sequence.pose(0);
-  T0.linear() = Eigen::AngleAxisf(float(init_deg * posekit::kPi / 180), Eigen::Vector3f(1, 2, 3).normalized()).toRotationMatrix() *
-                T0.linear();
+  T0.linear() =
+      Eigen::AngleAxisf(float(init_deg * posekit::kPi / 180), Eigen::Vector3f(1, 2, 3).normalized()).toRotationMatrix() *
+      T0.linear();
   T0.translation() += Eigen::Vector3f(3, -2, 1).normalized() * float(init_mm / 1000);
   if (posekit::Status s = tracker.reset(T0); !s) {
     std::fprintf(stderr, "depth_demo: initial pose: %s\n", s.message());

@@ -75,14 +75,20 @@ int main(int argc, char** argv) {
   const auto& methods = posekit_examples::icp_methods();
   const auto& kernels = posekit_examples::icp_kernels();
   app.add_option("--method", method_name, "error metric")->check(CLI::IsMember(methods))->capture_default_str();
-  app.add_option("--kernel", kernel_name, "robust kernel (MAD-adaptive, annealed)")->check(CLI::IsMember(kernels))->capture_default_str();
+  app.add_option("--kernel", kernel_name, "robust kernel (MAD-adaptive, annealed)")
+      ->check(CLI::IsMember(kernels))
+      ->capture_default_str();
   app.add_option("--max-distance", max_distance, "max correspondence distance at the finest level (default 5 voxels)")
       ->check(CLI::PositiveNumber);
-  app.add_option("--max-iterations", max_iterations, "iterations per pyramid level")->check(CLI::Range(1, 10000))->capture_default_str();
+  app.add_option("--max-iterations", max_iterations, "iterations per pyramid level")
+      ->check(CLI::Range(1, 10000))
+      ->capture_default_str();
   app.add_option("--voxel", voxel, "finest voxel size (default: target bounding-box diagonal / 250)")->check(CLI::PositiveNumber);
   app.add_option("--levels", levels, "coarse-to-fine voxel levels (x2 each)")->check(CLI::Range(1, 8))->capture_default_str();
   app.add_option("--init", init_text, "initial T as \"tx ty tz qx qy qz qw\" (default identity)");
-  app.add_option("--threads", threads, "threads (0 = OMP_NUM_THREADS; needs an OpenMP build)")->check(CLI::Range(0, 256))->capture_default_str();
+  app.add_option("--threads", threads, "threads (0 = OMP_NUM_THREADS; needs an OpenMP build)")
+      ->check(CLI::Range(0, 256))
+      ->capture_default_str();
   app.add_flag("--json", json, "print one JSON object on stdout");
   CLI11_PARSE(app, argc, argv);
 
@@ -109,8 +115,8 @@ int main(int argc, char** argv) {
   options.threads = threads;
 
   const auto t0 = std::chrono::steady_clock::now();
-  const posekit::icp::Report<Scalar> report = posekit::icp::register_clouds(posekit::geometry::make_view(source.points),
-                                                                            posekit::geometry::make_view(target.points), T, options);
+  const posekit::icp::Report<Scalar> report = posekit::icp::register_clouds(
+      posekit::geometry::make_view(source.points), posekit::geometry::make_view(target.points), T, options);
   const posekit::Status& status = report.status;
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   const bool ok = report.usable();
@@ -133,8 +139,8 @@ int main(int argc, char** argv) {
                 source.format.c_str(), target_path.c_str(), target.points.size(), target.format.c_str());
     std::printf("method %s, kernel %s, voxel %.4g x %d levels, max distance %.4g\n", method_name.c_str(), kernel_name.c_str(),
                 double(options.voxel_size), options.levels, double(options.max_correspondence_distance));
-    std::printf("%s: %s after %d iterations in %.1f ms\n", ok ? "result" : "FAILED", posekit::solve::to_string(report.termination),
-                report.iterations, ms);
+    std::printf("%s: %s after %d iterations in %.1f ms\n", ok ? "result" : "FAILED",
+                posekit::solve::to_string(report.termination), report.iterations, ms);
     if (!ok) std::printf("  %s\n", status.message());
     std::printf("fitness %.4f, inlier RMSE %.4g, normalised information eigenvalues [%.3g .. %.3g]\nT (p_target = T p_source):\n",
                 double(report.fitness), double(report.inlier_rmse), double(report.normalized_eigenvalues.minCoeff()),

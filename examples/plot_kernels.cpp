@@ -25,8 +25,8 @@ Curve sample(const char* name, const char* colour, const K& k, const std::vector
   return c;
 }
 
-std::string polyline(const std::vector<double>& r, const std::vector<double>& y, double x0, double y0, double w,
-                     double h, double rmax, double ymax, const char* colour) {
+std::string polyline(const std::vector<double>& r, const std::vector<double>& y, double x0, double y0, double w, double h,
+                     double rmax, double ymax, const char* colour) {
   std::string s = "<polyline fill='none' stroke-width='2' stroke='" + std::string(colour) + "' points='";
   for (std::size_t i = 0; i < r.size(); ++i) {
     const double yy = y[i] > ymax ? ymax : y[i];
@@ -44,12 +44,13 @@ int main(int argc, char** argv) {
   std::vector<double> r;
   for (int i = 0; i <= 400; ++i) r.push_back(8.0 * i / 400);
   using namespace posekit::robust;
-  const std::vector<Curve> curves = {
-      sample("L2", "#888888", L2<double>{}, r),           sample("Huber 1.345", "#1f77b4", Huber<double>{}, r),
-      sample("Tukey 4.6851", "#d62728", Tukey<double>{}, r), sample("Cauchy 2.3849", "#2ca02c", Cauchy<double>{}, r),
-      sample("Geman-McClure 3.7874", "#9467bd", GemanMcClure<double>{}, r),
-      sample("Welsch 2.9846", "#ff7f0e", Welsch<double>{}, r),
-      sample("Truncated 2.7954", "#8c564b", Truncated<double>{}, r)};
+  const std::vector<Curve> curves = {sample("L2", "#888888", L2<double>{}, r),
+                                     sample("Huber 1.345", "#1f77b4", Huber<double>{}, r),
+                                     sample("Tukey 4.6851", "#d62728", Tukey<double>{}, r),
+                                     sample("Cauchy 2.3849", "#2ca02c", Cauchy<double>{}, r),
+                                     sample("Geman-McClure 3.7874", "#9467bd", GemanMcClure<double>{}, r),
+                                     sample("Welsch 2.9846", "#ff7f0e", Welsch<double>{}, r),
+                                     sample("Truncated 2.7954", "#8c564b", Truncated<double>{}, r)};
   std::ofstream out(argv[1]);
   if (!out) {
     std::fprintf(stderr, "plot_kernels: cannot write %s\n", argv[1]);

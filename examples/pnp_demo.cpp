@@ -109,8 +109,8 @@ struct Frame {
   int occluded = 0;
 };
 
-Frame synthesise(const Camera& camera, const std::vector<Vec3>& model, const Pose& T_camera_object, int k, int n,
-                 double noise_px, double outlier_fraction, std::mt19937& rng) {
+Frame synthesise(const Camera& camera, const std::vector<Vec3>& model, const Pose& T_camera_object, int k, int n, double noise_px,
+                 double outlier_fraction, std::mt19937& rng) {
   std::normal_distribution<double> noise(0, noise_px);
   std::uniform_real_distribution<double> u(0, 1);
   // A vertical bar (say, a robot arm) sweeping across the image.
@@ -159,14 +159,16 @@ struct Canvas {
   }
 };
 
-bool write_overlay(const std::string& path, const Camera& camera, const Part& part, const Frame& f,
-                   const Pose& T_estimated, double bar_x) {
+bool write_overlay(const std::string& path, const Camera& camera, const Part& part, const Frame& f, const Pose& T_estimated,
+                   double bar_x) {
   Canvas canvas(camera.width(), camera.height());
   for (int y = 0; y < canvas.h; ++y)  // the occluder
     for (int x = std::max(0, int(bar_x - 45)); x < std::min(canvas.w, int(bar_x + 45)); ++x) canvas.dot(x, y, {90, 90, 90}, 0);
   for (std::size_t i = 0; i < f.points.size(); ++i) {
-    if (f.outlier[i]) canvas.dot(int(f.pixels[i].x()), int(f.pixels[i].y()), {230, 60, 60}, 1);
-    else canvas.dot(int(f.pixels[i].x()), int(f.pixels[i].y()), {80, 220, 80}, 1);
+    if (f.outlier[i])
+      canvas.dot(int(f.pixels[i].x()), int(f.pixels[i].y()), {230, 60, 60}, 1);
+    else
+      canvas.dot(int(f.pixels[i].x()), int(f.pixels[i].y()), {80, 220, 80}, 1);
   }
   for (const auto& e : part.edges()) {
     Vec2 a, b;
@@ -201,7 +203,8 @@ int main(int argc, char** argv) {
   app.add_option("--points", points, "model surface points")->check(CLI::Range(6, 1000000));
   app.add_option("--outliers", outliers, "fraction of gross outlier detections")->check(CLI::Range(0.0, 0.9));
   app.add_option("--noise", noise, "pixel noise sigma")->check(CLI::Range(0.0, 20.0));
-  app.add_option("--start-error", start_deg, "rotation error of the frame-0 initial guess, degrees")->check(CLI::Range(0.0, 60.0));
+  app.add_option("--start-error", start_deg, "rotation error of the frame-0 initial guess, degrees")
+      ->check(CLI::Range(0.0, 60.0));
   app.add_option("--seed", seed, "random seed");
   app.add_option("--overlay", overlay, "directory for overlay PNGs");
   app.add_option("--every", every, "write an overlay every K frames")->check(CLI::PositiveNumber);
@@ -226,8 +229,7 @@ int main(int argc, char** argv) {
   posekit::solve::IrlsOptions<Scalar> irls_options;
   irls_options.min_scale = 0.5;
 
-  if (!quiet)
-    std::printf("frame  points  outliers  occluded | Tukey: rot[deg]  trans[mm]    ms | L2: rot[deg] trans[mm]\n");
+  if (!quiet) std::printf("frame  points  outliers  occluded | Tukey: rot[deg]  trans[mm]    ms | L2: rot[deg] trans[mm]\n");
   for (int k = 0; k < frames; ++k) {
     const Pose T_true = ground_truth(k, frames);
     const Frame f = synthesise(camera, model, T_true, k, frames, noise, outliers, rng);
@@ -247,7 +249,10 @@ int main(int argc, char** argv) {
         usable = posekit::pose::refine_pnp(camera, f.points.data(), f.pixels.data(), n, T).usable();
       }
       const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-      if (usable) tr.T = T; else ++tr.failures;
+      if (usable)
+        tr.T = T;
+      else
+        ++tr.failures;
       tr.rot_deg.push_back(posekit::se3::rotation_distance(tr.T, T_true) * 180 / posekit::kPi);
       tr.trans_mm.push_back(posekit::se3::translation_distance(tr.T, T_true) * 1000);
       tr.ms.push_back(ms);
@@ -268,8 +273,8 @@ int main(int argc, char** argv) {
     }
   }
 
-  std::printf("\n%d frames, %d model points, %.0f%% gross outliers, %.2f px noise, frame-0 start %.0f deg off\n", frames,
-              points, outliers * 100, noise, start_deg);
+  std::printf("\n%d frames, %d model points, %.0f%% gross outliers, %.2f px noise, frame-0 start %.0f deg off\n", frames, points,
+              outliers * 100, noise, start_deg);
   std::printf("estimator  median rot[deg]  max rot[deg]  median trans[mm]  max trans[mm]  median ms  failures\n");
   for (const Track& tr : tracks)
     std::printf("%-9s  %15.4f  %12.4f  %16.3f  %13.3f  %9.3f  %8d\n", tr.name, median(tr.rot_deg),

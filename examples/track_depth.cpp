@@ -63,8 +63,10 @@ void draw_model(std::vector<unsigned char>& rgb, int W, int H, const posekit::re
       bool edge = false;
       for (int k = 0; k < 4 && !edge; ++k) {
         const int u = x + (k == 0) - (k == 1), v = y + (k == 2) - (k == 3);
-        if (u < 0 || v < 0 || u >= maps.face.width() || v >= maps.face.height() || maps.face(u, v) < 0) edge = true;
-        else if (maps.normal(x, y).dot(maps.normal(u, v)) < 0.866f) edge = true;
+        if (u < 0 || v < 0 || u >= maps.face.width() || v >= maps.face.height() || maps.face(u, v) < 0)
+          edge = true;
+        else if (maps.normal(x, y).dot(maps.normal(u, v)) < 0.866f)
+          edge = true;
       }
       if (!edge) continue;
       unsigned char* p = &rgb[static_cast<std::size_t>(3 * (y * W + x))];
@@ -83,7 +85,7 @@ struct Run {
   float depth_scale = 0.001f;
   int first = 0, last = -1, every = 10, threads = 1;
   bool no_velocity = false;
-  posekit::Isometry3<double> T_init_color = posekit::Isometry3<double>::Identity();  ///< --init (colour camera's cMo)
+  posekit::Isometry3<double> T_init_color = posekit::Isometry3<double>::Identity();   ///< --init (colour camera's cMo)
   posekit::Isometry3<double> T_depth_color = posekit::Isometry3<double>::Identity();  ///< --depth-M-color
   bool has_color_camera = false;
   posekit::camera::Pinhole<Scalar> color_camera;  ///< for overlays with --depth-M-color
@@ -133,10 +135,10 @@ int run(const Camera& camera, const Run& r, const posekit::render::Mesh<Scalar>&
     poses << posekit_examples::pose_line(k, T_color_object) << "\n";
     if (csv.is_open()) {
       char row[256];
-      std::snprintf(row, sizeof row, "%d,%.3f,%d,%zu,%zu,%.4f,%.3f,%.4f,%.3f,%.2f,%s\n", k, t_ms, report.iterations, report.model_points,
-                    report.inliers, double(report.fitness), double(report.rmse) * 1000, double(report.conditioning),
-                    double(report.step_rotation) * 180 / posekit::kPi, double(report.step_translation) * 1000,
-                    posekit::depth::to_string(report.state));
+      std::snprintf(row, sizeof row, "%d,%.3f,%d,%zu,%zu,%.4f,%.3f,%.4f,%.3f,%.2f,%s\n", k, t_ms, report.iterations,
+                    report.model_points, report.inliers, double(report.fitness), double(report.rmse) * 1000,
+                    double(report.conditioning), double(report.step_rotation) * 180 / posekit::kPi,
+                    double(report.step_translation) * 1000, posekit::depth::to_string(report.state));
       csv << row;
     }
     if (!r.overlay_dir.empty() && (k - r.first) % r.every == 0) {
@@ -157,20 +159,24 @@ int run(const Camera& camera, const Run& r, const posekit::render::Mesh<Scalar>&
       if (in_color && (w != r.color_camera.width || h != r.color_camera.height))
         return fail(cpath + ": not the size --color-intrinsics assume (" + std::to_string(r.color_camera.width) + "x" +
                     std::to_string(r.color_camera.height) + ")");
-      if (in_color) renderer.render(mesh.view(), r.color_camera, T_color_object.cast<Scalar>(), maps);
-      else renderer.render(mesh.view(), camera.projection(), report.T_camera_object, maps);
+      if (in_color)
+        renderer.render(mesh.view(), r.color_camera, T_color_object.cast<Scalar>(), maps);
+      else
+        renderer.render(mesh.view(), camera.projection(), report.T_camera_object, maps);
       draw_model(rgb, w, h, maps, report.state);
       char name[64];
       std::snprintf(name, sizeof name, "/track_%04d.png", k);
       if (!stbi_write_png((r.overlay_dir + name).c_str(), w, h, 3, rgb.data(), w * 3))
         return fail(r.overlay_dir + name + ": cannot write (does the directory exist?)");
     }
-    if (frames % 25 == 0) std::fprintf(stderr, "track_depth: frame %d, %s, %.1f ms\n", k, posekit::depth::to_string(report.state), t_ms);
+    if (frames % 25 == 0)
+      std::fprintf(stderr, "track_depth: frame %d, %s, %.1f ms\n", k, posekit::depth::to_string(report.state), t_ms);
   }
   if (frames == 0) return fail(r.depth_path(r.first) + ": no frames");
   std::sort(ms.begin(), ms.end());
-  std::printf("%d frames: Tracking %d, Uncertain %d, Lost %d; median %.2f ms per frame (filter + pyramid + render + ICP, %d thread%s)\n",
-              frames, counts[0], counts[1], counts[2], ms[ms.size() / 2], r.threads, r.threads == 1 ? "" : "s");
+  std::printf(
+      "%d frames: Tracking %d, Uncertain %d, Lost %d; median %.2f ms per frame (filter + pyramid + render + ICP, %d thread%s)\n",
+      frames, counts[0], counts[1], counts[2], ms[ms.size() / 2], r.threads, r.threads == 1 ? "" : "s");
   std::printf("poses in %s\n", r.poses_path.c_str());
   return 0;
 }
@@ -185,16 +191,22 @@ int main(int argc, char** argv) {
   app.add_flag("--model-z-up", model_z_up,
                "poses refer to the Y-up mesh turned +90 deg about X into a Z-up frame, as ViSP's render-based tracker "
                "(Panda3D) loads OBJ files (visp_rbt_rgbd_sequence/init/*.json)");
-  auto* depth_opt = app.add_option("--depth", depth_pattern, "depth frames: printf pattern of 16-bit PNGs, e.g. dir/depth_%04d.png");
+  auto* depth_opt =
+      app.add_option("--depth", depth_pattern, "depth frames: printf pattern of 16-bit PNGs, e.g. dir/depth_%04d.png");
   app.add_option("--color", color_pattern, "colour frames (printf pattern, JPG/PNG), for --overlay");
   auto* tum_opt = app.add_option("--tum", tum_dir, "a TUM RGB-D folder (depth.txt, rgb.txt) instead of --depth/--color");
   depth_opt->excludes(tum_opt);
-  app.add_option("--depth-scale", r.depth_scale, "metres per depth unit (0.001 for millimetres; TUM: 0.0002)")->check(CLI::PositiveNumber);
+  app.add_option("--depth-scale", r.depth_scale, "metres per depth unit (0.001 for millimetres; TUM: 0.0002)")
+      ->check(CLI::PositiveNumber);
   app.add_option("--intrinsics", intrinsics_text, "\"fx fy cx cy\" of the depth camera")->required();
   app.add_option("--depth-distortion", distortion_text, "\"k1 k2 p1 p2 k3\": the depth camera's Brown-Conrady coefficients");
-  app.add_flag("--inverse-distortion", inverse_distortion, "the coefficients map pixels to rays (inverse Brown-Conrady, RealSense)");
-  app.add_option("--depth-M-color", extrinsics_spec, "X_depth = M X_colour (file or pose string): a separate depth camera; --init and --poses stay the colour camera's");
-  app.add_option("--color-intrinsics", color_intrinsics_text, "\"fx fy cx cy\" of the colour camera, for overlays with --depth-M-color");
+  app.add_flag("--inverse-distortion", inverse_distortion,
+               "the coefficients map pixels to rays (inverse Brown-Conrady, RealSense)");
+  app.add_option(
+      "--depth-M-color", extrinsics_spec,
+      "X_depth = M X_colour (file or pose string): a separate depth camera; --init and --poses stay the colour camera's");
+  app.add_option("--color-intrinsics", color_intrinsics_text,
+                 "\"fx fy cx cy\" of the colour camera, for overlays with --depth-M-color");
   app.add_option("--first", r.first, "first frame index")->check(CLI::NonNegativeNumber);
   app.add_option("--last", r.last, "last frame index (inclusive; default: until a frame is missing)");
   app.add_option("--init", init_spec, "initial cMo: 4x4 JSON file, ViSP .pos file, or \"tx ty tz qx qy qz qw\"")->required();
@@ -212,23 +224,27 @@ int main(int argc, char** argv) {
     return fail("--color " + color_pattern + ": needs exactly one integer conversion such as %04d");
 
   float fx = 0, fy = 0, cx = 0, cy = 0;
-  if (!posekit_examples::parse_intrinsics(intrinsics_text, fx, fy, cx, cy)) return fail("--intrinsics \"" + intrinsics_text + "\": expected \"fx fy cx cy\" with fx, fy > 0");
+  if (!posekit_examples::parse_intrinsics(intrinsics_text, fx, fy, cx, cy))
+    return fail("--intrinsics \"" + intrinsics_text + "\": expected \"fx fy cx cy\" with fx, fy > 0");
   std::vector<float> k;
   if (!distortion_text.empty()) {
     std::istringstream in(distortion_text);
     float v = 0;
     while (in >> v) k.push_back(v);
-    if (!in.eof() || k.size() != 5) return fail("--depth-distortion \"" + distortion_text + "\": expected 5 numbers \"k1 k2 p1 p2 k3\"");
+    if (!in.eof() || k.size() != 5)
+      return fail("--depth-distortion \"" + distortion_text + "\": expected 5 numbers \"k1 k2 p1 p2 k3\"");
   } else if (inverse_distortion) {
     return fail("--inverse-distortion needs --depth-distortion");
   }
   posekit::render::Mesh<Scalar> mesh;
   std::string error;
   const bool cao = r.model_path.size() > 4 && r.model_path.compare(r.model_path.size() - 4, 4, ".cao") == 0;
-  if (!(cao ? posekit_examples::read_cao(r.model_path, mesh, error) : posekit_examples::read_mesh(r.model_path, mesh, error))) return fail(error);
+  if (!(cao ? posekit_examples::read_cao(r.model_path, mesh, error) : posekit_examples::read_mesh(r.model_path, mesh, error)))
+    return fail(error);
   if (model_z_up) posekit_examples::turn_y_up_to_z_up(mesh);
   if (!posekit_examples::parse_pose(init_spec, r.T_init_color, error)) return fail("--init " + error);
-  if (!extrinsics_spec.empty() && !posekit_examples::parse_pose(extrinsics_spec, r.T_depth_color, error)) return fail("--depth-M-color " + error);
+  if (!extrinsics_spec.empty() && !posekit_examples::parse_pose(extrinsics_spec, r.T_depth_color, error))
+    return fail("--depth-M-color " + error);
   float cfx = 0, cfy = 0, ccx = 0, ccy = 0;
   if (!color_intrinsics_text.empty() && !posekit_examples::parse_intrinsics(color_intrinsics_text, cfx, cfy, ccx, ccy))
     return fail("--color-intrinsics \"" + color_intrinsics_text + "\": expected \"fx fy cx cy\" with fx, fy > 0");
@@ -238,9 +254,12 @@ int main(int argc, char** argv) {
     if (!posekit_examples::read_tum(tum_dir, tum, error)) return fail(error);
     if (r.last < 0 || r.last >= int(tum.size())) r.last = int(tum.size()) - 1;
   }
-  auto depth_path = [&](int k) { return tum.empty() ? posekit_examples::format_frame(depth_pattern, k) : tum[std::size_t(k)].depth; };
+  auto depth_path = [&](int k) {
+    return tum.empty() ? posekit_examples::format_frame(depth_pattern, k) : tum[std::size_t(k)].depth;
+  };
   auto color_path = [&](int k) {
-    return tum.empty() ? (color_pattern.empty() ? std::string() : posekit_examples::format_frame(color_pattern, k)) : tum[std::size_t(k)].rgb;
+    return tum.empty() ? (color_pattern.empty() ? std::string() : posekit_examples::format_frame(color_pattern, k))
+                       : tum[std::size_t(k)].rgb;
   };
 
   posekit::Image<Scalar> depth;
@@ -257,8 +276,10 @@ int main(int argc, char** argv) {
   const posekit::camera::Pinhole<Scalar> pinhole(fx, fy, cx, cy, depth.width(), depth.height());
   if (k.empty()) return run(posekit::camera::PinholeCamera<Scalar>(pinhole), r, mesh, depth);
   if (inverse_distortion)
-    return run(posekit::camera::InverseBrownConradyCamera<Scalar>(pinhole, posekit::camera::InverseBrownConrady<Scalar>(k[0], k[1], k[2], k[3], k[4])), r,
-               mesh, depth);
-  return run(posekit::camera::BrownConradyCamera<Scalar>(pinhole, posekit::camera::BrownConrady<Scalar>(k[0], k[1], k[2], k[3], k[4])), r, mesh,
-             depth);
+    return run(posekit::camera::InverseBrownConradyCamera<Scalar>(
+                   pinhole, posekit::camera::InverseBrownConrady<Scalar>(k[0], k[1], k[2], k[3], k[4])),
+               r, mesh, depth);
+  return run(
+      posekit::camera::BrownConradyCamera<Scalar>(pinhole, posekit::camera::BrownConrady<Scalar>(k[0], k[1], k[2], k[3], k[4])),
+      r, mesh, depth);
 }

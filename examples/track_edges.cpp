@@ -61,7 +61,8 @@ struct Overlay {
             const Tracker& tracker, posekit::TrackingState state, std::vector<unsigned char>& rgb) {
     const int W = grey.width(), H = grey.height();
     rgb.resize(static_cast<std::size_t>(W * H * 3));
-    for (int i = 0; i < W * H; ++i) rgb[std::size_t(3 * i)] = rgb[std::size_t(3 * i + 1)] = rgb[std::size_t(3 * i + 2)] = grey.data()[i];
+    for (int i = 0; i < W * H; ++i)
+      rgb[std::size_t(3 * i)] = rgb[std::size_t(3 * i + 1)] = rgb[std::size_t(3 * i + 2)] = grey.data()[i];
     auto put = [&](const posekit::Vector2<Scalar>& q, const unsigned char* c, int radius) {
       const int x0 = int(std::lround(q.x())), y0 = int(std::lround(q.y()));
       for (int y = y0 - radius; y <= y0 + radius; ++y)
@@ -149,8 +150,8 @@ int run(Tracker& tracker, const posekit::render::Mesh<Scalar>& mesh, const Camer
   }
   if (frames == 0) return fail(posekit_examples::format_frame(pattern, first) + ": no frames");
   std::sort(ms.begin(), ms.end());
-  std::printf("%d frames: Tracking %d, Uncertain %d, Lost %d; median %.2f ms per frame (one thread)\n", frames, counts[0], counts[1],
-              counts[2], ms[ms.size() / 2]);
+  std::printf("%d frames: Tracking %d, Uncertain %d, Lost %d; median %.2f ms per frame (one thread)\n", frames, counts[0],
+              counts[1], counts[2], ms[ms.size() / 2]);
   std::printf("poses in %s\n", poses_path.c_str());
   return 0;
 }
@@ -161,14 +162,16 @@ int main(int argc, char** argv) {
   CLI::App app{"Track a rigid object (ViSP .cao, .obj or .ply model, metres) through a video with posekit's edge tracker"};
   std::string model_path, pattern, intrinsics_text, init_spec, poses_path, csv_path, overlay_dir;
   int first = 0, last = -1, every = 10, range = 8, hypotheses = 4, levels = 3;
-  float threshold = 8, step = 6, contrast = 0.0f, face_angle = 90.0f, appear_angle = 90.0f, max_scale = 0.0f, coarse_below = -1.0f;
+  float threshold = 8, step = 6, contrast = 0.0f, face_angle = 90.0f, appear_angle = 90.0f, max_scale = 0.0f,
+        coarse_below = -1.0f;
   bool rapid = false, no_velocity = false, primitives = false, texture = false;
   app.add_option("--model", model_path, "the object's model: .cao (ViSP), .obj or .ply, in metres")->required();
   app.add_option("--frames", pattern, "frames: printf pattern of grey or colour PNG/JPG, e.g. dir/frame_%04d.png")->required();
   app.add_option("--first", first, "first frame index")->check(CLI::NonNegativeNumber);
   app.add_option("--last", last, "last frame index (inclusive; default: until a frame is missing)");
   app.add_option("--intrinsics", intrinsics_text, "\"fx fy cx cy\" (pixels, no distortion)")->required();
-  app.add_option("--init", init_spec, "the first frame's cMo: ViSP .pos file, 4x4 JSON file, or \"tx ty tz qx qy qz qw\"")->required();
+  app.add_option("--init", init_spec, "the first frame's cMo: ViSP .pos file, 4x4 JSON file, or \"tx ty tz qx qy qz qw\"")
+      ->required();
   app.add_option("--poses", poses_path, "write one line per frame: frame tx ty tz qx qy qz qw (cMo)")->required();
   app.add_option("--csv", csv_path, "write per-frame figures (CSV)");
   app.add_option("--overlay", overlay_dir, "write overlay PNGs into this directory (must exist)");
@@ -176,21 +179,27 @@ int main(int argc, char** argv) {
   app.add_option("--range", range, "moving-edge search range, pixels either side")->check(CLI::Range(1, 48));
   app.add_option("--threshold", threshold, "minimum edge strength, grey levels per pixel")->check(CLI::NonNegativeNumber);
   app.add_option("--step", step, "pixels between control points")->check(CLI::PositiveNumber);
-  app.add_option("--contrast-tolerance", contrast, "keep edges whose contrast is within this fraction of the model edge's last one (<= 0: off)");
-  app.add_option("--max-face-angle", face_angle, "degrees: faces seen more obliquely count as hidden (ViSP's angle_disappear; 90: back-face test only)")
+  app.add_option("--contrast-tolerance", contrast,
+                 "keep edges whose contrast is within this fraction of the model edge's last one (<= 0: off)");
+  app.add_option("--max-face-angle", face_angle,
+                 "degrees: faces seen more obliquely count as hidden (ViSP's angle_disappear; 90: back-face test only)")
       ->check(CLI::Range(1.0f, 90.0f));
-  app.add_option("--appear-face-angle", appear_angle, "degrees: a hidden face reappears only within this angle (ViSP's angle_appear; default: --max-face-angle)")
+  app.add_option("--appear-face-angle", appear_angle,
+                 "degrees: a hidden face reappears only within this angle (ViSP's angle_appear; default: --max-face-angle)")
       ->check(CLI::Range(1.0f, 90.0f));
   app.add_option("--max-scale", max_scale, "pixels: cap of the robust (MAD) scale (<= 0: none)");
-  app.add_option("--coarse-below", coarse_below, "run the coarse pyramid levels only when full resolution matches less than this fraction (<= 0: always)");
+  app.add_option("--coarse-below", coarse_below,
+                 "run the coarse pyramid levels only when full resolution matches less than this fraction (<= 0: always)");
   app.add_option("--hypotheses", hypotheses, "edge hypotheses per control point (1 = nearest only)")->check(CLI::Range(1, 4));
   app.add_option("--levels", levels, "image-pyramid levels (coarse-to-fine)")->check(CLI::Range(1, 3));
   int shift_search = -1, texture_step = 4, texture_points = 600;
   float texture_weight = 0.05f, texture_gradient = 4.0f, texture_refresh = 10.0f;
-  app.add_option("--texture-refresh", texture_refresh, "degrees the object turns before its texture is sampled again (0: every frame)")
+  app.add_option("--texture-refresh", texture_refresh,
+                 "degrees the object turns before its texture is sampled again (0: every frame)")
       ->check(CLI::NonNegativeNumber);
   app.add_flag("--texture", texture, "add the texture cue: photometric residuals of the faces' texture from a keyframe");
-  app.add_option("--texture-weight", texture_weight, "weight of the texture cue against the edges")->check(CLI::NonNegativeNumber);
+  app.add_option("--texture-weight", texture_weight, "weight of the texture cue against the edges")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--texture-step", texture_step, "pixels between texture samples")->check(CLI::Range(1, 64));
   app.add_option("--texture-points", texture_points, "at most this many texture samples")->check(CLI::Range(6, 100000));
   app.add_option("--texture-gradient", texture_gradient, "minimum |grad I| of a texture sample, grey levels per pixel")
@@ -202,7 +211,8 @@ int main(int argc, char** argv) {
   app.add_flag("--primitives", primitives, "edge primitives: RANSAC one image line per model edge (Armstrong & Zisserman)");
   app.add_flag("--no-velocity", no_velocity, "predict the last pose instead of constant velocity");
   CLI11_PARSE(app, argc, argv);
-  if (!posekit_examples::valid_pattern(pattern)) return fail("--frames " + pattern + ": needs exactly one integer conversion such as %04d");
+  if (!posekit_examples::valid_pattern(pattern))
+    return fail("--frames " + pattern + ": needs exactly one integer conversion such as %04d");
 
   float fx = 0, fy = 0, cx = 0, cy = 0;
   if (!posekit_examples::parse_intrinsics(intrinsics_text, fx, fy, cx, cy))
@@ -214,7 +224,8 @@ int main(int argc, char** argv) {
     posekit_examples::CaoInfo info;
     if (!posekit_examples::read_cao(model_path, mesh, error, &info, &free_lines)) return fail(error);
     if (info.free_lines > 0)
-      std::fprintf(stderr, "track_edges: %s: %d line(s) belong to no face: tracked as free lines\n", model_path.c_str(), info.free_lines);
+      std::fprintf(stderr, "track_edges: %s: %d line(s) belong to no face: tracked as free lines\n", model_path.c_str(),
+                   info.free_lines);
   } else if (!posekit_examples::read_mesh(model_path, mesh, error)) {
     return fail(error);
   }
@@ -224,7 +235,8 @@ int main(int argc, char** argv) {
   if (!posekit_examples::read_grey(posekit_examples::format_frame(pattern, first), grey, error)) return fail(error);
   const Camera camera(fx, fy, cx, cy, grey.width(), grey.height());
 
-  posekit::edge::EdgeTrackerOptions<Scalar> options = rapid ? posekit::edge::rapid_options<Scalar>() : posekit::edge::EdgeTrackerOptions<Scalar>();
+  posekit::edge::EdgeTrackerOptions<Scalar> options =
+      rapid ? posekit::edge::rapid_options<Scalar>() : posekit::edge::EdgeTrackerOptions<Scalar>();
   options.constant_velocity = !no_velocity;
   options.search.range = range;
   options.search.threshold = threshold;

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Builds and runs posekit's whole test suite (Catch2 tests, consumer projects, example and
 # benchmark smoke runs), warnings as errors.
-#   scripts/test.sh              Release build in build-test/
+#   scripts/test.sh              the source checks (format, function length), then a Release
+#                                build in build-test/
 #   scripts/test.sh --sanitize   -fsanitize=address,undefined build in build-sanitize/: the Catch2
 #                                tests (their data tests read through the examples' io/ headers);
 #                                the examples and benchmarks build and run in the Release pass
@@ -19,6 +20,10 @@ if [ "${1:-}" = "--sanitize" ]; then
 else
   build="$root/build-test"
   flags=(-DCMAKE_BUILD_TYPE=Release)
+  # Source checks first, they take seconds: the layout (.clang-format) and no function in
+  # include/ longer than 80 lines.
+  bash "$root/scripts/check_format.sh"
+  python3 "$root/scripts/check_function_length.py"
 fi
 cmake -S "$root" -B "$build" -DPOSEKIT_BUILD_TESTS=ON -DPOSEKIT_BUILD_EXAMPLES=ON "${flags[@]}" \
   -DPOSEKIT_WARNINGS_AS_ERRORS=ON -DPOSEKIT_BENCH_PEERS=OFF >/dev/null

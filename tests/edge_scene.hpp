@@ -81,7 +81,9 @@ struct StartOutcome {
   std::size_t points = 0;
   double fitness = 0;
   /// Under 0.5 deg / 2 mm and Tracking.
-  bool converged() const { return status.is_ok() && rotation_deg < 0.5 && translation_mm < 2.0 && state == posekit::TrackingState::Tracking; }
+  bool converged() const {
+    return status.is_ok() && rotation_deg < 0.5 && translation_mm < 2.0 && state == posekit::TrackingState::Tracking;
+  }
 };
 
 /// Tracks the scene's frame from `trials` starts perturbed by `degrees` / `metres` (seeded).
@@ -97,7 +99,8 @@ std::vector<StartOutcome> track_starts(const EdgeScene<S>& scene, const posekit:
     o.status = tracker.set_model(scene.mesh.view());
     if (o.status) o.status = tracker.reset(start);
     posekit::edge::EdgeFrameReport<S> report;
-    for (int k = 0; k < 3 && o.status; ++k) o.status = tracker.track(posekit::ImageView<const std::uint8_t>(scene.frame.view()), report);
+    for (int k = 0; k < 3 && o.status; ++k)
+      o.status = tracker.track(posekit::ImageView<const std::uint8_t>(scene.frame.view()), report);
     o.rotation_deg = rotation_error_deg(tracker.pose(), scene.T_true);
     o.translation_mm = translation_error_mm(tracker.pose(), scene.T_true);
     o.state = report.state;

@@ -65,7 +65,8 @@ BlobPair<S> make_blob_pair(std::mt19937& rng, const posekit::Isometry3<S>& T_tru
 /// An organised cloud of a scene seen by a pinhole camera: a back wall, a slanted floor and
 /// three spheres, ray-cast exactly (NaN where a ray hits nothing or beyond |x| = 0.6 m).
 template <typename S>
-posekit::icp::Cloud<S> render_scene(const posekit::camera::Camera<posekit::camera::Pinhole<S>>& cam, const posekit::Isometry3<S>& T_camera_world) {
+posekit::icp::Cloud<S> render_scene(const posekit::camera::Camera<posekit::camera::Pinhole<S>>& cam,
+                                    const posekit::Isometry3<S>& T_camera_world) {
   posekit::icp::Cloud<S> cloud;
   cloud.width = cam.width();
   cloud.height = cam.height();

@@ -52,16 +52,16 @@ BlobPair<S> prepared_pair(std::mt19937& rng, const Isometry3<S>& T_true, double 
 
 /// A metric's residual (and Jacobian) for pair (i, j) at pose T about `pivot`.
 template <typename Metric, typename S, typename Residual, typename JacobianPointer>
-bool evaluate_at(const Metric& metric, const Isometry3<S>& T, const Vector3<S>& pivot, const CloudView<S>& source,
-                 std::size_t i, const CloudView<S>& target, std::size_t j, Residual& r, JacobianPointer J) {
+bool evaluate_at(const Metric& metric, const Isometry3<S>& T, const Vector3<S>& pivot, const CloudView<S>& source, std::size_t i,
+                 const CloudView<S>& target, std::size_t j, Residual& r, JacobianPointer J) {
   const PairContext<S> context{source, target, T.linear(), T.translation(), pivot};
   return metric.evaluate(context, i, T * Vector3<S>(source.points[i]), j, r, J);
 }
 
 /// FD check of a metric's Jacobian about a pivot: T' = Tr(c) exp(d) Tr(-c) T.
 template <typename Metric, typename S = typename Metric::Scalar>
-void check_metric_jacobian(const Metric& metric, const CloudView<S>& source, const CloudView<S>& target,
-                           const Isometry3<S>& T, const Vector3<S>& pivot) {
+void check_metric_jacobian(const Metric& metric, const CloudView<S>& source, const CloudView<S>& target, const Isometry3<S>& T,
+                           const Vector3<S>& pivot) {
   constexpr int M = Metric::kResidualDim;
   int checked = 0;
   for (std::size_t i = 0; i < source.size() && checked < 20; i += 37) {

@@ -38,7 +38,7 @@ struct RbtRun {
   /// tracker's first 10 frames put the object from the hand-made initial pose.
   double init_offset_deg = 0, init_offset_m = 0;
   int tracking = 0, uncertain = 0, lost = 0;
-  std::vector<bool> tracked;             ///< per frame: reported Tracking
+  std::vector<bool> tracked;                      ///< per frame: reported Tracking
   std::vector<posekit::Isometry3<double>> poses;  ///< per frame: the tracker's cMo
   std::vector<double> ms;
   static double percentile(std::vector<double> v, double q) {
@@ -67,7 +67,8 @@ RbtRun run_rbt(const std::string& dir, const std::string& object, const posekit:
   const nlohmann::json grid = nlohmann::json::parse(text)["grid"];
   auto cMg = [&](int k) { return board_pose(grid, k); };
   using Camera = posekit::camera::PinholeCamera<float>;
-  const Camera camera(posekit::camera::Pinhole<float>(607.178466796875f, 607.2342529296875f, 321.39129638671875f, 241.91822814941406f, 640, 480));
+  const Camera camera(
+      posekit::camera::Pinhole<float>(607.178466796875f, 607.2342529296875f, 321.39129638671875f, 241.91822814941406f, 640, 480));
   posekit::depth::DepthTracker<Camera, Metric> tracker(camera, options);
   tracker.set_model(mesh.view());
   tracker.reset(cMo0.cast<float>());
@@ -76,7 +77,9 @@ RbtRun run_rbt(const std::string& dir, const std::string& object, const posekit:
   std::vector<posekit::Isometry3<double>>& estimates = run.poses;
   std::vector<bool> tracked;
   for (int k = 0; k < frames; ++k) {
-    if (!posekit_examples::read_depth(posekit_examples::format_frame(dir + "/depth/depth_image_%04d.png", k), 0.001f, depth, run.error)) return run;
+    if (!posekit_examples::read_depth(posekit_examples::format_frame(dir + "/depth/depth_image_%04d.png", k), 0.001f, depth,
+                                      run.error))
+      return run;
     const auto t0 = std::chrono::steady_clock::now();
     tracker.track(depth.view(), report);
     run.ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());

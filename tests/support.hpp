@@ -19,8 +19,8 @@ template <typename Scalar>
 struct Tol;
 template <>
 struct Tol<double> {
-  static constexpr double fd_step = 1e-6;    // central differences: O(h^2) + O(eps/h)
-  static constexpr double jacobian = 1e-6;   // relative to max(1, |J|_max)
+  static constexpr double fd_step = 1e-6;   // central differences: O(h^2) + O(eps/h)
+  static constexpr double jacobian = 1e-6;  // relative to max(1, |J|_max)
   static constexpr double tight = 1e-12;
 };
 template <>
@@ -32,8 +32,7 @@ struct Tol<float> {
 
 /// Central-difference Jacobian of f: R^N -> R^M at x.
 template <int M, int N, typename Scalar, typename F>
-Eigen::Matrix<Scalar, M, N> numeric_jacobian(F&& f, const Eigen::Matrix<Scalar, N, 1>& x,
-                                             Scalar h = Tol<Scalar>::fd_step) {
+Eigen::Matrix<Scalar, M, N> numeric_jacobian(F&& f, const Eigen::Matrix<Scalar, N, 1>& x, Scalar h = Tol<Scalar>::fd_step) {
   Eigen::Matrix<Scalar, M, N> J;
   for (int j = 0; j < N; ++j) {
     Eigen::Matrix<Scalar, N, 1> xp = x, xm = x;
@@ -46,11 +45,9 @@ Eigen::Matrix<Scalar, M, N> numeric_jacobian(F&& f, const Eigen::Matrix<Scalar, 
 
 /// Central-difference Jacobian of g(exp(delta) * T) w.r.t. the left increment delta at 0.
 template <int M, typename Scalar, typename G>
-Eigen::Matrix<Scalar, M, 6> numeric_pose_jacobian(G&& g, const Isometry3<Scalar>& T,
-                                                  Scalar h = Tol<Scalar>::fd_step) {
-  return numeric_jacobian<M, 6, Scalar>(
-      [&](const Vector6<Scalar>& d) { return g(Isometry3<Scalar>(posekit::se3::exp(d) * T)); },
-      Vector6<Scalar>::Zero().eval(), h);
+Eigen::Matrix<Scalar, M, 6> numeric_pose_jacobian(G&& g, const Isometry3<Scalar>& T, Scalar h = Tol<Scalar>::fd_step) {
+  return numeric_jacobian<M, 6, Scalar>([&](const Vector6<Scalar>& d) { return g(Isometry3<Scalar>(posekit::se3::exp(d) * T)); },
+                                        Vector6<Scalar>::Zero().eval(), h);
 }
 
 /// max |A - B| / max(1, max |A|): a scale-aware comparison for Jacobians.
@@ -89,7 +86,8 @@ template <typename Scalar>
 posekit::Matrix3<Scalar> rotation_from_z(const Vector3<Scalar>& n) {
   const Vector3<Scalar> axis = Vector3<Scalar>::UnitZ().cross(n);
   const Scalar s = axis.norm(), c = n.z();
-  if (!(s > Scalar(1e-12))) return c > 0 ? posekit::Matrix3<Scalar>::Identity() : posekit::Matrix3<Scalar>(Vector3<Scalar>(1, -1, -1).asDiagonal());
+  if (!(s > Scalar(1e-12)))
+    return c > 0 ? posekit::Matrix3<Scalar>::Identity() : posekit::Matrix3<Scalar>(Vector3<Scalar>(1, -1, -1).asDiagonal());
   return posekit::so3::exp(Vector3<Scalar>(axis / s * std::atan2(s, c)));
 }
 

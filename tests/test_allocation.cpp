@@ -51,7 +51,9 @@ void* operator new[](std::size_t n, std::align_val_t a) { return counted_alloc_o
 void* operator new(std::size_t n, const std::nothrow_t&) noexcept { return counted_alloc(n, 0); }
 void* operator new[](std::size_t n, const std::nothrow_t&) noexcept { return counted_alloc(n, 0); }
 void* operator new(std::size_t n, std::align_val_t a, const std::nothrow_t&) noexcept { return counted_alloc(n, std::size_t(a)); }
-void* operator new[](std::size_t n, std::align_val_t a, const std::nothrow_t&) noexcept { return counted_alloc(n, std::size_t(a)); }
+void* operator new[](std::size_t n, std::align_val_t a, const std::nothrow_t&) noexcept {
+  return counted_alloc(n, std::size_t(a));
+}
 void operator delete(void* p) noexcept { std::free(p); }
 void operator delete[](void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }
@@ -79,8 +81,7 @@ long allocations_in(F&& f) {
 }
 }  // namespace
 
-TEMPLATE_TEST_CASE("solver iterations and PnP linearisation allocate nothing in steady state", "[alloc]", float,
-                   double) {
+TEMPLATE_TEST_CASE("solver iterations and PnP linearisation allocate nothing in steady state", "[alloc]", float, double) {
   using S = TestType;
   std::mt19937 rng(51);
   const auto scene = make_pnp_scene<S>(rng, 200, 0.3);
@@ -157,7 +158,8 @@ TEMPLATE_TEST_CASE("a second ICP align() allocates nothing", "[alloc][icp]", flo
   const Isometry3<S> start = se3::exp(d) * pair.T_true;
   const typename icp::KdTreeAssociation<S>::Options within_2cm{S(0.02), 10};
   SECTION("point-to-plane, Gauss-Newton, trimmed (a quantile scale) with normal-angle rejection") {
-    icp::Icp<icp::PointToPlane<S>, icp::KdTreeAssociation<S>, robust::Truncated<S>, solve::GaussNewton<S>, icp::NormalAngleRejector>
+    icp::Icp<icp::PointToPlane<S>, icp::KdTreeAssociation<S>, robust::Truncated<S>, solve::GaussNewton<S>,
+             icp::NormalAngleRejector>
         icp(icp::KdTreeAssociation<S>(within_2cm), robust::Truncated<S>(S(1)));
     icp.options().schedule.estimate = icp::KernelSchedule<S>::Estimate::Quantile;
     check_icp_steady_state(icp, pair, start);
@@ -171,12 +173,13 @@ TEMPLATE_TEST_CASE("a second ICP align() allocates nothing", "[alloc][icp]", flo
     check_icp_steady_state(icp, pair, start);
   }
   SECTION("symmetric, Levenberg-Marquardt") {
-    icp::Icp<icp::Symmetric<S>, icp::KdTreeAssociation<S>, robust::Huber<S>, solve::LevenbergMarquardt<S>> icp{icp::KdTreeAssociation<S>(within_2cm)};
+    icp::Icp<icp::Symmetric<S>, icp::KdTreeAssociation<S>, robust::Huber<S>, solve::LevenbergMarquardt<S>> icp{
+        icp::KdTreeAssociation<S>(within_2cm)};
     check_icp_steady_state(icp, pair, start);
   }
   SECTION("GICP, a kernel chosen at run time") {
-    icp::Icp<icp::Gicp<S>, icp::KdTreeAssociation<S>, robust::RuntimeKernel<S>> icp(icp::KdTreeAssociation<S>(within_2cm),
-                                                                                   robust::RuntimeKernel<S>(robust::KernelShape::Cauchy));
+    icp::Icp<icp::Gicp<S>, icp::KdTreeAssociation<S>, robust::RuntimeKernel<S>> icp(
+        icp::KdTreeAssociation<S>(within_2cm), robust::RuntimeKernel<S>(robust::KernelShape::Cauchy));
     check_icp_steady_state(icp, pair, start);
   }
   SECTION("point-to-point") {
@@ -279,5 +282,8 @@ TEST_CASE("edge tracking with the texture cue allocates nothing after the first 
 
 TEST_CASE("the allocation counter sees allocations", "[alloc]") {
   // The check above could pass vacuously if the counter were broken.
-  CHECK(allocations_in([] { std::vector<int> v(100); (void)v; }) == 1);
+  CHECK(allocations_in([] {
+          std::vector<int> v(100);
+          (void)v;
+        }) == 1);
 }

@@ -49,11 +49,13 @@ struct Equidistant {
 /// Central differences of a camera model's project_unbounded at p.
 template <typename Model, typename S>
 Matrix23<S> projection_jacobian_fd(const Model& model, const Vector3<S>& p) {
-  return numeric_jacobian<2, 3, S>([&](const Vector3<S>& q) {
-    Vector2<S> v = Vector2<S>::Zero();
-    model.project_unbounded(q, v);
-    return v;
-  }, p);
+  return numeric_jacobian<2, 3, S>(
+      [&](const Vector3<S>& q) {
+        Vector2<S> v = Vector2<S>::Zero();
+        model.project_unbounded(q, v);
+        return v;
+      },
+      p);
 }
 
 /// max relative difference between a model's analytic 2x3 Jacobian at p and central differences.
@@ -97,8 +99,8 @@ TEMPLATE_TEST_CASE("pinhole Jacobian matches finite differences", "[camera][jaco
   }
 }
 
-TEMPLATE_TEST_CASE("pinhole and camera report BehindCamera, OutOfImage and NonFinite and write nothing",
-                   "[camera][status]", float, double) {
+TEMPLATE_TEST_CASE("pinhole and camera report BehindCamera, OutOfImage and NonFinite and write nothing", "[camera][status]",
+                   float, double) {
   using S = TestType;
   const auto pin = kinect_like<S>();
   const BrownConradyCamera<S> cam(pin, lens<S>());
@@ -178,8 +180,8 @@ TEMPLATE_TEST_CASE("Brown-Conrady undistort inverts distort and reports failure"
   CHECK(d.undistort(Vector2<S>(std::numeric_limits<S>::quiet_NaN(), 0), m) == StatusCode::NonFinite);
 }
 
-TEMPLATE_TEST_CASE("inverse Brown-Conrady: deprojection is the polynomial, projection inverts it, Jacobians match", "[camera][jacobian]",
-                   float, double) {
+TEMPLATE_TEST_CASE("inverse Brown-Conrady: deprojection is the polynomial, projection inverts it, Jacobians match",
+                   "[camera][jacobian]", float, double) {
   using S = TestType;
   // The depth camera of ../shared/data/visp_castel_rgbd (an SR300's coefficients).
   const InverseBrownConrady<S> d(S(0.165056542), S(-0.0508309528), S(0.00435937941), S(0.00541406544), S(0.250085592));
@@ -227,8 +229,7 @@ TEMPLATE_TEST_CASE("inverse Brown-Conrady: deprojection is the polynomial, proje
   CHECK(px == Vector2<S>(S(7), S(7)));
 }
 
-TEMPLATE_TEST_CASE("composed camera: project Jacobian through distortion, and pose chain", "[camera][jacobian]", float,
-                   double) {
+TEMPLATE_TEST_CASE("composed camera: project Jacobian through distortion, and pose chain", "[camera][jacobian]", float, double) {
   using S = TestType;
   const BrownConradyCamera<S> cam(kinect_like<S>(), lens<S>());
   const Camera<Pinhole<S>, Equidistant<S>> fisheye(kinect_like<S>());
@@ -253,11 +254,13 @@ TEMPLATE_TEST_CASE("composed camera: project Jacobian through distortion, and po
     se3::transform_point(T, X, &J_point_pose);
     cam.project_unbounded(p, u, &J);
     const Matrix26<S> J_pixel_pose = J * J_point_pose;
-    const auto J_pose_num = numeric_pose_jacobian<2, S>([&](const Isometry3<S>& Tp) {
-      Vector2<S> v = Vector2<S>::Zero();
-      cam.project_unbounded(Vector3<S>(Tp * X), v);
-      return v;
-    }, T);
+    const auto J_pose_num = numeric_pose_jacobian<2, S>(
+        [&](const Isometry3<S>& Tp) {
+          Vector2<S> v = Vector2<S>::Zero();
+          cam.project_unbounded(Vector3<S>(Tp * X), v);
+          return v;
+        },
+        T);
     CHECK(relative_error(J_pixel_pose, J_pose_num) < 100 * Tol<S>::jacobian);
   }
 }

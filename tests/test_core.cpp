@@ -15,8 +15,8 @@ using namespace posekit_test;
 
 namespace {
 // Angles at which the closed forms switch to Taylor series, near 0 and near pi.
-const double kAngles[] = {0.0, 1e-12, 1e-8, 1e-5, 1e-3, 0.0999, 0.1, 0.1001, 0.1999, 0.2001, 0.5, 1.0, 2.0,
-                          3.0, kPi - 1e-3, kPi - 1e-6, kPi - 1e-9};
+const double kAngles[] = {0.0,    1e-12, 1e-8, 1e-5, 1e-3, 0.0999,     0.1,        0.1001,    0.1999,
+                          0.2001, 0.5,   1.0,  2.0,  3.0,  kPi - 1e-3, kPi - 1e-6, kPi - 1e-9};
 }  // namespace
 
 TEMPLATE_TEST_CASE("so3 hat and vee are inverse and hat is the cross product", "[core][so3]", float, double) {
@@ -38,15 +38,15 @@ TEMPLATE_TEST_CASE("so3 exp is a rotation and log inverts it, near 0 and near pi
       CHECK(relative_error(R.transpose() * R, Matrix3<S>::Identity()) < 4 * Tol<S>::tight);
       CHECK(R.determinant() == Approx(1.0).epsilon(4 * Tol<S>::tight));
       // Against Eigen's AngleAxis, computed in double.
-      const Eigen::Matrix3d R_ref =
-          angle == 0.0 ? Eigen::Matrix3d::Identity()
-                       : Eigen::AngleAxisd(angle, phi.template cast<double>().normalized()).toRotationMatrix();
+      const Eigen::Matrix3d R_ref = angle == 0.0
+                                        ? Eigen::Matrix3d::Identity()
+                                        : Eigen::AngleAxisd(angle, phi.template cast<double>().normalized()).toRotationMatrix();
       CHECK(relative_error(R.template cast<double>(), R_ref) < 4 * Tol<S>::tight);
       // log o exp = id (for angles < pi the rotation vector is unique; within rounding of pi,
       // phi and -phi are the same rotation and either is a correct answer).
       const Vector3<S> back = so3::log(R);
-      const double err = angle > 3.0 ? std::min(relative_error(back, phi), relative_error(back, (-phi).eval()))
-                                     : relative_error(back, phi);
+      const double err =
+          angle > 3.0 ? std::min(relative_error(back, phi), relative_error(back, (-phi).eval())) : relative_error(back, phi);
       CHECK(err < (angle > 3.0 ? 1e3 : 4.0) * Tol<S>::tight);
       // exp o log = id always.
       CHECK(relative_error(so3::exp(back), R) < 4 * Tol<S>::tight);
@@ -63,8 +63,8 @@ TEST_CASE("so3 log at exactly pi returns an angle of pi about the right axis", "
   CHECK(relative_error(so3::exp(phi), R) < 1e-12);
 }
 
-TEMPLATE_TEST_CASE("so3 left and right Jacobians match finite differences and their inverses", "[core][so3][jacobian]",
-                   float, double) {
+TEMPLATE_TEST_CASE("so3 left and right Jacobians match finite differences and their inverses", "[core][so3][jacobian]", float,
+                   double) {
   using S = TestType;
   std::mt19937 rng(2);
   for (double angle : kAngles) {
@@ -142,8 +142,8 @@ TEMPLATE_TEST_CASE("se3 adjoint moves an increment through a pose", "[core][se3]
   }
 }
 
-TEMPLATE_TEST_CASE("se3 left and right Jacobians match finite differences and their inverses", "[core][se3][jacobian]",
-                   float, double) {
+TEMPLATE_TEST_CASE("se3 left and right Jacobians match finite differences and their inverses", "[core][se3][jacobian]", float,
+                   double) {
   using S = TestType;
   std::mt19937 rng(6);
   for (double angle : kAngles) {

@@ -30,7 +30,8 @@ Image<S> plane_depth(const camera::PinholeCamera<S>& cam, const Vector3<S>& n, S
   Image<S> depth(cam.width(), cam.height());
   for (int y = 0; y < cam.height(); ++y)
     for (int x = 0; x < cam.width(); ++x) {
-      const Vector3<S> ray((S(x) - cam.projection().cx) / cam.projection().fx, (S(y) - cam.projection().cy) / cam.projection().fy, 1);
+      const Vector3<S> ray((S(x) - cam.projection().cx) / cam.projection().fx, (S(y) - cam.projection().cy) / cam.projection().fy,
+                           1);
       depth(x, y) = d / n.dot(ray);
     }
   return depth;
@@ -42,7 +43,8 @@ S rotation_error_deg(const Isometry3<S>& A, const Isometry3<S>& B) {
 }
 }  // namespace
 
-TEMPLATE_TEST_CASE("bilateral_filter: smooths noise on a surface, keeps a step, ignores invalid pixels", "[depth]", float, double) {
+TEMPLATE_TEST_CASE("bilateral_filter: smooths noise on a surface, keeps a step, ignores invalid pixels", "[depth]", float,
+                   double) {
   using S = TestType;
   const int W = 64, H = 48;
   Image<S> depth(W, H);
@@ -76,8 +78,10 @@ TEMPLATE_TEST_CASE("bilateral_filter: smooths noise on a surface, keeps a step, 
   REQUIRE(bilateral_filter<S>(depth.view(), part, {}, &roi));
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
-      if (!roi.contains(x, y)) CHECK(part(x, y) == S(-1));
-      else if (valid_depth(depth(x, y))) CHECK(part(x, y) == out(x, y));
+      if (!roi.contains(x, y))
+        CHECK(part(x, y) == S(-1));
+      else if (valid_depth(depth(x, y)))
+        CHECK(part(x, y) == out(x, y));
     }
 }
 
@@ -89,7 +93,7 @@ TEMPLATE_TEST_CASE("vertex_map and normal_map: a plane through a distorted camer
   k.p1 = S(0.001);
   const camera::BrownConradyCamera<S> cam(camera::Pinhole<S>(S(120), S(118), S(40.2), S(29.7), 80, 60), k);
   const Vector3<S> n = Vector3<S>(S(0.2), S(-0.1), S(-1)).normalized();  // faces the camera
-  const S d = S(-0.8);                                                      // n . X = d
+  const S d = S(-0.8);                                                   // n . X = d
   RayTable<S> rays;
   REQUIRE(rays.build(cam));
   // Depth of the plane at each (distorted) pixel, from the camera's own ray.
@@ -197,7 +201,8 @@ TEST_CASE("depth maps: bad input gives a Status", "[depth]") {
 
 // ---- the tracker ------------------------------------------------------------------------
 
-TEMPLATE_TEST_CASE("DepthTracker follows the synthetic part through noise, dropouts and an occluder", "[depth][tracker]", float, double) {
+TEMPLATE_TEST_CASE("DepthTracker follows the synthetic part through noise, dropouts and an occluder", "[depth][tracker]", float,
+                   double) {
   using S = TestType;
   typename SyntheticSequence<S>::Options so;
   so.frames = 36;  // up to ~5 degrees per frame; the occluder crosses the part in frames 12-24
@@ -231,9 +236,9 @@ TEMPLATE_TEST_CASE("DepthTracker follows the synthetic part through noise, dropo
   std::sort(rot.begin(), rot.end());
   std::sort(trans.begin(), trans.end());
   CAPTURE(rot.back(), trans.back());
-  CHECK(rot[rot.size() * 9 / 10] < 0.5);     // degrees, 90th percentile
+  CHECK(rot[rot.size() * 9 / 10] < 0.5);        // degrees, 90th percentile
   CHECK(trans[trans.size() * 9 / 10] < 0.002);  // metres
-  CHECK(rot.back() < 1.5);  // a near-frontal view of the plate (conditioning ~0.04) is the worst frame
+  CHECK(rot.back() < 1.5);                      // a near-frontal view of the plate (conditioning ~0.04) is the worst frame
 }
 
 TEST_CASE("DepthTracker says Lost when the part is gone, keeps the last good pose, and recovers", "[depth][tracker]") {
@@ -356,7 +361,8 @@ TEST_CASE("FrameToFrameTracker follows a moving camera through a static scene (n
   const Isometry3<S> T_world_box = at(Vector3<S>(0, S(0.5), 0), Vector3<S>(S(0.15), S(0.05), S(0.7)));
   const Isometry3<S> T_world_wall = at(Vector3<S>::Zero(), Vector3<S>(0, 0, S(1.0)));
   auto T_camera_world = [&](int k) {  // camera k's pose; frame 0 is the world
-    return at(Vector3<S>(S(0.004) * S(k), S(-0.006) * S(k), S(0.002) * S(k)), Vector3<S>(S(0.003) * S(k), S(-0.002) * S(k), S(0.002) * S(k)));
+    return at(Vector3<S>(S(0.004) * S(k), S(-0.006) * S(k), S(0.002) * S(k)),
+              Vector3<S>(S(0.003) * S(k), S(-0.002) * S(k), S(0.002) * S(k)));
   };
   const camera::PinholeCamera<S> cam(camera::Pinhole<S>(S(525), S(525), S(319.5), S(239.5), 640, 480));
   render::Renderer<S> renderer;

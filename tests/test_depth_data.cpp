@@ -26,9 +26,9 @@ bool have_rbt() {
 /// hand-made initial pose to its own accuracy (~2 cm, and for the dragon ~8 deg).
 void check_never_wrong_tracking(const posekit_test::RbtRun& run, const char* object) {
   WARN(object << ": Tracking " << run.tracking << ", Uncertain " << run.uncertain << ", Lost " << run.lost << "; median error "
-              << posekit_test::RbtRun::percentile(run.trans_m, 0.5) * 1000 << " mm / " << posekit_test::RbtRun::percentile(run.rot_deg, 0.5)
-              << " deg; the fitted board-to-object pose is " << run.init_offset_m * 1000 << " mm / " << run.init_offset_deg
-              << " deg from the initial pose's");
+              << posekit_test::RbtRun::percentile(run.trans_m, 0.5) * 1000 << " mm / "
+              << posekit_test::RbtRun::percentile(run.rot_deg, 0.5) << " deg; the fitted board-to-object pose is "
+              << run.init_offset_m * 1000 << " mm / " << run.init_offset_deg << " deg from the initial pose's");
   CHECK(run.init_offset_m < 0.02);
   CHECK(run.init_offset_deg < 10.0);
   for (std::size_t k = 0; k < run.tracked.size(); ++k) {
@@ -40,7 +40,9 @@ void check_never_wrong_tracking(const posekit_test::RbtRun& run, const char* obj
 }
 }  // namespace
 
-TEST_CASE("Depth tracking of the real cube: 99 frames, within ViSP's 3 cm / 10 deg at the 90th percentile, never wrongly Tracking", "[data][depth]") {
+TEST_CASE(
+    "Depth tracking of the real cube: 99 frames, within ViSP's 3 cm / 10 deg at the 90th percentile, never wrongly Tracking",
+    "[data][depth]") {
   if (!have_rbt()) return;
   const posekit_test::RbtRun run = posekit_test::run_rbt(kRbt, "cube");
   REQUIRE(run.error.empty());
@@ -78,10 +80,11 @@ TEST_CASE("Depth tracking of the real dragon: 99 frames, ViSP's 5.5 deg at the 9
   }
   const double spread_p90_mm = posekit_test::RbtRun::percentile(spread_mm, 0.9);
   const double spread_p90_deg = posekit_test::RbtRun::percentile(spread_deg, 0.9);
-  WARN("dragon: 90th percentile " << p90_mm << " mm / " << p90_deg << " deg (cube " << posekit_test::RbtRun::percentile(cube.trans_m, 0.9) * 1000
-                                 << " mm); cube-to-dragon pose against frame 49's, 90th percentile " << spread_p90_mm << " mm / "
-                                 << spread_p90_deg << " deg; Tracking " << dragon.tracking << ", Uncertain " << dragon.uncertain
-                                 << ", Lost " << dragon.lost);
+  WARN("dragon: 90th percentile " << p90_mm << " mm / " << p90_deg << " deg (cube "
+                                  << posekit_test::RbtRun::percentile(cube.trans_m, 0.9) * 1000
+                                  << " mm); cube-to-dragon pose against frame 49's, 90th percentile " << spread_p90_mm << " mm / "
+                                  << spread_p90_deg << " deg; Tracking " << dragon.tracking << ", Uncertain " << dragon.uncertain
+                                  << ", Lost " << dragon.lost);
   CHECK(dragon.lost == 0);
   CHECK(dragon.tracking >= 95);
   CHECK(p90_deg < 5.5);
@@ -125,10 +128,12 @@ TEST_CASE("Depth tracking of the real castle: frames 0-20 Tracking, near ViSP's 
   }
   // ViSP's frame-20 colour pose (mbtGenericTrackingDepth.cpp; SOURCE.md), theta-u.
   posekit::Isometry3<double> T_ref;
-  REQUIRE(posekit_examples::parse_pose("0.07734634051 0.08993639906 0.342344402 -2.708409543 0.0669276477 -0.3798958303", T_ref, error));
+  REQUIRE(posekit_examples::parse_pose("0.07734634051 0.08993639906 0.342344402 -2.708409543 0.0669276477 -0.3798958303", T_ref,
+                                       error));
   const posekit::Isometry3<double> T_color_object = T_depth_color.inverse() * report.T_camera_object.cast<double>();
-  const double deg = posekit::so3::angle(posekit::so3::log(Eigen::Matrix3d(T_color_object.linear() * T_ref.linear().transpose()))) * 180 /
-                     posekit::kPi;
+  const double deg =
+      posekit::so3::angle(posekit::so3::log(Eigen::Matrix3d(T_color_object.linear() * T_ref.linear().transpose()))) * 180 /
+      posekit::kPi;
   const double mm = (T_color_object.translation() - T_ref.translation()).norm() * 1000;
   WARN("castle frame 20 vs ViSP's reference: " << deg << " deg, " << mm << " mm (the motion since frame 0 is 9.2 deg, 11 mm)");
   // Measured 2.8 deg / 6.3 mm (the frame-0 poses differ by 1.8 deg / 6.6 mm already: depth
@@ -145,7 +150,8 @@ TEST_CASE("Frame-to-frame odometry (no model) follows the handheld camera of the
   // The board in camera k: the camera's ground truth, good to 1-3 cm.
   auto cMg = [&](int k) { return posekit_test::board_pose(grid, k); };
   using Camera = posekit::camera::PinholeCamera<float>;
-  const Camera camera(posekit::camera::Pinhole<float>(607.178466796875f, 607.2342529296875f, 321.39129638671875f, 241.91822814941406f, 640, 480));
+  const Camera camera(
+      posekit::camera::Pinhole<float>(607.178466796875f, 607.2342529296875f, 321.39129638671875f, 241.91822814941406f, 640, 480));
   posekit::depth::FrameToFrameTracker<Camera> odometry(camera);
   REQUIRE(odometry.reset());
   posekit::Image<float> depth;
@@ -160,7 +166,8 @@ TEST_CASE("Frame-to-frame odometry (no model) follows the handheld camera of the
   const int frames = 99;
 #endif
   for (int k = 0; k < frames; ++k) {
-    REQUIRE(posekit_examples::read_depth(posekit_examples::format_frame(kRbt + "/depth/depth_image_%04d.png", k), 0.001f, depth, error));
+    REQUIRE(posekit_examples::read_depth(posekit_examples::format_frame(kRbt + "/depth/depth_image_%04d.png", k), 0.001f, depth,
+                                         error));
     REQUIRE(odometry.track(depth.view(), report));
     lost += report.state == posekit::TrackingState::Lost;
     // World = camera 0, so the true T_camera_world is cMg(k) cMg(0)^-1.
@@ -170,8 +177,8 @@ TEST_CASE("Frame-to-frame odometry (no model) follows the handheld camera of the
   }
   const double med_deg = posekit_test::RbtRun::percentile(deg, 0.5), p90_deg = posekit_test::RbtRun::percentile(deg, 0.9);
   const double med_mm = posekit_test::RbtRun::percentile(mm, 0.5), p90_mm = posekit_test::RbtRun::percentile(mm, 0.9);
-  WARN("odometry: Lost " << lost << "; error median " << med_deg << " deg / " << med_mm << " mm, p90 " << p90_deg << " deg / " << p90_mm
-                         << " mm; last frame " << deg.back() << " deg / " << mm.back() << " mm");
+  WARN("odometry: Lost " << lost << "; error median " << med_deg << " deg / " << med_mm << " mm, p90 " << p90_deg << " deg / "
+                         << p90_mm << " mm; last frame " << deg.back() << " deg / " << mm.back() << " mm");
   // Measured: no frame Lost; median 0.78 deg / 14 mm, p90 2.0 deg / 39 mm (the largest on the
   // frames whose board poses SOURCE.md flags, 45-60), last frame 0.43 deg / 4.9 mm.
   CHECK(lost == 0);

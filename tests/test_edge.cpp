@@ -67,9 +67,7 @@ TEMPLATE_TEST_CASE("edge model: a face near the grazing limit keeps its last fac
   const auto box = render::make_box<S>(Vector3<S>(S(0.1), S(0.1), S(0.1)));
   // 1 m in front, turned by `deg` about y: the -z face is seen face-on and the side face at
   // about 90 - deg degrees (a few degrees either way across its vertices).
-  auto at = [](double deg) {
-    return look_pose<S>(Vector3<S>(0, S(deg * 3.14159265358979 / 180.0), 0), Vector3<S>(0, 0, S(1)));
-  };
+  auto at = [](double deg) { return look_pose<S>(Vector3<S>(0, S(deg * 3.14159265358979 / 180.0), 0), Vector3<S>(0, 0, S(1))); };
   EdgeModelOptions<S> options;
   options.max_face_angle = S(85 * 3.14159265358979 / 180.0);
   options.appear_face_angle = S(70 * 3.14159265358979 / 180.0);
@@ -146,8 +144,8 @@ TEMPLATE_TEST_CASE("control points: evenly spaced, on the projected edges, norma
     CHECK(p.edge_t <= S(1));
     CHECK((A + p.edge_t * (B - A) - p.point_object).norm() < S(1e-5));  // where on its edge
     const Vector2<S> d = (b - a).normalized();
-    CHECK(std::abs(d.dot(p.normal)) < S(1e-3));           // normal perpendicular to the edge
-    CHECK(std::abs((u - a).dot(p.normal)) < S(2e-3));     // on the projected line
+    CHECK(std::abs(d.dot(p.normal)) < S(1e-3));        // normal perpendicular to the edge
+    CHECK(std::abs((u - a).dot(p.normal)) < S(2e-3));  // on the projected line
   }
   // Consecutive points of one edge are `step` pixels apart (up to the rounding of n).
   for (std::size_t i = 1; i < points.size(); ++i)
@@ -169,7 +167,7 @@ TEMPLATE_TEST_CASE("control points: edges hidden by another part of the model ar
   at.translation() = Vector3<S>(0, 0, S(0.05));
   scene.append(render::make_box<S>(Vector3<S>(S(0.12), S(0.10), S(0.01))), at);  // plate, 5 cm behind the origin
   at.translation() = Vector3<S>(0, S(0.04), S(-0.02));
-  scene.append(render::make_box<S>(Vector3<S>(S(0.2), S(0.06), S(0.01))), at);   // wall, covering y in [0.01, 0.07]
+  scene.append(render::make_box<S>(Vector3<S>(S(0.2), S(0.06), S(0.01))), at);  // wall, covering y in [0.01, 0.07]
   EdgeModel<S> model;
   REQUIRE(model.build(scene.view()));
   const Isometry3<S> T = look_pose<S>(Vector3<S>::Zero(), Vector3<S>(0, 0, S(0.4)));
@@ -339,7 +337,7 @@ TEMPLATE_TEST_CASE("search: sub-pixel edge, nearest vs strongest hypotheses, dir
   REQUIRE(found[0].count == 2);
   CHECK(found[0].offset[0] == Approx(2.8).margin(0.2));   // strongest first: the 160 step at 100.8
   CHECK(found[0].offset[1] == Approx(-3.5).margin(0.2));  // the 50 step at 94.5
-  options.max_hypotheses = 1;                              // RAPiD: the nearest maximum
+  options.max_hypotheses = 1;                             // RAPiD: the nearest maximum
   cp.pixel.x() = S(96);
   points = {cp};
   REQUIRE(search_edges(gradient, points, options, found));
@@ -415,15 +413,17 @@ namespace {
 /// The starts of posekit_test::track_starts (edge_scene.hpp) that converged, each checked to
 /// have sampled the model (more than 150 control points) and each failure reported.
 template <typename Tracker, typename S = typename Tracker::Scalar>
-int converged_starts(const EdgeScene<S>& scene, const EdgeTrackerOptions<S>& options, double degrees, double metres,
-                     int trials, unsigned seed) {
+int converged_starts(const EdgeScene<S>& scene, const EdgeTrackerOptions<S>& options, double degrees, double metres, int trials,
+                     unsigned seed) {
   int converged = 0, trial = 0;
   for (const StartOutcome& o : track_starts<Tracker>(scene, options, degrees, metres, trials, seed)) {
     REQUIRE(o.status);
     CHECK(o.points > 150);
-    if (o.converged()) ++converged;
-    else WARN("start " << trial << " (" << degrees << " deg, " << metres * 1000 << " mm): ended " << o.rotation_deg << " deg, "
-                       << o.translation_mm << " mm, " << to_string(o.state) << ", fitness " << o.fitness);
+    if (o.converged())
+      ++converged;
+    else
+      WARN("start " << trial << " (" << degrees << " deg, " << metres * 1000 << " mm): ended " << o.rotation_deg << " deg, "
+                    << o.translation_mm << " mm, " << to_string(o.state) << ", fitness " << o.fitness);
     ++trial;
   }
   return converged;
@@ -444,8 +444,8 @@ EdgeTrackerOptions<S> static_frame_options() {
 }
 }  // namespace
 
-TEMPLATE_TEST_CASE("edge tracker: converges to under 0.5 deg / 2 mm on cluttered, occluded synthetic frames",
-                   "[edge][tracker]", float, double) {
+TEMPLATE_TEST_CASE("edge tracker: converges to under 0.5 deg / 2 mm on cluttered, occluded synthetic frames", "[edge][tracker]",
+                   float, double) {
   using S = TestType;
   const EdgeScene<S> scene = rendered_cluttered_scene<S>();
   using Tracker = EdgeTracker<camera::Pinhole<S>>;
@@ -455,8 +455,9 @@ TEMPLATE_TEST_CASE("edge tracker: converges to under 0.5 deg / 2 mm on cluttered
   CHECK(converged_starts<Tracker>(scene, static_frame_options<S>(), 5.0, 0.01, 16, 12) == 16);
 }
 
-TEMPLATE_TEST_CASE("edge tracker: a small distant box turned about the camera's vertical axis is turned back (the weak direction)",
-                   "[edge][tracker]", float, double) {
+TEMPLATE_TEST_CASE(
+    "edge tracker: a small distant box turned about the camera's vertical axis is turned back (the weak direction)",
+    "[edge][tracker]", float, double) {
   using S = TestType;
   // An 84 mm box 0.65 m away, seen face-on from 25 deg above (visp_mbt_cube's geometry): a
   // turn about the camera's vertical axis through its centre, traded against sideways
@@ -498,8 +499,8 @@ TEMPLATE_TEST_CASE("edge tracker: a small distant box turned about the camera's 
   }
 }
 
-TEMPLATE_TEST_CASE("edge tracker: the shift search brings 2 cm lateral starts into the coarse search's reach",
-                   "[edge][tracker]", float, double) {
+TEMPLATE_TEST_CASE("edge tracker: the shift search brings 2 cm lateral starts into the coarse search's reach", "[edge][tracker]",
+                   float, double) {
   using S = TestType;
   const EdgeScene<S> scene = rendered_cluttered_scene<S>();
   using Tracker = EdgeTracker<camera::Pinhole<S>>;
@@ -512,8 +513,8 @@ TEMPLATE_TEST_CASE("edge tracker: the shift search brings 2 cm lateral starts in
   CHECK(plain < shifted);
 }
 
-TEMPLATE_TEST_CASE("edge tracker: multi-hypothesis Tukey succeeds where RAPiD is pulled by distractor edges",
-                   "[edge][tracker]", float, double) {
+TEMPLATE_TEST_CASE("edge tracker: multi-hypothesis Tukey succeeds where RAPiD is pulled by distractor edges", "[edge][tracker]",
+                   float, double) {
   using S = TestType;
   EdgeScene<S> scene;
   // Distractors: a dark line parallel to two of the visible outline edges, 4 px outside them
@@ -641,8 +642,8 @@ TEMPLATE_TEST_CASE("edge tracker: bad input gives a Status and leaves the pose u
   CHECK(broken.set_model(scene.mesh.view()).code() == StatusCode::InvalidArgument);
 }
 
-TEMPLATE_TEST_CASE("edge primitives: RANSAC keeps each edge's collinear hypotheses and drops edges no line explains",
-                   "[edge]", float, double) {
+TEMPLATE_TEST_CASE("edge primitives: RANSAC keeps each edge's collinear hypotheses and drops edges no line explains", "[edge]",
+                   float, double) {
   using S = TestType;
   std::vector<ControlPoint<S>> points;
   std::vector<EdgeMeasurement<S>> found;
@@ -666,8 +667,10 @@ TEMPLATE_TEST_CASE("edge primitives: RANSAC keeps each edge's collinear hypothes
   // distractor at a varying offset; 3 see only the distractor.
   for (int i = 0; i < 16; ++i) {
     const Vector2<S> p(S(100 + 6 * i), S(100));
-    if (i % 5 == 4) add(0, p, Vector2<S>(0, 1), {S(-4) - S(i % 3)});
-    else add(0, p, Vector2<S>(0, 1), {S(-3) + S(i % 4), S(2) + S(0.1) * S(i % 3 - 1)});
+    if (i % 5 == 4)
+      add(0, p, Vector2<S>(0, 1), {S(-4) - S(i % 3)});
+    else
+      add(0, p, Vector2<S>(0, 1), {S(-3) + S(i % 4), S(2) + S(0.1) * S(i % 3 - 1)});
   }
   // Edge 1: 8 points whose matches scatter (texture): no line explains half of them.
   const S scatter[8] = {S(-6), S(5), S(-1), S(7), S(-7), S(3), S(-4), S(6)};

@@ -27,7 +27,6 @@ bool have(const std::string& file) {
   return false;
 }
 
-
 using Tracker = posekit::edge::EdgeTracker<posekit::camera::Pinhole<float>>;
 
 struct Run {
@@ -36,8 +35,8 @@ struct Run {
   int tracking = 0, uncertain = 0, lost = 0;
 };
 
-Run track(const std::string& model, const std::string& pattern, int first, int last, const posekit::camera::Pinhole<float>& camera,
-          const posekit::Isometry3<double>& T_init) {
+Run track(const std::string& model, const std::string& pattern, int first, int last,
+          const posekit::camera::Pinhole<float>& camera, const posekit::Isometry3<double>& T_init) {
   Run run;
   posekit::render::Mesh<float> mesh;
   std::string error;
@@ -53,9 +52,9 @@ Run track(const std::string& model, const std::string& pattern, int first, int l
     REQUIRE(tracker.track(posekit::ImageView<const std::uint8_t>(grey.view()), report));
     run.states.push_back(report.state);
     run.poses.push_back(report.T_camera_object.cast<double>());
-    (report.state == posekit::TrackingState::Tracking ? run.tracking
+    (report.state == posekit::TrackingState::Tracking    ? run.tracking
      : report.state == posekit::TrackingState::Uncertain ? run.uncertain
-                                                          : run.lost) += 1;
+                                                         : run.lost) += 1;
   }
   return run;
 }
@@ -75,7 +74,8 @@ double percentile(std::vector<double> v, double q) {
 }
 }  // namespace
 
-TEST_CASE("Edge tracking of the rendered tea box: every frame, within 0.5 deg / 1.5 mm of the exact ground truth", "[data][edge]") {
+TEST_CASE("Edge tracking of the rendered tea box: every frame, within 0.5 deg / 1.5 mm of the exact ground truth",
+          "[data][edge]") {
   const std::string dir = kData + "/visp_teabox_blender";
   if (!have(dir + "/model/teabox/teabox.cao")) return;
   auto gt = [&](int k) {
@@ -94,9 +94,9 @@ TEST_CASE("Edge tracking of the rendered tea box: every frame, within 0.5 deg / 
                   posekit::kPi);
     mm.push_back((run.poses[i].translation() - G.translation()).norm() * 1000);
   }
-  WARN("rendered tea box: rotation median " << percentile(deg, 0.5) << " / p90 " << percentile(deg, 0.9) << " deg, translation median "
-                                           << percentile(mm, 0.5) << " / p90 " << percentile(mm, 0.9) << " mm; Tracking "
-                                           << run.tracking << "/49");
+  WARN("rendered tea box: rotation median " << percentile(deg, 0.5) << " / p90 " << percentile(deg, 0.9)
+                                            << " deg, translation median " << percentile(mm, 0.5) << " / p90 "
+                                            << percentile(mm, 0.9) << " mm; Tracking " << run.tracking << "/49");
   CHECK(run.tracking == 49);
   CHECK(percentile(deg, 0.9) < 0.5);
   CHECK(percentile(mm, 0.9) < 1.5);
@@ -114,7 +114,8 @@ TEST_CASE("Edge tracking of the real tea box: all 39 frames Tracking", "[data][e
   CHECK(run.tracking == 39);
 }
 
-TEST_CASE("Edge tracking of the real cube: 218 frames, none Lost, and the cube alone agrees with the cube and its tube", "[data][edge]") {
+TEST_CASE("Edge tracking of the real cube: 218 frames, none Lost, and the cube alone agrees with the cube and its tube",
+          "[data][edge]") {
   const std::string dir = kData + "/visp_mbt_cube";
   if (!have(dir + "/cube.cao")) return;
   posekit::Isometry3<double> T0;
@@ -159,7 +160,8 @@ TEST_CASE("ViSP .cao reader: points, lines, faces, cylinders, load(), and errors
   // Outward winding: every triangle's normal points away from the cube's centre.
   const posekit::Vector3<double> centre(-0.042, 0.042, 0.042);
   for (const auto& t : mesh.triangles) {
-    const auto &a = mesh.vertices[std::size_t(t[0])], &b = mesh.vertices[std::size_t(t[1])], &c = mesh.vertices[std::size_t(t[2])];
+    const auto &a = mesh.vertices[std::size_t(t[0])], &b = mesh.vertices[std::size_t(t[1])],
+               &c = mesh.vertices[std::size_t(t[2])];
     CHECK((b - a).cross(c - a).dot((a + b + c) / 3 - centre) > 0);
   }
   REQUIRE(posekit_examples::read_cao(dir + "/cube_and_cylinder.cao", mesh, error, &info));

@@ -99,7 +99,8 @@ TEMPLATE_TEST_CASE("texture residual: analytic Jacobian matches finite differenc
     CHECK((J - J_numeric).norm() <= S(0.05) * J_numeric.norm());
   }
   // A point whose face has turned away, or outside the valid box, gives no residual.
-  const TexturePoint<S> away{Vector3<S>(S(0.03), S(0.02), S(-0.01)), (T.linear().transpose() * (T * Vector3<S>(S(0.03), S(0.02), S(-0.01)))).normalized(), S(0), 0};
+  const TexturePoint<S> away{Vector3<S>(S(0.03), S(0.02), S(-0.01)),
+                             (T.linear().transpose() * (T * Vector3<S>(S(0.03), S(0.02), S(-0.01)))).normalized(), S(0), 0};
   S r = 0;
   CHECK_FALSE(texture_residual(cam, view, gradient, all, away, T, r));
   const TexturePoint<S> facing{away.point_object, -away.normal_object, S(0), 0};
@@ -146,8 +147,9 @@ TEMPLATE_TEST_CASE("texture sampling: points on the model's faces, off its edges
   ro.depth_only = true;
   REQUIRE(renderer.render(mesh.view(), cam, T, depth_only, ro));
   std::vector<TexturePoint<S>> out(3);
-  CHECK(sample_texture(depth_only, cam, T, ImageView<const std::uint8_t>(frame.grey.view()), frame.gradient, options, out).code() ==
-        StatusCode::InvalidArgument);
+  CHECK(
+      sample_texture(depth_only, cam, T, ImageView<const std::uint8_t>(frame.grey.view()), frame.gradient, options, out).code() ==
+      StatusCode::InvalidArgument);
   CHECK(out.empty());
 }
 

@@ -50,8 +50,7 @@ TEST_CASE("PointCloudView reads a user's struct array by stride and skips invali
   CHECK(make_view(M)[4] == Vector3<double>(M.col(4)));
 }
 
-TEMPLATE_TEST_CASE("kd-tree bounded nearest neighbour and k-NN agree with brute force", "[geometry][kdtree]", float,
-                   double) {
+TEMPLATE_TEST_CASE("kd-tree bounded nearest neighbour and k-NN agree with brute force", "[geometry][kdtree]", float, double) {
   using S = TestType;
   std::mt19937 rng(61);
   auto cloud = random_cloud<S>(rng, 2000);
@@ -121,8 +120,8 @@ TEST_CASE("kd-tree over an empty or all-invalid cloud reports EmptyInput and fin
   CHECK(invalid.k_nearest(Vector3<double>::Zero(), 2, idx, d2) == 0);
 }
 
-TEMPLATE_TEST_CASE("closed-form alignment recovers known transforms, with and without scale", "[geometry][alignment]",
-                   float, double) {
+TEMPLATE_TEST_CASE("closed-form alignment recovers known transforms, with and without scale", "[geometry][alignment]", float,
+                   double) {
   using S = TestType;
   std::mt19937 rng(62);
   for (int trial = 0; trial < 20; ++trial) {
@@ -205,8 +204,8 @@ TEST_CASE("closed-form alignment bad input: a Status and no output", "[geometry]
   CHECK(r.scale == -42);
 }
 
-TEMPLATE_TEST_CASE("PCA normals: exact on a plane, radial on a sphere, oriented to the viewpoint", "[geometry][normals]",
-                   float, double) {
+TEMPLATE_TEST_CASE("PCA normals: exact on a plane, radial on a sphere, oriented to the viewpoint", "[geometry][normals]", float,
+                   double) {
   using S = TestType;
   std::mt19937 rng(65);
   std::uniform_real_distribution<double> u(-1, 1);

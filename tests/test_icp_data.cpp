@@ -182,8 +182,8 @@ TEST_CASE("Real data: bunny scan pairs register to the ground truth within 1 deg
       o.max_correspondence_distance = 0.005f;
       const Report<float> report = register_clouds(geometry::make_view(source.points), geometry::make_view(target.points), T, o);
       const auto [deg, mm] = error_deg_mm(T.cast<double>(), T_gt);
-      INFO(scan << " trial " << trial << ": " << report.status.message() << ", " << report.iterations << " iterations, " << deg << " deg, "
-                << mm << " mm, fitness " << report.fitness);
+      INFO(scan << " trial " << trial << ": " << report.status.message() << ", " << report.iterations << " iterations, " << deg
+                << " deg, " << mm << " mm, fitness " << report.fitness);
       REQUIRE(report.usable());
       CHECK(deg < 1.0);
       CHECK(mm < 2.0);
@@ -220,7 +220,8 @@ TEST_CASE("Real data: compare_deeper_pyramid escapes bun090's second minimum fro
   o.voxel_size = 0.001f;
   o.max_correspondence_distance = 0.005f;
   Isometry3<float> T_plain = start, T_compared = start;
-  const Report<float> compared = register_clouds(geometry::make_view(source.points), geometry::make_view(target.points), T_compared, o);
+  const Report<float> compared =
+      register_clouds(geometry::make_view(source.points), geometry::make_view(target.points), T_compared, o);
   REQUIRE(compared.status);
   o.compare_deeper_pyramid = false;
   const Report<float> plain = register_clouds(geometry::make_view(source.points), geometry::make_view(target.points), T_plain, o);
@@ -259,8 +260,8 @@ TEST_CASE("Real data: the milk carton is recovered inside the cluttered Kinect s
     o.max_correspondence_distance = 0.01f;
     const Report<float> report = register_clouds(geometry::make_view(moved), geometry::make_view(scene.points), T, o);
     const auto [deg, mm] = error_deg_mm(T.cast<double>(), M.inverse());
-    INFO("trial " << trial << ": " << report.status.message() << ", " << report.iterations << " iterations, " << deg << " deg, " << mm
-                  << " mm, fitness " << report.fitness);
+    INFO("trial " << trial << ": " << report.status.message() << ", " << report.iterations << " iterations, " << deg << " deg, "
+                  << mm << " mm, fitness " << report.fitness);
     REQUIRE(report.usable());
     CHECK(deg < 0.5);
     CHECK(mm < 1.0);

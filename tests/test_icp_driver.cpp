@@ -12,7 +12,8 @@ TEMPLATE_TEST_CASE("register_clouds converges from 30 deg with every method", "[
     o.voxel_size = S(0.003);
     o.max_correspondence_distance = S(0.01);
     Isometry3<S> T = pose_from<S>(random_rotation_vector<S>(rng, 30.0 * M_PI / 180.0), Vector3<S>(S(0.01), 0, 0)) * T_true;
-    const Report<S> report = register_clouds(geometry::make_view(pair.source.points), geometry::make_view(pair.target.points), T, o);
+    const Report<S> report =
+        register_clouds(geometry::make_view(pair.source.points), geometry::make_view(pair.target.points), T, o);
     const auto [deg, dt] = pose_error(T, T_true);
     INFO(to_string(method) << ": " << report.status.message() << ", " << report.iterations << " it, " << deg << " deg, "
                            << dt * 1000 << " mm");
@@ -45,8 +46,10 @@ TEST_CASE("register_clouds: compare_deeper_pyramid without a buildable extra lev
   for (int levels = 1; levels <= 7; ++levels) {
     Isometry3<S> T;
     Report<S> report;
-    if (run(levels, false, T, report)) deepest = levels;
-    else break;
+    if (run(levels, false, T, report))
+      deepest = levels;
+    else
+      break;
   }
   REQUIRE(deepest >= 2);
   REQUIRE(deepest < 7);
@@ -61,8 +64,8 @@ TEST_CASE("register_clouds: compare_deeper_pyramid without a buildable extra lev
   CHECK(dt < 0.001);
 }
 
-TEMPLATE_TEST_CASE("The Report: exact data gives fitness 1, RMSE 0 and a full-rank information matrix", "[icp][report]",
-                   float, double) {
+TEMPLATE_TEST_CASE("The Report: exact data gives fitness 1, RMSE 0 and a full-rank information matrix", "[icp][report]", float,
+                   double) {
   using S = TestType;
   std::mt19937 rng(13);
   const Isometry3<S> T_true = pose_from<S>({S(0.1), S(0), S(0)}, {S(0), S(0.01), S(0)});
@@ -83,7 +86,8 @@ TEMPLATE_TEST_CASE("The Report: exact data gives fitness 1, RMSE 0 and a full-ra
   CHECK((report.information - report.information.transpose()).norm() <= S(1e-6) * report.information.norm());
   // Non-increasing, to the rounding of the exact fit (a cost near 0 moves by its last bits).
   const S floor = S(1e-9) * report.cost_history.front();
-  for (std::size_t k = 1; k < report.cost_history.size(); ++k) CHECK(report.cost_history[k] <= report.cost_history[k - 1] * S(1.0001) + floor);
+  for (std::size_t k = 1; k < report.cost_history.size(); ++k)
+    CHECK(report.cost_history[k] <= report.cost_history[k - 1] * S(1.0001) + floor);
 }
 
 namespace {

@@ -29,8 +29,8 @@ struct FrozenCovarianceGicp : Gicp<S> {
 };
 }  // namespace
 
-TEMPLATE_TEST_CASE("The GICP Jacobian matches central differences with its covariance held fixed", "[icp][jacobian]",
-                   float, double) {
+TEMPLATE_TEST_CASE("The GICP Jacobian matches central differences with its covariance held fixed", "[icp][jacobian]", float,
+                   double) {
   using S = TestType;
   std::mt19937 rng(3);
   const Isometry3<S> T_true = pose_from<S>({S(0.2), S(-0.1), S(0.3)}, {S(0.05), S(0.02), S(-0.03)});
@@ -41,8 +41,8 @@ TEMPLATE_TEST_CASE("The GICP Jacobian matches central differences with its covar
   check_metric_jacobian(metric, pair.source.view(), pair.target.view(), T, Vector3<S>(S(0.03), S(-0.02), S(0.05)));
 }
 
-TEMPLATE_TEST_CASE("GICP covariances are planar: eigenvalues (epsilon, 1, 1) with the normal as the small axis", "[icp]",
-                   float, double) {
+TEMPLATE_TEST_CASE("GICP covariances are planar: eigenvalues (epsilon, 1, 1) with the normal as the small axis", "[icp]", float,
+                   double) {
   using S = TestType;
   std::mt19937 rng(4);
   Cloud<S> cloud;
@@ -68,8 +68,8 @@ TEMPLATE_TEST_CASE("Every metric converges to the true pose from 15 deg / 2 cm s
   for (int trial = 0; trial < 4; ++trial) {
     const Isometry3<S> T_true = random_pose<S>(rng, 1.0, 0.1);
     BlobPair<S> pair = prepared_pair<S>(rng, T_true);
-    const Isometry3<S> start = pose_from<S>(random_rotation_vector<S>(rng, 15.0 * M_PI / 180.0),
-                                            (random_unit<S>(rng) * S(0.02)).eval()) * T_true;
+    const Isometry3<S> start =
+        pose_from<S>(random_rotation_vector<S>(rng, 15.0 * M_PI / 180.0), (random_unit<S>(rng) * S(0.02)).eval()) * T_true;
     Isometry3<S> T = start;
     auto run = [&](auto icp, const char* name, double max_deg, double max_t) {
       REQUIRE(icp.set_target(pair.target.view()));

@@ -85,7 +85,8 @@ TEMPLATE_TEST_CASE("Projective association finds the pixel's point, and projecti
   Isometry3<S> T = Isometry3<S>::Identity();
   const Report<S> report = icp.align(source.view(), T);
   const auto [deg, dt] = pose_error(T, T_true);
-  INFO(to_string(report.termination) << " " << report.status.message() << " " << report.iterations << " it, " << deg << " deg, " << dt * 1000 << " mm");
+  INFO(to_string(report.termination) << " " << report.status.message() << " " << report.iterations << " it, " << deg << " deg, "
+                                     << dt * 1000 << " mm");
   REQUIRE(report.converged());
   CHECK(report.iterations < 30);
   CHECK(deg < 0.05);
@@ -100,7 +101,7 @@ TEMPLATE_TEST_CASE("Projective association finds the pixel's point, and projecti
   const Report<S> fused_report = fused.align(source.view(), T_fused);
   const auto [deg_fused, dt_fused] = pose_error(T_fused, T_true);
   INFO("no rejector: " << to_string(fused_report.termination) << " " << fused_report.iterations << " it, " << deg_fused
-                    << " deg, " << dt_fused * 1000 << " mm, fitness " << fused_report.fitness);
+                       << " deg, " << dt_fused * 1000 << " mm, fitness " << fused_report.fitness);
   REQUIRE(fused_report.converged());
   CHECK(deg_fused < 0.05);
   CHECK(dt_fused < 0.001);
@@ -111,8 +112,8 @@ TEMPLATE_TEST_CASE("Projective association finds the pixel's point, and projecti
   CHECK(association.set_target(unorganised.view()).code() == StatusCode::SizeMismatch);
 }
 
-TEMPLATE_TEST_CASE("Projective association with a search window finds the nearest valid point of the window",
-                   "[icp][projective]", float, double) {
+TEMPLATE_TEST_CASE("Projective association with a search window finds the nearest valid point of the window", "[icp][projective]",
+                   float, double) {
   using S = TestType;
   using Cam = camera::Camera<camera::Pinhole<S>>;
   const Cam cam(camera::Pinhole<S>(S(160), S(160), S(79.5), S(59.5), 160, 120));

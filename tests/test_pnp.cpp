@@ -49,8 +49,8 @@ TEMPLATE_TEST_CASE("PnP residual Jacobians: the accumulated gradient J^T W r mat
   CHECK(relative_error(ne.g.transpose(), g_num) < (std::is_same_v<S, float> ? 2e-2 : 1e-6));
 }
 
-TEMPLATE_TEST_CASE("PnP with 30% gross outliers: Tukey IRLS (LM) recovers the pose from 20 degree starts", "[pnp]",
-                   float, double) {
+TEMPLATE_TEST_CASE("PnP with 30% gross outliers: Tukey IRLS (LM) recovers the pose from 20 degree starts", "[pnp]", float,
+                   double) {
   using S = TestType;
   std::mt19937 rng(41);
   int successes = 0, trials = 0;
@@ -59,13 +59,12 @@ TEMPLATE_TEST_CASE("PnP with 30% gross outliers: Tukey IRLS (LM) recovers the po
     for (double angle : {5.0, 10.0, 15.0, 20.0}) {
       for (int k = 0; k < 5; ++k) {
         Isometry3<S> T = perturb(rng, scene.T_camera_object, angle * kPi / 180, 0.05);
-        const auto report = pose::refine_pnp(scene.camera, scene.points.data(), scene.pixels.data(),
-                                             scene.points.size(), T);
+        const auto report = pose::refine_pnp(scene.camera, scene.points.data(), scene.pixels.data(), scene.points.size(), T);
         ++trials;
         const double rot = se3::rotation_distance(T, scene.T_camera_object);
         const double trans = se3::translation_distance(T, scene.T_camera_object);
-        INFO("start " << angle << " deg, rounds " << report.rounds << ", final scale " << report.final_scale
-                      << ", status " << report.status.message() << ", rot " << rot << ", trans " << trans);
+        INFO("start " << angle << " deg, rounds " << report.rounds << ", final scale " << report.final_scale << ", status "
+                      << report.status.message() << ", rot " << rot << ", trans " << trans);
         CHECK(report.usable());
         CHECK(rot < PnpTol<S>::pose);
         CHECK(trans < PnpTol<S>::pose);
@@ -83,8 +82,8 @@ TEST_CASE("PnP: Gauss-Newton IRLS works too, while plain least squares is pulled
   const auto scene = make_pnp_scene<double>(rng, 120, 0.3);
   const Isometry3<double> start = perturb(rng, scene.T_camera_object, 20 * kPi / 180, 0.05);
 
-  pose::ReprojectionProblem<camera::PinholeCamera<double>> tukey(scene.camera, scene.points.data(),
-                                                                 scene.pixels.data(), scene.points.size());
+  pose::ReprojectionProblem<camera::PinholeCamera<double>> tukey(scene.camera, scene.points.data(), scene.pixels.data(),
+                                                                 scene.points.size());
   Isometry3<double> T = start;
   solve::IrlsOptions<double> irls_options;
   irls_options.min_scale = 0.5;
@@ -93,8 +92,8 @@ TEST_CASE("PnP: Gauss-Newton IRLS works too, while plain least squares is pulled
   CHECK(se3::rotation_distance(T, scene.T_camera_object) < 1e-6);
   CHECK(se3::translation_distance(T, scene.T_camera_object) < 1e-6);
 
-  pose::ReprojectionProblem<camera::PinholeCamera<double>, robust::L2<double>> l2(
-      scene.camera, scene.points.data(), scene.pixels.data(), scene.points.size());
+  pose::ReprojectionProblem<camera::PinholeCamera<double>, robust::L2<double>> l2(scene.camera, scene.points.data(),
+                                                                                  scene.pixels.data(), scene.points.size());
   Isometry3<double> T_l2 = start;
   REQUIRE(solve::LevenbergMarquardt<double>{}.solve(l2, T_l2).usable());
   CHECK(se3::rotation_distance(T_l2, scene.T_camera_object) > 1e-3);  // the bias the kernel removes
@@ -145,8 +144,8 @@ TEMPLATE_TEST_CASE("PnP bad input: a named Status and the pose unchanged", "[pnp
   std::mt19937 rng(44);
   auto scene = make_pnp_scene<S>(rng, 40, 0.0);
   const Isometry3<S> start = perturb(rng, scene.T_camera_object, 0.1, 0.01);
-  auto expect = [&](const camera::PinholeCamera<S>& cam, const std::vector<Vector3<S>>& pts,
-                    const std::vector<Vector2<S>>& px, const Isometry3<S>& T0, StatusCode code) {
+  auto expect = [&](const camera::PinholeCamera<S>& cam, const std::vector<Vector3<S>>& pts, const std::vector<Vector2<S>>& px,
+                    const Isometry3<S>& T0, StatusCode code) {
     Isometry3<S> T = T0;
     const auto report = pose::refine_pnp(cam, pts.data(), px.data(), std::min(pts.size(), px.size()), T);
     INFO(report.status.message());
@@ -176,8 +175,8 @@ TEST_CASE("PnP on collinear points is reported as degenerate", "[pnp][degenerate
     scene.points[i] = Vector3<double>(0.02 * double(i) - 0.3, 0.0, 0.0);
     scene.camera.project_unbounded(scene.T_camera_object * scene.points[i], scene.pixels[i]);
   }
-  pose::ReprojectionProblem<camera::PinholeCamera<double>, robust::L2<double>> problem(
-      scene.camera, scene.points.data(), scene.pixels.data(), scene.points.size());
+  pose::ReprojectionProblem<camera::PinholeCamera<double>, robust::L2<double>> problem(scene.camera, scene.points.data(),
+                                                                                       scene.pixels.data(), scene.points.size());
   Isometry3<double> T = perturb(rng, scene.T_camera_object, 0.05, 0.01);
   const auto summary = solve::LevenbergMarquardt<double>{}.solve(problem, T);
   CHECK(summary.degenerate);

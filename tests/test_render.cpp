@@ -40,11 +40,13 @@ Isometry3<S> pose_at(const Vector3<S>& t, const Matrix3<S>& R = Matrix3<S>::Iden
 }
 }  // namespace
 
-TEMPLATE_TEST_CASE("render: a tilted plane's depth, vertices and normal are the ray-plane intersection", "[render]", float, double) {
+TEMPLATE_TEST_CASE("render: a tilted plane's depth, vertices and normal are the ray-plane intersection", "[render]", float,
+                   double) {
   using S = TestType;
   const auto K = test_camera<S>();
   const Mesh<S> square = make_square<S>(S(2));
-  const Matrix3<S> R = (Eigen::AngleAxis<S>(S(0.5), Vector3<S>::UnitY()) * Eigen::AngleAxis<S>(S(-0.3), Vector3<S>::UnitX())).toRotationMatrix();
+  const Matrix3<S> R =
+      (Eigen::AngleAxis<S>(S(0.5), Vector3<S>::UnitY()) * Eigen::AngleAxis<S>(S(-0.3), Vector3<S>::UnitX())).toRotationMatrix();
   const Isometry3<S> T = pose_at<S>(Vector3<S>(S(0.05), S(-0.02), S(1.5)), R);
   Renderer<S> renderer;
   RenderMaps<S> maps;
@@ -71,7 +73,8 @@ TEMPLATE_TEST_CASE("render: a tilted plane's depth, vertices and normal are the 
   CHECK(checked == maps.covered);
 }
 
-TEMPLATE_TEST_CASE("render: two triangles sharing an edge cover each pixel centre inside once, none outside", "[render]", float, double) {
+TEMPLATE_TEST_CASE("render: two triangles sharing an edge cover each pixel centre inside once, none outside", "[render]", float,
+                   double) {
   using S = TestType;
   // A fronto-parallel square whose corners project to non-integer pixels: the covered set must
   // be exactly the pixel centres inside the projected square (no holes along the diagonal).
@@ -97,7 +100,8 @@ TEMPLATE_TEST_CASE("render: back faces are culled, and the z-buffer keeps the ne
   using S = TestType;
   const auto K = test_camera<S>();
   const Mesh<S> box = make_box<S>(Vector3<S>(S(0.2), S(0.2), S(0.2)));
-  const Isometry3<S> T = pose_at<S>(Vector3<S>(0, 0, S(1)), Eigen::AngleAxis<S>(S(0.4), Vector3<S>(1, 1, 0).normalized()).toRotationMatrix());
+  const Isometry3<S> T =
+      pose_at<S>(Vector3<S>(0, 0, S(1)), Eigen::AngleAxis<S>(S(0.4), Vector3<S>(1, 1, 0).normalized()).toRotationMatrix());
   Renderer<S> renderer;
   RenderMaps<S> culled, both;
   REQUIRE(renderer.render(box.view(), K, T, culled));
@@ -125,7 +129,8 @@ TEMPLATE_TEST_CASE("render: triangles crossing the near plane are clipped, not d
   const auto K = test_camera<S>();
   // A long floor strip from behind the camera to 3 m ahead, below the optical axis.
   Mesh<S> floor;
-  floor.vertices = {Vector3<S>(-1, S(0.2), S(-1)), Vector3<S>(1, S(0.2), S(-1)), Vector3<S>(1, S(0.2), S(3)), Vector3<S>(-1, S(0.2), S(3))};
+  floor.vertices = {Vector3<S>(-1, S(0.2), S(-1)), Vector3<S>(1, S(0.2), S(-1)), Vector3<S>(1, S(0.2), S(3)),
+                    Vector3<S>(-1, S(0.2), S(3))};
   floor.triangles = {Triangle(0, 1, 2), Triangle(0, 2, 3)};
   Renderer<S> renderer;
   RenderMaps<S> maps;
@@ -142,8 +147,8 @@ TEMPLATE_TEST_CASE("render: triangles crossing the near plane are clipped, not d
         CHECK_FALSE(full_row);
         continue;
       }
-      CHECK(S(y) > K.cy);                       // the floor is below the axis: no wrap-around above
-      CHECK(maps.depth(x, y) >= o.near_plane);  // nothing nearer than the clip plane
+      CHECK(S(y) > K.cy);                         // the floor is below the axis: no wrap-around above
+      CHECK(maps.depth(x, y) >= o.near_plane);    // nothing nearer than the clip plane
       const S z = S(0.2) * K.fy / (S(y) - K.cy);  // ray-plane intersection with Y = 0.2
       CHECK(std::abs(maps.depth(x, y) - z) <= S(2e-4) * z);
     }
@@ -176,7 +181,8 @@ TEMPLATE_TEST_CASE("render: a mesh across the image border renders exactly its v
   CHECK(differ <= 2);
 }
 
-TEMPLATE_TEST_CASE("render: meshes compose into one scene with clear = false, and reset clears the last bounds", "[render]", float, double) {
+TEMPLATE_TEST_CASE("render: meshes compose into one scene with clear = false, and reset clears the last bounds", "[render]",
+                   float, double) {
   using S = TestType;
   const auto K = test_camera<S>();
   const Mesh<S> near_box = make_box<S>(Vector3<S>(S(0.1), S(0.1), S(0.1)));
@@ -235,7 +241,8 @@ TEMPLATE_TEST_CASE("render: depth_only draws the same depth and leaves the other
 }
 
 TEST_CASE("render: procedural meshes are closed and wound outward", "[render]") {
-  for (const Mesh<double>& m : {make_box<double>(Vector3<double>(1, 2, 3)), make_cylinder<double>(0.5, 1.0, 16), make_bracket<double>()}) {
+  for (const Mesh<double>& m :
+       {make_box<double>(Vector3<double>(1, 2, 3)), make_cylinder<double>(0.5, 1.0, 16), make_bracket<double>()}) {
     REQUIRE(m.view().validate());
     // Closed and outward: the divergence theorem gives a positive volume.
     double volume = 0;

@@ -59,7 +59,8 @@ void check_kernel(const K& kernel, const Classical& ref, double tol) {
     const double d2_num = (double(kernel.weight(S(s + h))) - double(kernel.weight(S(s - h)))) / (2 * h);
     INFO("derivatives at r = " << r);
     CHECK(kernel.weight(S(s)) == Approx(drho_num).epsilon(std::is_same_v<S, float> ? 2e-2 : 1e-6).margin(1e-6));
-    CHECK(kernel.d2rho(S(s)) == Approx(d2_num).epsilon(std::is_same_v<S, float> ? 5e-2 : 1e-5).margin(std::is_same_v<S, float> ? 1e-3 : 1e-8));
+    CHECK(kernel.d2rho(S(s)) ==
+          Approx(d2_num).epsilon(std::is_same_v<S, float> ? 5e-2 : 1e-5).margin(std::is_same_v<S, float> ? 1e-3 : 1e-8));
     const auto v = kernel.evaluate(S(s));
     CHECK(v.rho == kernel.rho(S(s)));
     CHECK(v.weight == kernel.weight(S(s)));
@@ -155,8 +156,7 @@ TEMPLATE_TEST_CASE("MAD scale: known answers, Gaussian consistency and bad input
   CHECK(*median_in_place(m.data(), m.size()) == S(3));
 }
 
-TEMPLATE_TEST_CASE("multi-hypothesis Tukey picks the candidate of least rho (Vacchetti eq. 11-12)", "[robust]", float,
-                   double) {
+TEMPLATE_TEST_CASE("multi-hypothesis Tukey picks the candidate of least rho (Vacchetti eq. 11-12)", "[robust]", float, double) {
   using S = TestType;
   const Tukey<S> tukey{};
   const S candidates[] = {S(-6.0), S(2.5), S(-1.0), S(3.0)};

@@ -73,8 +73,8 @@ static_assert(is_problem_v<PointAlignment<double>>, "a user-written problem meet
 static_assert(!is_problem_v<int>, "an int is not a problem");
 
 template <typename S>
-void make_cloud(std::mt19937& rng, const Isometry3<S>& T_true, std::vector<Vector3<S>>& src,
-                std::vector<Vector3<S>>& dst, int n, double noise) {
+void make_cloud(std::mt19937& rng, const Isometry3<S>& T_true, std::vector<Vector3<S>>& src, std::vector<Vector3<S>>& dst, int n,
+                double noise) {
   std::uniform_real_distribution<double> u(-1, 1);
   std::normal_distribution<double> g(0, noise > 0 ? noise : 1);
   src.clear();
@@ -300,16 +300,14 @@ TEMPLATE_TEST_CASE("point-to-plane on one plane: rank 3 detected, then a subspac
   }
 }
 
-TEMPLATE_TEST_CASE("solver failure paths return a Status and leave the pose unchanged", "[solve][status]", float,
-                   double) {
+TEMPLATE_TEST_CASE("solver failure paths return a Status and leave the pose unchanged", "[solve][status]", float, double) {
   using S = TestType;
   std::mt19937 rng(34);
   const Isometry3<S> start = random_pose<S>(rng);
   auto run_both = [&](auto& problem, Isometry3<S> T, Termination expected_termination, StatusCode expected_code) {
     for (int solver = 0; solver < 2; ++solver) {
       Isometry3<S> pose = T;
-      const auto summary =
-          solver == 0 ? GaussNewton<S>{}.solve(problem, pose) : LevenbergMarquardt<S>{}.solve(problem, pose);
+      const auto summary = solver == 0 ? GaussNewton<S>{}.solve(problem, pose) : LevenbergMarquardt<S>{}.solve(problem, pose);
       INFO("solver " << solver << ": " << to_string(summary.termination) << " / " << summary.status.message());
       CHECK(summary.termination == expected_termination);
       CHECK(summary.status == expected_code);

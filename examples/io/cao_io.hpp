@@ -54,7 +54,8 @@ void add_polygon(posekit::render::Mesh<Scalar>& mesh, const std::vector<std::int
 
 /// A closed prism approximating a cylinder of radius r around the axis a -> b.
 template <typename Scalar>
-void add_cylinder(posekit::render::Mesh<Scalar>& mesh, const posekit::Vector3<Scalar> a, const posekit::Vector3<Scalar> b, Scalar r) {
+void add_cylinder(posekit::render::Mesh<Scalar>& mesh, const posekit::Vector3<Scalar> a, const posekit::Vector3<Scalar> b,
+                  Scalar r) {
   // a and b by value: they may be elements of mesh.vertices, which grows below.
   const int segments = 32;
   const posekit::Vector3<Scalar> axis = (b - a).normalized();

@@ -12,7 +12,8 @@ inline const std::map<std::string, posekit::icp::Method>& icp_methods() {
   using posekit::icp::Method;
   static const std::map<std::string, Method> names = [] {
     std::map<std::string, Method> m;
-    for (Method x : {Method::PointToPoint, Method::PointToPlane, Method::Symmetric, Method::Gicp}) m[posekit::icp::to_string(x)] = x;
+    for (Method x : {Method::PointToPoint, Method::PointToPlane, Method::Symmetric, Method::Gicp})
+      m[posekit::icp::to_string(x)] = x;
     return m;
   }();
   return names;

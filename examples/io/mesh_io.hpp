@@ -23,7 +23,8 @@ namespace posekit_examples {
 namespace detail {
 /// Validates a mesh just read and moves it into `mesh`; false with `error` naming the file.
 template <typename Scalar>
-bool adopt(posekit::render::Mesh<Scalar>&& out, const std::string& path, posekit::render::Mesh<Scalar>& mesh, std::string& error) {
+bool adopt(posekit::render::Mesh<Scalar>&& out, const std::string& path, posekit::render::Mesh<Scalar>& mesh,
+           std::string& error) {
   if (posekit::Status s = out.view().validate(); !s) {
     error = path + ": " + s.message();
     return false;
@@ -85,12 +86,15 @@ bool read_ply_mesh(const std::string& path, posekit::render::Mesh<Scalar>& mesh,
     std::istringstream ls(line);
     std::string word;
     ls >> word;
-    if (word == "format") ls >> format;
+    if (word == "format")
+      ls >> format;
     else if (word == "element") {
       std::size_t n = 0;
       ls >> current >> n;
-      if (current == "vertex") vertices = n;
-      else if (current == "face") faces = n;
+      if (current == "vertex")
+        vertices = n;
+      else if (current == "face")
+        faces = n;
     } else if (word == "property") {
       std::string type;
       ls >> type;
@@ -132,12 +136,27 @@ bool read_ply_mesh(const std::string& path, posekit::render::Mesh<Scalar>& mesh,
     const std::size_t n = size_of(t);
     if (n == 0 || !in.read(reinterpret_cast<char*>(b), static_cast<std::streamsize>(n))) return false;
     if (big) std::reverse(b, b + n);
-    if (t == "float" || t == "float32") { float f; std::memcpy(&f, b, 4); value = f; }
-    else if (t == "double" || t == "float64") { double d; std::memcpy(&d, b, 8); value = d; }
-    else if (t == "uchar" || t == "uint8") value = b[0];
-    else if (t == "char" || t == "int8") value = static_cast<signed char>(b[0]);
-    else if (n == 2) { std::uint16_t u; std::memcpy(&u, b, 2); value = (t == "short" || t == "int16") ? double(static_cast<std::int16_t>(u)) : double(u); }
-    else { std::uint32_t u; std::memcpy(&u, b, 4); value = (t == "int" || t == "int32") ? double(static_cast<std::int32_t>(u)) : double(u); }
+    if (t == "float" || t == "float32") {
+      float f;
+      std::memcpy(&f, b, 4);
+      value = f;
+    } else if (t == "double" || t == "float64") {
+      double d;
+      std::memcpy(&d, b, 8);
+      value = d;
+    } else if (t == "uchar" || t == "uint8")
+      value = b[0];
+    else if (t == "char" || t == "int8")
+      value = static_cast<signed char>(b[0]);
+    else if (n == 2) {
+      std::uint16_t u;
+      std::memcpy(&u, b, 2);
+      value = (t == "short" || t == "int16") ? double(static_cast<std::int16_t>(u)) : double(u);
+    } else {
+      std::uint32_t u;
+      std::memcpy(&u, b, 4);
+      value = (t == "int" || t == "int32") ? double(static_cast<std::int32_t>(u)) : double(u);
+    }
     return true;
   };
   auto read_value = [&](const std::string& t, double& value) { return ascii ? bool(in >> value) : read_binary(t, value); };
@@ -151,9 +170,12 @@ bool read_ply_mesh(const std::string& path, posekit::render::Mesh<Scalar>& mesh,
         error = path + ": truncated vertex data";
         return false;
       }
-      if (vertex_names[p] == "x") xyz[0] = v;
-      else if (vertex_names[p] == "y") xyz[1] = v;
-      else if (vertex_names[p] == "z") xyz[2] = v;
+      if (vertex_names[p] == "x")
+        xyz[0] = v;
+      else if (vertex_names[p] == "y")
+        xyz[1] = v;
+      else if (vertex_names[p] == "z")
+        xyz[2] = v;
     }
     out.vertices.emplace_back(Scalar(xyz[0]), Scalar(xyz[1]), Scalar(xyz[2]));
   }
@@ -183,7 +205,7 @@ bool read_mesh(const std::string& path, posekit::render::Mesh<Scalar>& mesh, std
   auto ends_with = [&](const char* ext) {
     const std::size_t n = std::strlen(ext);
     return path.size() >= n && std::equal(path.end() - static_cast<std::ptrdiff_t>(n), path.end(), ext,
-                                           [](char a, char b) { return std::tolower(static_cast<unsigned char>(a)) == b; });
+                                          [](char a, char b) { return std::tolower(static_cast<unsigned char>(a)) == b; });
   };
   if (ends_with(".obj")) return read_obj(path, mesh, error);
   if (ends_with(".ply")) return read_ply_mesh(path, mesh, error);

@@ -28,8 +28,8 @@ template <typename Scalar>
 struct PointCloudFile {
   std::vector<posekit::Vector3<Scalar>> points;
   std::vector<posekit::Vector3<Scalar>> normals;  ///< empty when the file has none
-  int width = 0, height = 0;                       ///< organised layout (PCD HEIGHT > 1), if kept
-  std::string format;                              ///< e.g. "ply binary_little_endian", "pcd binary_compressed"
+  int width = 0, height = 0;                      ///< organised layout (PCD HEIGHT > 1), if kept
+  std::string format;                             ///< e.g. "ply binary_little_endian", "pcd binary_compressed"
 };
 
 namespace detail {
@@ -50,9 +50,13 @@ inline Type ply_type(const std::string& t) {
 
 inline std::size_t type_size(Type t) {
   switch (t) {
-    case Type::Int8: case Type::UInt8: return 1;
-    case Type::Int16: case Type::UInt16: return 2;
-    case Type::Int32: case Type::UInt32: case Type::Float32: return 4;
+    case Type::Int8:
+    case Type::UInt8: return 1;
+    case Type::Int16:
+    case Type::UInt16: return 2;
+    case Type::Int32:
+    case Type::UInt32:
+    case Type::Float32: return 4;
     case Type::Float64: return 8;
     case Type::Unknown: return 0;
   }
@@ -72,14 +76,46 @@ inline double read_value(const unsigned char* p, Type t, bool swap) {
   const std::size_t n = type_size(t);
   for (std::size_t i = 0; i < n; ++i) b[i] = swap ? p[n - 1 - i] : p[i];
   switch (t) {
-    case Type::Int8: { std::int8_t v; std::memcpy(&v, b, 1); return v; }
-    case Type::UInt8: { std::uint8_t v; std::memcpy(&v, b, 1); return v; }
-    case Type::Int16: { std::int16_t v; std::memcpy(&v, b, 2); return v; }
-    case Type::UInt16: { std::uint16_t v; std::memcpy(&v, b, 2); return v; }
-    case Type::Int32: { std::int32_t v; std::memcpy(&v, b, 4); return v; }
-    case Type::UInt32: { std::uint32_t v; std::memcpy(&v, b, 4); return v; }
-    case Type::Float32: { float v; std::memcpy(&v, b, 4); return v; }
-    case Type::Float64: { double v; std::memcpy(&v, b, 8); return v; }
+    case Type::Int8: {
+      std::int8_t v;
+      std::memcpy(&v, b, 1);
+      return v;
+    }
+    case Type::UInt8: {
+      std::uint8_t v;
+      std::memcpy(&v, b, 1);
+      return v;
+    }
+    case Type::Int16: {
+      std::int16_t v;
+      std::memcpy(&v, b, 2);
+      return v;
+    }
+    case Type::UInt16: {
+      std::uint16_t v;
+      std::memcpy(&v, b, 2);
+      return v;
+    }
+    case Type::Int32: {
+      std::int32_t v;
+      std::memcpy(&v, b, 4);
+      return v;
+    }
+    case Type::UInt32: {
+      std::uint32_t v;
+      std::memcpy(&v, b, 4);
+      return v;
+    }
+    case Type::Float32: {
+      float v;
+      std::memcpy(&v, b, 4);
+      return v;
+    }
+    case Type::Float64: {
+      double v;
+      std::memcpy(&v, b, 8);
+      return v;
+    }
     case Type::Unknown: break;
   }
   return std::numeric_limits<double>::quiet_NaN();
@@ -308,12 +344,15 @@ bool read_pcd(std::istream& in, const std::string& path, PointCloudFile<Scalar>&
         std::string token;
         for (std::size_t c = 0; c < counts[f]; ++c) {
           ls >> token;
-          if (c == 0) v[f] = (token == "nan" || token == "NaN") ? std::numeric_limits<double>::quiet_NaN() : std::strtod(token.c_str(), nullptr);
+          if (c == 0)
+            v[f] = (token == "nan" || token == "NaN") ? std::numeric_limits<double>::quiet_NaN()
+                                                      : std::strtod(token.c_str(), nullptr);
         }
       }
       if (!ls) return fail(error, path, "bad PCD ascii line for point " + std::to_string(i));
       const double xyz[3] = {v[std::size_t(fx)], v[std::size_t(fy)], v[std::size_t(fz)]};
-      const double nn[3] = {has_normals ? v[std::size_t(fnx)] : 0, has_normals ? v[std::size_t(fny)] : 0, has_normals ? v[std::size_t(fnz)] : 0};
+      const double nn[3] = {has_normals ? v[std::size_t(fnx)] : 0, has_normals ? v[std::size_t(fny)] : 0,
+                            has_normals ? v[std::size_t(fnz)] : 0};
       push_point(out, xyz, nn, has_normals, keep_invalid);
     }
   } else if (data == "binary") {

@@ -6,8 +6,9 @@
 
 namespace posekit {
 namespace icp {
-extern template Report<float> register_clouds<float>(const geometry::PointCloudView<float>&, const geometry::PointCloudView<float>&,
-                                                     Isometry3<float>&, const RegistrationOptions<float>&);
+extern template Report<float> register_clouds<float>(const geometry::PointCloudView<float>&,
+                                                     const geometry::PointCloudView<float>&, Isometry3<float>&,
+                                                     const RegistrationOptions<float>&);
 extern template Report<double> register_clouds<double>(const geometry::PointCloudView<double>&,
                                                        const geometry::PointCloudView<double>&, Isometry3<double>&,
                                                        const RegistrationOptions<double>&);

@@ -39,7 +39,8 @@ inline bool valid_pattern(const std::string& pattern) {
       continue;
     }
     std::size_t j = i + 1;
-    while (j < pattern.size() && (std::isdigit(static_cast<unsigned char>(pattern[j])) || pattern[j] == '0' || pattern[j] == '-')) ++j;
+    while (j < pattern.size() && (std::isdigit(static_cast<unsigned char>(pattern[j])) || pattern[j] == '0' || pattern[j] == '-'))
+      ++j;
     if (j >= pattern.size() || (pattern[j] != 'd' && pattern[j] != 'i' && pattern[j] != 'u')) return false;
     ++conversions;
     i = j;
@@ -52,7 +53,8 @@ inline bool read_depth(const std::string& path, float scale, posekit::Image<floa
   int w = 0, h = 0, channels = 0;
   stbi_us* raw = stbi_load_16(path.c_str(), &w, &h, &channels, 1);
   if (!raw) {
-    error = path + ": cannot read the depth image (" + std::string(stbi_failure_reason() ? stbi_failure_reason() : "unknown") + ")";
+    error =
+        path + ": cannot read the depth image (" + std::string(stbi_failure_reason() ? stbi_failure_reason() : "unknown") + ")";
     return false;
   }
   depth.resize(w, h);
@@ -66,7 +68,8 @@ inline bool read_rgb(const std::string& path, std::vector<unsigned char>& rgb, i
   int channels = 0;
   unsigned char* p = stbi_load(path.c_str(), &width, &height, &channels, 3);
   if (!p) {
-    error = path + ": cannot read the colour image (" + std::string(stbi_failure_reason() ? stbi_failure_reason() : "unknown") + ")";
+    error =
+        path + ": cannot read the colour image (" + std::string(stbi_failure_reason() ? stbi_failure_reason() : "unknown") + ")";
     return false;
   }
   rgb.assign(p, p + static_cast<std::size_t>(width) * static_cast<std::size_t>(height) * 3);
@@ -160,7 +163,9 @@ inline bool parse_pose(const std::string& spec, posekit::Isometry3<double>& T, s
       T.matrix() = M;
       v.assign({M(0, 3), M(1, 3), M(2, 3)});
     } else {
-      error = what + ": expected 6 numbers (tx ty tz theta-u), 7 (tx ty tz qx qy qz qw), 16 (a row-major 4x4 matrix) or a 4x4 JSON matrix";
+      error =
+          what +
+          ": expected 6 numbers (tx ty tz theta-u), 7 (tx ty tz qx qy qz qw), 16 (a row-major 4x4 matrix) or a 4x4 JSON matrix";
       return false;
     }
     T.translation() = Eigen::Vector3d(v[0], v[1], v[2]);

@@ -30,7 +30,7 @@ int main() {
   posekit::edge::EdgeTracker<Camera, NotAKernel> tracker(Camera(500, 500, 320, 240, 640, 480));
   (void)tracker;
 #elif defined(POSEKIT_BROKEN_DISTORTION)
-  posekit::camera::Camera<posekit::camera::Pinhole<double>, NotADistortion<double>> camera;
+  posekit::camera::Camera<posekit::camera::Pinhole<double>, NotADistortion<double> > camera;
   (void)camera;
 #endif
   return 0;

@@ -23,20 +23,18 @@ namespace posekit {
 namespace camera {
 namespace detail {
 template <typename P>
-using projection_ops = decltype(
-    std::declval<const P&>().validate(),
-    std::declval<const P&>().in_image(std::declval<const Vector2<typename P::Scalar>&>()),
-    std::declval<const P&>().normalized_to_pixel(std::declval<const Vector2<typename P::Scalar>&>(),
-                                                 std::declval<Matrix2<typename P::Scalar>*>()),
-    std::declval<const P&>().pixel_to_normalized(std::declval<const Vector2<typename P::Scalar>&>()),
-    std::declval<const P&>().min_depth);
+using projection_ops = decltype(std::declval<const P&>().validate(),
+                                std::declval<const P&>().in_image(std::declval<const Vector2<typename P::Scalar>&>()),
+                                std::declval<const P&>().normalized_to_pixel(std::declval<const Vector2<typename P::Scalar>&>(),
+                                                                             std::declval<Matrix2<typename P::Scalar>*>()),
+                                std::declval<const P&>().pixel_to_normalized(std::declval<const Vector2<typename P::Scalar>&>()),
+                                std::declval<const P&>().min_depth);
 template <typename D>
-using distortion_ops = decltype(
-    std::declval<const D&>().validate(),
-    std::declval<const D&>().distort(std::declval<const Vector2<typename D::Scalar>&>(),
-                                     std::declval<Matrix2<typename D::Scalar>*>()),
-    std::declval<const D&>().undistort(std::declval<const Vector2<typename D::Scalar>&>(),
-                                       std::declval<Vector2<typename D::Scalar>&>()));
+using distortion_ops = decltype(std::declval<const D&>().validate(),
+                                std::declval<const D&>().distort(std::declval<const Vector2<typename D::Scalar>&>(),
+                                                                 std::declval<Matrix2<typename D::Scalar>*>()),
+                                std::declval<const D&>().undistort(std::declval<const Vector2<typename D::Scalar>&>(),
+                                                                   std::declval<Vector2<typename D::Scalar>&>()));
 }  // namespace detail
 
 /// True when P meets the Projection policy contract.
@@ -79,7 +77,7 @@ class Camera {
   /// Camera-frame point -> pixel, with the optional 2x3 Jacobian d pixel / d point.
   /// Writes outputs only on Ok; NonFinite, BehindCamera or OutOfImage otherwise.
   POSEKIT_ALWAYS_INLINE Status project(const Vector3<Scalar>& p_camera, Vector2<Scalar>& pixel,
-                 Matrix23<Scalar>* J_pixel_point = nullptr) const {
+                                       Matrix23<Scalar>* J_pixel_point = nullptr) const {
     return detail::project_in_image(*this, p_camera, pixel, J_pixel_point);
   }
 
@@ -89,7 +87,7 @@ class Camera {
   /// As project, without the image-bounds test: for solvers, whose iterates may pass outside
   /// the image on their way to the solution. NonFinite or BehindCamera only.
   POSEKIT_ALWAYS_INLINE Status project_unbounded(const Vector3<Scalar>& p_camera, Vector2<Scalar>& pixel,
-                           Matrix23<Scalar>* J_pixel_point = nullptr) const {
+                                                 Matrix23<Scalar>* J_pixel_point = nullptr) const {
     if (!all_finite(p_camera)) return StatusCode::NonFinite;
     const Scalar z = p_camera.z();
     if (!(z > projection_.min_depth)) return StatusCode::BehindCamera;
@@ -102,8 +100,7 @@ class Camera {
     if (!all_finite(u)) return StatusCode::NonFinite;
     if (J_pixel_point) {
       Matrix23<Scalar> J_normalized_point;
-      J_normalized_point << inv_z, Scalar(0), -m.x() * inv_z,
-                            Scalar(0), inv_z, -m.y() * inv_z;
+      J_normalized_point << inv_z, Scalar(0), -m.x() * inv_z, Scalar(0), inv_z, -m.y() * inv_z;
       J_pixel_point->noalias() = J_pixel_distorted * J_distorted_normalized * J_normalized_point;
     }
     pixel = u;
@@ -123,9 +120,7 @@ class Camera {
   }
 
   /// The unit-depth ray (m_x, m_y, 1) through a pixel; writes `ray` only on Ok.
-  Status ray(const Vector2<Scalar>& pixel, Vector3<Scalar>& ray_camera) const {
-    return unproject(pixel, Scalar(1), ray_camera);
-  }
+  Status ray(const Vector2<Scalar>& pixel, Vector3<Scalar>& ray_camera) const { return unproject(pixel, Scalar(1), ray_camera); }
 
  private:
   Projection projection_{};

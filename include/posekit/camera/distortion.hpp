@@ -56,8 +56,7 @@ struct BrownConrady {
   Scalar undistort_tolerance = Scalar(100) * std::numeric_limits<Scalar>::epsilon();
 
   BrownConrady() = default;
-  BrownConrady(Scalar k1_, Scalar k2_, Scalar p1_, Scalar p2_, Scalar k3_ = 0)
-      : k1(k1_), k2(k2_), p1(p1_), p2(p2_), k3(k3_) {}
+  BrownConrady(Scalar k1_, Scalar k2_, Scalar p1_, Scalar p2_, Scalar k3_ = 0) : k1(k1_), k2(k2_), p1(p1_), p2(p2_), k3(k3_) {}
 
   Status validate() const {
     if (!(std::isfinite(k1) && std::isfinite(k2) && std::isfinite(p1) && std::isfinite(p2) && std::isfinite(k3)))
@@ -106,7 +105,7 @@ struct BrownConrady {
       if (!(std::abs(det) > std::numeric_limits<Scalar>::min()) || !std::isfinite(det))
         return Status(StatusCode::NotConverged, "undistortion hit a singular distortion Jacobian");
       // Newton step with the closed-form 2x2 inverse.
-      const Vector2<Scalar> step(( J(1, 1) * residual.x() - J(0, 1) * residual.y()) / det,
+      const Vector2<Scalar> step((J(1, 1) * residual.x() - J(0, 1) * residual.y()) / det,
                                  (-J(1, 0) * residual.x() + J(0, 0) * residual.y()) / det);
       estimate -= step;
       if (!estimate.allFinite()) return Status(StatusCode::NotConverged, "undistortion diverged");

@@ -25,7 +25,7 @@ namespace detail {
 /// writing the pixel and Jacobian only on Ok.
 template <typename Model, typename Scalar>
 POSEKIT_ALWAYS_INLINE Status project_in_image(const Model& model, const Vector3<Scalar>& p_camera, Vector2<Scalar>& pixel,
-                        Matrix23<Scalar>* J_pixel_point) {
+                                              Matrix23<Scalar>* J_pixel_point) {
   Vector2<Scalar> u;
   Matrix23<Scalar> J;
   const Status s = model.project_unbounded(p_camera, u, J_pixel_point ? &J : nullptr);
@@ -82,22 +82,22 @@ struct Pinhole {
   /// Projects a camera-frame point. Writes `pixel` (and the 2x3 Jacobian d pixel / d point)
   /// only on Ok; otherwise NonFinite, BehindCamera (Z <= min_depth) or OutOfImage.
   POSEKIT_ALWAYS_INLINE Status project(const Vector3<Scalar>& p_camera, Vector2<Scalar>& pixel,
-                 Matrix23<Scalar>* J_pixel_point = nullptr) const {
+                                       Matrix23<Scalar>* J_pixel_point = nullptr) const {
     return detail::project_in_image(*this, p_camera, pixel, J_pixel_point);
   }
 
   /// As project, without the image-bounds test: for solvers, whose iterates may pass outside
   /// the image on their way to the solution. NonFinite or BehindCamera only.
   POSEKIT_ALWAYS_INLINE Status project_unbounded(const Vector3<Scalar>& p_camera, Vector2<Scalar>& pixel,
-                           Matrix23<Scalar>* J_pixel_point = nullptr) const {
+                                                 Matrix23<Scalar>* J_pixel_point = nullptr) const {
     if (!all_finite(p_camera)) return StatusCode::NonFinite;
     const Scalar z = p_camera.z();
     if (!(z > min_depth)) return StatusCode::BehindCamera;
     const Scalar inv_z = Scalar(1) / z;
     const Vector2<Scalar> u(fx * p_camera.x() * inv_z + cx, fy * p_camera.y() * inv_z + cy);
     if (J_pixel_point) {
-      *J_pixel_point << fx * inv_z, Scalar(0), -fx * p_camera.x() * inv_z * inv_z,
-                        Scalar(0), fy * inv_z, -fy * p_camera.y() * inv_z * inv_z;
+      *J_pixel_point << fx * inv_z, Scalar(0), -fx * p_camera.x() * inv_z * inv_z, Scalar(0), fy * inv_z,
+          -fy * p_camera.y() * inv_z * inv_z;
     }
     pixel = u;
     return Status::ok();

@@ -70,8 +70,7 @@ class ImageView {
   constexpr ImageView() noexcept = default;
   constexpr ImageView(T* data, int width, int height, std::ptrdiff_t stride) noexcept
       : data_(data), width_(width), height_(height), stride_(stride) {}
-  constexpr ImageView(T* data, int width, int height) noexcept
-      : ImageView(data, width, height, width) {}
+  constexpr ImageView(T* data, int width, int height) noexcept : ImageView(data, width, height, width) {}
 
   template <typename U, typename = std::enable_if_t<std::is_same_v<const U, T> && !std::is_same_v<U, T>>>
   constexpr ImageView(const ImageView<U>& other) noexcept  // NOLINT: implicit const-conversion
@@ -81,15 +80,11 @@ class ImageView {
   constexpr int width() const noexcept { return width_; }
   constexpr int height() const noexcept { return height_; }
   constexpr std::ptrdiff_t stride() const noexcept { return stride_; }
-  constexpr std::size_t size() const noexcept {
-    return static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_);
-  }
+  constexpr std::size_t size() const noexcept { return static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_); }
   constexpr bool empty() const noexcept { return data_ == nullptr || width_ <= 0 || height_ <= 0; }
 
   /// True if (x, y) is a pixel of the image.
-  constexpr bool contains(int x, int y) const noexcept {
-    return x >= 0 && y >= 0 && x < width_ && y < height_;
-  }
+  constexpr bool contains(int x, int y) const noexcept { return x >= 0 && y >= 0 && x < width_ && y < height_; }
 
   /// Pixel access; precondition: contains(x, y) (checked by assert in debug builds).
   T& operator()(int x, int y) const noexcept {
@@ -131,7 +126,8 @@ class Image {
 
   Image() = default;
   Image(int width, int height, const T& fill = T{})
-      : width_(width > 0 ? width : 0), height_(height > 0 ? height : 0),
+      : width_(width > 0 ? width : 0),
+        height_(height > 0 ? height : 0),
         pixels_(static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_), fill) {}
 
   /// Resizes only when the size changes, so a buffer reused frame after frame allocates once.

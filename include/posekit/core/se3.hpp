@@ -57,8 +57,7 @@ Matrix3<Scalar> q_block(const Vector3<Scalar>& rho, const Vector3<Scalar>& phi) 
   const Matrix3<Scalar> P = so3::hat(phi);
   const Matrix3<Scalar> Rh = so3::hat(rho);
   const Matrix3<Scalar> PR = P * Rh, RP = Rh * P, PRP = PR * P;
-  return Scalar(0.5) * Rh + Scalar(k.c1) * (PR + RP + PRP) +
-         Scalar(k.c2) * (P * PR + RP * P - Scalar(3) * PRP) +
+  return Scalar(0.5) * Rh + Scalar(k.c1) * (PR + RP + PRP) + Scalar(k.c2) * (P * PR + RP * P - Scalar(3) * PRP) +
          Scalar(k.c3) * (PRP * P + P * PRP);
 }
 
@@ -179,8 +178,7 @@ Vector6<Scalar> local(const Isometry3<Scalar>& T_a, const Isometry3<Scalar>& T_b
 /// p' = T p and, optionally, its Jacobian with respect to a left increment of T:
 /// d(exp(delta) T p)/d(delta) at 0 = [I_3, -hat(p')] (3x6, translation columns first).
 template <typename Scalar>
-Vector3<Scalar> transform_point(const Isometry3<Scalar>& T, const Vector3<Scalar>& p,
-                                Matrix36<Scalar>* J_point_pose = nullptr) {
+Vector3<Scalar> transform_point(const Isometry3<Scalar>& T, const Vector3<Scalar>& p, Matrix36<Scalar>* J_point_pose = nullptr) {
   const Vector3<Scalar> q = T * p;
   if (J_point_pose) {
     J_point_pose->template leftCols<3>().setIdentity();

@@ -63,9 +63,7 @@ Matrix3<typename Derived::Scalar> hat(const Eigen::MatrixBase<Derived>& w) {
   EIGEN_STATIC_ASSERT_VECTOR_SPECIFIC_SIZE(Derived, 3);
   using S = typename Derived::Scalar;
   Matrix3<S> W;
-  W << S(0), -w(2), w(1),
-       w(2), S(0), -w(0),
-       -w(1), w(0), S(0);
+  W << S(0), -w(2), w(1), w(2), S(0), -w(0), -w(1), w(0), S(0);
   return W;
 }
 
@@ -157,8 +155,7 @@ Matrix3<typename Derived::Scalar> right_jacobian_inverse(const Eigen::MatrixBase
 
 /// Angle in [0, pi] of the relative rotation R_a^T R_b: the geodesic distance on SO(3).
 template <typename DerivedA, typename DerivedB>
-typename DerivedA::Scalar angular_distance(const Eigen::MatrixBase<DerivedA>& R_a,
-                                           const Eigen::MatrixBase<DerivedB>& R_b) {
+typename DerivedA::Scalar angular_distance(const Eigen::MatrixBase<DerivedA>& R_a, const Eigen::MatrixBase<DerivedB>& R_b) {
   return log((R_a.transpose() * R_b).eval()).norm();
 }
 

@@ -82,7 +82,7 @@ template <typename T>
 class Result {
  public:
   Result(T value) : value_(std::move(value)) {}  // NOLINT: implicit by design
-  Result(Status status) : status_(status) {       // NOLINT: implicit by design
+  Result(Status status) : status_(status) {      // NOLINT: implicit by design
     if (status_.is_ok()) status_ = Status(StatusCode::InvalidArgument, "Result built from Ok without a value");
   }
   Result(StatusCode code) : Result(Status(code)) {}  // NOLINT: implicit by design

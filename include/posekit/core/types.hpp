@@ -17,20 +17,31 @@ namespace posekit {
 /// pi in double precision (M_PI is not standard C++).
 inline constexpr double kPi = 3.14159265358979323846;
 
-template <typename Scalar> using Vector2 = Eigen::Matrix<Scalar, 2, 1>;
-template <typename Scalar> using Vector3 = Eigen::Matrix<Scalar, 3, 1>;
-template <typename Scalar> using Vector6 = Eigen::Matrix<Scalar, 6, 1>;
-template <typename Scalar> using Matrix2 = Eigen::Matrix<Scalar, 2, 2>;
-template <typename Scalar> using Matrix3 = Eigen::Matrix<Scalar, 3, 3>;
-template <typename Scalar> using Matrix6 = Eigen::Matrix<Scalar, 6, 6>;
-template <typename Scalar> using Matrix23 = Eigen::Matrix<Scalar, 2, 3>;
-template <typename Scalar> using Matrix26 = Eigen::Matrix<Scalar, 2, 6>;
-template <typename Scalar> using Matrix36 = Eigen::Matrix<Scalar, 3, 6>;
-template <typename Scalar> using RowVector6 = Eigen::Matrix<Scalar, 1, 6>;
+template <typename Scalar>
+using Vector2 = Eigen::Matrix<Scalar, 2, 1>;
+template <typename Scalar>
+using Vector3 = Eigen::Matrix<Scalar, 3, 1>;
+template <typename Scalar>
+using Vector6 = Eigen::Matrix<Scalar, 6, 1>;
+template <typename Scalar>
+using Matrix2 = Eigen::Matrix<Scalar, 2, 2>;
+template <typename Scalar>
+using Matrix3 = Eigen::Matrix<Scalar, 3, 3>;
+template <typename Scalar>
+using Matrix6 = Eigen::Matrix<Scalar, 6, 6>;
+template <typename Scalar>
+using Matrix23 = Eigen::Matrix<Scalar, 2, 3>;
+template <typename Scalar>
+using Matrix26 = Eigen::Matrix<Scalar, 2, 6>;
+template <typename Scalar>
+using Matrix36 = Eigen::Matrix<Scalar, 3, 6>;
+template <typename Scalar>
+using RowVector6 = Eigen::Matrix<Scalar, 1, 6>;
 
 /// A rigid transform. Poses at posekit's API edge are `Isometry3<Scalar>`, named after the
 /// frames they map between: `T_target_source * p_source = p_target`.
-template <typename Scalar> using Isometry3 = Eigen::Transform<Scalar, 3, Eigen::Isometry>;
+template <typename Scalar>
+using Isometry3 = Eigen::Transform<Scalar, 3, Eigen::Isometry>;
 
 /// Marks the tiny per-point functions of hot loops (projection, association lookups, metric
 /// residuals): inside a large ICP loop GCC 12 otherwise leaves some of them as calls.
@@ -42,8 +53,7 @@ template <typename Scalar> using Isometry3 = Eigen::Transform<Scalar, 3, Eigen::
 
 /// True for the floating-point scalars posekit is instantiated with.
 template <typename Scalar>
-inline constexpr bool is_supported_scalar_v =
-    std::is_same_v<Scalar, float> || std::is_same_v<Scalar, double>;
+inline constexpr bool is_supported_scalar_v = std::is_same_v<Scalar, float> || std::is_same_v<Scalar, double>;
 
 /// True if every coefficient of an Eigen expression is finite (not NaN, not +-Inf).
 /// Small fixed-size vectors (points, normals, pixels) test each coefficient inline: Eigen's

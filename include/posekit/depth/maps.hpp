@@ -199,8 +199,8 @@ struct NormalOptions {
 /// direction has no valid neighbour within the jump bound. Oriented toward the camera
 /// (N . V < 0).
 template <typename Scalar>
-Status normal_map(const ImageView<const Vector3<Scalar>>& vertices, Image<Vector3<Scalar>>& out, const NormalOptions<Scalar>& options = {},
-                  const PixelBox* region = nullptr) {
+Status normal_map(const ImageView<const Vector3<Scalar>>& vertices, Image<Vector3<Scalar>>& out,
+                  const NormalOptions<Scalar>& options = {}, const PixelBox* region = nullptr) {
   if (Status s = detail::check_input(vertices, "normal_map: the vertex map is empty or malformed"); !s) return s;
   if (!(options.max_relative_jump > 0)) return Status(StatusCode::InvalidArgument, "normal_map: max_relative_jump must be > 0");
   const int W = vertices.width(), H = vertices.height();
@@ -213,10 +213,14 @@ Status normal_map(const ImageView<const Vector3<Scalar>>& vertices, Image<Vector
   // The difference along one axis: central where both neighbours are usable, else one-sided.
   auto diff = [&](const Vector3<Scalar>& c, const Vector3<Scalar>* lo, const Vector3<Scalar>* hi, Vector3<Scalar>& d) {
     const bool l = lo && usable(*lo, c.z()), h = hi && usable(*hi, c.z());
-    if (l && h) d = *hi - *lo;
-    else if (h) d = *hi - c;
-    else if (l) d = c - *lo;
-    else return false;
+    if (l && h)
+      d = *hi - *lo;
+    else if (h)
+      d = *hi - c;
+    else if (l)
+      d = c - *lo;
+    else
+      return false;
     return true;
   };
   for (int y = roi.y0; y <= roi.y1; ++y) {
@@ -246,7 +250,8 @@ template <typename Scalar>
 Status downsample_depth(const ImageView<const Scalar>& in, Image<Scalar>& out, Scalar max_difference,
                         const PixelBox* region = nullptr) {
   if (Status s = detail::check_input(in, "downsample_depth: the depth image is empty or malformed"); !s) return s;
-  if (in.width() < 2 || in.height() < 2) return Status(StatusCode::InvalidArgument, "downsample_depth: the image is smaller than 2x2");
+  if (in.width() < 2 || in.height() < 2)
+    return Status(StatusCode::InvalidArgument, "downsample_depth: the image is smaller than 2x2");
   if (!(max_difference > 0)) return Status(StatusCode::InvalidArgument, "downsample_depth: max_difference must be > 0");
   const int W = in.width() / 2, H = in.height() / 2;
   detail::prepare_output(out, W, H, std::numeric_limits<Scalar>::quiet_NaN());

@@ -26,11 +26,11 @@ struct OdometryReport {
   TrackingState state = TrackingState::Lost;
   Isometry3<Scalar> T_camera_world = Isometry3<Scalar>::Identity();  ///< after this frame
   int iterations = 0;
-  std::size_t points = 0;   ///< valid reference points at level 0
+  std::size_t points = 0;  ///< valid reference points at level 0
   std::size_t inliers = 0;
-  Scalar fitness = 0;       ///< inliers / points
-  Scalar rmse = 0;          ///< metres
-  Scalar conditioning = 0;  ///< smallest Jacobi-scaled eigenvalue of the information (0..6)
+  Scalar fitness = 0;           ///< inliers / points
+  Scalar rmse = 0;              ///< metres
+  Scalar conditioning = 0;      ///< smallest Jacobi-scaled eigenvalue of the information (0..6)
   bool reference_only = false;  ///< the first frame after reset: nothing to align to yet
 };
 
@@ -63,7 +63,8 @@ class FrameToFrameTracker {
   /// Restarts: the next frame becomes the reference, at T_camera_world (identity by default).
   Status reset(const Isometry3<Scalar>& T_camera_world = Isometry3<Scalar>::Identity()) {
     if (!status_) return status_;
-    if (!T_camera_world.matrix().allFinite()) return Status(StatusCode::NonFinite, "FrameToFrameTracker::reset: the pose is not finite");
+    if (!T_camera_world.matrix().allFinite())
+      return Status(StatusCode::NonFinite, "FrameToFrameTracker::reset: the pose is not finite");
     T_camera_world_ = se3::normalized(T_camera_world);
     velocity_ = Isometry3<Scalar>::Identity();
     has_reference_ = false;

@@ -26,8 +26,8 @@ namespace depth {
 template <typename Scalar>
 struct PyramidOptions {
   static constexpr int kMaxLevels = 4;
-  int levels = 3;                                   ///< 1..kMaxLevels, half resolution per level
-  bool filter = true;                               ///< bilateral-filter level 0
+  int levels = 3;      ///< 1..kMaxLevels, half resolution per level
+  bool filter = true;  ///< bilateral-filter level 0
   BilateralOptions<Scalar> bilateral;
   NormalOptions<Scalar> normals;
   Scalar downsample_max_difference = Scalar(0.03);  ///< metres (KinectFusion: 3 sigma_depth)

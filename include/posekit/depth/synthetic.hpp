@@ -39,11 +39,11 @@ class SyntheticSequence {
     Scalar distance = Scalar(0.55);      ///< metres from the camera to the part's centre
     Scalar wall_distance = Scalar(0.9);  ///< metres; the wall behind (0: none)
     bool noise = true;
-    Scalar dropout_fraction = Scalar(0.02);  ///< random pixels with no measurement
-    Scalar grazing_cosine = Scalar(0.2);     ///< |cos(view angle)| below this: dropped
-    Scalar shadow_jump = Scalar(0.02);       ///< metres; pixels next to a larger jump are dropped ...
-    Scalar shadow_probability = Scalar(0.5); ///< ... with this probability
-    bool occluder = true;                    ///< a bar sweeping across frames [1/3, 2/3] of the sequence
+    Scalar dropout_fraction = Scalar(0.02);   ///< random pixels with no measurement
+    Scalar grazing_cosine = Scalar(0.2);      ///< |cos(view angle)| below this: dropped
+    Scalar shadow_jump = Scalar(0.02);        ///< metres; pixels next to a larger jump are dropped ...
+    Scalar shadow_probability = Scalar(0.5);  ///< ... with this probability
+    bool occluder = true;                     ///< a bar sweeping across frames [1/3, 2/3] of the sequence
     std::uint32_t seed = 1;
   };
 
@@ -73,10 +73,10 @@ class SyntheticSequence {
     // The part faces the camera (its z axis toward it, tilted 35 degrees so its top shows);
     // it tumbles about its own middle, which sways around the point `distance` ahead.
     Isometry3<Scalar> T = Isometry3<Scalar>::Identity();
-    T.linear() = so3::exp(Vector3<Scalar>(xi.template tail<3>())) *
-                 (Eigen::AngleAxis<Scalar>(Scalar(kPi), Vector3<Scalar>::UnitX()) *
-                  Eigen::AngleAxis<Scalar>(Scalar(-0.6), Vector3<Scalar>::UnitX()))
-                     .toRotationMatrix();
+    T.linear() =
+        so3::exp(Vector3<Scalar>(xi.template tail<3>())) * (Eigen::AngleAxis<Scalar>(Scalar(kPi), Vector3<Scalar>::UnitX()) *
+                                                            Eigen::AngleAxis<Scalar>(Scalar(-0.6), Vector3<Scalar>::UnitX()))
+                                                               .toRotationMatrix();
     T.translation() = Vector3<Scalar>(0, 0, options_.distance) + xi.template head<3>();
     Isometry3<Scalar> centre = Isometry3<Scalar>::Identity();
     centre.translation() = Vector3<Scalar>(0, 0, Scalar(-0.03));

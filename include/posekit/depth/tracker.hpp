@@ -56,15 +56,15 @@
 namespace posekit {
 namespace depth {
 
-using posekit::TrackingState;  // core/tracking_state.hpp, shared with edge/
 using posekit::to_string;
+using posekit::TrackingState;  // core/tracking_state.hpp, shared with edge/
 
 /// S0's reprojection check (eq. 8-10) as an ICP rejector: a pair is kept when the target pixel
 /// its moved source point projects to is within `max_pixel_shift` of the pixel the source
 /// point came from. `source_pixels[i]` is source point i's pixel index (v * width + u) and
 /// `width` the image width; both clouds' pixels are in the same image.
 struct ReprojectionRejector {
-  double max_pixel_shift = 20;             ///< pixels; > 0
+  double max_pixel_shift = 20;              ///< pixels; > 0
   std::vector<std::int32_t> source_pixels;  ///< one per source point
   int width = 0;
 
@@ -72,13 +72,14 @@ struct ReprojectionRejector {
   Status check(const icp::CloudView<S>& source, const icp::CloudView<S>& target) const {
     if (!(max_pixel_shift > 0)) return Status(StatusCode::InvalidArgument, "ReprojectionRejector::max_pixel_shift must be > 0");
     if (source_pixels.size() != source.size() || width <= 0 || target.width != width)
-      return Status(StatusCode::InvalidArgument, "ReprojectionRejector needs a pixel per source point and an organised target of their width");
+      return Status(StatusCode::InvalidArgument,
+                    "ReprojectionRejector needs a pixel per source point and an organised target of their width");
     return Status::ok();
   }
   template <typename S>
   auto gate(const icp::PairContext<S>&) const {
-    return [bound2 = max_pixel_shift * max_pixel_shift, pixels = source_pixels.data(), w = static_cast<std::int64_t>(width)](
-               const icp::Correspondence<S>& c) {
+    return [bound2 = max_pixel_shift * max_pixel_shift, pixels = source_pixels.data(),
+            w = static_cast<std::int64_t>(width)](const icp::Correspondence<S>& c) {
       const std::int64_t from = pixels[c.source], to = static_cast<std::int64_t>(c.target);
       const double du = double(from % w - to % w), dv = double(from / w - to / w);
       return du * du + dv * dv <= bound2;
@@ -109,12 +110,12 @@ struct TrackerOptions {
   PyramidOptions<Scalar> pyramid;  ///< the live side: levels, bilateral filter, normals, downsampling
   /// Each level's ICP solver (l = 0 the finest): its iterations, tolerances and degeneracy policy.
   std::array<solve::Options<Scalar>, kMaxLevels> solver = default_level_solvers<Scalar, kMaxLevels>();
-  Scalar max_distance = Scalar(0.02);       ///< pair gate at level 0, metres (x2 per coarser level)
-  Scalar max_normal_angle = Scalar(0.7854); ///< normal-angle gate, radians (45 degrees)
-  Scalar max_pixel_shift = Scalar(24);      ///< S0 reprojection check, level-0 pixels (halved per level)
-  Scalar kernel_threshold = Scalar(0.01);   ///< Tukey's c at level 0, metres (x2 per coarser level)
-  bool constant_velocity = true;            ///< predict T_pred = V T_last (else T_last)
-  int min_model_points = 50;                ///< fewer visible model pixels at level 0: Lost; >= 6
+  Scalar max_distance = Scalar(0.02);        ///< pair gate at level 0, metres (x2 per coarser level)
+  Scalar max_normal_angle = Scalar(0.7854);  ///< normal-angle gate, radians (45 degrees)
+  Scalar max_pixel_shift = Scalar(24);       ///< S0 reprojection check, level-0 pixels (halved per level)
+  Scalar kernel_threshold = Scalar(0.01);    ///< Tukey's c at level 0, metres (x2 per coarser level)
+  bool constant_velocity = true;             ///< predict T_pred = V T_last (else T_last)
+  int min_model_points = 50;                 ///< fewer visible model pixels at level 0: Lost; >= 6
   /// A coarser level with fewer model points than this is skipped (the finer ones decide); >= 6.
   int min_coarse_model_points = 600;
   /// Per level, at most about this many model points: a larger view of the model is taken on
@@ -151,7 +152,8 @@ Status validate(const TrackerOptions<Scalar>& o) {
       !(o.min_conditioning >= 0) || o.min_model_points < 6 || o.min_coarse_model_points < 6)
     return Status(StatusCode::InvalidArgument, "DepthTracker: inconsistent confidence thresholds");
   if (!(o.see_through_gap > 0) || !(o.max_see_through >= 0) || !(o.max_see_through_uncertain >= o.max_see_through))
-    return Status(StatusCode::InvalidArgument, "DepthTracker: see-through gap must be > 0 and 0 <= max_see_through <= max_see_through_uncertain");
+    return Status(StatusCode::InvalidArgument,
+                  "DepthTracker: see-through gap must be > 0 and 0 <= max_see_through <= max_see_through_uncertain");
   if (!(o.max_step_rotation > 0) || !(o.max_step_translation > 0))
     return Status(StatusCode::InvalidArgument, "DepthTracker: max_step_* must be > 0");
   if (o.threads < 0) return Status(StatusCode::InvalidArgument, "DepthTracker: threads must be >= 0");
@@ -207,15 +209,15 @@ struct FrameReport {
   Status status = Status(StatusCode::EmptyInput, "no frame tracked");
   TrackingState state = TrackingState::Lost;
   Isometry3<Scalar> T_camera_object = Isometry3<Scalar>::Identity();  ///< the tracker's pose after this frame
-  int iterations = 0;              ///< ICP iterations over all levels
-  std::size_t model_points = 0;    ///< model points used at level 0 (visible pixels; a grid of them above max_model_points)
-  std::size_t inliers = 0;         ///< of which matched with a positive weight
-  Scalar fitness = 0;              ///< inliers / model_points
-  Scalar rmse = 0;                 ///< inlier RMSE, metres
-  Scalar conditioning = 0;         ///< smallest Jacobi-scaled eigenvalue of the information (0..6)
-  Scalar step_rotation = 0;        ///< this frame's correction of the prediction, radians
-  Scalar step_translation = 0;     ///< and metres (at the model's origin)
-  Scalar see_through = 0;          ///< fraction of model points with the sensor's surface clearly behind them
+  int iterations = 0;                                                 ///< ICP iterations over all levels
+  std::size_t model_points = 0;  ///< model points used at level 0 (visible pixels; a grid of them above max_model_points)
+  std::size_t inliers = 0;       ///< of which matched with a positive weight
+  Scalar fitness = 0;            ///< inliers / model_points
+  Scalar rmse = 0;               ///< inlier RMSE, metres
+  Scalar conditioning = 0;       ///< smallest Jacobi-scaled eigenvalue of the information (0..6)
+  Scalar step_rotation = 0;      ///< this frame's correction of the prediction, radians
+  Scalar step_translation = 0;   ///< and metres (at the model's origin)
+  Scalar see_through = 0;        ///< fraction of model points with the sensor's surface clearly behind them
 };
 
 template <typename Camera_, template <typename> class Metric_ = icp::Symmetric>
@@ -238,7 +240,8 @@ class DepthTracker {
     for (int l = 0; l < options_.pyramid.levels; ++l) {
       Level& L = levels_[static_cast<std::size_t>(l)];
       icps_.push_back(detail::make_level_icp<Icp>(live_.camera(l), options_, l));
-      const std::size_t pixels = static_cast<std::size_t>(live_.camera(l).width()) * static_cast<std::size_t>(live_.camera(l).height());
+      const std::size_t pixels =
+          static_cast<std::size_t>(live_.camera(l).width()) * static_cast<std::size_t>(live_.camera(l).height());
       L.source_points.reserve(pixels);
       L.source_normals.reserve(pixels);
     }
@@ -263,7 +266,8 @@ class DepthTracker {
   /// non-finite pose, BehindCamera when the model's origin is not in front of the camera.
   Status reset(const Isometry3<Scalar>& T_camera_object) {
     if (Status s = construction_status(); !s) return s;
-    if (!T_camera_object.matrix().allFinite()) return Status(StatusCode::NonFinite, "DepthTracker::reset: the pose is not finite");
+    if (!T_camera_object.matrix().allFinite())
+      return Status(StatusCode::NonFinite, "DepthTracker::reset: the pose is not finite");
     if (!(T_camera_object.translation().z() > Scalar(0)))
       return Status(StatusCode::BehindCamera, "DepthTracker::reset: the model is behind the camera");
     T_camera_object_ = se3::normalized(T_camera_object);
@@ -280,9 +284,7 @@ class DepthTracker {
   /// Returns report.status: Ok when the frame was processed (whatever the state), else
   /// SizeMismatch / EmptyInput / InvalidArgument for a bad image, or the construction /
   /// model / pose error; the tracker's pose is then unchanged and report.state is Lost.
-  Status track(const ImageView<const Scalar>& depth, FrameReport<Scalar>& report) {
-    return track(depth, nullptr, report);
-  }
+  Status track(const ImageView<const Scalar>& depth, FrameReport<Scalar>& report) { return track(depth, nullptr, report); }
 
   /// As above with the caller's own prediction of T_camera_object (e.g. from odometry or a 2D
   /// tracker) instead of constant velocity.
@@ -313,13 +315,15 @@ class DepthTracker {
 
     // 1. The model rendered at the prediction, every level.
     const Isometry3<Scalar> T_pred = se3::normalized(
-        prediction ? *prediction : (options_.constant_velocity ? Isometry3<Scalar>(velocity_ * T_camera_object_) : T_camera_object_));
+        prediction ? *prediction
+                   : (options_.constant_velocity ? Isometry3<Scalar>(velocity_ * T_camera_object_) : T_camera_object_));
     for (int l = 0; l < options_.pyramid.levels; ++l)
       if (Status s = model_source(l, T_pred); !s) return refuse(s, report);
 
     // 2. The live pyramid, within the region the model can be in.
     const int W = camera_.width(), H = camera_.height();
-    const PixelBox roi = options_.roi_margin < 0 ? PixelBox::whole(W, H) : levels_[0].render.bounds.dilated(options_.roi_margin, W, H);
+    const PixelBox roi =
+        options_.roi_margin < 0 ? PixelBox::whole(W, H) : levels_[0].render.bounds.dilated(options_.roi_margin, W, H);
     if (Status s = live_.compute(depth, &roi); !s) return refuse(s, report);
 
     // 3. ICP coarse to fine; 4. confidence and state.
@@ -346,7 +350,8 @@ class DepthTracker {
     if (Status s = depth.validate(); !s) return s;
     if (depth.width() != camera_.width() || depth.height() != camera_.height())
       return Status(StatusCode::SizeMismatch, "DepthTracker: the depth image is not the camera's size");
-    if (prediction && !prediction->matrix().allFinite()) return Status(StatusCode::NonFinite, "DepthTracker: the prediction is not finite");
+    if (prediction && !prediction->matrix().allFinite())
+      return Status(StatusCode::NonFinite, "DepthTracker: the prediction is not finite");
     return Status::ok();
   }
 
@@ -357,7 +362,8 @@ class DepthTracker {
     for (int l = options_.pyramid.levels - 1; l >= 0; --l) {
       Level& L = levels_[static_cast<std::size_t>(l)];
       if (l == 0) report.model_points = L.source_points.size();
-      if (L.source_points.size() < static_cast<std::size_t>(l == 0 ? options_.min_model_points : options_.min_coarse_model_points)) {
+      if (L.source_points.size() <
+          static_cast<std::size_t>(l == 0 ? options_.min_model_points : options_.min_coarse_model_points)) {
         if (l > 0) continue;  // a coarse level too small to help: the finer ones decide
         aligned = Status(StatusCode::TooFewCorrespondences, "DepthTracker: too little of the model is visible");
         return Status::ok();
@@ -371,7 +377,8 @@ class DepthTracker {
   }
 
   /// The fit of level 0's ICP (icp_report_) and the correction's size, for the state.
-  void measure_confidence(const Isometry3<Scalar>& T_live_ref, const Isometry3<Scalar>& T_pred, FrameReport<Scalar>& report) const {
+  void measure_confidence(const Isometry3<Scalar>& T_live_ref, const Isometry3<Scalar>& T_pred,
+                          FrameReport<Scalar>& report) const {
     const icp::Report<Scalar>& fine = icp_report_;
     report.inliers = static_cast<std::size_t>(fine.inliers);
     report.fitness = report.model_points ? Scalar(fine.inliers) / Scalar(report.model_points) : Scalar(0);
@@ -385,7 +392,8 @@ class DepthTracker {
   }
 
   /// Tracking / Uncertain / Lost from the confidence; the pose and velocity follow.
-  void update_state(bool aligned, const Isometry3<Scalar>& T_live_ref, const Isometry3<Scalar>& T_pred, FrameReport<Scalar>& report) {
+  void update_state(bool aligned, const Isometry3<Scalar>& T_live_ref, const Isometry3<Scalar>& T_pred,
+                    FrameReport<Scalar>& report) {
     const bool believable = aligned && report.step_rotation <= options_.max_step_rotation &&
                             report.step_translation <= options_.max_step_translation &&
                             report.see_through <= options_.max_see_through_uncertain;
@@ -400,7 +408,8 @@ class DepthTracker {
                          : TrackingState::Uncertain;
       const Isometry3<Scalar> T_new = se3::normalized(Isometry3<Scalar>(T_live_ref * T_pred));
       // The first frame after reset() corrects the initial pose: that is not motion.
-      velocity_ = tracked_ ? se3::normalized(Isometry3<Scalar>(T_new * T_camera_object_.inverse())) : Isometry3<Scalar>::Identity();
+      velocity_ =
+          tracked_ ? se3::normalized(Isometry3<Scalar>(T_new * T_camera_object_.inverse())) : Isometry3<Scalar>::Identity();
       tracked_ = true;
       T_camera_object_ = T_new;
     }
@@ -483,8 +492,8 @@ template <typename Scalar>
 struct ModelScore {
   std::size_t model = 0;  ///< index into the candidates
   TrackingState state = TrackingState::Lost;
-  Scalar fitness = 0;     ///< matched fraction of the model's visible pixels
-  Scalar rmse = 0;        ///< inlier RMSE, metres
+  Scalar fitness = 0;                                                 ///< matched fraction of the model's visible pixels
+  Scalar rmse = 0;                                                    ///< inlier RMSE, metres
   Isometry3<Scalar> T_camera_object = Isometry3<Scalar>::Identity();  ///< the refined pose
 };
 

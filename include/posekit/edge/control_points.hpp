@@ -51,24 +51,24 @@ struct ControlPoint {
   Vector2<Scalar> pixel = Vector2<Scalar>::Zero();         ///< its projection at the sampling pose
   Vector2<Scalar> normal = Vector2<Scalar>::Zero();        ///< unit normal of the projected edge there
   std::int32_t edge = -1;                                  ///< index into EdgeModel::edges()
-  Scalar edge_t = 0;  ///< where on that edge: point_object = A + edge_t (B - A), in [0, 1]
+  Scalar edge_t = 0;                                       ///< where on that edge: point_object = A + edge_t (B - A), in [0, 1]
 };
 
 template <typename Scalar>
 struct ControlPointOptions {
-  Scalar step = Scalar(6);             ///< pixels between control points along a projected edge
-  Scalar min_edge_length = Scalar(3);  ///< projected edges shorter than this (pixels) give no points
-  int border = 10;                     ///< points closer than this to the image border are dropped
+  Scalar step = Scalar(6);                ///< pixels between control points along a projected edge
+  Scalar min_edge_length = Scalar(3);     ///< projected edges shorter than this (pixels) give no points
+  int border = 10;                        ///< points closer than this to the image border are dropped
   Scalar depth_tolerance = Scalar(0.01);  ///< relative; see "Hidden-edge removal" above
-  Scalar side_offset = Scalar(2);      ///< pixels either side of the edge where the depth is read
-  std::size_t max_points = 2000;       ///< sampling stops here (the buffers are sized for it)
-  Scalar near_plane = Scalar(0.01);    ///< edges are clipped at Z = near (camera frame, model units)
+  Scalar side_offset = Scalar(2);         ///< pixels either side of the edge where the depth is read
+  std::size_t max_points = 2000;          ///< sampling stops here (the buffers are sized for it)
+  Scalar near_plane = Scalar(0.01);       ///< edges are clipped at Z = near (camera frame, model units)
 };
 
 template <typename Scalar>
 Status validate(const ControlPointOptions<Scalar>& o) {
-  if (!(o.step > 0) || !(o.min_edge_length >= 0) || o.border < 0 || !(o.depth_tolerance >= 0) ||
-      !(o.side_offset >= 0) || o.max_points == 0 || !(o.near_plane > 0))
+  if (!(o.step > 0) || !(o.min_edge_length >= 0) || o.border < 0 || !(o.depth_tolerance >= 0) || !(o.side_offset >= 0) ||
+      o.max_points == 0 || !(o.near_plane > 0))
     return Status(StatusCode::InvalidArgument,
                   "ControlPointOptions: need step > 0, min_edge_length >= 0, border >= 0, depth_tolerance >= 0, "
                   "side_offset >= 0, max_points > 0, near_plane > 0");
@@ -78,9 +78,13 @@ Status validate(const ControlPointOptions<Scalar>& o) {
 namespace detail {
 /// The pinhole a camera renders through: the camera itself, or a Camera<>'s projection.
 template <typename Scalar>
-const camera::Pinhole<Scalar>& pinhole_of(const camera::Pinhole<Scalar>& c) { return c; }
+const camera::Pinhole<Scalar>& pinhole_of(const camera::Pinhole<Scalar>& c) {
+  return c;
+}
 template <typename Projection, typename Distortion>
-const Projection& pinhole_of(const camera::Camera<Projection, Distortion>& c) { return c.projection(); }
+const Projection& pinhole_of(const camera::Camera<Projection, Distortion>& c) {
+  return c.projection();
+}
 
 /// Rendered depth at the pixel nearest to `q`, NaN outside the image.
 template <typename Scalar>
@@ -104,19 +108,17 @@ Status sample(const EdgeModel<Scalar>& model, const CameraModel& camera, const I
 /// (possibly with no points: the caller decides), or InvalidArgument for bad options,
 /// SizeMismatch when the maps are not maps_camera's size.
 template <typename CameraModel, typename Scalar = typename CameraModel::Scalar>
-Status sample_control_points(const EdgeModel<Scalar>& model, const CameraModel& camera,
-                             const Isometry3<Scalar>& T_camera_object, const render::RenderMaps<Scalar>& maps,
-                             const ControlPointOptions<Scalar>& options, std::vector<ControlPoint<Scalar>>& out,
-                             const camera::Pinhole<Scalar>* maps_camera = nullptr) {
+Status sample_control_points(const EdgeModel<Scalar>& model, const CameraModel& camera, const Isometry3<Scalar>& T_camera_object,
+                             const render::RenderMaps<Scalar>& maps, const ControlPointOptions<Scalar>& options,
+                             std::vector<ControlPoint<Scalar>>& out, const camera::Pinhole<Scalar>* maps_camera = nullptr) {
   return detail::sample(model, camera, T_camera_object, &maps, options, out, maps_camera);
 }
 
 /// As above without the z-buffer: every point of a candidate edge is kept. Exact for a convex
 /// model (EdgeModel::convex()), where facing alone decides visibility.
 template <typename CameraModel, typename Scalar = typename CameraModel::Scalar>
-Status sample_control_points(const EdgeModel<Scalar>& model, const CameraModel& camera,
-                             const Isometry3<Scalar>& T_camera_object, const ControlPointOptions<Scalar>& options,
-                             std::vector<ControlPoint<Scalar>>& out) {
+Status sample_control_points(const EdgeModel<Scalar>& model, const CameraModel& camera, const Isometry3<Scalar>& T_camera_object,
+                             const ControlPointOptions<Scalar>& options, std::vector<ControlPoint<Scalar>>& out) {
   return detail::sample(model, camera, T_camera_object, static_cast<const render::RenderMaps<Scalar>*>(nullptr), options, out,
                         static_cast<const camera::Pinhole<Scalar>*>(nullptr));
 }
@@ -146,7 +148,10 @@ Status sample(const EdgeModel<Scalar>& model, const CameraModel& camera, const I
     if (A.z() < near && B.z() < near) continue;
     if (A.z() < near || B.z() < near) {
       const Scalar t = (near - A.z()) / (B.z() - A.z());
-      if (A.z() < near) ta = t; else tb = t;
+      if (A.z() < near)
+        ta = t;
+      else
+        tb = t;
     }
     const Vector3<Scalar> A_c = A + ta * (B - A), B_c = A + tb * (B - A);
     Vector2<Scalar> ua = Vector2<Scalar>::Zero(), ub = Vector2<Scalar>::Zero();

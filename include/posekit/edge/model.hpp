@@ -196,10 +196,12 @@ class EdgeModel {
   /// the crease angle (cosine below cos_crease), always a candidate when it bounds one face or
   /// three or more. False when every triangle is degenerate.
   static bool collect_edges(const render::MeshView<Scalar>& mesh, const std::vector<std::int32_t>& weld,
-                            const std::vector<Vector3<Scalar>>& vertices, Scalar cos_crease, std::vector<Vector3<Scalar>>& normals,
-                            std::vector<ModelEdge>& edges) {
+                            const std::vector<Vector3<Scalar>>& vertices, Scalar cos_crease,
+                            std::vector<Vector3<Scalar>>& normals, std::vector<ModelEdge>& edges) {
     normals.assign(mesh.triangle_count, Vector3<Scalar>::Zero());
-    struct Half { std::int32_t lo, hi, face; };
+    struct Half {
+      std::int32_t lo, hi, face;
+    };
     std::vector<Half> halves;
     halves.reserve(3 * mesh.triangle_count);
     for (std::size_t t = 0; t < mesh.triangle_count; ++t) {
@@ -207,7 +209,8 @@ class EdgeModel {
       const std::int32_t w[3] = {weld[static_cast<std::size_t>(tri[0])], weld[static_cast<std::size_t>(tri[1])],
                                  weld[static_cast<std::size_t>(tri[2])]};
       const Vector3<Scalar>& A = vertices[static_cast<std::size_t>(w[0])];
-      const Vector3<Scalar> n = (vertices[static_cast<std::size_t>(w[1])] - A).cross(vertices[static_cast<std::size_t>(w[2])] - A);
+      const Vector3<Scalar> n =
+          (vertices[static_cast<std::size_t>(w[1])] - A).cross(vertices[static_cast<std::size_t>(w[2])] - A);
       const Scalar len = n.norm();
       if (!(len > 0) || w[0] == w[1] || w[1] == w[2] || w[0] == w[2]) continue;  // degenerate: no edges, no facing
       normals[t] = n / len;

@@ -29,11 +29,11 @@ namespace edge {
 template <typename Scalar>
 struct PrimitiveOptions {
   bool enabled = true;
-  int iterations = 40;                    ///< RANSAC line samples per model edge
-  Scalar inlier_distance = Scalar(1);     ///< pixels from the line
+  int iterations = 40;                       ///< RANSAC line samples per model edge
+  Scalar inlier_distance = Scalar(1);        ///< pixels from the line
   Scalar min_inlier_fraction = Scalar(0.5);  ///< of the edge's measured points, else the edge is dropped
-  int min_points = 5;                     ///< edges with fewer measured points are left as they are
-  Scalar max_angle = Scalar(0.26);        ///< radians between the line and the projected model edge
+  int min_points = 5;                        ///< edges with fewer measured points are left as they are
+  Scalar max_angle = Scalar(0.26);           ///< radians between the line and the projected model edge
 };
 
 template <typename Scalar>
@@ -64,8 +64,9 @@ Vector2<Scalar> hypothesis_point(const std::vector<ControlPoint<Scalar>>& points
 }
 
 template <typename Scalar, typename Random>
-EdgeLine<Scalar> fit_edge_line(const std::vector<ControlPoint<Scalar>>& points, const std::vector<EdgeMeasurement<Scalar>>& measurements,
-                               std::size_t begin, std::size_t end, const PrimitiveOptions<Scalar>& options, Random& next) {
+EdgeLine<Scalar> fit_edge_line(const std::vector<ControlPoint<Scalar>>& points,
+                               const std::vector<EdgeMeasurement<Scalar>>& measurements, std::size_t begin, std::size_t end,
+                               const PrimitiveOptions<Scalar>& options, Random& next) {
   const std::size_t n = end - begin;
   const Scalar cos_max = std::cos(options.max_angle);
   // The projected model edge's direction, from the first point's normal.
@@ -96,8 +97,8 @@ EdgeLine<Scalar> fit_edge_line(const std::vector<ControlPoint<Scalar>>& points, 
 
 /// Measurement m reduced to its hypothesis nearest to `line` if within inlier_distance; false otherwise.
 template <typename Scalar>
-bool keep_on_line(const std::vector<ControlPoint<Scalar>>& points, const EdgeLine<Scalar>& line, const PrimitiveOptions<Scalar>& options,
-                  EdgeMeasurement<Scalar>& m) {
+bool keep_on_line(const std::vector<ControlPoint<Scalar>>& points, const EdgeLine<Scalar>& line,
+                  const PrimitiveOptions<Scalar>& options, EdgeMeasurement<Scalar>& m) {
   int keep = -1;
   Scalar keep_distance = options.inlier_distance;
   for (int j = 0; j < m.count; ++j) {

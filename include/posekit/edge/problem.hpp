@@ -40,7 +40,8 @@ template <typename CameraModel, typename Scalar = typename CameraModel::Scalar>
 Status edge_residual(const CameraModel& camera, const ControlPoint<Scalar>& point, const Isometry3<Scalar>& T_camera_object,
                      Scalar offset, Scalar& residual, Eigen::Matrix<Scalar, 1, 6>* J_residual_pose = nullptr) {
   Matrix36<Scalar> J_point_pose;
-  const Vector3<Scalar> p_camera = se3::transform_point(T_camera_object, point.point_object, J_residual_pose ? &J_point_pose : nullptr);
+  const Vector3<Scalar> p_camera =
+      se3::transform_point(T_camera_object, point.point_object, J_residual_pose ? &J_point_pose : nullptr);
   Vector2<Scalar> pixel;
   Matrix23<Scalar> J_pixel_point;
   if (const Status s = camera.project_unbounded(p_camera, pixel, J_residual_pose ? &J_pixel_point : nullptr); !s) return s;
@@ -54,8 +55,9 @@ template <typename CameraModel, typename Kernel = robust::Tukey<typename CameraM
 class EdgeProblem {
  public:
   using Scalar = typename CameraModel::Scalar;
-  static_assert(robust::is_kernel_v<Kernel>, "posekit::edge::EdgeProblem: Kernel must provide Scalar, rho(s), "
-                                             "weight(s) and d2rho(s) (see robust/kernels.hpp)");
+  static_assert(robust::is_kernel_v<Kernel>,
+                "posekit::edge::EdgeProblem: Kernel must provide Scalar, rho(s), "
+                "weight(s) and d2rho(s) (see robust/kernels.hpp)");
   static_assert(std::is_same_v<typename Kernel::Scalar, Scalar>,
                 "posekit::edge::EdgeProblem: the Kernel's Scalar must match the camera's");
 

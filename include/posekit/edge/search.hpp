@@ -49,8 +49,8 @@ inline constexpr int kMaxSearchRange = 48;
 
 template <typename Scalar>
 struct SearchOptions {
-  int range = 8;                    ///< pixels searched either side of the control point (ViSP's "range")
-  Scalar threshold = Scalar(8);     ///< minimum |dI/dn|, grey levels per pixel
+  int range = 8;                        ///< pixels searched either side of the control point (ViSP's "range")
+  Scalar threshold = Scalar(8);         ///< minimum |dI/dn|, grey levels per pixel
   int max_hypotheses = kMaxHypotheses;  ///< 1: RAPiD's nearest maximum; K: the K strongest maxima
   /// Keep a maximum only when the gradient is within this angle (radians) of the edge normal;
   /// >= pi/2 disables the test.
@@ -105,10 +105,10 @@ Status validate(const SearchOptions<Scalar>& o) {
 /// The edges found along one control point's normal.
 template <typename Scalar>
 struct EdgeMeasurement {
-  std::int32_t point = -1;  ///< index of the control point
-  int count = 0;            ///< hypotheses found, 0 .. kMaxHypotheses
-  std::array<Scalar, kMaxHypotheses> offset{};    ///< signed distance along the normal, pixels
-  std::array<Scalar, kMaxHypotheses> strength{};  ///< |g_n| there
+  std::int32_t point = -1;                         ///< index of the control point
+  int count = 0;                                   ///< hypotheses found, 0 .. kMaxHypotheses
+  std::array<Scalar, kMaxHypotheses> offset{};     ///< signed distance along the normal, pixels
+  std::array<Scalar, kMaxHypotheses> strength{};   ///< |g_n| there
   std::array<std::int8_t, kMaxHypotheses> sign{};  ///< sign of g_n there (the edge's polarity along n)
 };
 
@@ -118,7 +118,8 @@ template <typename Scalar>
 int nearest_hypothesis(const EdgeMeasurement<Scalar>& m, Scalar base) {
   int best = 0;
   for (int j = 1; j < m.count; ++j)
-    if (std::abs(base - m.offset[static_cast<std::size_t>(j)]) < std::abs(base - m.offset[static_cast<std::size_t>(best)])) best = j;
+    if (std::abs(base - m.offset[static_cast<std::size_t>(j)]) < std::abs(base - m.offset[static_cast<std::size_t>(best)]))
+      best = j;
   return best;
 }
 
@@ -186,8 +187,7 @@ class GradientImage {
     const Scalar ax = x - fx, ay = y - fy;
     const Vector2<Scalar>* r0 = gradient_.view().row(y0);
     const Vector2<Scalar>* r1 = gradient_.view().row(y0 + 1);
-    return (Scalar(1) - ay) * ((Scalar(1) - ax) * r0[x0] + ax * r0[x0 + 1]) +
-           ay * ((Scalar(1) - ax) * r1[x0] + ax * r1[x0 + 1]);
+    return (Scalar(1) - ay) * ((Scalar(1) - ax) * r0[x0] + ax * r0[x0 + 1]) + ay * ((Scalar(1) - ax) * r1[x0] + ax * r1[x0 + 1]);
   }
 
   const PixelBox& computed() const noexcept { return computed_; }
@@ -230,8 +230,7 @@ void insert_hypothesis(EdgeMeasurement<Scalar>& m, Scalar offset, Scalar strengt
 template <typename Scalar>
 PixelBox search_box(const std::vector<ControlPoint<Scalar>>& points, int range, int width, int height) {
   PixelBox box;
-  for (const auto& p : points)
-    box.add(static_cast<int>(std::floor(p.pixel.x())), static_cast<int>(std::floor(p.pixel.y())));
+  for (const auto& p : points) box.add(static_cast<int>(std::floor(p.pixel.x())), static_cast<int>(std::floor(p.pixel.y())));
   return box.empty() ? box : box.dilated(range + 2, width, height);
 }
 
@@ -250,14 +249,15 @@ Status search_edges(const GradientImage<Scalar>& gradient, const std::vector<Con
   const int R = options.range;
   const Scalar cos_max = std::cos(std::min(options.max_direction_angle, Scalar(1.5707963267948966)));
   const bool check_direction = options.max_direction_angle < Scalar(1.5707963267948966);
-  std::array<Scalar, 2 * kMaxSearchRange + 3> g_n{};   // |g . n| at k = -R-1 .. R+1
+  std::array<Scalar, 2 * kMaxSearchRange + 3> g_n{};  // |g . n| at k = -R-1 .. R+1
   std::array<bool, 2 * kMaxSearchRange + 3> aligned{};
   std::array<std::int8_t, 2 * kMaxSearchRange + 3> sign{};
   for (std::size_t i = 0; i < points.size(); ++i) {
     const ControlPoint<Scalar>& cp = points[i];
     const std::ptrdiff_t site = appearance ? appearance->site(cp) : -1;
     const std::int8_t expected = site >= 0 ? appearance->sign[static_cast<std::size_t>(site)] : std::int8_t(0);
-    const Scalar c = site >= 0 && options.contrast_tolerance > 0 ? appearance->strength[static_cast<std::size_t>(site)] : Scalar(0);
+    const Scalar c =
+        site >= 0 && options.contrast_tolerance > 0 ? appearance->strength[static_cast<std::size_t>(site)] : Scalar(0);
     const Scalar c_lo = c * (Scalar(1) - options.contrast_tolerance), c_hi = c * (Scalar(1) + options.contrast_tolerance);
     for (int k = -R - 1; k <= R + 1; ++k) {
       const Vector2<Scalar> q = cp.pixel + Scalar(k) * cp.normal;

@@ -42,13 +42,13 @@ struct SceneOptions {
   Scalar ambient = Scalar(50);
   Scalar diffuse = Scalar(170);
   Vector3<Scalar> light = Vector3<Scalar>(Scalar(0.4), Scalar(0.5), Scalar(1)).normalized();  ///< toward the scene
-  Scalar background = Scalar(110);       ///< mean background grey level
-  Scalar background_ramp = Scalar(30);   ///< left-to-right brightness change
-  Scalar checker_contrast = Scalar(12);  ///< +- grey levels of the background checker
-  int checker = 24;                      ///< checker cell, pixels (0: none)
-  std::vector<SceneLine<Scalar>> lines;  ///< distractors drawn on the background (under the model)
+  Scalar background = Scalar(110);                                                            ///< mean background grey level
+  Scalar background_ramp = Scalar(30);                                                        ///< left-to-right brightness change
+  Scalar checker_contrast = Scalar(12);      ///< +- grey levels of the background checker
+  int checker = 24;                          ///< checker cell, pixels (0: none)
+  std::vector<SceneLine<Scalar>> lines;      ///< distractors drawn on the background (under the model)
   std::vector<SceneLine<Scalar>> occluders;  ///< drawn over everything
-  Scalar noise_sigma = Scalar(2);        ///< Gaussian noise, grey levels
+  Scalar noise_sigma = Scalar(2);            ///< Gaussian noise, grey levels
   /// Printed texture on the model's faces: + texture_contrast / 3 (sin k x + sin k y + sin k z)
   /// at the object point (x, y, z), k = 2 pi / texture_period. 0: flat shading only.
   Scalar texture_contrast = Scalar(0);

@@ -52,16 +52,16 @@ namespace edge {
 template <typename Scalar>
 struct TextureOptions {
   bool enabled = false;
-  int step = 4;                   ///< sampling grid, full-resolution pixels
-  int margin = 3;                 ///< pixels a sample keeps from the model's edges and silhouette
+  int step = 4;                     ///< sampling grid, full-resolution pixels
+  int margin = 3;                   ///< pixels a sample keeps from the model's edges and silhouette
   Scalar min_gradient = Scalar(4);  ///< |grad I| at a sample, grey levels per pixel (textureless pixels say nothing)
   /// Faces seen more obliquely than this (radians between the face normal and the viewing ray)
   /// are not sampled: their texture is foreshortened and its sampling unstable.
   Scalar max_view_angle = Scalar(1.2);
-  std::size_t max_points = 600;   ///< the grid is thinned evenly to at most this many samples
+  std::size_t max_points = 600;  ///< the grid is thinned evenly to at most this many samples
   /// lambda: the photometric term's weight against the edges' (docs/edge.md, "Measured").
   Scalar weight = Scalar(0.05);
-  Scalar min_scale = Scalar(2);   ///< floor of sigma_p, grey levels (image noise)
+  Scalar min_scale = Scalar(2);  ///< floor of sigma_p, grey levels (image noise)
   /// Keyframe: the texture points are kept (not resampled every frame) until the object has
   /// turned this much (radians) relative to the camera since they were sampled, or fewer than
   /// min_kept of them still project usably; then they are resampled in the next Tracking
@@ -218,7 +218,8 @@ bool texture_residual(const CameraModel& camera, const ImageView<const Scalar>& 
                       const PixelBox& valid, const TexturePoint<Scalar>& point, const Isometry3<Scalar>& T_camera_object,
                       Scalar& residual, Eigen::Matrix<Scalar, 1, 6>* J_residual_pose = nullptr) {
   Matrix36<Scalar> J_point_pose;
-  const Vector3<Scalar> p_camera = se3::transform_point(T_camera_object, point.point_object, J_residual_pose ? &J_point_pose : nullptr);
+  const Vector3<Scalar> p_camera =
+      se3::transform_point(T_camera_object, point.point_object, J_residual_pose ? &J_point_pose : nullptr);
   if (!((T_camera_object.linear() * point.normal_object).dot(p_camera) < 0)) return false;  // its face turned away
   Vector2<Scalar> pixel;
   Matrix23<Scalar> J_pixel_point;
@@ -249,8 +250,9 @@ template <typename CameraModel, typename Kernel = robust::Tukey<typename CameraM
 class TextureTerm {
  public:
   using Scalar = typename CameraModel::Scalar;
-  static_assert(robust::is_kernel_v<Kernel>, "posekit::edge::TextureTerm: Kernel must provide Scalar, rho(s), "
-                                             "weight(s) and d2rho(s) (see robust/kernels.hpp)");
+  static_assert(robust::is_kernel_v<Kernel>,
+                "posekit::edge::TextureTerm: Kernel must provide Scalar, rho(s), "
+                "weight(s) and d2rho(s) (see robust/kernels.hpp)");
   static_assert(std::is_same_v<typename Kernel::Scalar, Scalar>,
                 "posekit::edge::TextureTerm: the Kernel's Scalar must match the camera's");
 
@@ -333,7 +335,8 @@ class TextureTerm {
     if (!active()) return 0;
     std::size_t n = 0;
     Scalar r;
-    for (const TexturePoint<Scalar>& p : *points_) n += texture_residual(camera_, image_, *gradient_, valid_, p, T_camera_object, r) ? 1 : 0;
+    for (const TexturePoint<Scalar>& p : *points_)
+      n += texture_residual(camera_, image_, *gradient_, valid_, p, T_camera_object, r) ? 1 : 0;
     return n;
   }
 
@@ -348,7 +351,8 @@ class TextureTerm {
     std::size_t n = 0;
     for (std::size_t i = 0; i < points_->size(); ++i) {
       Row& row = rows_[i];
-      row.usable = texture_residual(camera_, image_, *gradient_, valid_, (*points_)[i], T, row.r, with_jacobian ? &row.J : nullptr);
+      row.usable =
+          texture_residual(camera_, image_, *gradient_, valid_, (*points_)[i], T, row.r, with_jacobian ? &row.J : nullptr);
       n += row.usable ? 1 : 0;
     }
     return n;

@@ -90,18 +90,18 @@ struct EdgeTrackerOptions {
   solve::Options<Scalar> solver = [] {
     solve::Options<Scalar> o;
     o.max_iterations = 3;
-    o.record_cost_history = false;  // keeps the frame allocation-free
+    o.record_cost_history = false;                                            // keeps the frame allocation-free
     o.degeneracy_threshold = std::min(o.degeneracy_threshold, Scalar(1e-5));  // docs/edge.md, "The weak direction"
     return o;
   }();
   solve::IrlsOptions<Scalar> irls{3, Scalar(0.5), Scalar(0.05)};
-  bool constant_velocity = true;           ///< predict V T_last (else T_last)
+  bool constant_velocity = true;  ///< predict V T_last (else T_last)
   /// Remember each model edge's contrast (sign along its normal and typical strength) from the
   /// last Tracking frame and search only for edges like it (search.contrast_tolerance; ViSP's
   /// moving-edge contrast test): texture edges inside the faces pull the outline in less.
   bool use_appearance = true;
-  Scalar match_distance = Scalar(2);       ///< pixels: a control point is matched within this
-  std::size_t min_points = 12;             ///< fewer visible control points: Lost
+  Scalar match_distance = Scalar(2);            ///< pixels: a control point is matched within this
+  std::size_t min_points = 12;                  ///< fewer visible control points: Lost
   Scalar min_matched_tracking = Scalar(0.6);    ///< matched / control points for Tracking
   Scalar min_matched_uncertain = Scalar(0.25);  ///< below this: Lost
   Scalar max_rms_tracking = Scalar(0.8);        ///< pixels: matched RMS residual for Tracking
@@ -131,7 +131,8 @@ Status validate(const EdgeTrackerOptions<Scalar>& o) {
   if (const Status s = validate(o.texture); !s) return s;
   if (const Status s = solve::validate(o.solver); !s) return s;
   if (!(o.coarse_below_fitness <= 1))
-    return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions::coarse_below_fitness must be <= 1 (<= 0: always coarse-to-fine)");
+    return Status(StatusCode::InvalidArgument,
+                  "EdgeTrackerOptions::coarse_below_fitness must be <= 1 (<= 0: always coarse-to-fine)");
   if (o.searches < 1) return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions::searches must be >= 1");
   if (o.visibility_level < 0 || o.visibility_level >= kMaxLevels)
     return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions::visibility_level must be in [0, 2]");
@@ -166,14 +167,14 @@ struct EdgeFrameReport {
   Status status = Status(StatusCode::EmptyInput, "no frame tracked");
   TrackingState state = TrackingState::Lost;
   Isometry3<Scalar> T_camera_object = Isometry3<Scalar>::Identity();  ///< the tracker's pose after this frame
-  std::size_t points = 0;    ///< control points of the last search
-  std::size_t measured = 0;  ///< of which found at least one edge
-  std::size_t matched = 0;   ///< of which matched within match_distance at the final pose
-  Scalar fitness = 0;        ///< matched / points
-  Scalar residual = 0;       ///< RMS of the matched points' distances, pixels
-  Scalar scale = 0;          ///< last robust scale (MAD), pixels
-  int searches = 0;          ///< search-and-solve rounds run
-  int iterations = 0;        ///< solver iterations over all rounds
+  std::size_t points = 0;                                             ///< control points of the last search
+  std::size_t measured = 0;                                           ///< of which found at least one edge
+  std::size_t matched = 0;      ///< of which matched within match_distance at the final pose
+  Scalar fitness = 0;           ///< matched / points
+  Scalar residual = 0;          ///< RMS of the matched points' distances, pixels
+  Scalar scale = 0;             ///< last robust scale (MAD), pixels
+  int searches = 0;             ///< search-and-solve rounds run
+  int iterations = 0;           ///< solver iterations over all rounds
   Scalar step_rotation = 0;     ///< this frame's correction of the prediction, radians
   Scalar step_translation = 0;  ///< and at the model's origin, model units
   /// Why the last search-and-solve round stopped early (Ok when every round ran), e.g.
@@ -190,11 +191,15 @@ class EdgeTracker {
   using Kernel = Kernel_;
   using Solver = Solver_;
   using Options = EdgeTrackerOptions<Scalar>;
-  static_assert(robust::is_kernel_v<Kernel>, "posekit::edge::EdgeTracker: Kernel must provide Scalar, rho(s), "
-                                             "weight(s) and d2rho(s) (see robust/kernels.hpp)");
+  static_assert(robust::is_kernel_v<Kernel>,
+                "posekit::edge::EdgeTracker: Kernel must provide Scalar, rho(s), "
+                "weight(s) and d2rho(s) (see robust/kernels.hpp)");
 
   explicit EdgeTracker(const Camera& camera, const Options& options = Options(), const Kernel& kernel = Kernel())
-      : camera_(camera), options_(options), solver_(options.solver), problem_(camera, kernel),
+      : camera_(camera),
+        options_(options),
+        solver_(options.solver),
+        problem_(camera, kernel),
         texture_term_(camera, kernel, options.texture.compensate_bias) {
     status_ = camera_.validate();
     if (status_) status_ = validate(options_);
@@ -307,21 +312,23 @@ class EdgeTracker {
       report.step_rotation = so3::angle(so3::log(Matrix3<Scalar>(correction.linear())));
       report.step_translation = (correction * T_pred.translation() - T_pred.translation()).norm();
     }
-    const bool believable = solved && report.step_rotation <= options_.max_step_rotation &&
-                            report.step_translation <= options_.max_step_translation;
+    const bool believable =
+        solved && report.step_rotation <= options_.max_step_rotation && report.step_translation <= options_.max_step_translation;
     if (!believable || report.fitness < options_.min_matched_uncertain) {
       report.state = TrackingState::Lost;
       velocity_ = Isometry3<Scalar>::Identity();  // retry from the last good pose
       tracked_ = false;
       forget_appearance();  // and with no contrast assumption
       texture_points_.clear();
-      if (!why && report.points < options_.min_points) report.reason = Status(StatusCode::TooFewCorrespondences, "too few visible control points");
+      if (!why && report.points < options_.min_points)
+        report.reason = Status(StatusCode::TooFewCorrespondences, "too few visible control points");
     } else {
       report.state = report.fitness >= options_.min_matched_tracking && report.residual <= options_.max_rms_tracking
                          ? TrackingState::Tracking
                          : TrackingState::Uncertain;
       const Isometry3<Scalar> T_new = se3::normalized(T);
-      velocity_ = tracked_ ? se3::normalized(Isometry3<Scalar>(T_new * T_camera_object_.inverse())) : Isometry3<Scalar>::Identity();
+      velocity_ =
+          tracked_ ? se3::normalized(Isometry3<Scalar>(T_new * T_camera_object_.inverse())) : Isometry3<Scalar>::Identity();
       tracked_ = true;
       T_camera_object_ = T_new;
       if (options_.use_appearance && report.state == TrackingState::Tracking) learn_appearance(T_new);
@@ -369,8 +376,10 @@ class EdgeTracker {
       if (!pass.why) break;
       Level& L = levels_[static_cast<std::size_t>(level)];
       if (round == 0 && !tracked_ && options_.shift_search_radius > 0) {
-        if (level == 0) shift_search(L, image, pass.T);
-        else shift_search(L, ImageView<const Scalar>(L.image.view()), pass.T);
+        if (level == 0)
+          shift_search(L, image, pass.T);
+        else
+          shift_search(L, ImageView<const Scalar>(L.image.view()), pass.T);
         if (!model_.convex()) pass.why = render(pass.T);  // at the shifted pose
         if (!pass.why) break;
       }
@@ -379,7 +388,8 @@ class EdgeTracker {
       ++pass.searches;
       problem_.set_camera(L.camera);
       problem_.set(points_, measurements_);
-      const auto summary = level == 0 && texture_term_.active() ? solve_hybrid(pass.T) : solve::irls(solver_, problem_, pass.T, options_.irls);
+      const auto summary =
+          level == 0 && texture_term_.active() ? solve_hybrid(pass.T) : solve::irls(solver_, problem_, pass.T, options_.irls);
       pass.iterations += summary.rounds > 0 ? summary.last.iterations : 0;
       pass.scale = summary.final_scale;
       if (!summary.usable()) {
@@ -421,8 +431,10 @@ class EdgeTracker {
     Level& L = levels_[static_cast<std::size_t>(l)];
     const auto& pinhole = detail::pinhole_of(L.camera);
     L.image.resize(pinhole.width, pinhole.height);
-    if (l == 1) mean_2x2(full, L.image);
-    else mean_2x2(ImageView<const Scalar>(levels_[static_cast<std::size_t>(l - 1)].image.view()), L.image);
+    if (l == 1)
+      mean_2x2(full, L.image);
+    else
+      mean_2x2(ImageView<const Scalar>(levels_[static_cast<std::size_t>(l - 1)].image.view()), L.image);
   }
 
   /// out(x, y) = mean of in's pixels (2x, 2y) .. (2x + 1, 2y + 1); `out` is already sized.
@@ -464,7 +476,8 @@ class EdgeTracker {
     if (const Status s = sample(L, T); !s) return s;
     const auto& pinhole = detail::pinhole_of(L.camera);
     L.gradient.ensure(image, search_box(points_, options_.search.range, pinhole.width, pinhole.height));
-    if (const Status s = search_edges(L.gradient, points_, options_.search, measurements_, options_.use_appearance ? &appearance_ : nullptr);
+    if (const Status s =
+            search_edges(L.gradient, points_, options_.search, measurements_, options_.use_appearance ? &appearance_ : nullptr);
         !s)
       return s;
     if (!options_.primitives.enabled) return Status::ok();
@@ -479,11 +492,11 @@ class EdgeTracker {
     if (!(T.translation().z() > Scalar(0))) return Status(StatusCode::BehindCamera, "the model is behind the camera");
     model_.classify(T);
     // A convex model needs no z-buffer: facing decides visibility exactly.
-    const Status sampled = model_.convex() ? sample_control_points(model_, L.camera, T, options_.points, points_)
-                                           : sample_control_points(model_, L.camera, T, maps_, options_.points, points_, &visibility_camera());
+    const Status sampled =
+        model_.convex() ? sample_control_points(model_, L.camera, T, options_.points, points_)
+                        : sample_control_points(model_, L.camera, T, maps_, options_.points, points_, &visibility_camera());
     if (!sampled) return sampled;
-    if (points_.size() < options_.min_points)
-      return Status(StatusCode::TooFewCorrespondences, "too few visible control points");
+    if (points_.size() < options_.min_points) return Status(StatusCode::TooFewCorrespondences, "too few visible control points");
     return Status::ok();
   }
 
@@ -604,19 +617,19 @@ class EdgeTracker {
   render::Mesh<Scalar> mesh_;
   render::Renderer<Scalar> renderer_;
   std::array<Level, kMaxLevels> levels_;
-  render::RenderMaps<Scalar> maps_;  ///< the model's z-buffer (at visibility_level) ...
+  render::RenderMaps<Scalar> maps_;                              ///< the model's z-buffer (at visibility_level) ...
   Isometry3<Scalar> maps_pose_ = Isometry3<Scalar>::Identity();  ///< ... drawn at this pose
-  bool maps_current_ = false;  ///< maps_ holds the current mesh at maps_pose_
+  bool maps_current_ = false;                                    ///< maps_ holds the current mesh at maps_pose_
   /// Pixels of image motion between frames the texture term allows for (its frame box).
   static constexpr int kTextureReach = 32;
-  render::RenderMaps<Scalar> texture_maps_;  ///< full maps of the keyframe's pose, for texture sampling
-  PixelBox texture_box_;  ///< where texture_points_ were sampled
+  render::RenderMaps<Scalar> texture_maps_;                         ///< full maps of the keyframe's pose, for texture sampling
+  PixelBox texture_box_;                                            ///< where texture_points_ were sampled
   Isometry3<Scalar> texture_pose_ = Isometry3<Scalar>::Identity();  ///< and at which pose
-  std::vector<TexturePoint<Scalar>> texture_points_;  ///< the keyframe's (TextureOptions::refresh_angle)
+  std::vector<TexturePoint<Scalar>> texture_points_;                ///< the keyframe's (TextureOptions::refresh_angle)
   TextureTerm<Camera, Kernel> texture_term_;
-  Image<Scalar> texture_grey_, texture_scratch_;  ///< the frame as the texture term reads it (TextureOptions::blur)
-  GradientImage<Scalar> texture_gradient_;        ///< and its gradient
-  EdgeAppearance<Scalar> appearance_;  ///< per site: contrast sign and strength, 0 unknown
+  Image<Scalar> texture_grey_, texture_scratch_;             ///< the frame as the texture term reads it (TextureOptions::blur)
+  GradientImage<Scalar> texture_gradient_;                   ///< and its gradient
+  EdgeAppearance<Scalar> appearance_;                        ///< per site: contrast sign and strength, 0 unknown
   std::vector<ControlPoint<Scalar>> points_, other_points_;  ///< the kept pass's, and the other's
   std::vector<EdgeMeasurement<Scalar>> measurements_, other_measurements_;
   Isometry3<Scalar> T_camera_object_ = Isometry3<Scalar>::Identity();

@@ -26,9 +26,9 @@ namespace geometry {
 template <typename Scalar>
 struct AlignmentResult {
   Isometry3<Scalar> T_target_source = Isometry3<Scalar>::Identity();
-  Scalar scale = Scalar(1);    ///< c (1 unless with_scale)
-  std::size_t pairs = 0;       ///< pairs used
-  Scalar rmse = Scalar(0);     ///< sqrt(weighted mean |q - (c R p + t)|^2)
+  Scalar scale = Scalar(1);  ///< c (1 unless with_scale)
+  std::size_t pairs = 0;     ///< pairs used
+  Scalar rmse = Scalar(0);   ///< sqrt(weighted mean |q - (c R p + t)|^2)
 };
 
 /// Aligns source[i] to target[i]. SizeMismatch for clouds of different sizes; EmptyInput;
@@ -36,8 +36,8 @@ struct AlignmentResult {
 /// collinear or coincident (the rotation about their line is undetermined). `weights` may be
 /// null (all 1) or hold source.size() non-negative weights. Writes `out` only on Ok.
 template <typename Scalar>
-Status align_points(const PointCloudView<Scalar>& source, const PointCloudView<Scalar>& target,
-                    AlignmentResult<Scalar>& out, bool with_scale = false, const Scalar* weights = nullptr) {
+Status align_points(const PointCloudView<Scalar>& source, const PointCloudView<Scalar>& target, AlignmentResult<Scalar>& out,
+                    bool with_scale = false, const Scalar* weights = nullptr) {
   if (source.size() != target.size()) return Status(StatusCode::SizeMismatch, "source and target have different sizes");
   if (source.empty()) return Status(StatusCode::EmptyInput, "no point pairs");
   auto usable = [&](std::size_t i) {
@@ -79,7 +79,8 @@ Status align_points(const PointCloudView<Scalar>& source, const PointCloudView<S
   const Eigen::Matrix3d R = svd.matrixU() * s.asDiagonal() * svd.matrixV().transpose();
   const double c = with_scale ? svd.singularValues().dot(s) / sigma_p2 : 1.0;
   const Eigen::Vector3d t = mu_q - c * R * mu_p;
-  if (!R.allFinite() || !t.allFinite() || !std::isfinite(c)) return Status(StatusCode::NumericalFailure, "alignment is not finite");
+  if (!R.allFinite() || !t.allFinite() || !std::isfinite(c))
+    return Status(StatusCode::NumericalFailure, "alignment is not finite");
 
   double sq = 0;
   for (std::size_t i = 0; i < source.size(); ++i) {

@@ -27,7 +27,7 @@ namespace geometry {
 
 template <typename Scalar>
 struct Neighbor {
-  std::size_t index = 0;                 ///< index in the cloud the tree was built on
+  std::size_t index = 0;  ///< index in the cloud the tree was built on
   Scalar squared_distance = Scalar(0);
 };
 
@@ -85,7 +85,8 @@ class KdTree {
     dataset_->valid.reserve(cloud.size());
     for (std::size_t i = 0; i < cloud.size(); ++i)
       if (cloud.valid(i)) dataset_->valid.push_back(i);
-    index_ = std::make_unique<Index>(3, *dataset_, nanoflann::KDTreeSingleIndexAdaptorParams(static_cast<std::size_t>(leaf_max_size)));
+    index_ =
+        std::make_unique<Index>(3, *dataset_, nanoflann::KDTreeSingleIndexAdaptorParams(static_cast<std::size_t>(leaf_max_size)));
     index_->buildIndex();
     return status_;
   }

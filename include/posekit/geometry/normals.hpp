@@ -30,8 +30,8 @@ namespace detail {
 /// double about their mean; closed-form 3x3 solver). False with fewer than 3 neighbours or a
 /// failed decomposition. Eigenvalues ascending, of C = (1/n) sum (q - mu)(q - mu)^T.
 template <typename Scalar>
-bool neighbourhood_eigen(const PointCloudView<Scalar>& cloud, const KdTree<Scalar>& tree, const Vector3<Scalar>& p,
-                         int k, std::size_t* idx, Scalar* d2, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>& eig) {
+bool neighbourhood_eigen(const PointCloudView<Scalar>& cloud, const KdTree<Scalar>& tree, const Vector3<Scalar>& p, int k,
+                         std::size_t* idx, Scalar* d2, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>& eig) {
   const std::size_t n = tree.k_nearest(p, static_cast<std::size_t>(k), idx, d2);
   if (n < 3) return false;
   Eigen::Vector3d mu = Eigen::Vector3d::Zero();
@@ -54,8 +54,7 @@ bool neighbourhood_eigen(const PointCloudView<Scalar>& cloud, const KdTree<Scala
 template <typename Scalar>
 Status estimate_normals(const PointCloudView<Scalar>& cloud, const KdTree<Scalar>& tree, int k,
                         const std::common_type_t<Vector3<Scalar>>& viewpoint,  // not deduced: any 3-vector expression
-                        std::vector<Vector3<Scalar>>& normals,
-                        std::vector<Scalar>* curvature = nullptr) {
+                        std::vector<Vector3<Scalar>>& normals, std::vector<Scalar>* curvature = nullptr) {
   if (!tree.status()) return tree.status();
   if (k < 3 || k > kMaxNormalNeighbors)
     return Status(StatusCode::InvalidArgument, "normal estimation needs k in [3, kMaxNormalNeighbors]");

@@ -250,7 +250,8 @@ class ProjectiveAssociation {
 
   void search_window(std::size_t slot, const Vector3<Scalar>& p_target, Scalar bound2, geometry::Neighbor<Scalar>& out) const {
     const int r = options_.window_radius, width = target_.width;
-    const int u0 = static_cast<int>(slot % static_cast<std::size_t>(width)), v0 = static_cast<int>(slot / static_cast<std::size_t>(width));
+    const int u0 = static_cast<int>(slot % static_cast<std::size_t>(width)),
+              v0 = static_cast<int>(slot / static_cast<std::size_t>(width));
     Scalar best = bound2;
     for (int v = std::max(0, v0 - r); v <= std::min(target_.height - 1, v0 + r); ++v) {
       for (int u = std::max(0, u0 - r); u <= std::min(width - 1, u0 + r); ++u) {
@@ -274,12 +275,13 @@ class ProjectiveAssociation {
 
 namespace detail {
 template <typename A>
-using association_ops = decltype(Status(std::declval<A&>().set_target(std::declval<const CloudView<typename A::Scalar>&>())),
-                                 std::declval<const A&>().locate_block(static_cast<const Vector3<typename A::Scalar>*>(nullptr),
-                                                                       std::size_t{}, static_cast<std::size_t*>(nullptr)),
-                                 std::declval<const A&>().find_block(static_cast<const Vector3<typename A::Scalar>*>(nullptr),
-                                                                     static_cast<const std::size_t*>(nullptr), std::size_t{},
-                                                                     static_cast<geometry::Neighbor<typename A::Scalar>*>(nullptr)));
+using association_ops =
+    decltype(Status(std::declval<A&>().set_target(std::declval<const CloudView<typename A::Scalar>&>())),
+             std::declval<const A&>().locate_block(static_cast<const Vector3<typename A::Scalar>*>(nullptr), std::size_t{},
+                                                   static_cast<std::size_t*>(nullptr)),
+             std::declval<const A&>().find_block(static_cast<const Vector3<typename A::Scalar>*>(nullptr),
+                                                 static_cast<const std::size_t*>(nullptr), std::size_t{},
+                                                 static_cast<geometry::Neighbor<typename A::Scalar>*>(nullptr)));
 }  // namespace detail
 
 /// True when A meets the association contract above.

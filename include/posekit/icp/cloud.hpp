@@ -27,9 +27,9 @@ template <typename Scalar_>
 struct CloudView {
   using Scalar = Scalar_;
   geometry::PointCloudView<Scalar> points;
-  geometry::PointCloudView<Scalar> normals;  ///< empty, or one (unit or NaN) normal per point
+  geometry::PointCloudView<Scalar> normals;      ///< empty, or one (unit or NaN) normal per point
   const Matrix3<Scalar>* covariances = nullptr;  ///< nullptr, or one covariance per point (GICP)
-  int width = 0;   ///< organised clouds (depth maps): point index = v * width + u
+  int width = 0;                                 ///< organised clouds (depth maps): point index = v * width + u
   int height = 0;
 
   std::size_t size() const noexcept { return points.size(); }
@@ -82,10 +82,10 @@ struct Cloud {
 
 /// What prepare_cloud computes.
 struct PrepareOptions {
-  int k = 10;                 ///< neighbours for normals / covariances (PCL and Open3D GICP use 10-20)
+  int k = 10;  ///< neighbours for normals / covariances (PCL and Open3D GICP use 10-20)
   bool normals = true;
   bool covariances = false;
-  double gicp_epsilon = 1e-3; ///< Segal et al.'s planar regularisation
+  double gicp_epsilon = 1e-3;  ///< Segal et al.'s planar regularisation
 };
 
 /// Normals (oriented toward `viewpoint`) and/or GICP covariances of `cloud.points` in one

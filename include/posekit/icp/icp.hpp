@@ -88,11 +88,11 @@ Status validate(const Options<Scalar>& o) {
 /// counts and normalized_eigenvalues, about the pivot) and what ICP adds.
 template <typename Scalar>
 struct Report : solve::Summary<Scalar> {
-  std::size_t valid_source = 0;     ///< finite source points
-  std::size_t correspondences = 0;  ///< pairs the rejector kept at the final pose (`inliers`: of which weighted)
-  Scalar fitness = 0;               ///< inliers / valid_source (Open3D's "fitness")
-  Scalar inlier_rmse = 0;           ///< RMS of |T p - q| over the inliers (clouds' unit)
-  Scalar kernel_scale = 1;          ///< the kernel scale of the final linearisation
+  std::size_t valid_source = 0;                     ///< finite source points
+  std::size_t correspondences = 0;                  ///< pairs the rejector kept at the final pose (`inliers`: of which weighted)
+  Scalar fitness = 0;                               ///< inliers / valid_source (Open3D's "fitness")
+  Scalar inlier_rmse = 0;                           ///< RMS of |T p - q| over the inliers (clouds' unit)
+  Scalar kernel_scale = 1;                          ///< the kernel scale of the final linearisation
   Vector3<Scalar> pivot = Vector3<Scalar>::Zero();  ///< rotation centre of the steps (target frame)
 };
 
@@ -130,7 +130,9 @@ class Icp {
   explicit Icp(Association association = Association(), Kernel kernel = Kernel(), Rejector rejector = Rejector(),
                const Options<Scalar>& options = Options<Scalar>(), Solver solver = Solver(default_solver_options<Scalar>()),
                Metric metric = Metric())
-      : options_(options), kernel_(kernel), solver_(std::move(solver)),
+      : options_(options),
+        kernel_(kernel),
+        solver_(std::move(solver)),
         reduction_(std::move(metric), std::move(association), std::move(rejector)) {}
 
   Options<Scalar>& options() { return options_; }
@@ -241,7 +243,8 @@ class Icp {
   Status complete(Problem& problem, const Isometry3<Scalar>& T_pivot, Report<Scalar>& report) {
     const KernelSchedule<Scalar>& schedule = options_.schedule;
     const int k_final = std::max(last_.k, solver_.options().max_iterations);
-    if (!(last_.T_pivot.matrix() == T_pivot.matrix()) || schedule.scale(1, nullptr, 0, last_.k) != schedule.scale(1, nullptr, 0, k_final)) {
+    if (!(last_.T_pivot.matrix() == T_pivot.matrix()) ||
+        schedule.scale(1, nullptr, 0, last_.k) != schedule.scale(1, nullptr, 0, k_final)) {
       solve::NormalEquations<Scalar, 6> ne;
       ne.set_zero();
       if (Status s = linearize_at(problem, T_pivot, k_final, ne); !s) return s;
@@ -281,7 +284,8 @@ class Icp {
     if (Status s = reduction_.rejector().check(source, target_); !s) return s;
     if (!T.matrix().allFinite()) return Status(StatusCode::NonFinite, "the initial ICP pose has a NaN or Inf");
     const Matrix3<Scalar> RtR = T.linear().transpose() * T.linear();
-    if (!RtR.isIdentity(Scalar(1e-3))) return Status(StatusCode::InvalidArgument, "the initial ICP pose's rotation is not orthonormal");
+    if (!RtR.isIdentity(Scalar(1e-3)))
+      return Status(StatusCode::InvalidArgument, "the initial ICP pose's rotation is not orthonormal");
     return Status::ok();
   }
 

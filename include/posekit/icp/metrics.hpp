@@ -151,13 +151,13 @@ struct Gicp {
 
 namespace detail {
 template <typename M>
-using metric_ops = decltype(M::kResidualDim, bool(M::kNeedsSourceNormals), bool(M::kNeedsTargetNormals),
-                            bool(M::kNeedsCovariances),
-                            bool(std::declval<const M&>().evaluate(
-                                std::declval<const PairContext<typename M::Scalar>&>(), std::size_t{},
-                                std::declval<const Vector3<typename M::Scalar>&>(), std::size_t{},
-                                std::declval<Eigen::Matrix<typename M::Scalar, M::kResidualDim, 1>&>(),
-                                static_cast<Eigen::Matrix<typename M::Scalar, M::kResidualDim, 6>*>(nullptr))));
+using metric_ops =
+    decltype(M::kResidualDim, bool(M::kNeedsSourceNormals), bool(M::kNeedsTargetNormals), bool(M::kNeedsCovariances),
+             bool(std::declval<const M&>().evaluate(
+                 std::declval<const PairContext<typename M::Scalar>&>(), std::size_t{},
+                 std::declval<const Vector3<typename M::Scalar>&>(), std::size_t{},
+                 std::declval<Eigen::Matrix<typename M::Scalar, M::kResidualDim, 1>&>(),
+                 static_cast<Eigen::Matrix<typename M::Scalar, M::kResidualDim, 6>*>(nullptr))));
 }  // namespace detail
 
 /// True when M meets the metric contract above.

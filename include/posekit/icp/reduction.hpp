@@ -182,7 +182,9 @@ class Reduction {
     Eigen::Matrix<Scalar, M, 1> r;
     Eigen::Matrix<Scalar, M, 6> J;
 
-    Accumulator(const Metric& m, const PairContext<Scalar>& c, const Kernel& k) : metric(m), ctx(c), kernel(k) { rows.set_zero(); }
+    Accumulator(const Metric& m, const PairContext<Scalar>& c, const Kernel& k) : metric(m), ctx(c), kernel(k) {
+      rows.set_zero();
+    }
 
     /// Pair (i, j) at squared point distance d2, p = T p_i.
     POSEKIT_ALWAYS_INLINE void add(std::size_t i, const Vector3<Scalar>& p, std::size_t j, Scalar d2) {

@@ -163,7 +163,8 @@ void run_level(Level<Scalar>& level, int l, const RegistrationOptions<Scalar>& o
   association.max_distance = options.max_correspondence_distance * factor;
   Options<Scalar> icp_options;
   icp_options.schedule = options.schedule;
-  icp_options.schedule.min_scale = factor * (options.schedule.min_scale > 0 ? options.schedule.min_scale : options.voxel_size / Scalar(4));
+  icp_options.schedule.min_scale =
+      factor * (options.schedule.min_scale > 0 ? options.schedule.min_scale : options.voxel_size / Scalar(4));
   if (options.kernel.shape == robust::KernelShape::L2) icp_options.schedule.estimate = KernelSchedule<Scalar>::Estimate::Fixed;
   icp_options.threads = options.threads;
   IcpType icp(KdTreeAssociation<Scalar>(std::move(level.target_tree), association), options.kernel, NoRejection{}, icp_options,

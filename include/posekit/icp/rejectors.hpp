@@ -121,9 +121,10 @@ struct Rejectors {
 
 namespace detail {
 template <typename R, typename S>
-using rejector_ops = decltype(Status(std::declval<const R&>().check(std::declval<const CloudView<S>&>(), std::declval<const CloudView<S>&>())),
-                              bool(std::declval<const R&>().gate(std::declval<const PairContext<S>&>())(
-                                  std::declval<const Correspondence<S>&>())));
+using rejector_ops =
+    decltype(Status(std::declval<const R&>().check(std::declval<const CloudView<S>&>(), std::declval<const CloudView<S>&>())),
+             bool(
+                 std::declval<const R&>().gate(std::declval<const PairContext<S>&>())(std::declval<const Correspondence<S>&>())));
 }  // namespace detail
 
 /// True when R meets the rejector contract for Scalar S.

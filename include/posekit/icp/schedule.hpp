@@ -32,10 +32,10 @@ struct KernelSchedule {
     Quantile,  ///< the `quantile` fraction's |r| of the current pairs
   };
   Estimate estimate = Estimate::Fixed;
-  Scalar min_scale = Scalar(0);     ///< floor of Mad and Quantile (the sensor noise; the residual's unit)
-  Scalar quantile = Scalar(0.9);    ///< Quantile: the fraction of pairs within the scale, in (0, 1]
-  Scalar anneal_factor = Scalar(1); ///< >= 1: the scale's multiplier at the first linearisation ...
-  int anneal_iterations = 0;        ///< ... decaying geometrically to 1 over this many
+  Scalar min_scale = Scalar(0);      ///< floor of Mad and Quantile (the sensor noise; the residual's unit)
+  Scalar quantile = Scalar(0.9);     ///< Quantile: the fraction of pairs within the scale, in (0, 1]
+  Scalar anneal_factor = Scalar(1);  ///< >= 1: the scale's multiplier at the first linearisation ...
+  int anneal_iterations = 0;         ///< ... decaying geometrically to 1 over this many
 
   /// True when the estimate needs the residuals of the current pairs.
   bool needs_residuals() const { return estimate != Estimate::Fixed; }
@@ -65,9 +65,11 @@ struct KernelSchedule {
 template <typename Scalar>
 Status validate(const KernelSchedule<Scalar>& o) {
   if (!(o.min_scale >= 0)) return Status(StatusCode::InvalidArgument, "icp::KernelSchedule::min_scale must be >= 0");
-  if (!(o.quantile > 0 && o.quantile <= 1)) return Status(StatusCode::InvalidArgument, "icp::KernelSchedule::quantile must be in (0, 1]");
+  if (!(o.quantile > 0 && o.quantile <= 1))
+    return Status(StatusCode::InvalidArgument, "icp::KernelSchedule::quantile must be in (0, 1]");
   if (!(o.anneal_factor >= 1) || !std::isfinite(o.anneal_factor) || o.anneal_iterations < 0)
-    return Status(StatusCode::InvalidArgument, "icp::KernelSchedule: anneal_factor must be finite and >= 1, anneal_iterations >= 0");
+    return Status(StatusCode::InvalidArgument,
+                  "icp::KernelSchedule: anneal_factor must be finite and >= 1, anneal_iterations >= 0");
   return Status::ok();
 }
 

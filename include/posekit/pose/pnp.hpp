@@ -29,15 +29,16 @@ template <typename CameraModel, typename Kernel = robust::Tukey<typename CameraM
 class ReprojectionProblem {
  public:
   using Scalar = typename CameraModel::Scalar;
-  static_assert(robust::is_kernel_v<Kernel>, "posekit::pose::ReprojectionProblem: Kernel must provide Scalar, "
-                                             "rho(s), weight(s) and d2rho(s) (see robust/kernels.hpp)");
+  static_assert(robust::is_kernel_v<Kernel>,
+                "posekit::pose::ReprojectionProblem: Kernel must provide Scalar, "
+                "rho(s), weight(s) and d2rho(s) (see robust/kernels.hpp)");
   static_assert(std::is_same_v<typename Kernel::Scalar, Scalar>,
                 "posekit::pose::ReprojectionProblem: the Kernel's Scalar must match the camera's");
 
   /// Views `n` object points and their `n` observed pixels (not copied: they must outlive the
   /// problem). Allocates its scale scratch once, here.
-  ReprojectionProblem(const CameraModel& camera, const Vector3<Scalar>* points_object,
-                      const Vector2<Scalar>* pixels, std::size_t n, const Kernel& kernel = Kernel{})
+  ReprojectionProblem(const CameraModel& camera, const Vector3<Scalar>* points_object, const Vector2<Scalar>* pixels,
+                      std::size_t n, const Kernel& kernel = Kernel{})
       : camera_(camera), points_(points_object), pixels_(pixels), n_(n), kernel_(kernel) {
     residuals_.resize(2 * n_);
     scale_scratch_.resize(2 * n_);
@@ -134,8 +135,7 @@ struct PnpOptions {
 /// pose is written back only when the result is usable; see solve::IrlsSummary.
 template <typename CameraModel, typename Scalar = typename CameraModel::Scalar>
 solve::IrlsSummary<Scalar> refine_pnp(const CameraModel& camera, const Vector3<Scalar>* points_object,
-                                      const Vector2<Scalar>* pixels, std::size_t n,
-                                      Isometry3<Scalar>& T_camera_object,
+                                      const Vector2<Scalar>* pixels, std::size_t n, Isometry3<Scalar>& T_camera_object,
                                       const PnpOptions<Scalar>& options = PnpOptions<Scalar>{}) {
   // Bad input surfaces through irls: estimate_scale() returns the problem's validate() Status.
   ReprojectionProblem<CameraModel, robust::Tukey<Scalar>> problem(camera, points_object, pixels, n);

@@ -54,9 +54,7 @@ struct Mesh {
   std::vector<Vector3<Scalar>> vertices;
   std::vector<Triangle> triangles;
 
-  MeshView<Scalar> view() const {
-    return MeshView<Scalar>{vertices.data(), vertices.size(), triangles.data(), triangles.size()};
-  }
+  MeshView<Scalar> view() const { return MeshView<Scalar>{vertices.data(), vertices.size(), triangles.data(), triangles.size()}; }
 
   /// Appends another mesh moved by T (indices shifted), e.g. to build a part from primitives.
   void append(const Mesh& other, const Isometry3<Scalar>& T = Isometry3<Scalar>::Identity()) {

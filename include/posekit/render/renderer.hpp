@@ -102,14 +102,14 @@ struct RenderMaps {
 
 template <typename Scalar>
 struct RenderOptions {
-  Scalar near_plane = Scalar(0.01);  ///< clip plane Z = near (camera frame, mesh unit); > 0
+  Scalar near_plane = Scalar(0.01);                            ///< clip plane Z = near (camera frame, mesh unit); > 0
   Scalar far_plane = std::numeric_limits<Scalar>::infinity();  ///< fragments beyond are dropped
   bool cull_back_faces = true;
-  bool clear = true;                 ///< false: draw over the maps' current content (z-tested)
+  bool clear = true;  ///< false: draw over the maps' current content (z-tested)
   /// Draw only the depth map (the edge tracker's hidden-edge test needs no more); vertex,
   /// normal and face maps are left empty. About 3x less memory traffic per covered pixel.
   bool depth_only = false;
-  std::int32_t face_id_offset = 0;   ///< added to triangle indices in the face map
+  std::int32_t face_id_offset = 0;  ///< added to triangle indices in the face map
 };
 
 template <typename Scalar_>
@@ -128,8 +128,8 @@ class Renderer {
     if (!(options.near_plane > 0) || !(options.far_plane > options.near_plane))
       return Status(StatusCode::InvalidArgument, "render: need 0 < near_plane < far_plane");
     if (!T_camera_object.matrix().allFinite()) return Status(StatusCode::NonFinite, "render: the pose is not finite");
-    if (!options.clear && (maps.depth.width() != camera.width || maps.depth.height() != camera.height ||
-                           maps.depth_only() != options.depth_only))
+    if (!options.clear &&
+        (maps.depth.width() != camera.width || maps.depth.height() != camera.height || maps.depth_only() != options.depth_only))
       return Status(StatusCode::SizeMismatch, "render: clear = false needs maps of the camera's size and the same depth_only");
     if (options.clear) maps.reset(camera.width, camera.height, options.depth_only);
 
@@ -248,18 +248,23 @@ class Renderer {
       const Scalar rest = f.dy * fy + f.c;
       if (f.dx > 0) {
         const Scalar lo = -rest / f.dx;  // E >= 0 for x >= lo
-        if (lo > Scalar(x1)) xs = x1 + 1;
-        else if (lo > Scalar(xs)) xs = std::max(xs, static_cast<int>(std::floor(lo)) - 1);
+        if (lo > Scalar(x1))
+          xs = x1 + 1;
+        else if (lo > Scalar(xs))
+          xs = std::max(xs, static_cast<int>(std::floor(lo)) - 1);
       } else if (f.dx < 0) {
         const Scalar hi = -rest / f.dx;  // E >= 0 for x <= hi
-        if (hi < Scalar(x0)) xe = x0 - 1;
-        else if (hi < Scalar(xe)) xe = std::min(xe, static_cast<int>(std::ceil(hi)) + 1);
+        if (hi < Scalar(x0))
+          xe = x0 - 1;
+        else if (hi < Scalar(xe))
+          xe = std::min(xe, static_cast<int>(std::ceil(hi)) + 1);
       }
     }
   }
 
   /// The z-buffer test at pixel (x, y) for depth z, and the maps where it passes.
-  POSEKIT_ALWAYS_INLINE void write(int x, int y, Scalar z, const Vector3<Scalar>& n, std::int32_t id, RenderMaps<Scalar>& maps) const {
+  POSEKIT_ALWAYS_INLINE void write(int x, int y, Scalar z, const Vector3<Scalar>& n, std::int32_t id,
+                                   RenderMaps<Scalar>& maps) const {
     if (z > options_.far_plane) return;
     Scalar& zbuf = maps.depth.view().row(y)[x];
     if (!(z < zbuf) && !std::isnan(zbuf)) return;  // NaN: nothing drawn yet

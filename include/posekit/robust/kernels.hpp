@@ -49,8 +49,8 @@ template <typename Derived, typename Scalar_>
 struct KernelBase {
   using Scalar = Scalar_;
   static_assert(is_supported_scalar_v<Scalar>, "posekit::robust kernels: Scalar must be float or double");
-  Scalar c;            ///< tuning constant, in units of `scale`
-  Scalar scale = 1;    ///< residual standard deviation (e.g. from mad_scale)
+  Scalar c;          ///< tuning constant, in units of `scale`
+  Scalar scale = 1;  ///< residual standard deviation (e.g. from mad_scale)
 
   constexpr explicit KernelBase(Scalar c_) : c(c_) {}
   Scalar threshold() const { return c * scale; }
@@ -280,9 +280,9 @@ struct RuntimeKernel {
 
 namespace detail {
 template <typename K>
-using kernel_ops = decltype(std::declval<const K&>().rho(typename K::Scalar{}),
-                            std::declval<const K&>().weight(typename K::Scalar{}),
-                            std::declval<const K&>().d2rho(typename K::Scalar{}));
+using kernel_ops =
+    decltype(std::declval<const K&>().rho(typename K::Scalar{}), std::declval<const K&>().weight(typename K::Scalar{}),
+             std::declval<const K&>().d2rho(typename K::Scalar{}));
 }  // namespace detail
 
 /// True when K meets the kernel contract: `Scalar`, and `rho(s)`, `weight(s)`, `d2rho(s)`.
@@ -291,14 +291,14 @@ inline constexpr bool is_kernel_v = traits::is_detected_v<detail::kernel_ops, K>
 
 namespace detail {
 template <typename K>
-using scalable_kernel_ops = decltype(typename K::Scalar(std::declval<const K&>().scale),
-                                     K(std::declval<const K&>().with_scale(typename K::Scalar{})));
+using scalable_kernel_ops =
+    decltype(typename K::Scalar(std::declval<const K&>().scale), K(std::declval<const K&>().with_scale(typename K::Scalar{})));
 }  // namespace detail
 
 /// True when K is a kernel with a `scale` member and `K with_scale(Scalar) const` (every
 /// kernel here): what a driver that sets the scale per iteration (ICP, IRLS) needs.
 template <typename K>
-inline constexpr bool is_scalable_kernel_v = is_kernel_v<K> && traits::is_detected_v<detail::scalable_kernel_ops, K>;
+inline constexpr bool is_scalable_kernel_v = (is_kernel_v<K> && traits::is_detected_v<detail::scalable_kernel_ops, K>);
 
 }  // namespace robust
 }  // namespace posekit

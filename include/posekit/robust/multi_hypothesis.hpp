@@ -24,10 +24,10 @@ namespace robust {
 /// The candidate chosen by select_hypothesis.
 template <typename Scalar>
 struct Hypothesis {
-  int index = -1;        ///< which candidate, in [0, n)
-  Scalar residual = 0;   ///< its residual r_ij*
-  Scalar rho = 0;        ///< rho*(...) = rho(r_ij*^2)
-  Scalar weight = 0;     ///< rho'(r_ij*^2), the IRLS weight of the measurement
+  int index = -1;       ///< which candidate, in [0, n)
+  Scalar residual = 0;  ///< its residual r_ij*
+  Scalar rho = 0;       ///< rho*(...) = rho(r_ij*^2)
+  Scalar weight = 0;    ///< rho'(r_ij*^2), the IRLS weight of the measurement
 };
 
 /// Picks the candidate with the smallest kernel value (eq. 11-12); among equal values the one
@@ -35,8 +35,9 @@ struct Hypothesis {
 /// Non-finite candidates are skipped. EmptyInput for n == 0, NonFinite if no candidate is finite.
 template <typename Kernel, typename Scalar = typename Kernel::Scalar>
 Result<Hypothesis<Scalar>> select_hypothesis(const Kernel& kernel, const Scalar* residuals, std::size_t n) {
-  static_assert(is_kernel_v<Kernel>, "posekit::robust::select_hypothesis: Kernel must provide Scalar, rho(s), "
-                                     "weight(s) and d2rho(s) (see robust/kernels.hpp)");
+  static_assert(is_kernel_v<Kernel>,
+                "posekit::robust::select_hypothesis: Kernel must provide Scalar, rho(s), "
+                "weight(s) and d2rho(s) (see robust/kernels.hpp)");
   if (residuals == nullptr || n == 0) return Status(StatusCode::EmptyInput, "no candidate residuals");
   Hypothesis<Scalar> best;
   for (std::size_t j = 0; j < n; ++j) {

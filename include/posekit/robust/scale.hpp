@@ -59,8 +59,7 @@ Result<Scalar> median_in_place(Scalar* values, std::size_t n) {
 /// NaN/Inf. A result of 0 (more than half the values identical) is returned as is: callers
 /// clamp it to their noise floor.
 template <typename Scalar>
-Result<Scalar> mad_scale(const Scalar* values, std::size_t n, std::vector<Scalar>& scratch,
-                         Center center = Center::Median) {
+Result<Scalar> mad_scale(const Scalar* values, std::size_t n, std::vector<Scalar>& scratch, Center center = Center::Median) {
   if (values == nullptr || n == 0) return Status(StatusCode::EmptyInput, "MAD scale of no values");
   if (scratch.size() < n) scratch.resize(n);
   for (std::size_t i = 0; i < n; ++i) {

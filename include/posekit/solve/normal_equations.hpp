@@ -27,12 +27,12 @@ struct NormalEquations {
   using MatrixN = Eigen::Matrix<Scalar, N, N>;
   using VectorN = Eigen::Matrix<Scalar, N, 1>;
 
-  MatrixN H = MatrixN::Zero();   ///< sum w J^T J (both triangles filled)
-  VectorN g = VectorN::Zero();   ///< sum w J^T r
-  Scalar cost = 0;               ///< 0.5 sum rho(|r|^2)
-  int count = 0;                 ///< residual blocks added
-  int inliers = 0;               ///< residual blocks added with a positive weight
-  Scalar weight_sum = 0;         ///< sum of the weights
+  MatrixN H = MatrixN::Zero();  ///< sum w J^T J (both triangles filled)
+  VectorN g = VectorN::Zero();  ///< sum w J^T r
+  Scalar cost = 0;              ///< 0.5 sum rho(|r|^2)
+  int count = 0;                ///< residual blocks added
+  int inliers = 0;              ///< residual blocks added with a positive weight
+  Scalar weight_sum = 0;        ///< sum of the weights
 
   void set_zero() {
     H.setZero();
@@ -70,8 +70,7 @@ struct NormalEquations {
   /// cost 0.5 rho. For estimators that choose among candidates first, e.g. the
   /// multi-hypothesis Tukey of robust/multi_hypothesis.hpp (weight and rho of the chosen one).
   template <typename DerivedJ, typename DerivedR>
-  void add_with_cost(const Eigen::MatrixBase<DerivedJ>& J, const Eigen::MatrixBase<DerivedR>& r, Scalar weight,
-                     Scalar rho) {
+  void add_with_cost(const Eigen::MatrixBase<DerivedJ>& J, const Eigen::MatrixBase<DerivedR>& r, Scalar weight, Scalar rho) {
     static_assert(DerivedJ::ColsAtCompileTime == N,
                   "posekit::solve::NormalEquations::add_with_cost: J must have N columns (one per degree of freedom)");
     add_weighted(J, r, weight, Scalar(0.5) * rho);
@@ -90,8 +89,7 @@ struct NormalEquations {
 
  private:
   template <typename DerivedJ, typename DerivedR>
-  void add_weighted(const Eigen::MatrixBase<DerivedJ>& J, const Eigen::MatrixBase<DerivedR>& r, Scalar weight,
-                    Scalar cost_term) {
+  void add_weighted(const Eigen::MatrixBase<DerivedJ>& J, const Eigen::MatrixBase<DerivedR>& r, Scalar weight, Scalar cost_term) {
     ++count;
     cost += cost_term;
     if (weight > Scalar(0)) {
@@ -122,8 +120,8 @@ template <typename Scalar_, int N = 6>
 class BlockedNormalEquations {
  public:
   using Scalar = Scalar_;
-  static constexpr int kBlock = 64;   ///< rows buffered before they are summed
-  static constexpr int kLanes = 8;    ///< independent partial sums per entry
+  static constexpr int kBlock = 64;  ///< rows buffered before they are summed
+  static constexpr int kLanes = 8;   ///< independent partial sums per entry
   static_assert(kBlock % kLanes == 0, "kBlock must be a multiple of kLanes");
 
   /// Starts empty (the rows of a previous use are dropped).
@@ -157,11 +155,12 @@ class BlockedNormalEquations {
 
  private:
   template <typename DerivedJ, typename DerivedR>
-  POSEKIT_ALWAYS_INLINE void add_rows(const Eigen::MatrixBase<DerivedJ>& J, const Eigen::MatrixBase<DerivedR>& r,
-                                      Scalar weight, Scalar cost_term) {
+  POSEKIT_ALWAYS_INLINE void add_rows(const Eigen::MatrixBase<DerivedJ>& J, const Eigen::MatrixBase<DerivedR>& r, Scalar weight,
+                                      Scalar cost_term) {
     static_assert(DerivedJ::ColsAtCompileTime == N,
                   "posekit::solve::BlockedNormalEquations: J must have N columns (one per degree of freedom)");
-    static_assert(int(DerivedJ::RowsAtCompileTime) != Eigen::Dynamic && int(DerivedJ::RowsAtCompileTime) == int(DerivedR::RowsAtCompileTime),
+    static_assert(int(DerivedJ::RowsAtCompileTime) != Eigen::Dynamic &&
+                      int(DerivedJ::RowsAtCompileTime) == int(DerivedR::RowsAtCompileTime),
                   "posekit::solve::BlockedNormalEquations: J and r need a fixed number of rows");
     ++ne_.count;
     ne_.cost += cost_term;
@@ -209,8 +208,8 @@ class BlockedNormalEquations {
   }
 
   NormalEquations<Scalar, N> ne_;
-  alignas(32) Scalar column_[N + 1][kBlock] = {};    ///< per column of [J r]: the rows
-  alignas(32) Scalar weighted_[N][kBlock] = {};      ///< per column of J: w times the rows
+  alignas(32) Scalar column_[N + 1][kBlock] = {};  ///< per column of [J r]: the rows
+  alignas(32) Scalar weighted_[N][kBlock] = {};    ///< per column of J: w times the rows
   int rows_ = 0;
 };
 

@@ -90,10 +90,8 @@ Status validate(const Options<Scalar>& o) {
   if (o.stall_iterations < 0) return Status(StatusCode::InvalidArgument, "solve::Options::stall_iterations must be >= 0");
   if (!(o.degeneracy_threshold >= 0 && o.degeneracy_threshold < 1))
     return Status(StatusCode::InvalidArgument, "solve::Options::degeneracy_threshold must be in [0, 1)");
-  if (!(o.divergence_factor > 1))
-    return Status(StatusCode::InvalidArgument, "solve::Options::divergence_factor must be > 1");
-  if (!(o.initial_damping_tau > 0))
-    return Status(StatusCode::InvalidArgument, "solve::Options::initial_damping_tau must be > 0");
+  if (!(o.divergence_factor > 1)) return Status(StatusCode::InvalidArgument, "solve::Options::divergence_factor must be > 1");
+  if (!(o.initial_damping_tau > 0)) return Status(StatusCode::InvalidArgument, "solve::Options::initial_damping_tau must be > 0");
   if (o.max_rejections < 0) return Status(StatusCode::InvalidArgument, "solve::Options::max_rejections must be >= 0");
   return Status::ok();
 }
@@ -104,8 +102,8 @@ struct Summary {
   /// (InvalidArgument, NonFinite, Degenerate, NumericalFailure, Diverged, or the problem's own).
   Status status = Status(StatusCode::NotConverged, "solver not run");
   Termination termination = Termination::Failed;
-  int iterations = 0;                ///< steps taken (Levenberg-Marquardt: trials)
-  int rejected_steps = 0;            ///< Levenberg-Marquardt trials whose cost did not decrease
+  int iterations = 0;      ///< steps taken (Levenberg-Marquardt: trials)
+  int rejected_steps = 0;  ///< Levenberg-Marquardt trials whose cost did not decrease
   Scalar initial_cost = 0;
   Scalar final_cost = 0;
   std::vector<Scalar> cost_history;  ///< cost at the start and after each accepted step
@@ -115,8 +113,8 @@ struct Summary {
   /// value near 0 is a direction the residuals do not constrain.
   Vector6<Scalar> normalized_eigenvalues = Vector6<Scalar>::Zero();
   Matrix6<Scalar> information = Matrix6<Scalar>::Zero();  ///< H at the final pose (J^T W J)
-  int count = 0;                     ///< residual blocks at the final pose
-  int inliers = 0;                   ///< of which with a positive weight
+  int count = 0;                                          ///< residual blocks at the final pose
+  int inliers = 0;                                        ///< of which with a positive weight
 
   /// Converged, or stopped at the iteration limit with the last pose.
   bool usable() const { return termination != Termination::Failed; }

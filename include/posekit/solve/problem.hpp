@@ -31,8 +31,8 @@ namespace posekit {
 namespace solve {
 namespace detail {
 template <typename P>
-using problem_ops = decltype(Status(std::declval<P&>().linearize(
-    std::declval<const Isometry3<typename P::Scalar>&>(), std::declval<NormalEquations<typename P::Scalar, 6>&>())));
+using problem_ops = decltype(Status(std::declval<P&>().linearize(std::declval<const Isometry3<typename P::Scalar>&>(),
+                                                                 std::declval<NormalEquations<typename P::Scalar, 6>&>())));
 template <typename P>
 using scaled_problem_ops =
     decltype(Result<typename P::Scalar>(std::declval<P&>().estimate_scale(std::declval<const Isometry3<typename P::Scalar>&>())),
@@ -44,7 +44,7 @@ template <typename P>
 inline constexpr bool is_problem_v = traits::is_detected_v<detail::problem_ops, P>;
 /// True when P also meets the scaled-problem contract (solve::irls).
 template <typename P>
-inline constexpr bool is_scaled_problem_v = is_problem_v<P> && traits::is_detected_v<detail::scaled_problem_ops, P>;
+inline constexpr bool is_scaled_problem_v = (is_problem_v<P> && traits::is_detected_v<detail::scaled_problem_ops, P>);
 
 }  // namespace solve
 }  // namespace posekit

@@ -38,9 +38,9 @@ namespace solve {
 template <typename Scalar>
 struct Step {
   Vector6<Scalar> delta = Vector6<Scalar>::Zero();  ///< the increment tried, (rho, phi)
-  bool accepted = false;   ///< T was moved by delta
-  bool evaluated = false;  ///< ne now holds the problem linearised at the new T
-  int rank = 6;            ///< of the normal equations the step was solved from
+  bool accepted = false;                            ///< T was moved by delta
+  bool evaluated = false;                           ///< ne now holds the problem linearised at the new T
+  int rank = 6;                                     ///< of the normal equations the step was solved from
   /// Of their Jacobi-scaled H, ascending, when the step needed them (rank < 6); else NaN.
   Vector6<Scalar> normalized_eigenvalues = Vector6<Scalar>::Zero();
 };
@@ -85,7 +85,7 @@ class Criteria {
 
   /// True when the step from cost `before` to `after` by `delta` ends the solve (`why` says which test).
   bool converged(Scalar before, Scalar after, const Vector6<Scalar>& delta, Termination& why) {
-    why = step_is_small(delta, options_)                                              ? Termination::StepTolerance
+    why = step_is_small(delta, options_)                                          ? Termination::StepTolerance
           : std::abs(before - after) <= options_.relative_cost_tolerance * before ? Termination::CostTolerance
           : stalled(after)                                                        ? Termination::Stalled
                                                                                   : Termination::MaxIterations;
@@ -115,7 +115,8 @@ void begin(Summary<Scalar>& summary, const Options<Scalar>& options) {
   history.clear();
   summary = Summary<Scalar>{};
   summary.cost_history = std::move(history);
-  if (options.record_cost_history) summary.cost_history.reserve(static_cast<std::size_t>(std::max(options.max_iterations, 0)) + 1);
+  if (options.record_cost_history)
+    summary.cost_history.reserve(static_cast<std::size_t>(std::max(options.max_iterations, 0)) + 1);
 }
 
 template <typename Scalar>
@@ -150,8 +151,8 @@ template <typename Scalar>
 void finish(Summary<Scalar>& summary, Termination termination, const NormalEquations<Scalar, 6>& ne,
             const Options<Scalar>& options, const Isometry3<Scalar>& T, Isometry3<Scalar>& T_out) {
   summary.termination = termination;
-  summary.status = termination == Termination::MaxIterations ? Status(StatusCode::NotConverged, "iteration limit reached")
-                                                             : Status::ok();
+  summary.status =
+      termination == Termination::MaxIterations ? Status(StatusCode::NotConverged, "iteration limit reached") : Status::ok();
   describe_final(summary, ne, options);
   T_out = T;
 }
@@ -265,7 +266,8 @@ class SolverBase {
     static_assert(is_problem_v<Problem>,
                   "posekit solver: the Problem must provide `using Scalar = float|double;` and "
                   "`Status linearize(const Isometry3<Scalar>& T, NormalEquations<Scalar, 6>& ne)` (see solve/problem.hpp)");
-    static_assert(std::is_same_v<typename Problem::Scalar, Scalar>, "posekit solver: the Problem's Scalar must match the solver's");
+    static_assert(std::is_same_v<typename Problem::Scalar, Scalar>,
+                  "posekit solver: the Problem's Scalar must match the solver's");
     iterate(static_cast<Derived&>(*this), problem, T_inout, summary);
   }
 
