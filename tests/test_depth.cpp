@@ -1,11 +1,13 @@
 // depth/: bilateral filter, vertex and normal maps, depth pyramid, and the frame-to-model
 // DepthTracker on the synthetic sequence (convergence, loss and recovery, bad input).
+#include "icp_scene.hpp"
 #include "support.hpp"
 
 #include <posekit/depth/maps.hpp>
 #include <posekit/depth/odometry.hpp>
 #include <posekit/depth/synthetic.hpp>
 #include <posekit/depth/tracker.hpp>
+#include <posekit/icp/icp.hpp>
 
 #include <catch2/catch.hpp>
 
@@ -200,6 +202,32 @@ TEST_CASE("depth maps: bad input gives a Status", "[depth]") {
 }
 
 // ---- the tracker ------------------------------------------------------------------------
+
+TEST_CASE("align_level keeps a pyramid level's fit only when it holds min_fitness of the points", "[depth][tracker]") {
+  using S = float;
+  std::mt19937 rng(11);
+  Isometry3<S> T_true = Isometry3<S>::Identity();
+  T_true.linear() = Eigen::AngleAxis<S>(S(0.05), Vector3<S>(1, 2, -1).normalized()).toRotationMatrix();
+  T_true.translation() = Vector3<S>(S(0.004), S(-0.003), S(0.002));
+  posekit_test::BlobPair<S> pair = posekit_test::make_blob_pair<S>(rng, T_true);
+  const std::vector<Vector3<S>> normals(pair.source.points.size(), Vector3<S>::UnitZ());  // unused by point-to-point
+  typename icp::KdTreeAssociation<S>::Options association;
+  association.max_distance = S(0.05);
+  icp::Icp<icp::PointToPoint<S>, icp::KdTreeAssociation<S>> level((icp::KdTreeAssociation<S>(association)));
+  REQUIRE(level.set_target(pair.target.view()));
+  icp::Report<S> report;
+  int iterations = 0;
+  // A fit that keeps fewer inliers than asked for leaves T where it was.
+  Isometry3<S> T = Isometry3<S>::Identity();
+  CHECK_FALSE(depth::detail::align_level(level, pair.source.points, normals, T, report, iterations, S(1.01)));
+  CHECK(report.usable());
+  CHECK(T.isApprox(Isometry3<S>::Identity()));
+  CHECK(iterations > 0);
+  // The same fit with no demand on it is kept.
+  CHECK(depth::detail::align_level(level, pair.source.points, normals, T, report, iterations, S(0)));
+  CHECK(report.fitness > S(0.9));
+  CHECK(rotation_error_deg(T, T_true) < S(1));  // from 2.9 deg (point-to-point between independent samples)
+}
 
 TEMPLATE_TEST_CASE("DepthTracker follows the synthetic part through noise, dropouts and an occluder", "[depth][tracker]", float,
                    double) {

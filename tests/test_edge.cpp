@@ -460,11 +460,12 @@ TEMPLATE_TEST_CASE(
     "[edge][tracker]", float, double) {
   using S = TestType;
   // An 84 mm box 0.65 m away, seen face-on from 25 deg above (visp_mbt_cube's geometry): a
-  // turn about the camera's vertical axis through its centre, traded against sideways
-  // translation, changes the outline by a pixel or two. That direction is weak but real: its
-  // eigenvalue of the Jacobi-scaled H lies between 1e-5 and sqrt(eps_float) = 3.5e-4 of the
-  // largest. The tracker's threshold (1e-5) steps along it; at sqrt(eps) a float tracker kept
-  // the whole 3 deg and called the pose Tracking (docs/edge.md, "The weak direction").
+  // turn about the camera's vertical axis through its centre changes the outline by a pixel
+  // or two. In increments about the camera that turn is a rotation traded against a sideways
+  // translation, with a Jacobi-scaled eigenvalue of 1e-4 to 3.5e-4 of the largest; about the
+  // box's centre (the tracker's pivot) it is one direction of its own. Either way it must be
+  // turned back, at the default threshold and at sqrt(eps) (3.5e-4 in float), where a float
+  // solver stepping about the camera kept the whole 3 deg (docs/edge.md, "The weak direction").
   EdgeScene<S> scene;
   scene.camera = camera::Pinhole<S>(S(548), S(542), S(339), S(235), 640, 480);
   scene.mesh = render::make_box<S>(Vector3<S>(S(0.084), S(0.084), S(0.084)));
@@ -487,15 +488,13 @@ TEMPLATE_TEST_CASE(
     return rotation_error_deg(tracker.pose(), scene.T_true);
   };
   const EdgeTrackerOptions<S> defaults;
-  CHECK(defaults.solver.degeneracy_threshold <= S(1e-5));
+  CHECK(defaults.solver.degeneracy_threshold == solve::default_degeneracy_threshold<S>());
+  EdgeTrackerOptions<S> coarse;
+  coarse.solver.degeneracy_threshold = std::sqrt(std::numeric_limits<S>::epsilon());
   for (const double degrees : {3.0, -3.0}) {
     CAPTURE(degrees);
     CHECK(track_from(degrees, defaults) < 0.5);
-  }
-  if (std::is_same_v<S, float>) {
-    EdgeTrackerOptions<S> coarse;
-    coarse.solver.degeneracy_threshold = std::sqrt(std::numeric_limits<S>::epsilon());
-    CHECK(track_from(3.0, coarse) > 2.5);  // what the test guards against: the turn left in place
+    CHECK(track_from(degrees, coarse) < 0.5);
   }
 }
 

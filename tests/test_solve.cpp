@@ -3,8 +3,10 @@
 // every failure path (Status, pose unchanged).
 #include "support.hpp"
 
+#include <posekit/core/symmetric_eigen.hpp>
 #include <posekit/solve/gauss_newton.hpp>
 #include <posekit/solve/levenberg_marquardt.hpp>
+#include <posekit/solve/pivot.hpp>
 
 #include <catch2/catch.hpp>
 
@@ -71,6 +73,9 @@ struct Broken {
 
 static_assert(is_problem_v<PointAlignment<double>>, "a user-written problem meets the contract");
 static_assert(!is_problem_v<int>, "an int is not a problem");
+static_assert(is_problem_v<PivotedProblem<PointAlignment<double>>>, "a pivoted problem is a problem");
+static_assert(!is_scaled_problem_v<PivotedProblem<PointAlignment<double>>>,
+              "a pivoted problem is a scaled problem only when the wrapped one is");
 
 template <typename S>
 void make_cloud(std::mt19937& rng, const Isometry3<S>& T_true, std::vector<Vector3<S>>& src, std::vector<Vector3<S>>& dst, int n,
@@ -247,6 +252,61 @@ TEST_CASE("with noise, GN and LM reach the closed-form least-squares optimum (Um
     // The information matrix at the optimum is J^T J = sum [I -hat(p)]^T [I -hat(p)].
     CHECK(lm.information(0, 0) == Approx(300.0));
   }
+}
+
+/// Eigenvalues of the Jacobi-scaled H, ascending.
+template <typename S>
+Vector6<S> scaled_eigenvalues(const Matrix6<S>& H) {
+  const Vector6<S> d = H.diagonal().cwiseSqrt().cwiseInverse();
+  const Matrix6<S> Hs = d.asDiagonal() * H * d.asDiagonal();
+  SymmetricEigen<S, 6> eigen;
+  REQUIRE(eigen.compute(Hs));
+  return eigen.eigenvalues();
+}
+
+TEMPLATE_TEST_CASE("PivotedProblem: H and g through the adjoint, a better-conditioned H far from the origin, the same optimum",
+                   "[solve][pivot]", float, double) {
+  using S = TestType;
+  std::mt19937 rng(41);
+  const Isometry3<S> T_true = random_pose<S>(rng, 0.3, 0.05);
+  std::vector<Vector3<S>> src, dst;
+  make_cloud<S>(rng, T_true, src, dst, 200, 0.0);
+  // The object 5 units in front of the origin, about a tenth of that across.
+  for (auto& p : src) p = Vector3<S>(S(0.1) * p.x(), S(0.1) * p.y(), S(0.1) * p.z());
+  Isometry3<S> T_far = T_true;
+  T_far.translation() += Vector3<S>(0, 0, 5);
+  for (std::size_t i = 0; i < src.size(); ++i) dst[i] = T_far * src[i];
+  PointAlignment<S> problem{&src, &dst};
+  const Vector3<S> centre = T_far.translation();
+  PivotedProblem<PointAlignment<S>> about_centre(problem, centre);
+
+  // At any T, the pivoted equations are the plain ones moved through Ad(Translation(c)).
+  const Isometry3<S> T = random_pose<S>(rng, 0.2, 0.02) * T_far;
+  NormalEquations<S, 6> plain, pivoted;
+  REQUIRE(problem.linearize(T, plain));
+  REQUIRE(about_centre.linearize(about_centre.to_pivot(T), pivoted));
+  Isometry3<S> P = Isometry3<S>::Identity();
+  P.translation() = centre;
+  const Matrix6<S> A = se3::adjoint(P);
+  CHECK((pivoted.H - A.transpose() * plain.H * A).norm() <= 20 * Tol<S>::tight * plain.H.norm());
+  CHECK((pivoted.g - A.transpose() * plain.g).norm() <= 20 * Tol<S>::tight * plain.g.norm());
+  CHECK(pivoted.cost == plain.cost);
+  CHECK(about_centre.from_pivot(about_centre.to_pivot(T)).isApprox(T));
+
+  // A turn about the far object's centre is a large turn and an opposite shift about the
+  // origin: nearly parallel columns there, not about the centre.
+  const S weakest_plain = scaled_eigenvalues<S>(plain.H)(0), weakest_pivoted = scaled_eigenvalues<S>(pivoted.H)(0);
+  CAPTURE(weakest_plain, weakest_pivoted);
+  CHECK(weakest_pivoted > 100 * weakest_plain);
+
+  // Both reach the truth from the same start.
+  GaussNewton<S> gn;
+  Isometry3<S> T_plain = T, T_c = about_centre.to_pivot(T);
+  REQUIRE(gn.solve(problem, T_plain).converged());
+  REQUIRE(gn.solve(about_centre, T_c).converged());
+  CHECK(se3::rotation_distance(about_centre.from_pivot(T_c), T_far) < 50 * Tol<S>::tight);
+  CHECK(se3::translation_distance(about_centre.from_pivot(T_c), T_far) < 50 * Tol<S>::tight);
+  CHECK(se3::rotation_distance(T_plain, T_far) < 50 * Tol<S>::tight);
 }
 
 TEMPLATE_TEST_CASE("point-to-plane on one plane: rank 3 detected, then a subspace step or a refusal", "[solve][degenerate]",

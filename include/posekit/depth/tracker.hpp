@@ -190,17 +190,24 @@ std::vector<std::int32_t>& source_pixels(Icp& icp) {
 }
 
 /// One pyramid level's ICP: the source points (with normals, and the pixels in the rejector)
-/// aligned to the target already set, from T. T is written only when the Report is usable
-/// (as Icp::align); `iterations` accumulates. True when usable.
+/// aligned to the target already set, from T. True, and T written, when the Report is usable
+/// and its fitness (inliers / valid source points) is at least `min_fitness`; else T is
+/// unchanged. `iterations` accumulates.
 template <typename Icp, typename Scalar>
 bool align_level(Icp& icp, const std::vector<Vector3<Scalar>>& points, const std::vector<Vector3<Scalar>>& normals,
-                 Isometry3<Scalar>& T, icp::Report<Scalar>& report, int& iterations) {
+                 Isometry3<Scalar>& T, icp::Report<Scalar>& report, int& iterations, Scalar min_fitness = 0) {
   icp::CloudView<Scalar> source;
   source.points = geometry::make_view(points);
   source.normals = geometry::make_view(normals);
+  const Isometry3<Scalar> T_start = T;
   icp.align(source, T, report);
   iterations += report.iterations;
-  return report.usable();
+  if (!report.usable()) return false;
+  if (report.fitness < min_fitness) {
+    T = T_start;
+    return false;
+  }
+  return true;
 }
 }  // namespace detail
 
@@ -370,7 +377,11 @@ class DepthTracker {
       }
       Icp& icp = icps_[static_cast<std::size_t>(l)];
       if (Status s = icp.set_target(live_.cloud(l)); !s) return s;
-      if (!detail::align_level(icp, L.source_points, L.source_normals, T_live_ref, icp_report_, report.iterations) && l == 0)
+      // A coarse level's fit is kept only when it holds on to the model (min_fitness_tracking):
+      // a level that slides off it would hand the finer ones a worse start than the prediction.
+      const Scalar min_fitness = l > 0 ? options_.min_fitness_tracking : Scalar(0);
+      if (!detail::align_level(icp, L.source_points, L.source_normals, T_live_ref, icp_report_, report.iterations, min_fitness) &&
+          l == 0)
         aligned = icp_report_.status;
     }
     return Status::ok();

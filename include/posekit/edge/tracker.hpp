@@ -53,6 +53,7 @@
 #include <posekit/robust/kernels.hpp>
 #include <posekit/solve/gauss_newton.hpp>
 #include <posekit/solve/irls.hpp>
+#include <posekit/solve/pivot.hpp>
 
 #include <algorithm>
 #include <array>
@@ -90,8 +91,7 @@ struct EdgeTrackerOptions {
   solve::Options<Scalar> solver = [] {
     solve::Options<Scalar> o;
     o.max_iterations = 3;
-    o.record_cost_history = false;                                            // keeps the frame allocation-free
-    o.degeneracy_threshold = std::min(o.degeneracy_threshold, Scalar(1e-5));  // docs/edge.md, "The weak direction"
+    o.record_cost_history = false;  // keeps the frame allocation-free
     return o;
   }();
   solve::IrlsOptions<Scalar> irls{3, Scalar(0.5), Scalar(0.05)};
@@ -225,6 +225,7 @@ class EdgeTracker {
     EdgeModel<Scalar> model;
     if (const Status s = model.build(mesh, options_.model, lines); !s) return s;
     model_ = std::move(model);
+    centre_ = bounding_box_centre(model_.vertices());
     appearance_.reset(model_.edges().size());
     mesh_.vertices.assign(mesh.vertices, mesh.vertices + mesh.vertex_count);
     mesh_.triangles.assign(mesh.triangles, mesh.triangles + mesh.triangle_count);
@@ -388,8 +389,7 @@ class EdgeTracker {
       ++pass.searches;
       problem_.set_camera(L.camera);
       problem_.set(points_, measurements_);
-      const auto summary =
-          level == 0 && texture_term_.active() ? solve_hybrid(pass.T) : solve::irls(solver_, problem_, pass.T, options_.irls);
+      const auto summary = level == 0 && texture_term_.active() ? solve_hybrid(pass.T) : solve_about_centre(problem_, pass.T);
       pass.iterations += summary.rounds > 0 ? summary.last.iterations : 0;
       pass.scale = summary.final_scale;
       if (!summary.usable()) {
@@ -540,7 +540,19 @@ class EdgeTracker {
 
   solve::IrlsSummary<Scalar> solve_hybrid(Isometry3<Scalar>& T) {
     HybridEdgeProblem<Camera, Kernel> hybrid(problem_, texture_term_, options_.texture.weight, options_.texture.min_scale);
-    return solve::irls(solver_, hybrid, T, options_.irls);
+    return solve_about_centre(hybrid, T);
+  }
+
+  /// IRLS with the increments turning about the model's centre (solve/pivot.hpp): a turn of the
+  /// object in place is then one direction of the step, not a turn about the camera and a shift.
+  /// T is written when the summary is usable.
+  template <typename Problem>
+  solve::IrlsSummary<Scalar> solve_about_centre(Problem& problem, Isometry3<Scalar>& T) {
+    solve::PivotedProblem<Problem> about_centre(problem, T * centre_);
+    Isometry3<Scalar> T_c = about_centre.to_pivot(T);
+    const solve::IrlsSummary<Scalar> summary = solve::irls(solver_, about_centre, T_c, options_.irls);
+    if (summary.usable()) T = about_centre.from_pivot(T_c);
+    return summary;
   }
 
   /// The frame's grey levels (as Scalar) and gradient around the last frame's texture points,
@@ -608,12 +620,23 @@ class EdgeTracker {
     }
   }
 
+  static Vector3<Scalar> bounding_box_centre(const std::vector<Vector3<Scalar>>& vertices) {
+    if (vertices.empty()) return Vector3<Scalar>::Zero();
+    Vector3<Scalar> lo = vertices[0], hi = vertices[0];
+    for (const Vector3<Scalar>& v : vertices) {
+      lo = lo.cwiseMin(v);
+      hi = hi.cwiseMax(v);
+    }
+    return Scalar(0.5) * (lo + hi);
+  }
+
   Camera camera_;
   Options options_;
   Solver solver_;
   EdgeProblem<Camera, Kernel> problem_;
   Status status_;
   EdgeModel<Scalar> model_;
+  Vector3<Scalar> centre_ = Vector3<Scalar>::Zero();  ///< the model's bounding-box centre, object frame: the steps' pivot
   render::Mesh<Scalar> mesh_;
   render::Renderer<Scalar> renderer_;
   std::array<Level, kMaxLevels> levels_;

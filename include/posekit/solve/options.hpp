@@ -7,6 +7,7 @@
 #include <posekit/core/status.hpp>
 #include <posekit/core/types.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -48,10 +49,12 @@ enum class DegeneracyPolicy {
   Refuse,
 };
 
-/// The default degeneracy threshold: sqrt(epsilon).
+/// The default degeneracy threshold: min(sqrt(epsilon), 1e-5), i.e. 1.5e-8 in double and
+/// 1e-5 in float (a relative eigenvalue of the Jacobi-scaled H; docs/solve.md, "The degeneracy
+/// threshold").
 template <typename Scalar>
 Scalar default_degeneracy_threshold() {
-  return std::sqrt(std::numeric_limits<Scalar>::epsilon());
+  return std::min(std::sqrt(std::numeric_limits<Scalar>::epsilon()), Scalar(1e-5));
 }
 
 template <typename Scalar>
