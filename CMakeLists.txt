@@ -51,7 +51,7 @@ if(POSEKIT_BUILD_TESTS OR POSEKIT_BUILD_EXAMPLES OR POSEKIT_BUILD_BENCH)
     # GCC 12's -Wmaybe-uninitialized reports false positives in libstdc++ (<regex>, used by
     # Catch2) under -fsanitize; the Release build keeps that warning as an error.
     target_compile_options(posekit_warnings INTERFACE -fsanitize=address,undefined
-      -fno-sanitize-recover=undefined -fno-omit-frame-pointer -Wno-maybe-uninitialized)
+      -fno-sanitize-recover=undefined -fno-omit-frame-pointer $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
     target_link_options(posekit_warnings INTERFACE -fsanitize=address,undefined)
   endif()
   # icp::register_clouds for float and double, compiled once for the programs that call it

@@ -1,10 +1,12 @@
 find_package(Catch2 2 REQUIRED)
 include(Catch)
 
+# Catch2's own implementation: nothing in it is timed or posekit's, so it is compiled for
+# compile speed (-O1), without posekit's warning flags and, in the sanitizer build, without
+# instrumentation (the programs it is linked into still link the sanitizer runtimes).
 add_library(posekit_catch_main OBJECT test_main.cpp)
-target_link_libraries(posekit_catch_main PUBLIC Catch2::Catch2 posekit_warnings)
-# Catch2's own implementation: nothing in it is timed, so it is compiled for compile speed.
-target_compile_options(posekit_catch_main PRIVATE $<$<NOT:$<CONFIG:Debug>>:-O1>)
+target_link_libraries(posekit_catch_main PUBLIC Catch2::Catch2)
+target_compile_options(posekit_catch_main PRIVATE -O1)
 
 # The test programs are built as a few large translation units (unity groups of the files that
 # instantiate the same parts, so each part is compiled once per group) at -O2: with GCC 12
@@ -37,7 +39,8 @@ target_link_libraries(posekit_tests PRIVATE posekit_register_instances Catch2::C
 posekit_test_target(posekit_tests)
 posekit_unity_group(core test_core.cpp test_camera.cpp test_robust.cpp)
 posekit_unity_group(solve test_solve.cpp test_pnp.cpp test_geometry.cpp)
-posekit_unity_group(icp test_icp_metrics.cpp test_icp_parts.cpp test_icp_driver.cpp)
+posekit_unity_group(icp test_icp_metrics.cpp test_icp_parts.cpp)
+posekit_unity_group(icp_driver test_icp_driver.cpp)
 posekit_unity_group(depth test_render.cpp test_depth.cpp)
 posekit_unity_group(edge test_edge.cpp test_edge_texture.cpp)
 # OpenMP is optional for the library; the tests use it when present, so the thread-count

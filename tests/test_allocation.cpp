@@ -178,8 +178,8 @@ TEMPLATE_TEST_CASE("a second ICP align() allocates nothing", "[alloc][icp]", flo
     check_icp_steady_state(icp, pair, start);
   }
   SECTION("GICP, a kernel chosen at run time") {
-    icp::Icp<icp::Gicp<S>, icp::KdTreeAssociation<S>, robust::RuntimeKernel<S>> icp(
-        icp::KdTreeAssociation<S>(within_2cm), robust::RuntimeKernel<S>(robust::KernelShape::Cauchy));
+    icp::Icp<icp::Gicp<S>, icp::KdTreeAssociation<S>, robust::RuntimeKernel<S>> icp{
+        icp::KdTreeAssociation<S>(within_2cm), robust::RuntimeKernel<S>(robust::KernelShape::Cauchy)};
     check_icp_steady_state(icp, pair, start);
   }
   SECTION("point-to-point") {

@@ -290,7 +290,7 @@ TEMPLATE_TEST_CASE("PivotedProblem: H and g through the adjoint, a better-condit
   const Matrix6<S> A = se3::adjoint(P);
   CHECK((pivoted.H - A.transpose() * plain.H * A).norm() <= 20 * Tol<S>::tight * plain.H.norm());
   CHECK((pivoted.g - A.transpose() * plain.g).norm() <= 20 * Tol<S>::tight * plain.g.norm());
-  CHECK(pivoted.cost == plain.cost);
+  CHECK(pivoted.cost == Approx(plain.cost).epsilon(20 * Tol<S>::tight));  // T and T_c's round trip differ by rounding
   CHECK(about_centre.from_pivot(about_centre.to_pivot(T)).isApprox(T));
 
   // A turn about the far object's centre is a large turn and an opposite shift about the

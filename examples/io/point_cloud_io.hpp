@@ -70,52 +70,28 @@ inline bool host_is_little_endian() {
   return byte == 1;
 }
 
+/// The T stored in the first sizeof(T) bytes at b, as double.
+template <typename T>
+double load_as_double(const unsigned char* b) {
+  T v;
+  std::memcpy(&v, b, sizeof v);
+  return static_cast<double>(v);
+}
+
 /// The value of type t at p (swapping bytes when the file's endianness differs), as double.
 inline double read_value(const unsigned char* p, Type t, bool swap) {
   unsigned char b[8];
   const std::size_t n = type_size(t);
   for (std::size_t i = 0; i < n; ++i) b[i] = swap ? p[n - 1 - i] : p[i];
   switch (t) {
-    case Type::Int8: {
-      std::int8_t v;
-      std::memcpy(&v, b, 1);
-      return v;
-    }
-    case Type::UInt8: {
-      std::uint8_t v;
-      std::memcpy(&v, b, 1);
-      return v;
-    }
-    case Type::Int16: {
-      std::int16_t v;
-      std::memcpy(&v, b, 2);
-      return v;
-    }
-    case Type::UInt16: {
-      std::uint16_t v;
-      std::memcpy(&v, b, 2);
-      return v;
-    }
-    case Type::Int32: {
-      std::int32_t v;
-      std::memcpy(&v, b, 4);
-      return v;
-    }
-    case Type::UInt32: {
-      std::uint32_t v;
-      std::memcpy(&v, b, 4);
-      return v;
-    }
-    case Type::Float32: {
-      float v;
-      std::memcpy(&v, b, 4);
-      return v;
-    }
-    case Type::Float64: {
-      double v;
-      std::memcpy(&v, b, 8);
-      return v;
-    }
+    case Type::Int8: return load_as_double<std::int8_t>(b);
+    case Type::UInt8: return load_as_double<std::uint8_t>(b);
+    case Type::Int16: return load_as_double<std::int16_t>(b);
+    case Type::UInt16: return load_as_double<std::uint16_t>(b);
+    case Type::Int32: return load_as_double<std::int32_t>(b);
+    case Type::UInt32: return load_as_double<std::uint32_t>(b);
+    case Type::Float32: return load_as_double<float>(b);
+    case Type::Float64: return load_as_double<double>(b);
     case Type::Unknown: break;
   }
   return std::numeric_limits<double>::quiet_NaN();

@@ -29,7 +29,8 @@
 ///       line and drops edges no line explains (primitives.hpp);
 ///    d. robust IRLS on the edge distances (problem.hpp): `Solver` (Gauss-Newton by default)
 ///       with `Kernel` (Tukey by default) at the MAD scale, the multi-hypothesis estimator
-///       choosing each point's hypothesis at every iteration;
+///       choosing each point's hypothesis at every iteration; the increments turn about the
+///       model's bounding-box centre (solve/pivot.hpp);
 /// 3. confidence: the fraction of control points matched (chosen hypothesis within
 ///    `match_distance` pixels) and their RMS residual, giving Tracking / Uncertain / Lost. When
 ///    Lost the tracker keeps its last good pose and says so.
