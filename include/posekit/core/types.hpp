@@ -17,26 +17,19 @@ namespace posekit {
 /// pi in double precision (M_PI is not standard C++).
 inline constexpr double kPi = 3.14159265358979323846;
 
-template <typename Scalar>
-using Vector2 = Eigen::Matrix<Scalar, 2, 1>;
-template <typename Scalar>
-using Vector3 = Eigen::Matrix<Scalar, 3, 1>;
-template <typename Scalar>
-using Vector6 = Eigen::Matrix<Scalar, 6, 1>;
-template <typename Scalar>
-using Matrix2 = Eigen::Matrix<Scalar, 2, 2>;
-template <typename Scalar>
-using Matrix3 = Eigen::Matrix<Scalar, 3, 3>;
-template <typename Scalar>
-using Matrix6 = Eigen::Matrix<Scalar, 6, 6>;
-template <typename Scalar>
-using Matrix23 = Eigen::Matrix<Scalar, 2, 3>;
-template <typename Scalar>
-using Matrix26 = Eigen::Matrix<Scalar, 2, 6>;
-template <typename Scalar>
-using Matrix36 = Eigen::Matrix<Scalar, 3, 6>;
-template <typename Scalar>
-using RowVector6 = Eigen::Matrix<Scalar, 1, 6>;
+// One alias a line:
+// clang-format off
+template <typename Scalar> using Vector2 = Eigen::Matrix<Scalar, 2, 1>;
+template <typename Scalar> using Vector3 = Eigen::Matrix<Scalar, 3, 1>;
+template <typename Scalar> using Vector6 = Eigen::Matrix<Scalar, 6, 1>;
+template <typename Scalar> using Matrix2 = Eigen::Matrix<Scalar, 2, 2>;
+template <typename Scalar> using Matrix3 = Eigen::Matrix<Scalar, 3, 3>;
+template <typename Scalar> using Matrix6 = Eigen::Matrix<Scalar, 6, 6>;
+template <typename Scalar> using Matrix23 = Eigen::Matrix<Scalar, 2, 3>;
+template <typename Scalar> using Matrix26 = Eigen::Matrix<Scalar, 2, 6>;
+template <typename Scalar> using Matrix36 = Eigen::Matrix<Scalar, 3, 6>;
+template <typename Scalar> using RowVector6 = Eigen::Matrix<Scalar, 1, 6>;
+// clang-format on
 
 /// A rigid transform. Poses at posekit's API edge are `Isometry3<Scalar>`, named after the
 /// frames they map between: `T_target_source * p_source = p_target`.
