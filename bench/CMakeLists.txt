@@ -44,8 +44,15 @@ endif()
 # rather than PCLConfig.cmake, whose VTK dependency fails to configure on Debian 12 without MPI.
 option(POSEKIT_BENCH_PEERS "Build bench_icp_peers when PCL and Open3D are installed" ON)
 if(POSEKIT_BENCH_PEERS)
-  # ViSP's edge tracker against posekit's on the same frames (Debian's libvisp-dev).
+  # ViSP's edge tracker against posekit's on the same frames (Debian's libvisp-dev). ViSP's
+  # config appends -fopenmp and -fPIC (and coverage flags in Debug) to this directory's
+  # CMAKE_CXX_FLAGS, which would build every benchmark here with them (the S0 case 1.15-1.2x
+  # slower): they are put back as they were.
+  set(POSEKIT_CXX_FLAGS_BEFORE_VISP "${CMAKE_CXX_FLAGS}")
+  set(POSEKIT_CXX_FLAGS_DEBUG_BEFORE_VISP "${CMAKE_CXX_FLAGS_DEBUG}")
   find_package(VISP QUIET)
+  set(CMAKE_CXX_FLAGS "${POSEKIT_CXX_FLAGS_BEFORE_VISP}")
+  set(CMAKE_CXX_FLAGS_DEBUG "${POSEKIT_CXX_FLAGS_DEBUG_BEFORE_VISP}")
   find_package(nlohmann_json 3 QUIET)
   find_package(CLI11 QUIET)
   find_path(STB_INCLUDE_DIR stb/stb_image.h)
