@@ -104,6 +104,11 @@ class EdgeModel {
       edges.push_back(e);
     }
     vertices_ = std::move(vertices);
+    box_lo_ = box_hi_ = vertices_[0];
+    for (const Vector3<Scalar>& v : vertices_) {
+      box_lo_ = box_lo_.cwiseMin(v);
+      box_hi_ = box_hi_.cwiseMax(v);
+    }
     edges_ = std::move(edges);
     face_normals_ = std::move(normals);
     face_front_.assign(face_normals_.size(), 0);
@@ -123,6 +128,8 @@ class EdgeModel {
   /// no free lines (the faces may hide those). Then the front-facing test alone decides
   /// visibility exactly and no z-buffer is needed.
   bool convex() const noexcept { return convex_; }
+  /// The centre of the vertices' axis-aligned bounding box (object frame, the mesh's unit).
+  Vector3<Scalar> centre() const { return Scalar(0.5) * (box_lo_ + box_hi_); }
 
   /// Marks the candidate edges at a pose (see the file comment). A face is front-facing when
   /// its outward normal points toward the camera centre, within max_face_angle of the line of
@@ -246,12 +253,7 @@ class EdgeModel {
   bool is_convex(const render::MeshView<Scalar>& mesh) const {
     for (const ModelEdge& e : edges_)
       if (e.always) return false;  // open or non-manifold
-    Vector3<Scalar> lo = vertices_[0], hi = vertices_[0];
-    for (const auto& v : vertices_) {
-      lo = lo.cwiseMin(v);
-      hi = hi.cwiseMax(v);
-    }
-    const Scalar eps = Scalar(1e-6) * (hi - lo).norm();
+    const Scalar eps = Scalar(1e-6) * (box_hi_ - box_lo_).norm();
     for (std::size_t t = 0; t < mesh.triangle_count; ++t) {
       const Vector3<Scalar>& n = face_normals_[t];
       if (n.isZero()) continue;
@@ -298,6 +300,7 @@ class EdgeModel {
   }
 
   std::vector<Vector3<Scalar>> vertices_;
+  Vector3<Scalar> box_lo_ = Vector3<Scalar>::Zero(), box_hi_ = Vector3<Scalar>::Zero();  ///< of vertices_
   std::vector<ModelEdge> edges_;
   std::vector<Vector3<Scalar>> face_normals_;
   std::vector<std::int8_t> face_front_;

@@ -226,7 +226,6 @@ class EdgeTracker {
     EdgeModel<Scalar> model;
     if (const Status s = model.build(mesh, options_.model, lines); !s) return s;
     model_ = std::move(model);
-    centre_ = bounding_box_centre(model_.vertices());
     appearance_.reset(model_.edges().size());
     mesh_.vertices.assign(mesh.vertices, mesh.vertices + mesh.vertex_count);
     mesh_.triangles.assign(mesh.triangles, mesh.triangles + mesh.triangle_count);
@@ -549,7 +548,7 @@ class EdgeTracker {
   /// T is written when the summary is usable.
   template <typename Problem>
   solve::IrlsSummary<Scalar> solve_about_centre(Problem& problem, Isometry3<Scalar>& T) {
-    solve::PivotedProblem<Problem> about_centre(problem, T * centre_);
+    solve::PivotedProblem<Problem> about_centre(problem, T * model_.centre());
     Isometry3<Scalar> T_c = about_centre.to_pivot(T);
     const solve::IrlsSummary<Scalar> summary = solve::irls(solver_, about_centre, T_c, options_.irls);
     if (summary.usable()) T = about_centre.from_pivot(T_c);
@@ -621,23 +620,12 @@ class EdgeTracker {
     }
   }
 
-  static Vector3<Scalar> bounding_box_centre(const std::vector<Vector3<Scalar>>& vertices) {
-    if (vertices.empty()) return Vector3<Scalar>::Zero();
-    Vector3<Scalar> lo = vertices[0], hi = vertices[0];
-    for (const Vector3<Scalar>& v : vertices) {
-      lo = lo.cwiseMin(v);
-      hi = hi.cwiseMax(v);
-    }
-    return Scalar(0.5) * (lo + hi);
-  }
-
   Camera camera_;
   Options options_;
   Solver solver_;
   EdgeProblem<Camera, Kernel> problem_;
   Status status_;
   EdgeModel<Scalar> model_;
-  Vector3<Scalar> centre_ = Vector3<Scalar>::Zero();  ///< the model's bounding-box centre, object frame: the steps' pivot
   render::Mesh<Scalar> mesh_;
   render::Renderer<Scalar> renderer_;
   std::array<Level, kMaxLevels> levels_;

@@ -47,6 +47,7 @@
 #include <posekit/icp/rejectors.hpp>
 #include <posekit/icp/schedule.hpp>
 #include <posekit/robust/kernels.hpp>
+#include <posekit/solve/pivot.hpp>
 #include <posekit/solve/gauss_newton.hpp>
 
 #include <cmath>
@@ -172,8 +173,7 @@ class Icp {
     if (Status s = check_inputs(source, T_target_source); !s) return solve::detail::fail(report, s);
     if (options_.schedule.needs_residuals()) reserve(source.size());
     Problem problem{*this, source, pivot_of(source, T_target_source, report), detail::resolve_threads(options_.threads)};
-    Isometry3<Scalar> T_pivot = T_target_source;
-    T_pivot.translation() -= problem.pivot;
+    Isometry3<Scalar> T_pivot = solve::to_pivot(T_target_source, problem.pivot);
     solve::detail::iterate(solver_, problem, T_pivot, report);
     if (!report.usable()) return;
     if (Status s = complete(problem, T_pivot, report); !s) return solve::detail::fail(report, s);
@@ -191,11 +191,7 @@ class Icp {
     int threads;
     int linearizations = 0;
 
-    Isometry3<Scalar> unpivot(const Isometry3<Scalar>& T_pivot) const {
-      Isometry3<Scalar> T = T_pivot;
-      T.translation() += pivot;
-      return T;
-    }
+    Isometry3<Scalar> unpivot(const Isometry3<Scalar>& T_pivot) const { return solve::from_pivot(T_pivot, pivot); }
     Status linearize(const Isometry3<Scalar>& T_pivot, solve::NormalEquations<Scalar, 6>& ne) {
       return icp.linearize_at(*this, T_pivot, linearizations++, ne);
     }

@@ -32,6 +32,21 @@
 namespace posekit {
 namespace solve {
 
+/// T_c = Translation(-c) T: the pose in coordinates whose left increments turn about c.
+template <typename Scalar>
+Isometry3<Scalar> to_pivot(const Isometry3<Scalar>& T, const Vector3<Scalar>& c) {
+  Isometry3<Scalar> T_c = T;
+  T_c.translation() -= c;
+  return T_c;
+}
+/// T = Translation(c) T_c.
+template <typename Scalar>
+Isometry3<Scalar> from_pivot(const Isometry3<Scalar>& T_c, const Vector3<Scalar>& c) {
+  Isometry3<Scalar> T = T_c;
+  T.translation() += c;
+  return T;
+}
+
 template <typename Problem>
 class PivotedProblem {
   static_assert(is_problem_v<Problem>,
@@ -45,18 +60,8 @@ class PivotedProblem {
   PivotedProblem(Problem& problem, const Vector3<Scalar>& pivot) : problem_(problem), pivot_(pivot) {}
 
   const Vector3<Scalar>& pivot() const { return pivot_; }
-  /// T_c = Translation(-c) T.
-  Isometry3<Scalar> to_pivot(const Isometry3<Scalar>& T) const {
-    Isometry3<Scalar> T_c = T;
-    T_c.translation() -= pivot_;
-    return T_c;
-  }
-  /// T = Translation(c) T_c.
-  Isometry3<Scalar> from_pivot(const Isometry3<Scalar>& T_c) const {
-    Isometry3<Scalar> T = T_c;
-    T.translation() += pivot_;
-    return T;
-  }
+  Isometry3<Scalar> to_pivot(const Isometry3<Scalar>& T) const { return solve::to_pivot(T, pivot_); }
+  Isometry3<Scalar> from_pivot(const Isometry3<Scalar>& T_c) const { return solve::from_pivot(T_c, pivot_); }
 
   /// The wrapped problem's normal equations at T = Translation(c) T_c, in pivot coordinates.
   Status linearize(const Isometry3<Scalar>& T_c, NormalEquations<Scalar, 6>& ne) {
