@@ -98,7 +98,8 @@ struct Rows {
     std::mt19937 rng(2);
     std::normal_distribution<double> g(0, 1);
     for (int i = 0; i < n; ++i) {
-      const Vector3<S> p(S(g(rng)), S(g(rng)), S(g(rng) + 2)), nrm = posekit_test::random_unit<S>(rng);
+      const Vector3<S> p = posekit_test::draw3<S>(g, rng) + Vector3<S>(0, 0, 2);
+      const Vector3<S> nrm = posekit_test::random_unit<S>(rng);
       const Vector3<S> pxn(
           p.y() * nrm.z() - p.z() * nrm.y(), p.z() * nrm.x() - p.x() * nrm.z(),
           p.x() * nrm.y() - p.y() * nrm.x());  // p x n, spelled out (GCC 12 -Warray-bounds false positive on Eigen's SSE cross)

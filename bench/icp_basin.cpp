@@ -13,6 +13,7 @@
 // same starts.
 #include "../examples/io/point_cloud_io.hpp"
 #include "../examples/io/icp_names.hpp"
+#include "basin_starts.hpp"
 
 #include <posekit/core/se3.hpp>
 
@@ -38,7 +39,6 @@
 #include <fstream>
 #include <iostream>
 #include <map>
-#include <random>
 #include <sstream>
 
 namespace {
@@ -193,17 +193,10 @@ int main(int argc, char** argv) {
             std::printf("| %s | %s | %s | %d |", pair.c_str(), mname.c_str(), kname.c_str(), levels);
           std::vector<double> deg_ok, mm_ok, deg_all, mm_all, ms;
           for (double angle : angles) {
-            std::mt19937 rng(1000 + int(angle));  // the same starts for every configuration
-            std::normal_distribution<double> g(0, 1);
-            std::uniform_real_distribution<double> u(0, 1);
+            posekit_bench::BasinStarts starts(angle);  // the same starts for every configuration
             int ok = 0;
             for (int s = 0; s < seeds; ++s) {
-              const Eigen::Vector3d axis = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
-              const Eigen::Vector3d dir_t = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
-              const double t = 0.01 * u(rng);
-              posekit::Vector6<double> xi;
-              xi << dir_t * t, axis * (angle * M_PI / 180.0);
-              posekit::Isometry3<float> T = (C * posekit::se3::exp(xi) * C.inverse() * T_gt).cast<float>();
+              posekit::Isometry3<float> T = starts.next(C, T_gt).cast<float>();
               posekit::icp::Report<float> report;
               const auto t0 = std::chrono::steady_clock::now();
 #if defined(POSEKIT_WITH_PEERS)

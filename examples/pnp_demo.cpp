@@ -47,6 +47,13 @@ struct Part {
   Vec3 boss_centre{0.05, 0.0, 0.02};
   double boss_radius = 0.035, boss_height = 0.06;
 
+  /// A point of the boss's top disk at angle a and squared radius fraction v in [0, 1]
+  /// (uniform over the disk for uniform a and v).
+  Vec3 top_disk_point(double a, double v) const {
+    const double r = boss_radius * std::sqrt(v);
+    return Vec3(r * std::cos(a), r * std::sin(a), boss_height);
+  }
+
   std::vector<Vec3> sample_surface(std::mt19937& rng, int n) const {
     std::uniform_real_distribution<double> u(0, 1);
     std::vector<Vec3> points;
@@ -55,14 +62,13 @@ struct Part {
         const double a = 2 * posekit::kPi * u(rng);
         if (u(rng) < 0.7)
           points.push_back(boss_centre + Vec3(boss_radius * std::cos(a), boss_radius * std::sin(a), boss_height * u(rng)));
-        else
-          points.push_back(boss_centre + Vec3(boss_radius * std::sqrt(u(rng)) * std::cos(a),
-                                              boss_radius * std::sqrt(u(rng)) * std::sin(a), boss_height));
+        else  // uniform on the top disk
+          points.push_back(boss_centre + top_disk_point(a, u(rng)));
         continue;
       }
       const Box& b = boxes[u(rng) < 0.6 ? 0 : 1];
-      Vec3 p(b.min.x() + u(rng) * (b.max.x() - b.min.x()), b.min.y() + u(rng) * (b.max.y() - b.min.y()),
-             b.min.z() + u(rng) * (b.max.z() - b.min.z()));
+      Vec3 p;  // one draw a statement: argument order is unspecified, the demo's scene is not
+      for (int k = 0; k < 3; ++k) p(k) = b.min(k) + u(rng) * (b.max(k) - b.min(k));
       const int axis = static_cast<int>(u(rng) * 3) % 3;  // snap one coordinate to a face
       p(axis) = u(rng) < 0.5 ? b.min(axis) : b.max(axis);
       points.push_back(p);
@@ -128,7 +134,8 @@ Frame synthesise(const Camera& camera, const std::vector<Vec3>& model, const Pos
       const double a = 2 * posekit::kPi * u(rng), d = 20 + 180 * u(rng);
       pixel += Vec2(d * std::cos(a), d * std::sin(a));
     } else {
-      pixel += Vec2(noise(rng), noise(rng));
+      const double du = noise(rng);
+      pixel += Vec2(du, noise(rng));
     }
     f.points.push_back(X);
     f.pixels.push_back(pixel);
@@ -219,7 +226,9 @@ int main(int argc, char** argv) {
   // Frame-0 initial guess: the truth perturbed by start_deg about a random axis and 3 cm.
   std::normal_distribution<double> g(0, 1);
   posekit::Vector6<Scalar> d;
-  const Vec3 axis = Vec3(g(rng), g(rng), g(rng)).normalized();
+  Vec3 axis;
+  for (int k = 0; k < 3; ++k) axis(k) = g(rng);
+  axis.normalize();
   d << 0.03, -0.02, 0.03, 0, 0, 0;
   d.tail<3>() = axis * (start_deg * posekit::kPi / 180);
   const Pose T0 = posekit::se3::retract(ground_truth(0, frames), d);

@@ -2,6 +2,8 @@
 // Synthetic registration scenes shared by the ICP tests and benchmarks: a closed, bumpy,
 // asymmetric surface sampled twice independently (so no point has an exact partner), with
 // known T_target_source, noise and outliers.
+#include "support.hpp"
+
 #include <posekit/core/se3.hpp>
 #include <posekit/camera/camera.hpp>
 #include <posekit/icp/cloud.hpp>
@@ -30,8 +32,10 @@ std::vector<posekit::Vector3<S>> sample_blob(std::mt19937& rng, int n, double ra
   std::vector<posekit::Vector3<S>> out;
   out.reserve(static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i) {
-    Eigen::Vector3d p = blob_point(std::acos(u(rng)), a(rng), radius);
-    if (noise > 0) p += Eigen::Vector3d(g(rng), g(rng), g(rng));
+    const double theta = std::acos(u(rng));
+    const double phi = a(rng);
+    Eigen::Vector3d p = blob_point(theta, phi, radius);
+    if (noise > 0) p += posekit_test::draw3<double>(g, rng);
     out.push_back(p.cast<S>());
   }
   return out;

@@ -29,7 +29,7 @@ PnpScene<S> make_pnp_scene(std::mt19937& rng, int n, double outlier_fraction) {
   std::uniform_real_distribution<double> u(-0.25, 0.25), angle(0, 2 * posekit::kPi), offset(20, 200);
   const int outliers = static_cast<int>(outlier_fraction * n + 0.5);
   while (static_cast<int>(scene.points.size()) < n) {
-    const Vector3<S> X(S(u(rng)), S(u(rng)), S(u(rng)));
+    const Vector3<S> X = draw3<S>(u, rng);
     posekit::Vector2<S> pixel;
     if (!scene.camera.project(scene.T_camera_object * X, pixel)) continue;
     const bool outlier = static_cast<int>(scene.points.size()) < outliers;
@@ -50,7 +50,7 @@ template <typename S>
 Isometry3<S> perturb(std::mt19937& rng, const Isometry3<S>& T, double angle, double max_t) {
   std::uniform_real_distribution<double> t(-max_t, max_t);
   Vector6<S> d;
-  d.template head<3>() = Vector3<S>(S(t(rng)), S(t(rng)), S(t(rng)));
+  d.template head<3>() = draw3<S>(t, rng);
   d.template tail<3>() = random_rotation_vector<S>(rng, angle);
   return posekit::se3::retract(T, d);
 }

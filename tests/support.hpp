@@ -57,11 +57,22 @@ double relative_error(const Eigen::MatrixBase<DA>& A, const Eigen::MatrixBase<DB
   return static_cast<double>((A - B).cwiseAbs().maxCoeff()) / scale;
 }
 
+/// Three draws of `dist`, in the order x, y, z. The scenes are written with this (or with one
+/// draw a statement) because function arguments are evaluated in an unspecified order: on GCC
+/// `Vector3(d(rng), d(rng), d(rng))` draws z first, on Clang x first, so the scene, and whether
+/// a test near its threshold passes, would depend on the compiler.
+template <typename Scalar, typename Dist>
+Vector3<Scalar> draw3(Dist& dist, std::mt19937& rng) {
+  const double x = dist(rng);
+  const double y = dist(rng);
+  const double z = dist(rng);
+  return Vector3<Scalar>(Scalar(x), Scalar(y), Scalar(z));
+}
+
 template <typename Scalar>
 Vector3<Scalar> random_unit(std::mt19937& rng) {
   std::normal_distribution<double> n(0.0, 1.0);
-  Eigen::Vector3d v(n(rng), n(rng), n(rng));
-  return v.normalized().cast<Scalar>();
+  return draw3<double>(n, rng).normalized().cast<Scalar>();
 }
 
 /// A rotation vector of exactly `angle` radians about a random axis.
@@ -75,7 +86,7 @@ template <typename Scalar>
 Isometry3<Scalar> random_pose(std::mt19937& rng, double max_angle = 3.0, double max_t = 1.0) {
   std::uniform_real_distribution<double> a(0.0, max_angle), t(-max_t, max_t);
   Vector6<Scalar> xi;
-  xi.template head<3>() = Vector3<Scalar>(Scalar(t(rng)), Scalar(t(rng)), Scalar(t(rng)));
+  xi.template head<3>() = draw3<Scalar>(t, rng);
   xi.template tail<3>() = random_rotation_vector<Scalar>(rng, a(rng));
   return posekit::se3::exp(xi);
 }

@@ -108,7 +108,7 @@ TEST_CASE("kd-tree queries allocate nothing", "[alloc]") {
   std::mt19937 rng(52);
   std::uniform_real_distribution<double> u(-1, 1);
   std::vector<Vector3<float>> cloud(5000);
-  for (auto& p : cloud) p = Vector3<float>(float(u(rng)), float(u(rng)), float(u(rng)));
+  for (auto& p : cloud) p = posekit_test::draw3<float>(u, rng);
   const geometry::KdTree<float> tree(geometry::make_view(cloud));
   std::size_t idx[10];
   float d2[10];
@@ -116,7 +116,7 @@ TEST_CASE("kd-tree queries allocate nothing", "[alloc]") {
   int found = 0;
   CHECK(allocations_in([&] {
           for (int i = 0; i < 1000; ++i) {
-            const Vector3<float> q(float(u(rng)), float(u(rng)), float(u(rng)));
+            const Vector3<float> q = posekit_test::draw3<float>(u, rng);
             found += tree.nearest(q, 0.05f, nn) ? 1 : 0;
             tree.k_nearest(q, 10, idx, d2);
           }

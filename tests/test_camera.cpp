@@ -94,7 +94,9 @@ TEMPLATE_TEST_CASE("pinhole Jacobian matches finite differences", "[camera][jaco
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> xy(-0.5, 0.5), z(0.5, 3.0);
   for (int k = 0; k < 20; ++k) {
-    const Vector3<S> p(S(xy(rng)), S(xy(rng)), S(z(rng)));
+    const double x = xy(rng);
+    const double y = xy(rng);
+    const Vector3<S> p(S(x), S(y), S(z(rng)));
     CHECK(projection_jacobian_error(cam, p) < Tol<S>::jacobian * 100);  // pixel units: J ~ 1e3
   }
 }
@@ -236,7 +238,9 @@ TEMPLATE_TEST_CASE("composed camera: project Jacobian through distortion, and po
   std::mt19937 rng(12);
   std::uniform_real_distribution<double> xy(-0.4, 0.4), z(0.8, 3.0);
   for (int k = 0; k < 20; ++k) {
-    const Vector3<S> p(S(xy(rng)), S(xy(rng)), S(z(rng)));
+    const double x = xy(rng);
+    const double y = xy(rng);
+    const Vector3<S> p(S(x), S(y), S(z(rng)));
     CHECK(projection_jacobian_error(cam, p) < 100 * Tol<S>::jacobian);
     CHECK(projection_jacobian_error(fisheye, p) < 100 * Tol<S>::jacobian);
 

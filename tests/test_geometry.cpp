@@ -23,7 +23,7 @@ template <typename S>
 std::vector<Vector3<S>> random_cloud(std::mt19937& rng, int n, double extent = 1.0) {
   std::uniform_real_distribution<double> u(-extent, extent);
   std::vector<Vector3<S>> v;
-  for (int i = 0; i < n; ++i) v.emplace_back(S(u(rng)), S(u(rng)), S(u(rng)));
+  for (int i = 0; i < n; ++i) v.push_back(draw3<S>(u, rng));
   return v;
 }
 struct UserPoint {  // a user's own point type: xyz plus other fields
@@ -159,7 +159,7 @@ TEST_CASE("closed-form alignment matches Eigen's umeyama under noise and honours
   std::vector<Vector3<double>> dst;
   Eigen::Matrix3Xd A(3, 200), B(3, 200);
   for (std::size_t i = 0; i < src.size(); ++i) {
-    dst.push_back(T_true * src[i] + Vector3<double>(g(rng), g(rng), g(rng)));
+    dst.push_back(T_true * src[i] + draw3<double>(g, rng));
     A.col(long(i)) = src[i];
     B.col(long(i)) = dst[i];
   }
@@ -213,7 +213,10 @@ TEMPLATE_TEST_CASE("PCA normals: exact on a plane, radial on a sphere, oriented 
   const Vector3<S> n_true = Vector3<S>(S(0.2), S(-0.3), S(1)).normalized();
   const Matrix3<S> basis = rotation_from_z<S>(n_true);
   std::vector<Vector3<S>> plane;
-  for (int i = 0; i < 500; ++i) plane.push_back(basis * Vector3<S>(S(u(rng)), S(u(rng)), 0) + Vector3<S>(0, 0, S(2)));
+  for (int i = 0; i < 500; ++i) {
+    const double x = u(rng);
+    plane.push_back(basis * Vector3<S>(S(x), S(u(rng)), 0) + Vector3<S>(0, 0, S(2)));
+  }
   plane[3] = Vector3<S>::Constant(std::numeric_limits<S>::quiet_NaN());
   const auto view = make_view(plane);
   const KdTree<S> tree(view);
@@ -257,7 +260,7 @@ TEMPLATE_TEST_CASE("voxel downsampling gives one centroid per occupied voxel", "
   std::mt19937 rng(66);
   std::uniform_real_distribution<double> u(-1, 1);
   std::vector<Vector3<S>> cloud;
-  for (int i = 0; i < 4000; ++i) cloud.emplace_back(S(u(rng)), S(u(rng)), S(u(rng)));
+  for (int i = 0; i < 4000; ++i) cloud.push_back(draw3<S>(u, rng));
   cloud.push_back(Vector3<S>::Constant(std::numeric_limits<S>::quiet_NaN()));
   std::vector<Vector3<S>> out;
   REQUIRE(voxel_downsample(make_view(cloud), S(0.25), out).is_ok());

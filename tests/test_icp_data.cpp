@@ -3,6 +3,7 @@
 // PLY / PCD reader over every format the data uses (ascii / binary LE / BE PLY; ascii, binary
 // and binary_compressed PCD), with its errors.
 #include "../examples/io/point_cloud_io.hpp"
+#include "../bench/basin_starts.hpp"
 #include "support.hpp"
 
 #include "../examples/io/register_instances.hpp"  // register_clouds, compiled once
@@ -75,7 +76,7 @@ TEST_CASE("The examples' reader: PLY ascii / binary LE / BE round trips, faces s
   std::mt19937 rng(2);
   std::vector<Vector3<float>> points;
   std::uniform_real_distribution<float> u(-1, 1);
-  for (int i = 0; i < 257; ++i) points.emplace_back(u(rng), u(rng), u(rng));
+  for (int i = 0; i < 257; ++i) points.push_back(draw3<float>(u, rng));
   for (const char* format : {"ascii", "binary_little_endian", "binary_big_endian"}) {
     const std::string path = temp_path(std::string(format) + ".ply");
     REQUIRE(posekit_examples::write_ply(path, points, format, true));
@@ -204,18 +205,9 @@ TEST_CASE("Real data: compare_deeper_pyramid escapes bun090's second minimum fro
   Isometry3<double> T_gt;
   REQUIRE(bunny_ground_truth("bun090.ply", T_gt));
   const Isometry3<double> C = centroid_frame(source.points, T_gt);
-  std::mt19937 rng(1000 + 30);
-  std::normal_distribution<double> g(0, 1);
-  std::uniform_real_distribution<double> u(0, 1);
+  posekit_bench::BasinStarts starts(30.0);
   Isometry3<float> start;
-  for (int s = 0; s <= 2; ++s) {
-    const Eigen::Vector3d axis = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
-    const Eigen::Vector3d dir_t = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
-    const double t = 0.01 * u(rng);
-    Vector6<double> xi;
-    xi << dir_t * t, axis * (30.0 * M_PI / 180.0);
-    start = (C * se3::exp(xi) * C.inverse() * T_gt).cast<float>();
-  }
+  for (int s = 0; s <= 2; ++s) start = starts.next(C, T_gt).cast<float>();
   RegistrationOptions<float> o;
   o.voxel_size = 0.001f;
   o.max_correspondence_distance = 0.005f;

@@ -277,7 +277,10 @@ TEMPLATE_TEST_CASE("Bad ICP input returns its Status and leaves the pose unchang
   // Degenerate geometry: point-to-plane on one plane (3 DoF free), point-to-point on one line (1 free).
   Cloud<S> plane;
   std::uniform_real_distribution<double> u(-0.1, 0.1);
-  for (int i = 0; i < 2000; ++i) plane.points.emplace_back(S(u(rng)), S(u(rng)), S(0));
+  for (int i = 0; i < 2000; ++i) {
+    const double x = u(rng);
+    plane.points.emplace_back(S(x), S(u(rng)), S(0));
+  }
   plane.normals.assign(plane.points.size(), Vector3<S>::UnitZ());
   auto on_plane = kd_icp<KdIcp<PointToPlane<S>>>(S(0.05));
   REQUIRE(on_plane.set_target(plane.view()));

@@ -68,8 +68,9 @@ TEMPLATE_TEST_CASE("Every metric converges to the true pose from 15 deg / 2 cm s
   for (int trial = 0; trial < 4; ++trial) {
     const Isometry3<S> T_true = random_pose<S>(rng, 1.0, 0.1);
     BlobPair<S> pair = prepared_pair<S>(rng, T_true);
-    const Isometry3<S> start =
-        pose_from<S>(random_rotation_vector<S>(rng, 15.0 * M_PI / 180.0), (random_unit<S>(rng) * S(0.02)).eval()) * T_true;
+    const Vector3<S> rotation = random_rotation_vector<S>(rng, 15.0 * M_PI / 180.0);
+    const Vector3<S> translation = random_unit<S>(rng) * S(0.02);
+    const Isometry3<S> start = pose_from<S>(rotation, translation) * T_true;
     Isometry3<S> T = start;
     auto run = [&](auto icp, const char* name, double max_deg, double max_t) {
       REQUIRE(icp.set_target(pair.target.view()));
@@ -105,11 +106,13 @@ TEMPLATE_TEST_CASE("A MAD-scaled Tukey kernel ignores 30% outliers that pull lea
   std::mt19937 rng(5);
   const Isometry3<S> T_true = pose_from<S>({S(0.1), S(0.3), S(-0.2)}, {S(0.02), S(-0.01), S(0.03)});
   BlobPair<S> pair = make_blob_pair<S>(rng, T_true, 4000, 3000, 0.0003);
-  // 30% of the source replaced by clutter near the surface (up to 2 cm off it).
+  // A third of the source moved 4-20 mm in random directions with a positive x (clutter on one
+  // side), which pulls a least-squares fit towards +x.
   std::uniform_real_distribution<double> off(0.004, 0.02);
   for (std::size_t i = 0; i < pair.source.points.size(); i += 3) {
-    const Vector3<S> p = pair.source.points[i];
-    pair.source.points[i] = p + random_unit<S>(rng) * S(off(rng));
+    Vector3<S> direction = random_unit<S>(rng);
+    direction.x() = std::abs(direction.x());
+    pair.source.points[i] += direction * S(off(rng));
   }
   prepare<S>(pair.target, Vector3<S>::Zero());
   const Isometry3<S> start = pose_from<S>({S(0.05), S(0), S(0.05)}, {S(0.005), S(0), S(0)}) * T_true;
@@ -132,9 +135,11 @@ TEMPLATE_TEST_CASE("A MAD-scaled Tukey kernel ignores 30% outliers that pull lea
               << " mm, fitness " << report.fitness << ", scale " << report.kernel_scale);
   CHECK(deg_robust < 0.1);
   CHECK(t_robust < 0.0003);
-  CHECK(t_robust * 3 < t_plain);
+  CHECK(t_robust * 10 < t_plain);
+  // Most of the clutter is not counted as inliers (a point moved along the surface's tangent
+  // plane is, rightly, one for a point-to-plane metric).
   CHECK(report.fitness > S(0.6));
-  CHECK(report.fitness < S(0.8));  // the clutter is not counted as inliers
+  CHECK(report.fitness < S(0.85));
 }
 
 TEMPLATE_TEST_CASE("Trimmed ICP (a Quantile scale with a Truncated kernel) keeps the best pairs and ignores 30% outliers",
@@ -144,7 +149,10 @@ TEMPLATE_TEST_CASE("Trimmed ICP (a Quantile scale with a Truncated kernel) keeps
   const Isometry3<S> T_true = pose_from<S>({S(0.1), S(0.3), S(-0.2)}, {S(0.02), S(-0.01), S(0.03)});
   BlobPair<S> pair = make_blob_pair<S>(rng, T_true, 4000, 3000, 0.0003);
   std::uniform_real_distribution<double> off(0.004, 0.02);
-  for (std::size_t i = 0; i < pair.source.points.size(); i += 3) pair.source.points[i] += random_unit<S>(rng) * S(off(rng));
+  for (std::size_t i = 0; i < pair.source.points.size(); i += 3) {
+    const Vector3<S> direction = random_unit<S>(rng);
+    pair.source.points[i] += direction * S(off(rng));
+  }
   prepare<S>(pair.target, Vector3<S>::Zero());
   const Isometry3<S> start = pose_from<S>({S(0.05), S(0), S(0.05)}, {S(0.005), S(0), S(0)}) * T_true;
   auto trimmed = kd_icp<KdIcp<PointToPlane<S>, robust::Truncated<S>>>(S(0.05), 100, robust::Truncated<S>(S(1)));

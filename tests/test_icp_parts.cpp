@@ -133,7 +133,7 @@ TEMPLATE_TEST_CASE("Projective association with a search window finds the neares
   for (int trial = 0; trial < 500; ++trial) {
     const std::size_t j0 = pick(rng);
     if (!target.points[j0].allFinite()) continue;
-    const Vector3<S> p = target.points[j0] + Vector3<S>(jitter(rng), jitter(rng), jitter(rng));
+    const Vector3<S> p = target.points[j0] + draw3<S>(jitter, rng);
     // The oracle: every valid pixel of the window around p's projection.
     Vector2<S> pixel;
     if (!cam.project(p, pixel)) continue;
@@ -187,7 +187,11 @@ void check_find_block(const camera::Pinhole<S>& pinhole) {
   std::uniform_real_distribution<S> lateral(S(-1.2), S(1.2)), depth(S(-0.5), S(3));
   const S nan = std::numeric_limits<S>::quiet_NaN(), inf = std::numeric_limits<S>::infinity();
   std::vector<Vector3<S>> points;
-  for (int i = 0; i < 997; ++i) points.emplace_back(lateral(rng), lateral(rng), depth(rng));
+  for (int i = 0; i < 997; ++i) {
+    const S x = lateral(rng);
+    const S y = lateral(rng);
+    points.emplace_back(x, y, depth(rng));
+  }
   for (const Vector3<S>& odd : {Vector3<S>(nan, 0, 1), Vector3<S>(0, nan, 1), Vector3<S>(0, 0, nan), Vector3<S>(inf, 0, 1),
                                 Vector3<S>(0, 0, inf), Vector3<S>(0, 0, 0), Vector3<S>(S(0.1), 0, 0), Vector3<S>(0, 0, -inf)})
     points.insert(points.begin() + std::ptrdiff_t(points.size() / 2), odd);

@@ -129,7 +129,8 @@ TEST_CASE("PnP with a distorted camera and pixel noise stays within the noise", 
   for (std::size_t i = 0; i < scene.points.size(); ++i) {
     Vector2<double> u = Vector2<double>::Zero();
     REQUIRE(cam.project_unbounded(scene.T_camera_object * scene.points[i], u).is_ok());
-    scene.pixels[i] = u + Vector2<double>(noise(rng), noise(rng));
+    const double du = noise(rng);
+    scene.pixels[i] = u + Vector2<double>(du, noise(rng));
   }
   Isometry3<double> T = perturb(rng, scene.T_camera_object, 10 * kPi / 180, 0.03);
   const auto report = pose::refine_pnp(cam, scene.points.data(), scene.pixels.data(), scene.points.size(), T);

@@ -85,9 +85,9 @@ void make_cloud(std::mt19937& rng, const Isometry3<S>& T_true, std::vector<Vecto
   src.clear();
   dst.clear();
   for (int i = 0; i < n; ++i) {
-    const Vector3<S> p(S(u(rng)), S(u(rng) * 0.7), S(u(rng) * 0.4));
+    const Vector3<S> p = draw3<S>(u, rng).cwiseProduct(Vector3<S>(S(1), S(0.7), S(0.4)));
     Vector3<S> q = T_true * p;
-    if (noise > 0) q += Vector3<S>(S(g(rng)), S(g(rng)), S(g(rng)));
+    if (noise > 0) q += draw3<S>(g, rng);
     src.push_back(p);
     dst.push_back(q);
   }
@@ -321,7 +321,8 @@ TEMPLATE_TEST_CASE("point-to-plane on one plane: rank 3 detected, then a subspac
   const Matrix3<S> basis = rotation_from_z<S>(problem.normal);
   std::uniform_real_distribution<double> u(-1, 1);
   for (int i = 0; i < 100; ++i) {
-    const Vector3<S> q = basis * Vector3<S>(S(u(rng)), S(u(rng)), S(0)) + problem.normal * S(0.2);
+    const double x = u(rng);
+    const Vector3<S> q = basis * Vector3<S>(S(x), S(u(rng)), S(0)) + problem.normal * S(0.2);
     problem.target.push_back(q);
     problem.source.push_back(q - problem.normal * S(0.05));  // the source lies 5 cm below the plane
   }
@@ -438,7 +439,8 @@ TEMPLATE_TEST_CASE("axis-aligned plane: zero-diagonal directions are unobservabl
   std::mt19937 rng(35);
   std::uniform_real_distribution<double> u(-1, 1);
   for (int i = 0; i < 50; ++i) {
-    const Vector3<S> q(S(u(rng)), S(u(rng)), S(0));
+    const double x = u(rng);
+    const Vector3<S> q(S(x), S(u(rng)), S(0));
     problem.target.push_back(q);
     problem.source.push_back(q + Vector3<S>(0, 0, S(0.1)));
   }
