@@ -3,19 +3,24 @@
 # benchmark smoke runs), warnings as errors.
 #   scripts/test.sh              the source checks (format, function length), then a Release
 #                                build in build-test/
-#   scripts/test.sh --sanitize   -fsanitize=address,undefined build in build-sanitize/: the Catch2
-#                                tests (their data tests read through the examples' io/ headers);
-#                                the examples and benchmarks build and run in the Release pass
+#   scripts/test.sh --sanitize   -fsanitize=address,undefined build by Clang in build-sanitize/:
+#                                the Catch2 tests (their data tests read through the examples' io/
+#                                headers); the examples and benchmarks build and run in the
+#                                Release pass
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 source "$root/scripts/packages.sh"
-bash "$root/scripts/install_deps.sh" "${POSEKIT_BUILD_PACKAGES[@]}" "${POSEKIT_EXAMPLE_PACKAGES[@]}" "${POSEKIT_TEST_PACKAGES[@]}"
+packages=("${POSEKIT_BUILD_PACKAGES[@]}" "${POSEKIT_EXAMPLE_PACKAGES[@]}" "${POSEKIT_TEST_PACKAGES[@]}")
+[ "${1:-}" = "--sanitize" ] && packages+=("${POSEKIT_SANITIZE_PACKAGES[@]}")
+bash "$root/scripts/install_deps.sh" "${packages[@]}"
 if [ "${1:-}" = "--sanitize" ]; then
   build="$root/build-sanitize"
   # Debug keeps the asserts on; -O1 keeps Eigen-heavy tests quick to run, and -g1 (line tables
-  # only, enough for sanitizer stack traces) halves their build time against -g.
-  flags=(-DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-O1 -g1" -DPOSEKIT_SANITIZE=ON -DPOSEKIT_BUILD_BENCH=OFF
-         -DPOSEKIT_BUILD_EXAMPLES=OFF)
+  # only, enough for sanitizer stack traces) halves their build time against -g. Clang: its
+  # instrumented build takes 0.67x of GCC 12's (457 s against 680 s on the 2-core VM), and the
+  # tests are then compiled by a second compiler as well as by the Release pass's GCC.
+  flags=(-DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-O1 -g1" -DPOSEKIT_SANITIZE=ON
+         -DPOSEKIT_BUILD_BENCH=OFF -DPOSEKIT_BUILD_EXAMPLES=OFF)
   export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 else
   build="$root/build-test"

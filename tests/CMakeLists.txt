@@ -70,6 +70,11 @@ target_link_libraries(posekit_data_tests PRIVATE posekit_register_instances Catc
 posekit_test_target(posekit_data_tests)
 posekit_unity_group(data_icp test_icp_data.cpp)
 posekit_unity_group(data_trackers test_depth_data.cpp test_edge_data.cpp)
+# The data tests that shorten a long run when instrumented read this (Clang 14, unlike GCC,
+# does not define __SANITIZE_ADDRESS__).
+if(POSEKIT_SANITIZE)
+  target_compile_definitions(posekit_data_tests PRIVATE POSEKIT_SANITIZED=1)
+endif()
 catch_discover_tests(posekit_data_tests TEST_PREFIX "data: " EXTRA_ARGS -w NoTests)
 
 # Steady-state allocation checks replace the global operator new: a binary of their own.

@@ -158,7 +158,7 @@ TEST_CASE("Frame-to-frame odometry (no model) follows the handheld camera of the
   posekit::depth::OdometryReport<float> report;
   std::vector<double> deg, mm;
   int lost = 0;
-#if defined(__SANITIZE_ADDRESS__)
+#if defined(POSEKIT_SANITIZED)
   // Under AddressSanitizer a whole-image odometry frame takes ~4 s: a few frames exercise the
   // same code; the accuracy is asserted by the Release run over all 99.
   const int frames = 6;
