@@ -9,11 +9,15 @@ target_link_libraries(posekit_catch_main PUBLIC Catch2::Catch2)
 target_compile_options(posekit_catch_main PRIVATE -O1)
 
 # The test programs are built as a few large translation units (unity groups of the files that
-# instantiate the same parts, so each part is compiled once per group) at -O2: with GCC 12
-# that is under half the compile time of -O3, and nothing in a test is timed (bench/ and
-# examples/ keep the build type's flags).
+# instantiate the same parts, so each part is compiled once per group) at -O1: with GCC 12
+# that compiles in 0.7x the time of -O2 (under a third of -O3's) and the Release tests run
+# 31 s against 27 s; nothing in a test is timed (bench/ and examples/ keep the build type's
+# flags).
 function(posekit_test_target target)
-  target_compile_options(${target} PRIVATE $<$<CONFIG:Release>:-O2>)
+  target_compile_options(${target} PRIVATE $<$<CONFIG:Release>:-O1>)
+  if(POSEKIT_SANITIZE)
+    target_compile_definitions(${target} PRIVATE POSEKIT_SANITIZED=1)  # tests/support.hpp
+  endif()
   set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
 endfunction()
 function(posekit_unity_group group)
@@ -70,18 +74,17 @@ target_link_libraries(posekit_data_tests PRIVATE posekit_register_instances Catc
 posekit_test_target(posekit_data_tests)
 posekit_unity_group(data_icp test_icp_data.cpp)
 posekit_unity_group(data_trackers test_depth_data.cpp test_edge_data.cpp)
-# The data tests that shorten a long run when instrumented read this (Clang 14, unlike GCC,
-# does not define __SANITIZE_ADDRESS__).
-if(POSEKIT_SANITIZE)
-  target_compile_definitions(posekit_data_tests PRIVATE POSEKIT_SANITIZED=1)
-endif()
 catch_discover_tests(posekit_data_tests TEST_PREFIX "data: " EXTRA_ARGS -w NoTests)
 
-# Steady-state allocation checks replace the global operator new: a binary of their own.
-add_executable(posekit_alloc_tests test_allocation.cpp $<TARGET_OBJECTS:posekit_catch_main>)
-target_link_libraries(posekit_alloc_tests PRIVATE posekit::posekit Catch2::Catch2 posekit_warnings)
-posekit_test_target(posekit_alloc_tests)
-catch_discover_tests(posekit_alloc_tests TEST_PREFIX "alloc: " EXTRA_ARGS -w NoTests)
+# Steady-state allocation checks replace the global operator new: a binary of their own, built
+# outside the sanitizer pass (there the allocator is AddressSanitizer's, and the parts these
+# tests run are the other tests' parts).
+if(NOT POSEKIT_SANITIZE)
+  add_executable(posekit_alloc_tests test_allocation.cpp $<TARGET_OBJECTS:posekit_catch_main>)
+  target_link_libraries(posekit_alloc_tests PRIVATE posekit::posekit Catch2::Catch2 posekit_warnings)
+  posekit_test_target(posekit_alloc_tests)
+  catch_discover_tests(posekit_alloc_tests TEST_PREFIX "alloc: " EXTRA_ARGS -w NoTests)
+endif()
 
 # A separate project consumes posekit (1) through its installed package config and (2) through
 # add_subdirectory. Each builds and runs a small program.

@@ -8,6 +8,7 @@
 
 #include "../examples/io/mesh_io.hpp"
 #include "../examples/io/rgbd_io.hpp"
+#include "support.hpp"
 
 #include <posekit/depth/tracker.hpp>
 
@@ -50,7 +51,7 @@ struct RbtRun {
 
 template <template <typename> class Metric = posekit::icp::Symmetric>
 RbtRun run_rbt(const std::string& dir, const std::string& object, const posekit::depth::TrackerOptions<float>& options = {},
-               int frames = 99) {
+               int frames = full_or_instrumented(99, 30)) {
   RbtRun run;
   posekit::render::Mesh<float> mesh;
   if (!posekit_examples::read_mesh(dir + "/models/" + object + "/" + object + ".obj", mesh, run.error)) return run;

@@ -11,6 +11,18 @@
 
 namespace posekit_test {
 
+/// The sanitizer pass (CMake's POSEKIT_SANITIZE defines POSEKIT_SANITIZED) runs the first
+/// frames or trials of a long real-data run only: the same code paths, instrumented, at a
+/// tenth of the time; the Release pass runs them whole and asserts their accuracy.
+#if defined(POSEKIT_SANITIZED)
+inline constexpr bool kSanitized = true;
+#else
+inline constexpr bool kSanitized = false;
+#endif
+
+/// `full`, or `instrumented` in the sanitizer pass.
+constexpr int full_or_instrumented(int full, int instrumented) { return kSanitized ? instrumented : full; }
+
 using posekit::Isometry3;
 using posekit::Vector3;
 using posekit::Vector6;

@@ -413,24 +413,25 @@ TEST_CASE("FrameToFrameTracker follows a moving camera through a static scene (n
   frame(0);
   REQUIRE(odometry.track(depth.view(), report));
   CHECK(report.reference_only);
-  for (int k = 1; k <= 12; ++k) {
+  const int frames = posekit_test::full_or_instrumented(12, 4);
+  for (int k = 1; k <= frames; ++k) {
     frame(k);
     REQUIRE(odometry.track(depth.view(), report));
     CHECK(report.state == TrackingState::Tracking);
   }
   // After 12 frames (5.1 deg, 5 cm of motion) the accumulated pose is within 0.2 deg / 2 mm.
-  CHECK(rotation_error_deg(report.T_camera_world, T_camera_world(12)) < S(0.2));
-  CHECK((report.T_camera_world.translation() - T_camera_world(12).translation()).norm() < S(0.002));
+  CHECK(rotation_error_deg(report.T_camera_world, T_camera_world(frames)) < S(0.2));
+  CHECK((report.T_camera_world.translation() - T_camera_world(frames).translation()).norm() < S(0.002));
   // A blank frame is Lost, and neither the pose nor the reference moves.
   const Isometry3<S> before = odometry.pose();
   Image<S> blank(640, 480, S(0));
   REQUIRE(odometry.track(blank.view(), report));
   CHECK(report.state == TrackingState::Lost);
   CHECK(odometry.pose().isApprox(before));
-  frame(13);
+  frame(frames + 1);
   REQUIRE(odometry.track(depth.view(), report));
   CHECK(report.state == TrackingState::Tracking);
-  CHECK(rotation_error_deg(report.T_camera_world, T_camera_world(13)) < S(0.2));
+  CHECK(rotation_error_deg(report.T_camera_world, T_camera_world(frames + 1)) < S(0.2));
   // Bad input.
   Image<S> small(320, 240, S(1));
   CHECK(odometry.track(small.view(), report).code() == StatusCode::SizeMismatch);

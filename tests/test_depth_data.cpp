@@ -51,7 +51,7 @@ TEST_CASE(
   WARN("cube: 90th percentile " << p90_mm << " mm / " << p90_deg << " deg; Tracking " << run.tracking << ", Uncertain "
                                 << run.uncertain << ", Lost " << run.lost);
   CHECK(run.lost == 0);
-  CHECK(run.tracking >= 95);
+  CHECK(run.tracking >= int(run.tracked.size()) - 4);
   CHECK(p90_mm < 30.0);
   CHECK(p90_deg < 10.0);
   check_never_wrong_tracking(run, "cube");
@@ -86,7 +86,7 @@ TEST_CASE("Depth tracking of the real dragon: 99 frames, ViSP's 5.5 deg at the 9
                                   << spread_p90_deg << " deg; Tracking " << dragon.tracking << ", Uncertain " << dragon.uncertain
                                   << ", Lost " << dragon.lost);
   CHECK(dragon.lost == 0);
-  CHECK(dragon.tracking >= 95);
+  CHECK(dragon.tracking >= int(dragon.tracked.size()) - 4);
   CHECK(p90_deg < 5.5);
   CHECK(p90_mm < 30.0);
   CHECK(spread_p90_mm < 10.0);
@@ -118,7 +118,8 @@ TEST_CASE("Depth tracking of the real castle: frames 0-20 Tracking, near ViSP's 
   REQUIRE(tracker.reset(posekit::Isometry3<double>(T_depth_color * T_color_object_0).cast<S>()));
   posekit::Image<S> depth;
   posekit::depth::FrameReport<S> report;
-  for (int k = 0; k <= 20; ++k) {
+  const int last = posekit_test::full_or_instrumented(20, 4);
+  for (int k = 0; k <= last; ++k) {
     char name[64];
     std::snprintf(name, sizeof name, "/depth/depth_image_%04d.png", k);
     REQUIRE(posekit_examples::read_depth(dir + name, 0.000124986647f, depth, error));
@@ -126,6 +127,7 @@ TEST_CASE("Depth tracking of the real castle: frames 0-20 Tracking, near ViSP's 
     CAPTURE(k);
     CHECK(report.state == posekit::TrackingState::Tracking);
   }
+  if (last != 20) return;
   // ViSP's frame-20 colour pose (mbtGenericTrackingDepth.cpp; SOURCE.md), theta-u.
   posekit::Isometry3<double> T_ref;
   REQUIRE(posekit_examples::parse_pose("0.07734634051 0.08993639906 0.342344402 -2.708409543 0.0669276477 -0.3798958303", T_ref,
@@ -158,13 +160,7 @@ TEST_CASE("Frame-to-frame odometry (no model) follows the handheld camera of the
   posekit::depth::OdometryReport<float> report;
   std::vector<double> deg, mm;
   int lost = 0;
-#if defined(POSEKIT_SANITIZED)
-  // Under AddressSanitizer a whole-image odometry frame takes ~4 s: a few frames exercise the
-  // same code; the accuracy is asserted by the Release run over all 99.
-  const int frames = 6;
-#else
-  const int frames = 99;
-#endif
+  const int frames = posekit_test::full_or_instrumented(99, 3);  // ~4 s a frame instrumented
   for (int k = 0; k < frames; ++k) {
     REQUIRE(posekit_examples::read_depth(posekit_examples::format_frame(kRbt + "/depth/depth_image_%04d.png", k), 0.001f, depth,
                                          error));

@@ -171,7 +171,7 @@ TEST_CASE("Real data: bunny scan pairs register to the ground truth within 1 deg
     Isometry3<double> T_gt;
     REQUIRE(bunny_ground_truth(scan, T_gt));
     const Isometry3<double> C = centroid_frame(source.points, T_gt);
-    for (int trial = 0; trial < 3; ++trial) {
+    for (int trial = 0; trial < full_or_instrumented(3, 1); ++trial) {
       // 20 deg about a random axis through the source centroid plus up to 1 cm, around the
       // ground truth (the convergence-basin study of docs/icp.md does 10-40 deg).
       const Vector3<double> dt = random_unit<double>(rng) * 0.01;
@@ -240,7 +240,7 @@ TEST_CASE("Real data: the milk carton is recovered inside the cluttered Kinect s
   // Move the model by a known transform about its centroid; registration must find the inverse.
   const Isometry3<double> C = centroid_frame(model.points, Isometry3<double>::Identity());
   std::mt19937 rng(7);
-  for (int trial = 0; trial < 5; ++trial) {
+  for (int trial = 0; trial < full_or_instrumented(5, 2); ++trial) {
     Vector6<double> xi;
     xi << random_unit<double>(rng) * 0.02, random_rotation_vector<double>(rng, 15.0 * M_PI / 180.0);
     const Isometry3<double> M = C * se3::exp(xi) * C.inverse();  // model_moved = M model
