@@ -94,7 +94,7 @@ RbtRun run_rbt(const std::string& dir, const std::string& object, const posekit:
   Eigen::Vector4d q_sum = Eigen::Vector4d::Zero();
   Eigen::Vector3d t_sum = Eigen::Vector3d::Zero();
   const int n = std::min(10, frames);
-  Eigen::Quaterniond q_ref;
+  Eigen::Quaterniond q_ref = Eigen::Quaterniond::Identity();  // frame 0's, set in the loop
   for (int k = 0; k < n; ++k) {
     const posekit::Isometry3<double> g = cMg(k).inverse() * estimates[std::size_t(k)];
     Eigen::Quaterniond q(g.linear());
