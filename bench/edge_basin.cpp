@@ -38,7 +38,7 @@ int run(int starts, unsigned seed, const std::vector<double>& degrees, const std
     std::printf("| %g deg / %g mm |", degrees[i], metres[i] * 1000.0);
     for (int r : radii) {
       edge::EdgeTrackerOptions<S> options;
-      options.constant_velocity = false;  // the same frame again is no motion
+      options.motion.enabled = false;  // the same frame again is no motion
       options.shift_search_radius = r;
       int converged = 0;
       for (const posekit_test::StartOutcome& o : posekit_test::track_starts<edge::EdgeTracker<camera::Pinhole<S>>>(

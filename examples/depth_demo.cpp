@@ -106,7 +106,7 @@ int main(int argc, char** argv) {
   posekit::depth::SyntheticSequence<Scalar> sequence(so);
   posekit::depth::TrackerOptions<Scalar> to;
   to.pyramid.filter = !no_filter;
-  to.constant_velocity = !no_velocity;
+  to.motion.enabled = !no_velocity;
   posekit::depth::DepthTracker<posekit::camera::PinholeCamera<Scalar>> tracker(sequence.camera(), to);
   if (posekit::Status s = tracker.set_model(sequence.model().view()); !s) {
     std::fprintf(stderr, "depth_demo: model: %s\n", s.message());

@@ -95,7 +95,7 @@ template <typename Camera>
 int run(const Camera& camera, const Run& r, const posekit::render::Mesh<Scalar>& mesh, posekit::Image<Scalar>& depth) {
   std::string error;
   posekit::depth::TrackerOptions<Scalar> options;
-  options.constant_velocity = !r.no_velocity;
+  options.motion.enabled = !r.no_velocity;
   options.threads = r.threads;
   const posekit::Isometry3<double> T_color_depth = r.T_depth_color.inverse();
   posekit::depth::DepthTracker<Camera> tracker(camera, options);

@@ -237,7 +237,7 @@ int main(int argc, char** argv) {
 
   posekit::edge::EdgeTrackerOptions<Scalar> options =
       rapid ? posekit::edge::rapid_options<Scalar>() : posekit::edge::EdgeTrackerOptions<Scalar>();
-  options.constant_velocity = !no_velocity;
+  options.motion.enabled = !no_velocity;
   options.search.range = range;
   options.search.threshold = threshold;
   options.points.step = step;

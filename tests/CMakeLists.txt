@@ -28,6 +28,7 @@ add_executable(posekit_tests
   test_core.cpp
   test_camera.cpp
   test_robust.cpp
+  test_track.cpp
   test_solve.cpp
   test_pnp.cpp
   test_geometry.cpp
@@ -41,7 +42,7 @@ add_executable(posekit_tests
   $<TARGET_OBJECTS:posekit_catch_main>)
 target_link_libraries(posekit_tests PRIVATE posekit_register_instances Catch2::Catch2 posekit_warnings)
 posekit_test_target(posekit_tests)
-posekit_unity_group(core test_core.cpp test_camera.cpp test_robust.cpp)
+posekit_unity_group(core test_core.cpp test_camera.cpp test_robust.cpp test_track.cpp)
 posekit_unity_group(solve test_solve.cpp test_pnp.cpp test_geometry.cpp)
 posekit_unity_group(icp test_icp_metrics.cpp test_icp_parts.cpp)
 posekit_unity_group(icp_driver test_icp_driver.cpp)

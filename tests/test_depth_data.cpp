@@ -175,8 +175,8 @@ TEST_CASE("Frame-to-frame odometry (no model) follows the handheld camera of the
   const double med_mm = posekit_test::RbtRun::percentile(mm, 0.5), p90_mm = posekit_test::RbtRun::percentile(mm, 0.9);
   WARN("odometry: Lost " << lost << "; error median " << med_deg << " deg / " << med_mm << " mm, p90 " << p90_deg << " deg / "
                          << p90_mm << " mm; last frame " << deg.back() << " deg / " << mm.back() << " mm");
-  // Measured: no frame Lost; median 0.78 deg / 14 mm, p90 2.0 deg / 39 mm (the largest on the
-  // frames whose board poses SOURCE.md flags, 45-60), last frame 0.43 deg / 4.9 mm.
+  // Measured: no frame Lost; median 0.81 deg / 15.6 mm, p90 2.04 deg / 42.0 mm (the largest on
+  // the frames whose board poses SOURCE.md flags, 45-60), last frame 0.28 deg / 6.9 mm.
   CHECK(lost == 0);
   CHECK(med_deg < 1.5);
   CHECK(med_mm < 25.0);

@@ -439,7 +439,7 @@ EdgeScene<S> rendered_cluttered_scene() {
 template <typename S>
 EdgeTrackerOptions<S> static_frame_options() {
   EdgeTrackerOptions<S> options;
-  options.constant_velocity = false;  // the same frame again is no motion
+  options.motion.enabled = false;  // the same frame again is no motion
   return options;
 }
 }  // namespace
@@ -551,7 +551,7 @@ TEMPLATE_TEST_CASE("edge tracker: multi-hypothesis Tukey succeeds where RAPiD is
   using Robust = EdgeTracker<camera::Pinhole<S>>;
   using Rapid = EdgeTracker<camera::Pinhole<S>, robust::L2<S>>;
   EdgeTrackerOptions<S> rapid = rapid_options<S>();
-  rapid.constant_velocity = false;
+  rapid.motion.enabled = false;
   const int robust_ok = converged_starts<Robust>(scene, static_frame_options<S>(), 3.0, 0.005, 8, 21);
   const int rapid_ok = converged_starts<Rapid>(scene, rapid, 3.0, 0.005, 8, 21);
   INFO("multi-hypothesis Tukey " << robust_ok << "/8, RAPiD " << rapid_ok << "/8");

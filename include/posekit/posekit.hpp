@@ -24,6 +24,7 @@
 #include <posekit/solve/levenberg_marquardt.hpp>
 #include <posekit/solve/normal_equations.hpp>
 #include <posekit/solve/options.hpp>
+#include <posekit/solve/pivot.hpp>
 #include <posekit/solve/problem.hpp>
 
 #include <posekit/geometry/alignment.hpp>
@@ -58,3 +59,4 @@
 #include <posekit/edge/synthetic.hpp>
 #include <posekit/edge/texture.hpp>
 #include <posekit/edge/tracker.hpp>
+#include <posekit/track/motion.hpp>

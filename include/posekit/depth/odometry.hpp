@@ -65,25 +65,25 @@ class FrameToFrameTracker {
     if (!status_) return status_;
     if (!T_camera_world.matrix().allFinite())
       return Status(StatusCode::NonFinite, "FrameToFrameTracker::reset: the pose is not finite");
-    T_camera_world_ = se3::normalized(T_camera_world);
-    velocity_ = Isometry3<Scalar>::Identity();
+    motion_.reset(T_camera_world);
     has_reference_ = false;
     return Status::ok();
   }
 
-  const Isometry3<Scalar>& pose() const { return T_camera_world_; }
+  const Isometry3<Scalar>& pose() const { return motion_.pose(); }
 
   /// One frame (metres; 0/NaN invalid; the camera's size). Ok when processed, whatever the
   /// state; a bad image returns its Status with the pose and the reference unchanged.
   Status track(const ImageView<const Scalar>& depth, OdometryReport<Scalar>& report) {
     report = OdometryReport<Scalar>{};
-    report.T_camera_world = T_camera_world_;
+    report.T_camera_world = motion_.pose();
     if (!status_) return refuse(report, status_);
     const int next = 1 - reference_;
     if (Status s = pyramids_[next].compute(depth); !s) return refuse(report, s);
     if (!has_reference_) {
       reference_ = next;
       has_reference_ = true;
+      motion_.trust();  // the reference defines the world: the next frame's alignment is motion
       report.status = Status::ok();
       report.state = TrackingState::Tracking;
       report.reference_only = true;
@@ -91,7 +91,7 @@ class FrameToFrameTracker {
     }
     const LivePyramid<Camera>& ref = pyramids_[reference_];
     const LivePyramid<Camera>& cur = pyramids_[next];
-    Isometry3<Scalar> T_cur_ref = velocity_;  // constant velocity: last frame's motion
+    Isometry3<Scalar> T_cur_ref = motion_.motion();  // the predicted increment
     icp::Report<Scalar>& fine = icp_report_;
     bool aligned = true;
     for (int l = options_.pyramid.levels - 1; l >= 0; --l) {
@@ -123,17 +123,17 @@ class FrameToFrameTracker {
                             T_cur_ref.translation().norm() <= options_.max_step_translation;
     if (!believable || report.fitness < options_.min_fitness_uncertain) {
       report.state = TrackingState::Lost;
-      velocity_ = Isometry3<Scalar>::Identity();
+      motion_.lose();   // the next frame starts from the reference's pose ...
+      motion_.trust();  // ... which is still a tracked one
     } else {
       report.state = report.fitness >= options_.min_fitness_tracking && report.rmse <= options_.max_rmse_tracking &&
                              report.conditioning >= options_.min_conditioning
                          ? TrackingState::Tracking
                          : TrackingState::Uncertain;
-      velocity_ = se3::normalized(T_cur_ref);
-      T_camera_world_ = se3::normalized(Isometry3<Scalar>(T_cur_ref * T_camera_world_));
+      motion_.accept(se3::normalized(Isometry3<Scalar>(T_cur_ref * motion_.pose())));
       reference_ = next;  // this frame is the next one's reference
     }
-    report.T_camera_world = T_camera_world_;
+    report.T_camera_world = motion_.pose();
     return Status::ok();
   }
 
@@ -172,8 +172,7 @@ class FrameToFrameTracker {
   std::array<Level, kMaxLevels> levels_{};
   std::vector<Icp> icps_;
   icp::Report<Scalar> icp_report_;
-  Isometry3<Scalar> T_camera_world_ = Isometry3<Scalar>::Identity();
-  Isometry3<Scalar> velocity_ = Isometry3<Scalar>::Identity();
+  track::ConstantVelocity<Scalar> motion_{options_.motion};  ///< T_camera_world and its velocity
 };
 
 }  // namespace depth

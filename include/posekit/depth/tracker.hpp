@@ -46,6 +46,7 @@
 #include <posekit/icp/icp.hpp>
 #include <posekit/render/renderer.hpp>
 #include <posekit/robust/kernels.hpp>
+#include <posekit/track/motion.hpp>
 
 #include <algorithm>
 #include <array>
@@ -114,8 +115,9 @@ struct TrackerOptions {
   Scalar max_normal_angle = Scalar(0.7854);  ///< normal-angle gate, radians (45 degrees)
   Scalar max_pixel_shift = Scalar(24);       ///< S0 reprojection check, level-0 pixels (halved per level)
   Scalar kernel_threshold = Scalar(0.01);    ///< Tukey's c at level 0, metres (x2 per coarser level)
-  bool constant_velocity = true;             ///< predict T_pred = V T_last (else T_last)
   int min_model_points = 50;                 ///< fewer visible model pixels at level 0: Lost; >= 6
+  /// The prediction: V T_last with the last frame's velocity V (motion.enabled), else T_last.
+  typename track::ConstantVelocity<Scalar>::Options motion;
   /// A coarser level with fewer model points than this is skipped (the finer ones decide); >= 6.
   int min_coarse_model_points = 600;
   /// Per level, at most about this many model points: a larger view of the model is taken on
@@ -277,15 +279,13 @@ class DepthTracker {
       return Status(StatusCode::NonFinite, "DepthTracker::reset: the pose is not finite");
     if (!(T_camera_object.translation().z() > Scalar(0)))
       return Status(StatusCode::BehindCamera, "DepthTracker::reset: the model is behind the camera");
-    T_camera_object_ = se3::normalized(T_camera_object);
-    velocity_ = Isometry3<Scalar>::Identity();
+    motion_.reset(T_camera_object);
     has_pose_ = true;
-    tracked_ = false;
     return Status::ok();
   }
 
   /// The last good pose (what reset set, or the last Tracking/Uncertain frame's).
-  const Isometry3<Scalar>& pose() const { return T_camera_object_; }
+  const Isometry3<Scalar>& pose() const { return motion_.pose(); }
 
   /// Tracks one frame: `depth` in metres (0 or NaN = no measurement), the camera's size.
   /// Returns report.status: Ok when the frame was processed (whatever the state), else
@@ -317,13 +317,11 @@ class DepthTracker {
 
   Status track(const ImageView<const Scalar>& depth, const Isometry3<Scalar>* prediction, FrameReport<Scalar>& report) {
     report = FrameReport<Scalar>{};
-    report.T_camera_object = T_camera_object_;
+    report.T_camera_object = motion_.pose();
     if (Status s = check_frame(depth, prediction); !s) return refuse(s, report);
 
     // 1. The model rendered at the prediction, every level.
-    const Isometry3<Scalar> T_pred = se3::normalized(
-        prediction ? *prediction
-                   : (options_.constant_velocity ? Isometry3<Scalar>(velocity_ * T_camera_object_) : T_camera_object_));
+    const Isometry3<Scalar> T_pred = se3::normalized(prediction ? *prediction : motion_.predict());
     for (int l = 0; l < options_.pyramid.levels; ++l)
       if (Status s = model_source(l, T_pred); !s) return refuse(s, report);
 
@@ -410,21 +408,15 @@ class DepthTracker {
                             report.see_through <= options_.max_see_through_uncertain;
     if (!believable || report.fitness < options_.min_fitness_uncertain) {
       report.state = TrackingState::Lost;
-      velocity_ = Isometry3<Scalar>::Identity();  // retry from the last good pose
-      tracked_ = false;
+      motion_.lose();  // retry from the last good pose
     } else {
       report.state = (report.fitness >= options_.min_fitness_tracking && report.rmse <= options_.max_rmse_tracking &&
                       report.conditioning >= options_.min_conditioning && report.see_through <= options_.max_see_through)
                          ? TrackingState::Tracking
                          : TrackingState::Uncertain;
-      const Isometry3<Scalar> T_new = se3::normalized(Isometry3<Scalar>(T_live_ref * T_pred));
-      // The first frame after reset() corrects the initial pose: that is not motion.
-      velocity_ =
-          tracked_ ? se3::normalized(Isometry3<Scalar>(T_new * T_camera_object_.inverse())) : Isometry3<Scalar>::Identity();
-      tracked_ = true;
-      T_camera_object_ = T_new;
+      motion_.accept(se3::normalized(Isometry3<Scalar>(T_live_ref * T_pred)));
     }
-    report.T_camera_object = T_camera_object_;
+    report.T_camera_object = motion_.pose();
   }
 
   /// Free-space check: the fraction of the visible model points (moved by T_live_ref) where the
@@ -492,9 +484,7 @@ class DepthTracker {
   render::MeshView<Scalar> mesh_{};
   bool has_model_ = false;
   bool has_pose_ = false;
-  bool tracked_ = false;  ///< the current pose came from a tracked frame (so velocity is motion)
-  Isometry3<Scalar> T_camera_object_ = Isometry3<Scalar>::Identity();
-  Isometry3<Scalar> velocity_ = Isometry3<Scalar>::Identity();
+  track::ConstantVelocity<Scalar> motion_{options_.motion};  ///< the pose and its velocity
   icp::Report<Scalar> icp_report_;
 };
 

@@ -55,6 +55,7 @@
 #include <posekit/solve/gauss_newton.hpp>
 #include <posekit/solve/irls.hpp>
 #include <posekit/solve/pivot.hpp>
+#include <posekit/track/motion.hpp>
 
 #include <algorithm>
 #include <array>
@@ -96,7 +97,7 @@ struct EdgeTrackerOptions {
     return o;
   }();
   solve::IrlsOptions<Scalar> irls{3, Scalar(0.5), Scalar(0.05)};
-  bool constant_velocity = true;  ///< predict V T_last (else T_last)
+  typename track::ConstantVelocity<Scalar>::Options motion;  ///< the prediction: V T_last (else T_last)
   /// Remember each model edge's contrast (sign along its normal and typical strength) from the
   /// last Tracking frame and search only for edges like it (search.contrast_tolerance; ViSP's
   /// moving-edge contrast test): texture edges inside the faces pull the outline in less.
@@ -241,17 +242,15 @@ class EdgeTracker {
     if (!T_camera_object.matrix().allFinite()) return Status(StatusCode::NonFinite, "EdgeTracker::reset: the pose is not finite");
     if (!(T_camera_object.translation().z() > Scalar(0)))
       return Status(StatusCode::BehindCamera, "EdgeTracker::reset: the model is behind the camera");
-    T_camera_object_ = se3::normalized(T_camera_object);
-    velocity_ = Isometry3<Scalar>::Identity();
+    motion_.reset(T_camera_object);
     has_pose_ = true;
-    tracked_ = false;
     forget_appearance();
     texture_points_.clear();
     model_.reset_visibility();
     return Status::ok();
   }
 
-  const Isometry3<Scalar>& pose() const { return T_camera_object_; }
+  const Isometry3<Scalar>& pose() const { return motion_.pose(); }
   const EdgeModel<Scalar>& model() const { return model_; }
   /// The last search's control points and measurements (for overlays and tests).
   const std::vector<ControlPoint<Scalar>>& control_points() const { return points_; }
@@ -264,13 +263,12 @@ class EdgeTracker {
   template <typename Pixel>
   Status track(const ImageView<const Pixel>& image, EdgeFrameReport<Scalar>& report, const Isometry3<Scalar>* prior = nullptr) {
     report = EdgeFrameReport<Scalar>();
-    report.T_camera_object = T_camera_object_;
+    report.T_camera_object = motion_.pose();
     report.status = check_frame(image);
     if (!report.status) return report.status;
     if (prior != nullptr && !prior->matrix().allFinite())
       return report.status = Status(StatusCode::NonFinite, "EdgeTracker::track: the prior is not finite");
-    const Isometry3<Scalar> T_pred =
-        prior ? *prior : (options_.constant_velocity ? Isometry3<Scalar>(velocity_ * T_camera_object_) : T_camera_object_);
+    const Isometry3<Scalar> T_pred = prior ? *prior : motion_.predict();
 
     if (Status s = levels_[0].gradient.reset(image); !s) return report.status = s;
     for (Level& L : levels_) L.frame_ready = false;
@@ -279,7 +277,7 @@ class EdgeTracker {
     // only when that matched too little, keeping whichever pass matched more.
     // The first frame after reset() or a loss always runs coarse-to-fine: its start is the
     // least certain.
-    const bool on_demand = options_.levels > 1 && options_.coarse_below_fitness > 0 && tracked_;
+    const bool on_demand = options_.levels > 1 && options_.coarse_below_fitness > 0 && motion_.tracked();
     Pass pass = run_pass(image, T_pred, on_demand ? 1 : options_.levels);
     report.searches = pass.searches;  // of both passes
     report.iterations = pass.iterations;
@@ -317,8 +315,7 @@ class EdgeTracker {
         solved && report.step_rotation <= options_.max_step_rotation && report.step_translation <= options_.max_step_translation;
     if (!believable || report.fitness < options_.min_matched_uncertain) {
       report.state = TrackingState::Lost;
-      velocity_ = Isometry3<Scalar>::Identity();  // retry from the last good pose
-      tracked_ = false;
+      motion_.lose();       // retry from the last good pose
       forget_appearance();  // and with no contrast assumption
       texture_points_.clear();
       if (!why && report.points < options_.min_points)
@@ -328,14 +325,11 @@ class EdgeTracker {
                          ? TrackingState::Tracking
                          : TrackingState::Uncertain;
       const Isometry3<Scalar> T_new = se3::normalized(T);
-      velocity_ =
-          tracked_ ? se3::normalized(Isometry3<Scalar>(T_new * T_camera_object_.inverse())) : Isometry3<Scalar>::Identity();
-      tracked_ = true;
-      T_camera_object_ = T_new;
+      motion_.accept(T_new);
       if (options_.use_appearance && report.state == TrackingState::Tracking) learn_appearance(T_new);
       if (options_.texture.enabled && texture_due(report.state, T_new)) learn_texture(image, T_new);
     }
-    report.T_camera_object = T_camera_object_;
+    report.T_camera_object = motion_.pose();
     if (report.reason) report.reason = why;
     return report.status;  // Ok: the frame was processed; the state says how it went
   }
@@ -376,7 +370,7 @@ class EdgeTracker {
       if (!model_.convex() && (round == 0 || (level == 0 && round == levels - 1))) pass.why = render(pass.T);
       if (!pass.why) break;
       Level& L = levels_[static_cast<std::size_t>(level)];
-      if (round == 0 && !tracked_ && options_.shift_search_radius > 0) {
+      if (round == 0 && !motion_.tracked() && options_.shift_search_radius > 0) {
         if (level == 0)
           shift_search(L, image, pass.T);
         else
@@ -644,9 +638,8 @@ class EdgeTracker {
   EdgeAppearance<Scalar> appearance_;                        ///< per site: contrast sign and strength, 0 unknown
   std::vector<ControlPoint<Scalar>> points_, other_points_;  ///< the kept pass's, and the other's
   std::vector<EdgeMeasurement<Scalar>> measurements_, other_measurements_;
-  Isometry3<Scalar> T_camera_object_ = Isometry3<Scalar>::Identity();
-  Isometry3<Scalar> velocity_ = Isometry3<Scalar>::Identity();
-  bool has_model_ = false, has_pose_ = false, tracked_ = false;
+  track::ConstantVelocity<Scalar> motion_{options_.motion};  ///< the pose and its velocity
+  bool has_model_ = false, has_pose_ = false;
 };
 
 }  // namespace edge
