@@ -127,7 +127,7 @@ TEST_CASE("Depth tracking of the real castle: frames 0-20 Tracking, near ViSP's 
     CAPTURE(k);
     CHECK(report.state == posekit::TrackingState::Tracking);
   }
-  if (last != 20) return;
+  if (posekit_test::kSanitized) return;  // the comparison is of frame 20
   // ViSP's frame-20 colour pose (mbtGenericTrackingDepth.cpp; SOURCE.md), theta-u.
   posekit::Isometry3<double> T_ref;
   REQUIRE(posekit_examples::parse_pose("0.07734634051 0.08993639906 0.342344402 -2.708409543 0.0669276477 -0.3798958303", T_ref,
@@ -182,7 +182,7 @@ TEST_CASE("Frame-to-frame odometry (no model) follows the handheld camera of the
   CHECK(med_mm < 25.0);
   CHECK(p90_deg < 3.0);
   CHECK(p90_mm < 50.0);
-  if (frames == 99) {
+  if (!posekit_test::kSanitized) {
     CHECK(deg.back() < 1.5);
     CHECK(mm.back() < 15.0);
   }
