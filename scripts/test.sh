@@ -16,9 +16,8 @@ bash "$root/scripts/install_deps.sh" "${packages[@]}"
 if [ "${1:-}" = "--sanitize" ]; then
   build="$root/build-sanitize"
   # Debug keeps the asserts on; -O1 keeps Eigen-heavy tests quick to run, and -g1 (line tables
-  # only, enough for sanitizer stack traces) halves their build time against -g. Clang: its
-  # instrumented build takes 0.67x of GCC 12's (457 s against 680 s on the 2-core VM), and the
-  # tests are then compiled by a second compiler as well as by the Release pass's GCC.
+  # only, enough for sanitizer stack traces) keeps their build short. Clang builds them: a
+  # second compiler beside the Release pass's GCC, and the quicker instrumented build (README).
   flags=(-DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-O1 -g1" -DPOSEKIT_SANITIZE=ON
          -DPOSEKIT_BUILD_BENCH=OFF -DPOSEKIT_BUILD_EXAMPLES=OFF)
   export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1

@@ -9,10 +9,9 @@ target_link_libraries(posekit_catch_main PUBLIC Catch2::Catch2)
 target_compile_options(posekit_catch_main PRIVATE -O1)
 
 # The test programs are built as a few large translation units (unity groups of the files that
-# instantiate the same parts, so each part is compiled once per group) at -O1: with GCC 12
-# the largest group compiles in 0.7x the time of -O2 (68 s against 98 s), and the Catch2 tests
-# run in 30 s against 27 s; nothing in a test is timed (bench/ and examples/ keep the build
-# type's flags).
+# instantiate the same parts, so each part is compiled once per group) at -O1, which GCC
+# compiles faster than -O2 (README: Tests); nothing in a test is timed (bench/ and examples/
+# keep the build type's flags).
 function(posekit_test_target target)
   target_compile_options(${target} PRIVATE $<$<CONFIG:Release>:-O1>)
   if(POSEKIT_SANITIZE)

@@ -12,8 +12,8 @@
 namespace posekit_test {
 
 /// The sanitizer pass (CMake's POSEKIT_SANITIZE defines POSEKIT_SANITIZED) runs the first
-/// frames or trials of a long real-data run only: the same code paths, instrumented, at a
-/// tenth of the time; the Release pass runs them whole and asserts their accuracy.
+/// frames or trials of a long real-data run only: the same code paths, instrumented; the
+/// Release pass runs them whole and asserts their accuracy.
 #if defined(POSEKIT_SANITIZED)
 inline constexpr bool kSanitized = true;
 #else
