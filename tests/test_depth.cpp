@@ -340,7 +340,7 @@ TEST_CASE("DepthTracker: bad input gives a named Status and leaves the pose unch
   bad.pyramid.levels = 7;
   CHECK(DepthTracker<camera::PinholeCamera<S>>(seq.camera(), bad).status().code() == StatusCode::InvalidArgument);
   bad = {};
-  bad.min_fitness_tracking = 0.1f;  // below min_fitness_uncertain
+  bad.gate.min_fitness_tracking = 0.1f;  // below min_fitness_uncertain
   CHECK(DepthTracker<camera::PinholeCamera<S>>(seq.camera(), bad).status().code() == StatusCode::InvalidArgument);
   DepthTracker<camera::PinholeCamera<S>> broken(camera::PinholeCamera<S>(camera::Pinhole<S>(-1, 1, 0, 0, 640, 480)));
   CHECK(broken.status().code() == StatusCode::InvalidArgument);

@@ -59,4 +59,5 @@
 #include <posekit/edge/synthetic.hpp>
 #include <posekit/edge/texture.hpp>
 #include <posekit/edge/tracker.hpp>
+#include <posekit/track/gate.hpp>
 #include <posekit/track/motion.hpp>

@@ -28,10 +28,11 @@ struct OdometryReport {
   int iterations = 0;
   std::size_t points = 0;  ///< valid reference points at level 0
   std::size_t inliers = 0;
-  Scalar fitness = 0;           ///< inliers / points
-  Scalar rmse = 0;              ///< metres
-  Scalar conditioning = 0;      ///< smallest Jacobi-scaled eigenvalue of the information (0..6)
-  bool reference_only = false;  ///< the first frame after reset: nothing to align to yet
+  Scalar fitness = 0;                               ///< inliers / points
+  Scalar rmse = 0;                                  ///< metres
+  Scalar conditioning = 0;                          ///< smallest Jacobi-scaled eigenvalue of the information (0..6)
+  bool reference_only = false;                      ///< the first frame after reset: nothing to align to yet
+  track::Reason reason = track::Reason::NotSolved;  ///< why the state (track/gate.hpp)
 };
 
 template <typename Camera_, template <typename> class Metric_ = icp::Symmetric>
@@ -86,6 +87,7 @@ class FrameToFrameTracker {
       motion_.trust();  // the reference defines the world: the next frame's alignment is motion
       report.status = Status::ok();
       report.state = TrackingState::Tracking;
+      report.reason = track::Reason::Confident;
       report.reference_only = true;
       return report.status;
     }
@@ -119,17 +121,16 @@ class FrameToFrameTracker {
       report.rmse = fine.inlier_rmse;
       report.conditioning = fine.normalized_eigenvalues(0);
     }
-    const bool believable = aligned && so3::angle(so3::log(T_cur_ref.linear())) <= options_.max_step_rotation &&
-                            T_cur_ref.translation().norm() <= options_.max_step_translation;
-    if (!believable || report.fitness < options_.min_fitness_uncertain) {
-      report.state = TrackingState::Lost;
+    // The step is the whole inter-frame motion, at the camera (there is no object to pivot on).
+    track::Evidence<Scalar> evidence{aligned, report.fitness, report.rmse, report.conditioning};
+    track::step_at(T_cur_ref, Vector3<Scalar>::Zero(), evidence);
+    const track::Verdict verdict = gate_.judge(evidence);
+    report.state = verdict.state;
+    report.reason = verdict.reason;
+    if (verdict.state == TrackingState::Lost) {
       motion_.lose();   // the next frame starts from the reference's pose ...
       motion_.trust();  // ... which is still a tracked one
     } else {
-      report.state = report.fitness >= options_.min_fitness_tracking && report.rmse <= options_.max_rmse_tracking &&
-                             report.conditioning >= options_.min_conditioning
-                         ? TrackingState::Tracking
-                         : TrackingState::Uncertain;
       motion_.accept(se3::normalized(Isometry3<Scalar>(T_cur_ref * motion_.pose())));
       reference_ = next;  // this frame is the next one's reference
     }
@@ -173,6 +174,7 @@ class FrameToFrameTracker {
   std::vector<Icp> icps_;
   icp::Report<Scalar> icp_report_;
   track::ConstantVelocity<Scalar> motion_{options_.motion};  ///< T_camera_world and its velocity
+  track::ConfidenceGate<Scalar> gate_{options_.gate};        ///< (see-through is not checked: 0)
 };
 
 }  // namespace depth

@@ -46,6 +46,7 @@
 #include <posekit/icp/icp.hpp>
 #include <posekit/render/renderer.hpp>
 #include <posekit/robust/kernels.hpp>
+#include <posekit/track/gate.hpp>
 #include <posekit/track/motion.hpp>
 
 #include <algorithm>
@@ -105,6 +106,23 @@ std::array<solve::Options<Scalar>, N> default_level_solvers() {
   return levels;
 }
 
+/// The depth trackers' thresholds: Tracking at fitness >= 0.5, RMSE <= 6 mm, conditioning >=
+/// 0.02 and at most 10% seen through; Lost below fitness 0.25, above 30% seen through, or for a
+/// correction beyond 0.35 rad / 0.08 m.
+template <typename Scalar>
+track::GateOptions<Scalar> default_gate() {
+  track::GateOptions<Scalar> g;
+  g.min_fitness_tracking = Scalar(0.5);
+  g.max_residual_tracking = Scalar(0.006);
+  g.min_conditioning = Scalar(0.02);
+  g.max_see_through = Scalar(0.1);
+  g.min_fitness_uncertain = Scalar(0.25);
+  g.max_see_through_uncertain = Scalar(0.3);
+  g.max_step_rotation = Scalar(0.35);
+  g.max_step_translation = Scalar(0.08);
+  return g;
+}
+
 template <typename Scalar>
 struct TrackerOptions {
   static constexpr int kMaxLevels = PyramidOptions<Scalar>::kMaxLevels;  ///< the live pyramid's
@@ -123,15 +141,11 @@ struct TrackerOptions {
   /// Per level, at most about this many model points: a larger view of the model is taken on
   /// an s x s pixel grid (s the smallest that fits). 0: every pixel.
   std::size_t max_model_points = 20000;
-  Scalar min_fitness_tracking = Scalar(0.5);       ///< Tracking needs fitness >= this ...
-  Scalar max_rmse_tracking = Scalar(0.006);        ///< ... inlier RMSE <= this (metres) ...
-  Scalar min_conditioning = Scalar(0.02);          ///< ... and min normalised eigenvalue >= this
-  Scalar min_fitness_uncertain = Scalar(0.25);     ///< below: Lost
-  Scalar see_through_gap = Scalar(0.02);           ///< metres: live depth this far behind the model is "seen through"
-  Scalar max_see_through = Scalar(0.1);            ///< Tracking needs at most this fraction seen through ...
-  Scalar max_see_through_uncertain = Scalar(0.3);  ///< ... and above this it is Lost
-  Scalar max_step_rotation = Scalar(0.35);         ///< a frame's correction beyond this (rad) ...
-  Scalar max_step_translation = Scalar(0.08);      ///< ... or this (m) is not believed: Lost
+  /// Tracking / Uncertain / Lost from fitness (inliers / model points), inlier RMSE (metres),
+  /// conditioning, see-through fraction and the correction of the prediction (track/gate.hpp).
+  /// A coarse level's fit is kept only at fitness >= gate.min_fitness_tracking.
+  track::GateOptions<Scalar> gate = default_gate<Scalar>();
+  Scalar see_through_gap = Scalar(0.02);  ///< metres: live depth this far behind the model is "seen through"
   /// The live maps are computed only within the model's predicted bounding box grown by this
   /// many level-0 pixels (max_pixel_shift plus the filter's and normals' support); < 0: the
   /// whole image.
@@ -150,14 +164,10 @@ Status validate(const TrackerOptions<Scalar>& o) {
   }
   if (!(o.max_distance > 0) || !(o.max_normal_angle > 0) || !(o.max_pixel_shift > 0) || !(o.kernel_threshold > 0))
     return Status(StatusCode::InvalidArgument, "DepthTracker: distances, angle, pixel shift and kernel threshold must be > 0");
-  if (!(o.min_fitness_uncertain >= 0) || !(o.min_fitness_tracking >= o.min_fitness_uncertain) || !(o.max_rmse_tracking > 0) ||
-      !(o.min_conditioning >= 0) || o.min_model_points < 6 || o.min_coarse_model_points < 6)
-    return Status(StatusCode::InvalidArgument, "DepthTracker: inconsistent confidence thresholds");
-  if (!(o.see_through_gap > 0) || !(o.max_see_through >= 0) || !(o.max_see_through_uncertain >= o.max_see_through))
-    return Status(StatusCode::InvalidArgument,
-                  "DepthTracker: see-through gap must be > 0 and 0 <= max_see_through <= max_see_through_uncertain");
-  if (!(o.max_step_rotation > 0) || !(o.max_step_translation > 0))
-    return Status(StatusCode::InvalidArgument, "DepthTracker: max_step_* must be > 0");
+  if (o.min_model_points < 6 || o.min_coarse_model_points < 6)
+    return Status(StatusCode::InvalidArgument, "DepthTracker: min_model_points and min_coarse_model_points must be >= 6");
+  if (Status s = track::validate(o.gate); !s) return s;
+  if (!(o.see_through_gap > 0)) return Status(StatusCode::InvalidArgument, "DepthTracker: see_through_gap must be > 0");
   if (o.threads < 0) return Status(StatusCode::InvalidArgument, "DepthTracker: threads must be >= 0");
   return Status::ok();
 }
@@ -227,6 +237,7 @@ struct FrameReport {
   Scalar step_rotation = 0;      ///< this frame's correction of the prediction, radians
   Scalar step_translation = 0;   ///< and metres (at the model's origin)
   Scalar see_through = 0;        ///< fraction of model points with the sensor's surface clearly behind them
+  track::Reason reason = track::Reason::NotSolved;  ///< why the state (track/gate.hpp)
 };
 
 template <typename Camera_, template <typename> class Metric_ = icp::Symmetric>
@@ -375,9 +386,9 @@ class DepthTracker {
       }
       Icp& icp = icps_[static_cast<std::size_t>(l)];
       if (Status s = icp.set_target(live_.cloud(l)); !s) return s;
-      // A coarse level's fit is kept only when it holds on to the model (min_fitness_tracking):
+      // A coarse level's fit is kept only when it holds on to the model (gate.min_fitness_tracking):
       // a level that slides off it would hand the finer ones a worse start than the prediction.
-      const Scalar min_fitness = l > 0 ? options_.min_fitness_tracking : Scalar(0);
+      const Scalar min_fitness = l > 0 ? options_.gate.min_fitness_tracking : Scalar(0);
       if (!detail::align_level(icp, L.source_points, L.source_normals, T_live_ref, icp_report_, report.iterations, min_fitness) &&
           l == 0)
         aligned = icp_report_.status;
@@ -393,29 +404,26 @@ class DepthTracker {
     report.fitness = report.model_points ? Scalar(fine.inliers) / Scalar(report.model_points) : Scalar(0);
     report.rmse = fine.inlier_rmse;
     report.conditioning = fine.normalized_eigenvalues(0);
-    report.step_rotation = so3::angle(so3::log(T_live_ref.linear()));
     // How far the correction moves the model's origin (not the camera's, which a rotation
     // about the model would swing by its distance).
-    report.step_translation = (T_live_ref * T_pred.translation() - T_pred.translation()).norm();
+    track::Evidence<Scalar> step;
+    track::step_at(T_live_ref, Vector3<Scalar>(T_pred.translation()), step);
+    report.step_rotation = step.step_rotation;
+    report.step_translation = step.step_translation;
     report.see_through = see_through_fraction(levels_[0], T_live_ref);
   }
 
   /// Tracking / Uncertain / Lost from the confidence; the pose and velocity follow.
   void update_state(bool aligned, const Isometry3<Scalar>& T_live_ref, const Isometry3<Scalar>& T_pred,
                     FrameReport<Scalar>& report) {
-    const bool believable = aligned && report.step_rotation <= options_.max_step_rotation &&
-                            report.step_translation <= options_.max_step_translation &&
-                            report.see_through <= options_.max_see_through_uncertain;
-    if (!believable || report.fitness < options_.min_fitness_uncertain) {
-      report.state = TrackingState::Lost;
+    const track::Verdict verdict = gate_.judge({aligned, report.fitness, report.rmse, report.conditioning, report.see_through,
+                                                report.step_rotation, report.step_translation});
+    report.state = verdict.state;
+    report.reason = verdict.reason;
+    if (verdict.state == TrackingState::Lost)
       motion_.lose();  // retry from the last good pose
-    } else {
-      report.state = (report.fitness >= options_.min_fitness_tracking && report.rmse <= options_.max_rmse_tracking &&
-                      report.conditioning >= options_.min_conditioning && report.see_through <= options_.max_see_through)
-                         ? TrackingState::Tracking
-                         : TrackingState::Uncertain;
+    else
       motion_.accept(se3::normalized(Isometry3<Scalar>(T_live_ref * T_pred)));
-    }
     report.T_camera_object = motion_.pose();
   }
 
@@ -485,6 +493,7 @@ class DepthTracker {
   bool has_model_ = false;
   bool has_pose_ = false;
   track::ConstantVelocity<Scalar> motion_{options_.motion};  ///< the pose and its velocity
+  track::ConfidenceGate<Scalar> gate_{options_.gate};
   icp::Report<Scalar> icp_report_;
 };
 

@@ -55,6 +55,7 @@
 #include <posekit/solve/gauss_newton.hpp>
 #include <posekit/solve/irls.hpp>
 #include <posekit/solve/pivot.hpp>
+#include <posekit/track/gate.hpp>
 #include <posekit/track/motion.hpp>
 
 #include <algorithm>
@@ -67,6 +68,20 @@ namespace edge {
 
 /// Pyramid levels the tracker can use.
 inline constexpr int kMaxLevels = 3;
+
+/// The edge tracker's thresholds: Tracking with at least 60% of the control points matched at an
+/// RMS distance of at most 0.8 px; Lost below 25% or for a correction beyond 0.35 rad / 0.08
+/// model units at the model's origin.
+template <typename Scalar>
+track::GateOptions<Scalar> default_gate() {
+  track::GateOptions<Scalar> g;
+  g.min_fitness_tracking = Scalar(0.6);
+  g.max_residual_tracking = Scalar(0.8);
+  g.min_fitness_uncertain = Scalar(0.25);
+  g.max_step_rotation = Scalar(0.35);
+  g.max_step_translation = Scalar(0.08);
+  return g;
+}
 
 template <typename Scalar>
 struct EdgeTrackerOptions {
@@ -102,13 +117,11 @@ struct EdgeTrackerOptions {
   /// last Tracking frame and search only for edges like it (search.contrast_tolerance; ViSP's
   /// moving-edge contrast test): texture edges inside the faces pull the outline in less.
   bool use_appearance = true;
-  Scalar match_distance = Scalar(2);            ///< pixels: a control point is matched within this
-  std::size_t min_points = 12;                  ///< fewer visible control points: Lost
-  Scalar min_matched_tracking = Scalar(0.6);    ///< matched / control points for Tracking
-  Scalar min_matched_uncertain = Scalar(0.25);  ///< below this: Lost
-  Scalar max_rms_tracking = Scalar(0.8);        ///< pixels: matched RMS residual for Tracking
-  Scalar max_step_rotation = Scalar(0.35);      ///< radians: a larger correction of the prediction is not believed
-  Scalar max_step_translation = Scalar(0.08);   ///< model units, at the model's origin
+  Scalar match_distance = Scalar(2);  ///< pixels: a control point is matched within this
+  std::size_t min_points = 12;        ///< fewer visible control points: Lost
+  /// Tracking / Uncertain / Lost from the matched fraction of the control points, their RMS
+  /// distance (pixels) and the correction of the prediction (track/gate.hpp).
+  track::GateOptions<Scalar> gate = default_gate<Scalar>();
   /// Pyramid level of the z-buffer for hidden edges: 0 draws it at full resolution, 1 at half
   /// (a quarter of the pixels, the hidden-edge boundaries within a pixel). Convex models draw
   /// no z-buffer at all. The z-buffer's near plane is points.near_plane.
@@ -144,9 +157,8 @@ Status validate(const EdgeTrackerOptions<Scalar>& o) {
     return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions::shift_search_radius must be in [0, 64]");
   if (o.irls.max_rounds < 1 || !(o.irls.min_scale > 0) || !(o.irls.max_scale >= o.irls.min_scale))
     return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions::irls needs max_rounds >= 1 and 0 < min_scale <= max_scale");
-  if (!(o.match_distance > 0) || !(o.min_matched_uncertain >= 0) || !(o.min_matched_tracking >= o.min_matched_uncertain) ||
-      !(o.max_rms_tracking > 0) || !(o.max_step_rotation > 0) || !(o.max_step_translation > 0))
-    return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions: thresholds out of range");
+  if (!(o.match_distance > 0)) return Status(StatusCode::InvalidArgument, "EdgeTrackerOptions::match_distance must be > 0");
+  if (const Status s = track::validate(o.gate); !s) return s;
   return Status::ok();
 }
 
@@ -182,6 +194,7 @@ struct EdgeFrameReport {
   /// Why the last search-and-solve round stopped early (Ok when every round ran), e.g.
   /// TooFewCorrespondences when too little of the model was visible.
   Status reason = Status::ok();
+  track::Reason state_reason = track::Reason::NotSolved;  ///< why the state (track/gate.hpp)
 };
 
 template <typename Camera_, typename Kernel_ = robust::Tukey<typename Camera_::Scalar>,
@@ -307,23 +320,21 @@ class EdgeTracker {
       report.matched = pass.matched;
       report.residual = pass.residual;
       report.fitness = pass.fitness;
-      const Isometry3<Scalar> correction = T * T_pred.inverse();
-      report.step_rotation = so3::angle(so3::log(Matrix3<Scalar>(correction.linear())));
-      report.step_translation = (correction * T_pred.translation() - T_pred.translation()).norm();
     }
-    const bool believable =
-        solved && report.step_rotation <= options_.max_step_rotation && report.step_translation <= options_.max_step_translation;
-    if (!believable || report.fitness < options_.min_matched_uncertain) {
-      report.state = TrackingState::Lost;
+    track::Evidence<Scalar> evidence{solved, report.fitness, report.residual};
+    if (solved) track::step_at(Isometry3<Scalar>(T * T_pred.inverse()), Vector3<Scalar>(T_pred.translation()), evidence);
+    report.step_rotation = evidence.step_rotation;
+    report.step_translation = evidence.step_translation;
+    const track::Verdict verdict = gate_.judge(evidence);
+    report.state = verdict.state;
+    report.state_reason = verdict.reason;
+    if (verdict.state == TrackingState::Lost) {
       motion_.lose();       // retry from the last good pose
       forget_appearance();  // and with no contrast assumption
       texture_points_.clear();
       if (!why && report.points < options_.min_points)
         report.reason = Status(StatusCode::TooFewCorrespondences, "too few visible control points");
     } else {
-      report.state = report.fitness >= options_.min_matched_tracking && report.residual <= options_.max_rms_tracking
-                         ? TrackingState::Tracking
-                         : TrackingState::Uncertain;
       const Isometry3<Scalar> T_new = se3::normalized(T);
       motion_.accept(T_new);
       if (options_.use_appearance && report.state == TrackingState::Tracking) learn_appearance(T_new);
@@ -639,6 +650,7 @@ class EdgeTracker {
   std::vector<ControlPoint<Scalar>> points_, other_points_;  ///< the kept pass's, and the other's
   std::vector<EdgeMeasurement<Scalar>> measurements_, other_measurements_;
   track::ConstantVelocity<Scalar> motion_{options_.motion};  ///< the pose and its velocity
+  track::ConfidenceGate<Scalar> gate_{options_.gate};
   bool has_model_ = false, has_pose_ = false;
 };
 
