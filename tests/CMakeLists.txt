@@ -36,6 +36,7 @@ add_executable(posekit_tests
   test_icp_driver.cpp
   test_render.cpp
   test_depth.cpp
+  test_dense_depth.cpp
   test_edge.cpp
   test_edge_texture.cpp
   $<TARGET_OBJECTS:posekit_catch_main>)
@@ -46,6 +47,7 @@ posekit_unity_group(solve test_solve.cpp test_pnp.cpp test_geometry.cpp)
 posekit_unity_group(icp test_icp_metrics.cpp test_icp_parts.cpp)
 posekit_unity_group(icp_driver test_icp_driver.cpp)
 posekit_unity_group(depth test_render.cpp test_depth.cpp)
+posekit_unity_group(track test_dense_depth.cpp)
 posekit_unity_group(edge test_edge.cpp test_edge_texture.cpp)
 # OpenMP is optional for the library; the tests use it when present, so the thread-count
 # determinism test runs two real threads.
@@ -99,7 +101,7 @@ add_test(NAME consumer_add_subdirectory
           -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
 
 # Policy contracts: a user's part that does not fit fails to compile with one sentence.
-foreach(case IN ITEMS PROBLEM KERNEL EDGE_KERNEL DISTORTION)
+foreach(case IN ITEMS PROBLEM KERNEL EDGE_KERNEL DISTORTION MODALITY)
   add_test(NAME contract_${case}
     COMMAND ${CMAKE_CXX_COMPILER} -std=c++17 -fsyntax-only -DPOSEKIT_BROKEN_${case}
             -I${PROJECT_SOURCE_DIR}/include
@@ -116,3 +118,5 @@ set_tests_properties(contract_EDGE_KERNEL PROPERTIES PASS_REGULAR_EXPRESSION
   "EdgeTracker: Kernel must provide Scalar, rho\\(s\\), weight\\(s\\) and d2rho\\(s\\)")
 set_tests_properties(contract_DISTORTION PROPERTIES PASS_REGULAR_EXPRESSION
   "the Distortion policy needs Scalar, validate\\(\\), distort")
+set_tests_properties(contract_MODALITY PROPERTIES PASS_REGULAR_EXPRESSION
+  "a modality needs `const GateOptions<Scalar>& gate\\(\\) const`")

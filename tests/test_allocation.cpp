@@ -3,6 +3,7 @@
 #include "icp_scene.hpp"
 #include "pnp_scene.hpp"
 
+#include <posekit/depth/dense.hpp>
 #include <posekit/depth/odometry.hpp>
 #include <posekit/depth/synthetic.hpp>
 #include <posekit/depth/tracker.hpp>
@@ -12,6 +13,7 @@
 #include <posekit/icp/icp.hpp>
 #include <posekit/pose/pnp.hpp>
 #include <posekit/solve/gauss_newton.hpp>
+#include <posekit/track/tracker.hpp>
 
 #include <catch2/catch.hpp>
 
@@ -219,6 +221,22 @@ TEST_CASE("rendering and depth tracking allocate nothing after the first frame",
   REQUIRE(odometry.track(frames[0].view(), odo));
   REQUIRE(odometry.track(frames[1].view(), odo));
   for (std::size_t k = 2; k < frames.size(); ++k) CHECK(allocations_in([&] { odometry.track(frames[k].view(), odo); }) == 0);
+
+  // The tracker skeleton with the dense-depth modality.
+  using Dense = depth::DenseDepth<camera::PinholeCamera<S>>;
+  Dense dense(seq.camera());
+  REQUIRE(dense.set_model(seq.model().view()));
+  track::Tracker<track::ConstantVelocity<S>, Dense> skeleton(std::make_tuple(dense));
+  REQUIRE(skeleton.reset(seq.pose(12)));
+  decltype(skeleton)::Report skeleton_report;
+  track::RgbdFrame<S> frame;
+  frame.depth = ImageView<const S>(frames[0].view());
+  REQUIRE(skeleton.track(frame, skeleton_report));
+  for (std::size_t k = 1; k < frames.size(); ++k) {
+    frame.depth = ImageView<const S>(frames[k].view());
+    CHECK(allocations_in([&] { skeleton.track(frame, skeleton_report); }) == 0);
+    CHECK(skeleton_report.state == TrackingState::Tracking);
+  }
 }
 
 TEST_CASE("edge tracking allocates nothing after the first frame", "[alloc][edge]") {

@@ -1,16 +1,21 @@
-// The depth tracker on real RGB-D data (../shared/data/visp_rbt_rgbd_sequence and
-// visp_castel_rgbd; each case says when the data is absent). Ground truth: the AprilTag board,
+// The depth tracker and the dense-depth modality on real and rendered RGB-D data
+// (../shared/data/visp_rbt_rgbd_sequence, visp_castel_rgbd, visp_teabox_blender; each case says
+// when the data is absent). Ground truth: the AprilTag board,
 // approximate to 1-3 cm (SOURCE.md); for the castle, ViSP's own frame-20 estimate.
 #include "rbt_sequence.hpp"
 
 #include "../examples/io/cao_io.hpp"
 
 #include <posekit/camera/camera.hpp>
+#include <posekit/depth/dense.hpp>
 #include <posekit/depth/odometry.hpp>
+#include <posekit/track/tracker.hpp>
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <fstream>
+#include <vector>
 
 namespace {
 const std::string kRbt = std::string(POSEKIT_SHARED_DATA) + "/visp_rbt_rgbd_sequence";
@@ -186,4 +191,134 @@ TEST_CASE("Frame-to-frame odometry (no model) follows the handheld camera of the
     CHECK(deg.back() < 1.5);
     CHECK(mm.back() < 15.0);
   }
+}
+
+namespace {
+/// Tracks depth frames first..last with the dense-depth modality in the tracker skeleton (the
+/// depth camera at T_depth_color from the colour camera, poses the colour camera's, motion
+/// model off as ViSP's); per frame the pose and the state.
+template <typename Camera>
+void track_dense(const Camera& camera, const posekit::render::Mesh<float>& mesh, const posekit::Isometry3<double>& T_depth_color,
+                 const posekit::Isometry3<double>& T_init, const std::string& pattern, float scale, float offset, int first,
+                 int last, std::vector<posekit::Isometry3<double>>& poses, std::vector<posekit::TrackingState>& states,
+                 std::vector<posekit::track::Reason>& reasons) {
+  using Dense = posekit::depth::DenseDepth<Camera>;
+  using Motion = posekit::track::ConstantVelocity<float>;
+  Dense dense(camera, T_depth_color.cast<float>());
+  REQUIRE(dense.set_model(mesh.view()));
+  posekit::track::Tracker<Motion, Dense> tracker(std::make_tuple(dense), {}, Motion(Motion::Options{false}));
+  posekit::Vector3<float> lo = mesh.vertices.front(), hi = lo;
+  for (const auto& v : mesh.vertices) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  REQUIRE(tracker.set_pivot((lo + hi) / 2));
+  REQUIRE(tracker.reset(T_init.cast<float>()));
+  posekit::Image<float> depth;
+  std::string error;
+  typename decltype(tracker)::Report report;
+  for (int k = first; k <= last; ++k) {
+    REQUIRE(posekit_examples::read_depth(posekit_examples::format_frame(pattern, k), scale, depth, error));
+    for (std::size_t i = 0; i < depth.size(); ++i)
+      if (depth.data()[i] > 0) depth.data()[i] += offset;
+    posekit::track::RgbdFrame<float> frame;
+    frame.depth = posekit::ImageView<const float>(depth.view());
+    REQUIRE(tracker.track(frame, report));
+    poses.push_back(report.T_camera_object.template cast<double>());
+    states.push_back(report.state);
+    reasons.push_back(report.reason);
+  }
+}
+
+double rotation_deg(const posekit::Isometry3<double>& A, const posekit::Isometry3<double>& B) {
+  return posekit::so3::angle(posekit::so3::log(Eigen::Matrix3d(A.linear() * B.linear().transpose()))) * 180 / posekit::kPi;
+}
+}  // namespace
+
+// The rendered tea box's depth PNGs hold d = (16 + 219 z) / 255 in units of 0.1 mm (z in
+// metres): a limited-range conversion of the original EXR values. Fitted against the exact
+// ground truth over 17 frames, d = 0.85795 z + 0.06259 (the limited-range map: 0.85882, 0.06275),
+// so metres = 0.000116438 raw - 0.073059.
+TEST_CASE("Dense depth on the rendered tea box: rotation within 0.3 deg at p90 of the exact ground truth, none Lost",
+          "[data][depth][dense]") {
+  const std::string dir = std::string(POSEKIT_SHARED_DATA) + "/visp_teabox_blender";
+  if (!std::ifstream(dir + "/model/teabox/teabox.cao")) {
+    WARN("skipped: " << dir << " is absent (the real-data tests need ../shared/data beside the repo)");
+    return;
+  }
+  posekit::render::Mesh<float> mesh;
+  std::string error;
+  REQUIRE(posekit_examples::read_cao(dir + "/model/teabox/teabox.cao", mesh, error));
+  posekit::Isometry3<double> T_depth_color, T0;
+  REQUIRE(posekit_examples::parse_pose(dir + "/depth_M_color.txt", T_depth_color, error));
+  REQUIRE(posekit_examples::parse_pose(dir + "/ground-truth/Camera_L_0001.txt", T0, error));
+  const posekit::camera::PinholeCamera<float> camera(
+      posekit::camera::Pinhole<float>(600, 600, 320, 240, 640, 480));  // Camera_R.xml
+  const int last = posekit_test::full_or_instrumented(49, 8);
+  std::vector<posekit::Isometry3<double>> poses;
+  std::vector<posekit::TrackingState> states;
+  std::vector<posekit::track::Reason> reasons;
+  track_dense(camera, mesh, T_depth_color, T0, dir + "/depth_png/depth_%04d.png", 0.000116438f, -0.073059f, 1, last, poses,
+              states, reasons);
+  std::vector<double> deg, mm;
+  int uncertain = 0;
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    posekit::Isometry3<double> G;
+    REQUIRE(posekit_examples::parse_pose(posekit_examples::format_frame(dir + "/ground-truth/Camera_L_%04d.txt", int(i) + 1), G,
+                                         error));
+    deg.push_back(rotation_deg(poses[i], G));
+    mm.push_back((poses[i].translation() - G.translation()).norm() * 1000);
+    CAPTURE(i + 1);
+    CHECK(states[i] != posekit::TrackingState::Lost);
+    // Depth alone sees the box from frame 29 on along one face: there it slides, and says so
+    // (ill-conditioned, then low fitness as the face it slid along leaves its samples).
+    if (states[i] == posekit::TrackingState::Uncertain) {
+      ++uncertain;
+      CHECK(i + 1 >= 29);
+      CHECK((reasons[i] == posekit::track::Reason::IllConditioned || reasons[i] == posekit::track::Reason::LowFitness));
+    }
+  }
+  std::vector<double> d = deg, t = mm;
+  std::sort(d.begin(), d.end());
+  std::sort(t.begin(), t.end());
+  WARN("rendered tea box, dense depth: rotation median " << d[d.size() / 2] << " / p90 " << d[d.size() * 9 / 10]
+                                                         << " deg, translation median " << t[t.size() / 2] << " / p90 "
+                                                         << t[t.size() * 9 / 10] << " mm; Uncertain " << uncertain);
+  CHECK(d[d.size() * 9 / 10] < 0.3);
+  CHECK(t[t.size() / 2] < 1.0);
+}
+
+TEST_CASE("Dense depth on the real castle: all 30 frames Tracking, frame 20 near ViSP's reference", "[data][depth][dense]") {
+  const std::string dir = std::string(POSEKIT_SHARED_DATA) + "/visp_castel_rgbd";
+  if (!std::ifstream(dir + "/chateau.cao")) {
+    WARN("skipped: " << dir << " is absent (the real-data tests need ../shared/data beside the repo)");
+    return;
+  }
+  posekit::render::Mesh<float> mesh;
+  std::string error;
+  REQUIRE(posekit_examples::read_cao(dir + "/chateau.cao", mesh, error));
+  posekit::Isometry3<double> T_depth_color, T0, T_ref;
+  REQUIRE(posekit_examples::parse_pose(dir + "/chateau.0.pos", T0, error));
+  REQUIRE(posekit_examples::parse_pose(dir + "/depth_M_color.txt", T_depth_color, error));
+  const posekit::camera::InverseBrownConradyCamera<float> camera(
+      posekit::camera::Pinhole<float>(476.0536193848f, 476.0534973145f, 311.4845581055f, 246.2832336426f, 640, 480),
+      posekit::camera::InverseBrownConrady<float>(0.165056542f, -0.0508309528f, 0.00435937941f, 0.00541406544f, 0.250085592f));
+  const int last = posekit_test::full_or_instrumented(29, 4);
+  std::vector<posekit::Isometry3<double>> poses;
+  std::vector<posekit::TrackingState> states;
+  std::vector<posekit::track::Reason> reasons;
+  track_dense(camera, mesh, T_depth_color, T0, dir + "/depth/depth_image_%04d.png", 0.000124986647f, 0.f, 0, last, poses, states,
+              reasons);
+  for (std::size_t k = 0; k < states.size(); ++k) {
+    CAPTURE(k);
+    CHECK(states[k] == posekit::TrackingState::Tracking);
+  }
+  if (posekit_test::kSanitized) return;  // the comparison is of frame 20
+  REQUIRE(posekit_examples::parse_pose("0.07734634051 0.08993639906 0.342344402 -2.708409543 0.0669276477 -0.3798958303", T_ref,
+                                       error));
+  const double deg = rotation_deg(poses[20], T_ref), mm = (poses[20].translation() - T_ref.translation()).norm() * 1000;
+  WARN("castle frame 20, dense depth vs ViSP's edge + depth reference: " << deg << " deg, " << mm << " mm");
+  // Measured 2.67 deg / 6.1 mm; ViSP's own dense depth alone ends 2.69 deg / 6.2 mm from it.
+  CHECK(deg < 3.5);
+  CHECK(mm < 8.0);
 }

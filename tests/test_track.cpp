@@ -127,8 +127,8 @@ TEMPLATE_TEST_CASE("ConfidenceGate: Lost, Uncertain and Tracking, each with the 
   CHECK(std::string(track::to_string(track::Reason::IllConditioned)) == "ill-conditioned");
 }
 
-TEMPLATE_TEST_CASE("GateOptions: contradicting thresholds are refused; step_at measures at a point", "[track][gate]", float,
-                   double) {
+TEMPLATE_TEST_CASE("GateOptions: contradicting thresholds are refused, and step_at measures a step at a point", "[track][gate]",
+                   float, double) {
   using S = TestType;
   track::GateOptions<S> o;
   o.min_fitness_tracking = S(0.1);  // below min_fitness_uncertain

@@ -50,6 +50,7 @@
 #include <posekit/depth/odometry.hpp>
 #include <posekit/depth/pyramid.hpp>
 #include <posekit/depth/synthetic.hpp>
+#include <posekit/depth/dense.hpp>
 #include <posekit/depth/tracker.hpp>
 #include <posekit/edge/control_points.hpp>
 #include <posekit/edge/model.hpp>
@@ -61,3 +62,4 @@
 #include <posekit/edge/tracker.hpp>
 #include <posekit/track/gate.hpp>
 #include <posekit/track/motion.hpp>
+#include <posekit/track/tracker.hpp>

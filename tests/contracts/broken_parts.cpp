@@ -17,6 +17,22 @@ struct NotADistortion {  // undistort() missing
   posekit::Vector2<Scalar> distort(const posekit::Vector2<Scalar>& m, posekit::Matrix2<Scalar>*) const { return m; }
 };
 
+struct NotAModality {  // gate() missing
+  using Scalar = float;
+  template <typename Frame>
+  posekit::Status prepare(const Frame&, const posekit::Isometry3<float>&) {
+    return posekit::Status::ok();
+  }
+  bool active() const { return false; }
+  posekit::Result<float> update_scale(const posekit::Isometry3<float>&) { return 1.f; }
+  template <typename Accumulator>
+  posekit::Status linearize(const posekit::Isometry3<float>&, Accumulator&) const {
+    return posekit::Status::ok();
+  }
+  posekit::track::Evidence<float> evidence(const posekit::Isometry3<float>&) const { return {}; }
+  float weight() const { return 1; }
+};
+
 int main() {
 #if defined(POSEKIT_BROKEN_PROBLEM)
   NotAProblem problem;
@@ -32,6 +48,10 @@ int main() {
 #elif defined(POSEKIT_BROKEN_DISTORTION)
   posekit::camera::Camera<posekit::camera::Pinhole<double>, NotADistortion<double> > camera;
   (void)camera;
+#elif defined(POSEKIT_BROKEN_MODALITY)
+  posekit::track::Tracker<posekit::track::ConstantVelocity<float>, NotAModality> tracker(std::make_tuple(NotAModality{}));
+  decltype(tracker)::Report report;
+  tracker.track(posekit::track::RgbdFrame<float>{}, report);
 #endif
   return 0;
 }

@@ -21,6 +21,7 @@ inline constexpr double kPi = 3.14159265358979323846;
 // clang-format off
 template <typename Scalar> using Vector2 = Eigen::Matrix<Scalar, 2, 1>;
 template <typename Scalar> using Vector3 = Eigen::Matrix<Scalar, 3, 1>;
+template <typename Scalar> using Vector4 = Eigen::Matrix<Scalar, 4, 1>;
 template <typename Scalar> using Vector6 = Eigen::Matrix<Scalar, 6, 1>;
 template <typename Scalar> using Matrix2 = Eigen::Matrix<Scalar, 2, 2>;
 template <typename Scalar> using Matrix3 = Eigen::Matrix<Scalar, 3, 3>;

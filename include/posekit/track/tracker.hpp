@@ -1,0 +1,441 @@
+#pragma once
+/// \file
+/// `Tracker<Motion, Modalities...>`: one frame loop for every combination of cues. Each frame:
+///
+/// 1. T_pred from the motion model (track/motion.hpp), or the caller's prior;
+/// 2. every modality prepares at T_pred (renders, samples, searches);
+/// 3. one robust solve of all modalities together, about a pivot (the model's centre) by
+///    Gauss-Newton, in IRLS rounds: each modality re-estimates its own scale sigma_k at the
+///    current pose, then minimises
+///
+///        E(T) = sum_k lambda_k / sigma_k^2 sum_i rho_k(r_ki(T)^2)
+///
+///    so residuals in pixels and in metres count in units of their own noise, weighted by
+///    lambda_k (the modality's weight()). The rounds end when every scale changed by at most
+///    irls.scale_tolerance, or after irls.max_rounds; steps 2-3 repeat `rounds` times, each
+///    preparing at the pose the last solve reached;
+/// 4. each modality's evidence at the result, judged by its own gate (track/gate.hpp); the
+///    frame's state is the best of theirs (a cue that is occluded or out of range does not
+///    lose a frame the others hold), Lost when the correction of T_pred exceeds the tracker's
+///    max_step_* at the model's origin; the motion model accepts or loses the frame.
+///
+/// **The modality contract** (`is_modality_v<M, Frame>`; a part that misses a member fails to
+/// compile with one sentence naming it):
+///
+///     using Scalar = float;                                        // or double
+///     Status prepare(const Frame& frame, const Isometry3<Scalar>& T);  // each round, at its start pose
+///     bool active() const;                                         // has data this frame
+///     Result<Scalar> update_scale(const Isometry3<Scalar>& T);     // its robust scale at T, set and returned
+///     template <typename Accumulator>                              // NormalEquations or Blocked...
+///     Status linearize(const Isometry3<Scalar>& T, Accumulator& ne) const;  // rows at that scale
+///     Evidence<Scalar> evidence(const Isometry3<Scalar>& T) const; // fitness, residual, see-through
+///     Scalar weight() const;                                       // lambda
+///     const GateOptions<Scalar>& gate() const;                     // its thresholds
+///
+/// Jacobians are taken w.r.t. the left increment of T = T_camera_object (core/se3.hpp); a
+/// modality whose sensor is another camera holds that camera's pose in the tracker's frame.
+/// Optional: `void learn(TrackingState, const Frame&, const Isometry3<Scalar>& T)`, called after
+/// the state is known (appearance, keyframes).
+/// A `Frame` is any struct with the members the modalities read (RgbdFrame: grey, depth).
+/// Nothing is allocated by track() when the modalities allocate nothing.
+
+#include <posekit/core/image.hpp>
+#include <posekit/core/se3.hpp>
+#include <posekit/core/status.hpp>
+#include <posekit/core/traits.hpp>
+#include <posekit/core/tracking_state.hpp>
+#include <posekit/solve/gauss_newton.hpp>
+#include <posekit/solve/irls.hpp>
+#include <posekit/solve/normal_equations.hpp>
+#include <posekit/solve/pivot.hpp>
+#include <posekit/track/gate.hpp>
+#include <posekit/track/motion.hpp>
+
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <tuple>
+#include <utility>
+
+namespace posekit::track {
+
+/// The frame of an RGB-D tracker: the colour camera's grey image and the depth camera's depth
+/// (metres). A modality reads only what it needs; an empty view is "not given".
+template <typename Scalar, typename Pixel = std::uint8_t>
+struct RgbdFrame {
+  ImageView<const Pixel> grey;
+  ImageView<const Scalar> depth;
+};
+
+namespace detail {
+template <typename M>
+using iso_of = const Isometry3<typename M::Scalar>&;
+template <typename M, typename Frame>
+using prepare_op = decltype(std::declval<M&>().prepare(std::declval<const Frame&>(), std::declval<iso_of<M>>()));
+template <typename M>
+using active_op = decltype(std::declval<const M&>().active());
+template <typename M>
+using scale_op = decltype(std::declval<M&>().update_scale(std::declval<iso_of<M>>()));
+template <typename M>
+using linearize_op = decltype(std::declval<const M&>().linearize(
+    std::declval<iso_of<M>>(), std::declval<solve::BlockedNormalEquations<typename M::Scalar, 6>&>()));
+template <typename M>
+using evidence_op = decltype(std::declval<const M&>().evidence(std::declval<iso_of<M>>()));
+template <typename M>
+using weight_op = decltype(std::declval<const M&>().weight());
+template <typename M>
+using gate_op = decltype(std::declval<const M&>().gate());
+template <typename M, typename Frame>
+using learn_op =
+    decltype(std::declval<M&>().learn(TrackingState::Tracking, std::declval<const Frame&>(), std::declval<iso_of<M>>()));
+template <typename M>
+using scalar_of = typename M::Scalar;
+
+/// Checks the contract member by member, so the first missing one is named.
+template <typename M, typename Frame>
+constexpr bool check_modality() {
+  if constexpr (!traits::is_detected_v<scalar_of, M>) {
+    static_assert(traits::is_detected_v<scalar_of, M>, "posekit::track: a modality needs `using Scalar = float|double;`");
+    return false;
+  } else {
+    constexpr bool prepare = std::is_same_v<traits::detected_t<prepare_op, M, Frame>, Status>;
+    constexpr bool active = std::is_same_v<traits::detected_t<active_op, M>, bool>;
+    constexpr bool scale = std::is_same_v<traits::detected_t<scale_op, M>, Result<typename M::Scalar>>;
+    constexpr bool linearize = std::is_same_v<traits::detected_t<linearize_op, M>, Status>;
+    constexpr bool evidence = std::is_same_v<traits::detected_t<evidence_op, M>, Evidence<typename M::Scalar>>;
+    constexpr bool weight = std::is_convertible_v<traits::detected_t<weight_op, M>, typename M::Scalar>;
+    constexpr bool gate = std::is_convertible_v<traits::detected_t<gate_op, M>, const GateOptions<typename M::Scalar>&>;
+    static_assert(prepare, "posekit::track: a modality needs `Status prepare(const Frame&, const Isometry3<Scalar>& T_pred)`");
+    static_assert(active, "posekit::track: a modality needs `bool active() const`");
+    static_assert(scale, "posekit::track: a modality needs `Result<Scalar> update_scale(const Isometry3<Scalar>&)`");
+    static_assert(linearize, "posekit::track: a modality needs `Status linearize(const Isometry3<Scalar>&, Accumulator&) const`");
+    static_assert(evidence, "posekit::track: a modality needs `Evidence<Scalar> evidence(const Isometry3<Scalar>&) const`");
+    static_assert(weight, "posekit::track: a modality needs `Scalar weight() const`");
+    static_assert(gate, "posekit::track: a modality needs `const GateOptions<Scalar>& gate() const`");
+    return prepare && active && scale && linearize && evidence && weight && gate;
+  }
+}
+}  // namespace detail
+
+/// True when M meets the modality contract for frames of type Frame (no diagnostics).
+template <typename M, typename Frame>
+inline constexpr bool is_modality_v =
+    traits::is_detected_v<detail::scalar_of, M>&& traits::is_detected_v<detail::prepare_op, M, Frame>&&
+        traits::is_detected_v<detail::active_op, M>&& traits::is_detected_v<detail::scale_op, M>&&
+            traits::is_detected_v<detail::linearize_op, M>&& traits::is_detected_v<detail::evidence_op, M>&&
+                traits::is_detected_v<detail::weight_op, M>&& traits::is_detected_v<detail::gate_op, M>;
+
+template <typename Scalar>
+struct TrackerOptions {
+  /// Each IRLS round's Gauss-Newton solve: a few iterations (the scales are re-estimated between).
+  solve::Options<Scalar> solver = [] {
+    solve::Options<Scalar> o;
+    o.max_iterations = 5;
+    o.rotation_tolerance = o.translation_tolerance = o.relative_cost_tolerance = Scalar(1e-6);
+    o.record_cost_history = false;  // keeps the frame allocation-free
+    return o;
+  }();
+  /// Rounds and the scales' tolerance (the floors and caps are each modality's own).
+  solve::IrlsOptions<Scalar> irls{4, Scalar(0), Scalar(0.02)};
+  /// Prepare-and-solve rounds: the modalities prepare at T_pred, the solve corrects it; each
+  /// further round prepares them again at the corrected pose (renders, samples, searches there)
+  /// and solves again, so a prediction a few degrees off still gets its samples on the right faces.
+  int rounds = 2;
+  Scalar max_step_rotation = Scalar(0.35);     ///< radians: a larger correction of the prediction is Lost
+  Scalar max_step_translation = Scalar(0.08);  ///< model units, at the model's origin
+};
+
+template <typename Scalar>
+Status validate(const TrackerOptions<Scalar>& o) {
+  if (Status s = solve::validate(o.solver); !s) return s;
+  if (o.solver.max_iterations < 1 || o.irls.max_rounds < 1 || !(o.irls.scale_tolerance >= 0) || o.rounds < 1)
+    return Status(StatusCode::InvalidArgument,
+                  "track::TrackerOptions: need solver.max_iterations, irls.max_rounds and rounds >= 1");
+  if (!(o.max_step_rotation > 0) || !(o.max_step_translation > 0))
+    return Status(StatusCode::InvalidArgument, "track::TrackerOptions: max_step_rotation and max_step_translation must be > 0");
+  return Status::ok();
+}
+
+/// One modality's part of a frame.
+template <typename Scalar>
+struct ModalityReport {
+  Status status = Status(StatusCode::EmptyInput, "not prepared");  ///< of prepare(), or why it had no data
+  bool active = false;                                             ///< had data and took part in the solve
+  Scalar scale = 0;                                                ///< its last robust scale, its unit
+  Evidence<Scalar> evidence;                                       ///< at the frame's pose
+  Verdict verdict;                                                 ///< by its own gate
+};
+
+template <typename Scalar, std::size_t N>
+struct TrackReport {
+  Status status = Status(StatusCode::EmptyInput, "no frame tracked");
+  TrackingState state = TrackingState::Lost;
+  Reason reason = Reason::NotSolved;
+  Isometry3<Scalar> T_camera_object = Isometry3<Scalar>::Identity();  ///< the tracker's pose after this frame
+  int irls_rounds = 0;                                                ///< IRLS rounds over the prepare-and-solve rounds
+  int iterations = 0;                                                 ///< Gauss-Newton iterations over the rounds
+  Scalar conditioning = 0;  ///< smallest Jacobi-scaled eigenvalue of the joint information, about the pivot
+  Scalar step_rotation = 0, step_translation = 0;  ///< the correction of the prediction (rad; at the origin)
+  std::array<ModalityReport<Scalar>, N> modalities{};
+};
+
+template <typename Motion, typename... Modalities>
+class Tracker {
+  static_assert(sizeof...(Modalities) >= 1, "posekit::track::Tracker: give at least one modality");
+  static_assert(is_motion_model_v<Motion>,
+                "posekit::track::Tracker: Motion must meet the motion-model contract (track/motion.hpp)");
+
+ public:
+  using Scalar = typename Motion::Scalar;
+  static constexpr std::size_t kModalities = sizeof...(Modalities);
+  static_assert((std::is_same_v<typename Modalities::Scalar, Scalar> && ...),
+                "posekit::track::Tracker: every modality must use the motion model's Scalar");
+  using Options = TrackerOptions<Scalar>;
+  using Report = TrackReport<Scalar, kModalities>;
+
+  explicit Tracker(std::tuple<Modalities...> modalities, const Options& options = Options(), const Motion& motion = Motion())
+      : modalities_(std::move(modalities)), options_(options), motion_(motion), solver_(options.solver) {
+    status_ = validate(options_);
+  }
+
+  const Status& status() const { return status_; }
+  const Options& options() const { return options_; }
+  template <std::size_t I>
+  auto& modality() {
+    return std::get<I>(modalities_);
+  }
+  template <std::size_t I>
+  const auto& modality() const {
+    return std::get<I>(modalities_);
+  }
+
+  /// The point of the object (object frame) the solve's increments turn about, e.g. the
+  /// centre of its bounding box (solve/pivot.hpp). NonFinite for a non-finite point.
+  Status set_pivot(const Vector3<Scalar>& pivot_object) {
+    if (!pivot_object.allFinite()) return Status(StatusCode::NonFinite, "track::Tracker::set_pivot: the point is not finite");
+    pivot_object_ = pivot_object;
+    return Status::ok();
+  }
+
+  /// Starts (or restarts) from T_camera_object. NonFinite / BehindCamera for a bad pose.
+  Status reset(const Isometry3<Scalar>& T_camera_object) {
+    if (!status_) return status_;
+    if (!T_camera_object.matrix().allFinite())
+      return Status(StatusCode::NonFinite, "track::Tracker::reset: the pose is not finite");
+    if (!(T_camera_object.translation().z() > Scalar(0)))
+      return Status(StatusCode::BehindCamera, "track::Tracker::reset: the model is behind the camera");
+    motion_.reset(T_camera_object);
+    has_pose_ = true;
+    return Status::ok();
+  }
+
+  const Isometry3<Scalar>& pose() const { return motion_.pose(); }
+  const Motion& motion() const { return motion_; }
+
+  /// Tracks one frame from the motion model's prediction (or `*prior`). Returns Ok when the
+  /// frame was processed, whatever its state (a frame no modality has data for, or whose solve
+  /// failed, is Lost with reason NotSolved and report.status saying why); else the first
+  /// modality's prepare() error, no pose, or a non-finite prior, in report.status too, with
+  /// the tracker's pose unchanged and the state Lost.
+  template <typename Frame>
+  Status track(const Frame& frame, Report& report, const Isometry3<Scalar>* prior = nullptr) {
+    static_assert((detail::check_modality<Modalities, Frame>() && ...),
+                  "posekit::track::Tracker: a modality does not meet the contract (the message above names what is missing)");
+    report = Report();
+    report.T_camera_object = motion_.pose();
+    if (Status s = check(prior); !s) return report.status = s;
+    const Isometry3<Scalar> T_pred = se3::normalized(prior ? *prior : motion_.predict());
+    Isometry3<Scalar> T = T_pred;
+    Status solved = Status::ok();
+    for (int round = 0; round < options_.rounds && solved; ++round) {
+      if (Status s = prepare_all(frame, T, report); !s) {
+        if (round == 0) return report.status = s;
+        solved = s;  // a later round's failure: the frame is not solved
+        break;
+      }
+      solved = any_active(report) ? solve(T, report) : Status(StatusCode::TooFewCorrespondences, "no modality has data");
+    }
+    judge(solved.is_ok(), T, T_pred, report);
+    if (report.state == TrackingState::Lost)
+      motion_.lose();
+    else
+      motion_.accept(se3::normalized(T));
+    report.T_camera_object = motion_.pose();
+    learn_all(frame, report.state);
+    // A processed frame is Ok whatever its state; report.status keeps why the solve failed.
+    report.status = solved;
+    return Status::ok();
+  }
+
+ private:
+  using Accumulator = solve::BlockedNormalEquations<Scalar, 6>;
+
+  /// The modalities as one Problem (solve/problem.hpp): each linearised at its scale, rows
+  /// weighted by lambda_k / sigma_k^2.
+  struct Joint {
+    using Scalar = typename Tracker::Scalar;
+    Tracker& tracker;
+    Report& report;
+    Status linearize(const Isometry3<Scalar>& T, solve::NormalEquations<Scalar, 6>& ne) {
+      Status result = Status(StatusCode::TooFewCorrespondences, "track::Tracker: no modality has data");
+      for_each_modality([&](auto& m, ModalityReport<Scalar>& r) {
+        if (!r.active) return;
+        tracker.accumulator_.set_zero();
+        if (Status s = m.linearize(T, tracker.accumulator_); !s) {
+          if (!result) result = s;
+          return;
+        }
+        const solve::NormalEquations<Scalar, 6>& part = tracker.accumulator_.finish();
+        const Scalar f = m.weight() / (r.scale * r.scale);
+        ne.H += f * part.H;
+        ne.g += f * part.g;
+        ne.cost += f * part.cost;
+        ne.count += part.count;
+        ne.inliers += part.inliers;
+        ne.weight_sum += f * part.weight_sum;
+        result = Status::ok();
+      });
+      return result;
+    }
+    template <typename F>
+    void for_each_modality(F&& f) {
+      tracker.for_each(report, f);
+    }
+  };
+
+  template <typename F>
+  void for_each(Report& report, F&& f) {
+    std::apply([&](auto&... m) { for_each_indexed(report, f, m...); }, modalities_);
+  }
+  template <typename F, typename... Ms>
+  void for_each_indexed(Report& report, F& f, Ms&... m) {
+    std::size_t i = 0;
+    (f(m, report.modalities[i++]), ...);
+  }
+
+  Status check(const Isometry3<Scalar>* prior) const {
+    if (!status_) return status_;
+    if (!has_pose_) return Status(StatusCode::InvalidArgument, "track::Tracker::track: no pose (call reset)");
+    if (prior && !prior->matrix().allFinite())
+      return Status(StatusCode::NonFinite, "track::Tracker::track: the prior is not finite");
+    return Status::ok();
+  }
+
+  template <typename Frame>
+  Status prepare_all(const Frame& frame, const Isometry3<Scalar>& T_pred, Report& report) {
+    Status first = Status::ok();
+    for_each(report, [&](auto& m, ModalityReport<Scalar>& r) {
+      if (!first) return;
+      r.status = m.prepare(frame, T_pred);
+      if (!r.status) first = r.status;
+      r.active = r.status.is_ok() && m.active();
+      if (r.status && !r.active) r.status = Status(StatusCode::TooFewCorrespondences, "no data this frame");
+    });
+    return first;
+  }
+
+  static bool any_active(const Report& report) {
+    for (const ModalityReport<Scalar>& r : report.modalities)
+      if (r.active) return true;
+    return false;
+  }
+
+  /// Step 3: IRLS rounds of the joint problem about the pivot; T written when Ok.
+  Status solve(Isometry3<Scalar>& T, Report& report) {
+    Joint joint{*this, report};
+    solve::PivotedProblem<Joint> about(joint, T * pivot_object_);
+    Isometry3<Scalar> T_c = about.to_pivot(T);
+    std::array<Scalar, kModalities> previous{};
+    for (int round = 0; round < options_.irls.max_rounds; ++round) {
+      if (!update_scales(about.from_pivot(T_c), report))
+        return Status(StatusCode::TooFewCorrespondences, "no modality could estimate its scale");
+      solver_.solve(about, T_c, summary_);
+      ++report.irls_rounds;
+      report.iterations += summary_.iterations;
+      if (!summary_.usable()) return summary_.status;
+      bool settled = round > 0;
+      for (std::size_t k = 0; k < kModalities; ++k) {
+        const ModalityReport<Scalar>& r = report.modalities[k];
+        if (r.active && !(std::abs(r.scale - previous[k]) <= options_.irls.scale_tolerance * previous[k])) settled = false;
+        previous[k] = r.scale;
+      }
+      if (settled) break;
+    }
+    T = about.from_pivot(T_c);
+    report.conditioning = summary_.normalized_eigenvalues(0);
+    return Status::ok();
+  }
+
+  /// Each active modality's scale at T; one that cannot give one leaves the solve.
+  bool update_scales(const Isometry3<Scalar>& T, Report& report) {
+    bool any = false;
+    for_each(report, [&](auto& m, ModalityReport<Scalar>& r) {
+      if (!r.active) return;
+      const Result<Scalar> sigma = m.update_scale(T);
+      if (!sigma || !(*sigma > 0) || !std::isfinite(*sigma)) {
+        r.active = false;
+        r.status = sigma ? Status(StatusCode::Degenerate, "the modality's scale is not positive") : sigma.status();
+        return;
+      }
+      r.scale = *sigma;
+      any = true;
+    });
+    return any;
+  }
+
+  /// Step 4: every modality's evidence and verdict; the frame's state and reason.
+  void judge(bool solved, const Isometry3<Scalar>& T, const Isometry3<Scalar>& T_pred, Report& report) {
+    Evidence<Scalar> step;
+    step_at(Isometry3<Scalar>(T * T_pred.inverse()), Vector3<Scalar>(T_pred.translation()), step);
+    report.step_rotation = solved ? step.step_rotation : Scalar(0);
+    report.step_translation = solved ? step.step_translation : Scalar(0);
+    report.state = TrackingState::Lost;
+    report.reason = Reason::NotSolved;
+    if (!solved) return;
+    if (!(step.step_rotation <= options_.max_step_rotation) || !(step.step_translation <= options_.max_step_translation)) {
+      report.reason = Reason::StepTooLarge;
+      return;
+    }
+    for_each(report, [&](auto& m, ModalityReport<Scalar>& r) {
+      if (!r.active) return;
+      r.evidence = m.evidence(T);
+      r.evidence.conditioning = report.conditioning;
+      r.verdict = ConfidenceGate<Scalar>(m.gate()).judge(r.evidence);
+      if (better(r.verdict.state, report.state)) {
+        report.state = r.verdict.state;
+        report.reason = r.verdict.reason;
+      }
+    });
+  }
+
+  static bool better(TrackingState a, TrackingState b) {
+    const auto rank = [](TrackingState s) { return s == TrackingState::Tracking ? 2 : s == TrackingState::Uncertain ? 1 : 0; };
+    return rank(a) > rank(b);
+  }
+
+  template <typename Frame>
+  void learn_all(const Frame& frame, TrackingState state) {
+    std::apply(
+        [&](auto&... m) {
+          (
+              [&](auto& one) {
+                if constexpr (traits::is_detected_v<detail::learn_op, std::decay_t<decltype(one)>, Frame>)
+                  one.learn(state, frame, motion_.pose());
+              }(m),
+              ...);
+        },
+        modalities_);
+  }
+
+  std::tuple<Modalities...> modalities_;
+  Options options_;
+  Motion motion_;
+  solve::GaussNewton<Scalar> solver_;
+  solve::Summary<Scalar> summary_;
+  Accumulator accumulator_;
+  Vector3<Scalar> pivot_object_ = Vector3<Scalar>::Zero();
+  Status status_ = Status::ok();
+  bool has_pose_ = false;
+};
+
+}  // namespace posekit::track

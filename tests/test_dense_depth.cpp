@@ -1,0 +1,240 @@
+// depth/dense.hpp and track/tracker.hpp: the dense-depth modality (point-to-plane against the
+// model's faces) and the tracker skeleton it runs in, on the synthetic depth sequence.
+#include "support.hpp"
+
+#include <posekit/depth/dense.hpp>
+#include <posekit/depth/synthetic.hpp>
+#include <posekit/track/tracker.hpp>
+
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <vector>
+
+using namespace posekit;
+using namespace posekit_test;
+
+namespace {
+template <typename S>
+using Dense = depth::DenseDepth<camera::PinholeCamera<S>>;
+template <typename S>
+using DenseTracker = track::Tracker<track::ConstantVelocity<S>, Dense<S>>;
+
+struct NoGate {  // a modality without gate(): not a modality
+  using Scalar = float;
+  template <typename Frame>
+  Status prepare(const Frame&, const Isometry3<float>&) {
+    return Status::ok();
+  }
+  bool active() const { return false; }
+  Result<float> update_scale(const Isometry3<float>&) { return 1.f; }
+  template <typename A>
+  Status linearize(const Isometry3<float>&, A&) const {
+    return Status::ok();
+  }
+  track::Evidence<float> evidence(const Isometry3<float>&) const { return {}; }
+  float weight() const { return 1; }
+};
+static_assert(track::is_modality_v<Dense<float>, track::RgbdFrame<float>>);
+static_assert(track::is_modality_v<Dense<double>, track::RgbdFrame<double>>);
+static_assert(!track::is_modality_v<NoGate, track::RgbdFrame<float>>);
+
+template <typename S>
+Isometry3<S> disturbed(const Isometry3<S>& T, S degrees, const Vector3<S>& axis, const Vector3<S>& shift) {
+  Isometry3<S> D = T;
+  D.linear() = Eigen::AngleAxis<S>(degrees * S(kPi / 180), axis.normalized()).toRotationMatrix() * T.linear();
+  D.translation() += shift;
+  return D;
+}
+
+template <typename S>
+double rotation_deg(const Isometry3<S>& A, const Isometry3<S>& B) {
+  return double(se3::rotation_distance(A, B)) * 180 / kPi;
+}
+
+double percentile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * double(v.size())))];
+}
+
+struct SequenceRun {
+  double p90_deg = 0, p90_m = 0;  ///< 90th percentiles of the rotation and the part centre's errors
+  int lost = 0;
+  int uncertain = 0, ill_conditioned = 0;  ///< Uncertain frames, and of them those the conditioning flagged
+};
+
+/// Tracks the synthetic sequence's first `frames` frames from a 4 deg / 1.5 cm start with the
+/// depth camera at T_depth_camera from the tracking camera.
+template <typename S>
+SequenceRun track_sequence(const Isometry3<S>& T_depth_camera, int frames) {
+  typename depth::SyntheticSequence<S>::Options so;
+  so.frames = 72;  // up to ~2.5 degrees per frame (the dense modality has no pyramid)
+  depth::SyntheticSequence<S> seq(so);
+  Dense<S> dense(seq.camera(), T_depth_camera);
+  REQUIRE(dense.status());
+  REQUIRE(dense.set_model(seq.model().view()));
+  DenseTracker<S> tracker(std::make_tuple(dense));
+  REQUIRE(tracker.status());
+  REQUIRE(tracker.set_pivot(Vector3<S>(0, 0, S(0.03))));
+  const Isometry3<S> T_camera_depth = T_depth_camera.inverse();
+  REQUIRE(tracker.reset(disturbed<S>(Isometry3<S>(T_camera_depth * seq.pose(0)), S(4), Vector3<S>(1, -2, 1),
+                                     Vector3<S>(S(0.01), S(-0.01), S(0.005)))));
+  Image<S> depth;
+  typename DenseTracker<S>::Report report;
+  std::vector<double> deg, m;
+  SequenceRun run;
+  for (int k = 0; k < frames; ++k) {
+    Isometry3<S> T_gt;
+    REQUIRE(seq.frame(k, depth, T_gt));
+    track::RgbdFrame<S> frame;
+    frame.depth = ImageView<const S>(depth.view());
+    REQUIRE(tracker.track(frame, report));
+    const Isometry3<S> T_true = T_camera_depth * T_gt;
+    run.lost += report.state == TrackingState::Lost;
+    run.uncertain += report.state == TrackingState::Uncertain;
+    run.ill_conditioned += report.reason == track::Reason::IllConditioned;
+    deg.push_back(rotation_deg(report.T_camera_object, T_true));
+    const Vector3<S> centre = T_true * Vector3<S>(0, 0, S(0.03));
+    m.push_back(double((report.T_camera_object * T_true.inverse() * centre - centre).norm()));
+  }
+  run.p90_deg = percentile(deg, 0.9);
+  run.p90_m = percentile(m, 0.9);
+  return run;
+}
+
+/// Depth alone sees the part's faces from some views nearly along one plane (the plate
+/// frontal): those frames are Uncertain for their conditioning, and only those.
+void check_run(const SequenceRun& run) {
+  CAPTURE(run.p90_deg, run.p90_m, run.lost, run.uncertain, run.ill_conditioned);
+  CHECK(run.lost == 0);
+  CHECK(run.uncertain == run.ill_conditioned);
+  CHECK(run.uncertain <= 6);  // of 72
+  CHECK(run.p90_deg < 0.5);
+  CHECK(run.p90_m < 0.002);
+}
+}  // namespace
+
+TEMPLATE_TEST_CASE("plane_residual: a signed distance with its analytic Jacobian", "[depth][dense]", float, double) {
+  using S = TestType;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int trial = 0; trial < 20; ++trial) {
+    const Isometry3<S> T = random_pose<S>(rng, 0.5, 0.3);
+    const Vector3<S> n = draw3<S>(u, rng).normalized();
+    const Vector4<S> plane = (Vector4<S>() << n, S(0.05)).finished();
+    const Vector3<S> p = draw3<S>(u, rng) * S(0.2) + Vector3<S>(0, 0, S(0.6));
+    Eigen::Matrix<S, 1, 6> J;
+    const S r = depth::plane_residual(plane, p, T, &J);
+    // The same distance from the point moved into the object frame.
+    CHECK(std::abs(r - (n.dot(T.inverse() * p) + S(0.05))) < Tol<S>::tight * 100);
+    const auto residual = [&](const Isometry3<S>& X) { return Eigen::Matrix<S, 1, 1>(depth::plane_residual(plane, p, X)); };
+    CHECK(relative_error(numeric_pose_jacobian<1>(residual, T), J) < Tol<S>::jacobian);
+  }
+}
+
+TEST_CASE("DenseDepth: the gradient of its robust cost is the finite difference of the cost", "[depth][dense]") {
+  using S = double;  // a float sum of a thousand residuals keeps no digits for a difference quotient
+  depth::SyntheticSequence<S> seq;
+  Image<S> depth;
+  Isometry3<S> T_gt;
+  REQUIRE(seq.frame(3, depth, T_gt));
+  Dense<S> dense(seq.camera());
+  REQUIRE(dense.set_model(seq.model().view()));
+  const Isometry3<S> T = disturbed<S>(T_gt, S(1), Vector3<S>(0, 1, 1), Vector3<S>(S(0.002), S(0), S(-0.001)));
+  track::RgbdFrame<S> frame;
+  frame.depth = ImageView<const S>(depth.view());
+  REQUIRE(dense.prepare(frame, T));
+  REQUIRE(dense.active());
+  CHECK(dense.samples() > 1000);  // of ~1900 grid points on the part
+  REQUIRE(dense.update_scale(T));
+  solve::NormalEquations<S, 6> ne;
+  REQUIRE(dense.linearize(T, ne));
+  const auto cost = [&](const Isometry3<S>& X) {
+    solve::NormalEquations<S, 6> at;
+    REQUIRE(dense.linearize(X, at));
+    return Eigen::Matrix<S, 1, 1>(at.cost);
+  };
+  // d/d delta of 0.5 sum rho(r^2) is sum rho'(r^2) r J = g.
+  const Eigen::Matrix<S, 1, 6> numeric = numeric_pose_jacobian<1>(cost, T);
+  CAPTURE(numeric, ne.g.transpose());
+  CHECK((numeric - ne.g.transpose()).cwiseAbs().maxCoeff() < 1e-6 * ne.g.cwiseAbs().maxCoeff());
+}
+
+TEMPLATE_TEST_CASE("Tracker<ConstantVelocity, DenseDepth> follows the synthetic part, its depth camera there or beside it",
+                   "[depth][dense][track]", float, double) {
+  using S = TestType;
+  check_run(track_sequence<S>(Isometry3<S>::Identity(), 72));
+  // The tracked camera 10 cm beside the depth camera and turned 5 degrees (the frame's depth
+  // is the depth camera's): the pose follows in the tracked camera's frame.
+  Isometry3<S> T_depth_camera = Isometry3<S>::Identity();
+  T_depth_camera.linear() = Eigen::AngleAxis<S>(S(5 * kPi / 180), Vector3<S>::UnitY()).toRotationMatrix();
+  T_depth_camera.translation() = Vector3<S>(S(-0.1), S(0.01), S(0.005));
+  check_run(track_sequence<S>(T_depth_camera, 72));
+}
+
+TEST_CASE("Tracker and DenseDepth: bad input gives a named Status and leaves the pose unchanged", "[depth][dense][track]") {
+  using S = float;
+  depth::SyntheticSequence<S> seq;
+  Image<S> depth;
+  Isometry3<S> T_gt;
+  REQUIRE(seq.frame(0, depth, T_gt));
+  Dense<S> dense(seq.camera());
+  REQUIRE(dense.set_model(seq.model().view()));
+  DenseTracker<S> tracker(std::make_tuple(dense));
+  track::RgbdFrame<S> frame;
+  frame.depth = ImageView<const S>(depth.view());
+  DenseTracker<S>::Report report;
+  CHECK(tracker.track(frame, report).code() == StatusCode::InvalidArgument);  // no pose yet
+  REQUIRE(tracker.reset(T_gt));
+
+  // A depth image of another size, an empty one: the modality's Status, the pose unchanged.
+  Image<S> small(320, 240);
+  frame.depth = ImageView<const S>(small.view());
+  CHECK(tracker.track(frame, report).code() == StatusCode::SizeMismatch);
+  CHECK(report.state == TrackingState::Lost);
+  CHECK(tracker.pose().isApprox(T_gt));
+  frame.depth = ImageView<const S>();
+  CHECK(tracker.track(frame, report).code() == StatusCode::EmptyInput);
+  CHECK(tracker.pose().isApprox(T_gt));
+
+  // No data this frame (nothing measured): processed, Lost for want of a solve, pose kept.
+  Image<S> none(depth.width(), depth.height());
+  none.fill(S(0));
+  frame.depth = ImageView<const S>(none.view());
+  CHECK(tracker.track(frame, report));
+  CHECK(report.state == TrackingState::Lost);
+  CHECK(report.reason == track::Reason::NotSolved);
+  CHECK(report.modalities[0].status.code() == StatusCode::TooFewCorrespondences);
+  CHECK(tracker.pose().isApprox(T_gt));
+
+  // A non-finite prior, a non-finite reset, a pose behind the camera.
+  Isometry3<S> nan_pose = T_gt;
+  nan_pose(0, 3) = std::numeric_limits<S>::quiet_NaN();
+  frame.depth = ImageView<const S>(depth.view());
+  CHECK(tracker.track(frame, report, &nan_pose).code() == StatusCode::NonFinite);
+  CHECK(tracker.reset(nan_pose).code() == StatusCode::NonFinite);
+  Isometry3<S> behind = T_gt;
+  behind.translation().z() = -1;
+  CHECK(tracker.reset(behind).code() == StatusCode::BehindCamera);
+  CHECK(tracker.pose().isApprox(T_gt));
+  CHECK(tracker.track(frame, report));  // and the good frame still tracks
+  CHECK(report.state == TrackingState::Tracking);
+
+  // A non-finite depth_M_color, bad options, no model.
+  Isometry3<S> bad_M = Isometry3<S>::Identity();
+  bad_M(1, 1) = std::numeric_limits<S>::infinity();
+  CHECK(Dense<S>(seq.camera(), bad_M).status().code() == StatusCode::NonFinite);
+  depth::DenseDepthOptions<S> bad;
+  bad.step = 0;
+  CHECK(Dense<S>(seq.camera(), Isometry3<S>::Identity(), bad).status().code() == StatusCode::InvalidArgument);
+  bad = {};
+  bad.max_scale = bad.min_scale / 2;
+  CHECK(Dense<S>(seq.camera(), Isometry3<S>::Identity(), bad).status().code() == StatusCode::InvalidArgument);
+  Dense<S> no_model(seq.camera());
+  CHECK(no_model.prepare(frame, T_gt).code() == StatusCode::InvalidArgument);
+  track::TrackerOptions<S> bad_tracker;
+  bad_tracker.max_step_rotation = 0;
+  CHECK(DenseTracker<S>(std::make_tuple(dense), bad_tracker).status().code() == StatusCode::InvalidArgument);
+}
