@@ -37,6 +37,7 @@ add_executable(posekit_tests
   test_render.cpp
   test_depth.cpp
   test_dense_depth.cpp
+  test_joint.cpp
   test_edge.cpp
   test_edge_texture.cpp
   $<TARGET_OBJECTS:posekit_catch_main>)
@@ -47,7 +48,7 @@ posekit_unity_group(solve test_solve.cpp test_pnp.cpp test_geometry.cpp)
 posekit_unity_group(icp test_icp_metrics.cpp test_icp_parts.cpp)
 posekit_unity_group(icp_driver test_icp_driver.cpp)
 posekit_unity_group(depth test_render.cpp test_depth.cpp)
-posekit_unity_group(track test_dense_depth.cpp)
+posekit_unity_group(track test_dense_depth.cpp test_joint.cpp)
 posekit_unity_group(edge test_edge.cpp test_edge_texture.cpp)
 # OpenMP is optional for the library; the tests use it when present, so the thread-count
 # determinism test runs two real threads.
@@ -67,8 +68,8 @@ find_path(STB_INCLUDE_DIR stb/stb_image.h REQUIRED)
 find_library(STB_LIBRARY stb REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(tinyobjloader REQUIRED)
-add_executable(posekit_data_tests test_icp_data.cpp test_depth_data.cpp test_edge_data.cpp $<TARGET_OBJECTS:posekit_catch_main>
-              )
+add_executable(posekit_data_tests test_icp_data.cpp test_depth_data.cpp test_edge_data.cpp test_joint_data.cpp
+               $<TARGET_OBJECTS:posekit_catch_main>)
 target_include_directories(posekit_data_tests SYSTEM PRIVATE ${LZF_INCLUDE_DIR} ${STB_INCLUDE_DIR})
 target_compile_definitions(posekit_data_tests PRIVATE "POSEKIT_SHARED_DATA=\"${PROJECT_SOURCE_DIR}/../shared/data\"")
 target_link_libraries(posekit_data_tests PRIVATE posekit_register_instances Catch2::Catch2 ${LZF_LIBRARY} ${STB_LIBRARY}
@@ -76,6 +77,7 @@ target_link_libraries(posekit_data_tests PRIVATE posekit_register_instances Catc
 posekit_test_target(posekit_data_tests)
 posekit_unity_group(data_icp test_icp_data.cpp)
 posekit_unity_group(data_trackers test_depth_data.cpp test_edge_data.cpp)
+posekit_unity_group(data_joint test_joint_data.cpp)
 catch_discover_tests(posekit_data_tests TEST_PREFIX "data: " EXTRA_ARGS -w NoTests)
 
 # Steady-state allocation checks replace the global operator new: a binary of their own, built

@@ -25,7 +25,7 @@ using DenseTracker = track::Tracker<track::ConstantVelocity<S>, Dense<S>>;
 struct NoGate {  // a modality without gate(): not a modality
   using Scalar = float;
   template <typename Frame>
-  Status prepare(const Frame&, const Isometry3<float>&) {
+  Status prepare(const Frame&, const Isometry3<float>&, int) {
     return Status::ok();
   }
   bool active() const { return false; }

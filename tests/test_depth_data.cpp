@@ -3,6 +3,7 @@
 // when the data is absent). Ground truth: the AprilTag board,
 // approximate to 1-3 cm (SOURCE.md); for the castle, ViSP's own frame-20 estimate.
 #include "rbt_sequence.hpp"
+#include "teabox_blender.hpp"
 
 #include "../examples/io/cao_io.hpp"
 
@@ -15,6 +16,7 @@
 
 #include <algorithm>
 #include <fstream>
+#include <functional>
 #include <vector>
 
 namespace {
@@ -194,14 +196,15 @@ TEST_CASE("Frame-to-frame odometry (no model) follows the handheld camera of the
 }
 
 namespace {
-/// Tracks depth frames first..last with the dense-depth modality in the tracker skeleton (the
+/// Tracks depth frames first..last (read by pattern and scale, or given by next_frame) with the dense-depth modality in the tracker skeleton (the
 /// depth camera at T_depth_color from the colour camera, poses the colour camera's, motion
 /// model off as ViSP's); per frame the pose and the state.
 template <typename Camera>
 void track_dense(const Camera& camera, const posekit::render::Mesh<float>& mesh, const posekit::Isometry3<double>& T_depth_color,
-                 const posekit::Isometry3<double>& T_init, const std::string& pattern, float scale, float offset, int first,
-                 int last, std::vector<posekit::Isometry3<double>>& poses, std::vector<posekit::TrackingState>& states,
-                 std::vector<posekit::track::Reason>& reasons) {
+                 const posekit::Isometry3<double>& T_init, const std::string& pattern, float scale, int first, int last,
+                 std::vector<posekit::Isometry3<double>>& poses, std::vector<posekit::TrackingState>& states,
+                 std::vector<posekit::track::Reason>& reasons,
+                 const std::function<posekit::track::RgbdFrame<float>(int)>& next_frame = {}) {
   using Dense = posekit::depth::DenseDepth<Camera>;
   using Motion = posekit::track::ConstantVelocity<float>;
   Dense dense(camera, T_depth_color.cast<float>());
@@ -218,11 +221,13 @@ void track_dense(const Camera& camera, const posekit::render::Mesh<float>& mesh,
   std::string error;
   typename decltype(tracker)::Report report;
   for (int k = first; k <= last; ++k) {
-    REQUIRE(posekit_examples::read_depth(posekit_examples::format_frame(pattern, k), scale, depth, error));
-    for (std::size_t i = 0; i < depth.size(); ++i)
-      if (depth.data()[i] > 0) depth.data()[i] += offset;
     posekit::track::RgbdFrame<float> frame;
-    frame.depth = posekit::ImageView<const float>(depth.view());
+    if (next_frame) {
+      frame = next_frame(k);
+    } else {
+      REQUIRE(posekit_examples::read_depth(posekit_examples::format_frame(pattern, k), scale, depth, error));
+      frame.depth = posekit::ImageView<const float>(depth.view());
+    }
     REQUIRE(tracker.track(frame, report));
     poses.push_back(report.T_camera_object.template cast<double>());
     states.push_back(report.state);
@@ -230,42 +235,31 @@ void track_dense(const Camera& camera, const posekit::render::Mesh<float>& mesh,
   }
 }
 
+/// The rendered tea box's depth frames 1..last (teabox_blender.hpp) through track_dense.
+void track_dense(posekit_test::TeaboxBlender& box, int last, std::vector<posekit::Isometry3<double>>& poses,
+                 std::vector<posekit::TrackingState>& states, std::vector<posekit::track::Reason>& reasons) {
+  track_dense(box.depth_camera, box.mesh, box.T_depth_color, box.T0, "", 0.f, 1, last, poses, states, reasons,
+              [&](int k) { return box.frame(k); });
+}
+
 double rotation_deg(const posekit::Isometry3<double>& A, const posekit::Isometry3<double>& B) {
   return posekit::so3::angle(posekit::so3::log(Eigen::Matrix3d(A.linear() * B.linear().transpose()))) * 180 / posekit::kPi;
 }
 }  // namespace
 
-// The rendered tea box's depth PNGs hold d = (16 + 219 z) / 255 in units of 0.1 mm (z in
-// metres): a limited-range conversion of the original EXR values. Fitted against the exact
-// ground truth over 17 frames, d = 0.85795 z + 0.06259 (the limited-range map: 0.85882, 0.06275),
-// so metres = 0.000116438 raw - 0.073059.
 TEST_CASE("Dense depth on the rendered tea box: rotation within 0.3 deg at p90 of the exact ground truth, none Lost",
           "[data][depth][dense]") {
-  const std::string dir = std::string(POSEKIT_SHARED_DATA) + "/visp_teabox_blender";
-  if (!std::ifstream(dir + "/model/teabox/teabox.cao")) {
-    WARN("skipped: " << dir << " is absent (the real-data tests need ../shared/data beside the repo)");
-    return;
-  }
-  posekit::render::Mesh<float> mesh;
-  std::string error;
-  REQUIRE(posekit_examples::read_cao(dir + "/model/teabox/teabox.cao", mesh, error));
-  posekit::Isometry3<double> T_depth_color, T0;
-  REQUIRE(posekit_examples::parse_pose(dir + "/depth_M_color.txt", T_depth_color, error));
-  REQUIRE(posekit_examples::parse_pose(dir + "/ground-truth/Camera_L_0001.txt", T0, error));
-  const posekit::camera::PinholeCamera<float> camera(
-      posekit::camera::Pinhole<float>(600, 600, 320, 240, 640, 480));  // Camera_R.xml
+  posekit_test::TeaboxBlender box;  // (its two corrections: teabox_blender.hpp)
+  if (!box.load()) return;
   const int last = posekit_test::full_or_instrumented(49, 8);
   std::vector<posekit::Isometry3<double>> poses;
   std::vector<posekit::TrackingState> states;
   std::vector<posekit::track::Reason> reasons;
-  track_dense(camera, mesh, T_depth_color, T0, dir + "/depth_png/depth_%04d.png", 0.000116438f, -0.073059f, 1, last, poses,
-              states, reasons);
+  track_dense(box, last, poses, states, reasons);
   std::vector<double> deg, mm;
   int uncertain = 0;
   for (std::size_t i = 0; i < poses.size(); ++i) {
-    posekit::Isometry3<double> G;
-    REQUIRE(posekit_examples::parse_pose(posekit_examples::format_frame(dir + "/ground-truth/Camera_L_%04d.txt", int(i) + 1), G,
-                                         error));
+    const posekit::Isometry3<double> G = box.truth(int(i) + 1);
     deg.push_back(rotation_deg(poses[i], G));
     mm.push_back((poses[i].translation() - G.translation()).norm() * 1000);
     CAPTURE(i + 1);
@@ -285,7 +279,7 @@ TEST_CASE("Dense depth on the rendered tea box: rotation within 0.3 deg at p90 o
                                                          << " deg, translation median " << t[t.size() / 2] << " / p90 "
                                                          << t[t.size() * 9 / 10] << " mm; Uncertain " << uncertain);
   CHECK(d[d.size() * 9 / 10] < 0.3);
-  CHECK(t[t.size() / 2] < 1.0);
+  CHECK(t[t.size() / 2] < 0.1);
 }
 
 TEST_CASE("Dense depth on the real castle: all 30 frames Tracking, frame 20 near ViSP's reference", "[data][depth][dense]") {
@@ -307,7 +301,7 @@ TEST_CASE("Dense depth on the real castle: all 30 frames Tracking, frame 20 near
   std::vector<posekit::Isometry3<double>> poses;
   std::vector<posekit::TrackingState> states;
   std::vector<posekit::track::Reason> reasons;
-  track_dense(camera, mesh, T_depth_color, T0, dir + "/depth/depth_image_%04d.png", 0.000124986647f, 0.f, 0, last, poses, states,
+  track_dense(camera, mesh, T_depth_color, T0, dir + "/depth/depth_image_%04d.png", 0.000124986647f, 0, last, poses, states,
               reasons);
   for (std::size_t k = 0; k < states.size(); ++k) {
     CAPTURE(k);

@@ -59,6 +59,7 @@
 #include <posekit/edge/search.hpp>
 #include <posekit/edge/synthetic.hpp>
 #include <posekit/edge/texture.hpp>
+#include <posekit/edge/modality.hpp>
 #include <posekit/edge/tracker.hpp>
 #include <posekit/track/gate.hpp>
 #include <posekit/track/motion.hpp>

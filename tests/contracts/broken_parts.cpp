@@ -20,7 +20,7 @@ struct NotADistortion {  // undistort() missing
 struct NotAModality {  // gate() missing
   using Scalar = float;
   template <typename Frame>
-  posekit::Status prepare(const Frame&, const posekit::Isometry3<float>&) {
+  posekit::Status prepare(const Frame&, const posekit::Isometry3<float>&, int) {
     return posekit::Status::ok();
   }
   bool active() const { return false; }

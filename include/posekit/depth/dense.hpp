@@ -151,11 +151,11 @@ class DenseDepth {
     return Status::ok();
   }
 
-  /// Samples the frame's depth (metres, the depth camera's size; 0 or NaN: none) at the
-  /// prediction. SizeMismatch / EmptyInput for a bad image, InvalidArgument without a model;
+  /// Samples the frame's depth (metres, the depth camera's size; 0 or NaN: none) at T (every
+  /// round alike). SizeMismatch / EmptyInput for a bad image, InvalidArgument without a model;
   /// a model out of view is Ok with no samples (active() false).
   template <typename Frame>
-  Status prepare(const Frame& frame, const Isometry3<Scalar>& T_camera_object) {
+  Status prepare(const Frame& frame, const Isometry3<Scalar>& T_camera_object, int /*round*/ = 0) {
     samples_.clear();
     // (A copy of the modality, e.g. the one a Tracker holds, has lost the reserved capacity.)
     if (samples_.capacity() < rays_.size()) samples_.reserve(rays_.size());
@@ -193,7 +193,7 @@ class DenseDepth {
 
   /// Adds every sample's robust point-to-plane row at T. TooFewCorrespondences below 6 samples.
   template <typename Accumulator>
-  Status linearize(const Isometry3<Scalar>& T_camera_object, Accumulator& ne) const {
+  Status linearize(const Isometry3<Scalar>& T_camera_object, Accumulator& ne) {
     if (!active()) return Status(StatusCode::TooFewCorrespondences, "DenseDepth: fewer than 6 samples");
     Eigen::Matrix<Scalar, 1, 6> J;
     for (const Sample& s : samples_) {
@@ -207,7 +207,7 @@ class DenseDepth {
   /// grid points (a sample lost to missing depth, an occluder or the distance gate counts
   /// against it), residual = their RMS (metres), see-through = samples beyond see_through_gap
   /// behind their face / samples. Not solved without samples.
-  track::Evidence<Scalar> evidence(const Isometry3<Scalar>& T_camera_object) const {
+  track::Evidence<Scalar> evidence(const Isometry3<Scalar>& T_camera_object) {
     track::Evidence<Scalar> e;
     e.solved = active();
     if (!e.solved) return e;

@@ -84,7 +84,9 @@ class EdgeProblem {
 
   /// Problem contract. Measurements whose point projects behind the camera contribute
   /// nothing. EmptyInput without measurements, TooFewCorrespondences with fewer than 6 usable.
-  Status linearize(const Isometry3<Scalar>& T_camera_object, solve::NormalEquations<Scalar, 6>& ne) {
+  /// (Any accumulator with add_robust: NormalEquations, BlockedNormalEquations.)
+  template <typename Accumulator>
+  Status linearize(const Isometry3<Scalar>& T_camera_object, Accumulator& ne) {
     if (points_ == nullptr || measurements_ == nullptr || measurements_->empty())
       return Status(StatusCode::EmptyInput, "EdgeProblem: no measurements");
     std::size_t used = 0;

@@ -23,12 +23,13 @@
 /// compile with one sentence naming it):
 ///
 ///     using Scalar = float;                                        // or double
-///     Status prepare(const Frame& frame, const Isometry3<Scalar>& T);  // each round, at its start pose
+///     Status prepare(const Frame& frame, const Isometry3<Scalar>& T, int round);  // each round at its
+///                                                                  // start pose; round 0: a new frame
 ///     bool active() const;                                         // has data this frame
 ///     Result<Scalar> update_scale(const Isometry3<Scalar>& T);     // its robust scale at T, set and returned
 ///     template <typename Accumulator>                              // NormalEquations or Blocked...
-///     Status linearize(const Isometry3<Scalar>& T, Accumulator& ne) const;  // rows at that scale
-///     Evidence<Scalar> evidence(const Isometry3<Scalar>& T) const; // fitness, residual, see-through
+///     Status linearize(const Isometry3<Scalar>& T, Accumulator& ne);  // rows at that scale
+///     Evidence<Scalar> evidence(const Isometry3<Scalar>& T);      // fitness, residual, see-through
 ///     Scalar weight() const;                                       // lambda
 ///     const GateOptions<Scalar>& gate() const;                     // its thresholds
 ///
@@ -71,16 +72,16 @@ namespace detail {
 template <typename M>
 using iso_of = const Isometry3<typename M::Scalar>&;
 template <typename M, typename Frame>
-using prepare_op = decltype(std::declval<M&>().prepare(std::declval<const Frame&>(), std::declval<iso_of<M>>()));
+using prepare_op = decltype(std::declval<M&>().prepare(std::declval<const Frame&>(), std::declval<iso_of<M>>(), 0));
 template <typename M>
 using active_op = decltype(std::declval<const M&>().active());
 template <typename M>
 using scale_op = decltype(std::declval<M&>().update_scale(std::declval<iso_of<M>>()));
 template <typename M>
-using linearize_op = decltype(std::declval<const M&>().linearize(
+using linearize_op = decltype(std::declval<M&>().linearize(
     std::declval<iso_of<M>>(), std::declval<solve::BlockedNormalEquations<typename M::Scalar, 6>&>()));
 template <typename M>
-using evidence_op = decltype(std::declval<const M&>().evidence(std::declval<iso_of<M>>()));
+using evidence_op = decltype(std::declval<M&>().evidence(std::declval<iso_of<M>>()));
 template <typename M>
 using weight_op = decltype(std::declval<const M&>().weight());
 template <typename M>
@@ -105,11 +106,12 @@ constexpr bool check_modality() {
     constexpr bool evidence = std::is_same_v<traits::detected_t<evidence_op, M>, Evidence<typename M::Scalar>>;
     constexpr bool weight = std::is_convertible_v<traits::detected_t<weight_op, M>, typename M::Scalar>;
     constexpr bool gate = std::is_convertible_v<traits::detected_t<gate_op, M>, const GateOptions<typename M::Scalar>&>;
-    static_assert(prepare, "posekit::track: a modality needs `Status prepare(const Frame&, const Isometry3<Scalar>& T_pred)`");
+    static_assert(prepare,
+                  "posekit::track: a modality needs `Status prepare(const Frame&, const Isometry3<Scalar>& T, int round)`");
     static_assert(active, "posekit::track: a modality needs `bool active() const`");
     static_assert(scale, "posekit::track: a modality needs `Result<Scalar> update_scale(const Isometry3<Scalar>&)`");
-    static_assert(linearize, "posekit::track: a modality needs `Status linearize(const Isometry3<Scalar>&, Accumulator&) const`");
-    static_assert(evidence, "posekit::track: a modality needs `Evidence<Scalar> evidence(const Isometry3<Scalar>&) const`");
+    static_assert(linearize, "posekit::track: a modality needs `Status linearize(const Isometry3<Scalar>&, Accumulator&)`");
+    static_assert(evidence, "posekit::track: a modality needs `Evidence<Scalar> evidence(const Isometry3<Scalar>&)`");
     static_assert(weight, "posekit::track: a modality needs `Scalar weight() const`");
     static_assert(gate, "posekit::track: a modality needs `const GateOptions<Scalar>& gate() const`");
     return prepare && active && scale && linearize && evidence && weight && gate;
@@ -248,7 +250,7 @@ class Tracker {
     Isometry3<Scalar> T = T_pred;
     Status solved = Status::ok();
     for (int round = 0; round < options_.rounds && solved; ++round) {
-      if (Status s = prepare_all(frame, T, report); !s) {
+      if (Status s = prepare_all(frame, T, round, report); !s) {
         if (round == 0) return report.status = s;
         solved = s;  // a later round's failure: the frame is not solved
         break;
@@ -322,11 +324,11 @@ class Tracker {
   }
 
   template <typename Frame>
-  Status prepare_all(const Frame& frame, const Isometry3<Scalar>& T_pred, Report& report) {
+  Status prepare_all(const Frame& frame, const Isometry3<Scalar>& T, int round, Report& report) {
     Status first = Status::ok();
     for_each(report, [&](auto& m, ModalityReport<Scalar>& r) {
       if (!first) return;
-      r.status = m.prepare(frame, T_pred);
+      r.status = m.prepare(frame, T, round);
       if (!r.status) first = r.status;
       r.active = r.status.is_ok() && m.active();
       if (r.status && !r.active) r.status = Status(StatusCode::TooFewCorrespondences, "no data this frame");

@@ -1,0 +1,183 @@
+// The joint RGB-D tracker: edges (edge/modality.hpp) and dense depth (depth/dense.hpp) in one
+// robust solve (track/tracker.hpp), on a synthetic scene where each cue alone slides.
+#include "support.hpp"
+
+#include <posekit/depth/dense.hpp>
+#include <posekit/edge/modality.hpp>
+#include <posekit/edge/synthetic.hpp>
+#include <posekit/track/tracker.hpp>
+
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <vector>
+
+using namespace posekit;
+using namespace posekit_test;
+
+namespace {
+template <typename S>
+using Edges = edge::EdgeModality<camera::PinholeCamera<S>>;
+template <typename S>
+using Depth = depth::DenseDepth<camera::PinholeCamera<S>>;
+template <typename S>
+using Motion = track::ConstantVelocity<S>;
+
+/// A plate (16 x 11 x 1 cm) 0.8 m ahead, tilted 9 and 6 degrees, swaying a centimetre and turning
+/// about its normal. Depth sees one plane: the plate's in-plane position and turn are not in
+/// it. The edges see the outline of a small far plate: its distance and tilt are weak in them.
+template <typename S>
+Isometry3<S> plate_pose(int k) {
+  Isometry3<S> T = Isometry3<S>::Identity();
+  T.linear() = (Eigen::AngleAxis<S>(S(0.02 * std::sin(0.3 * k)), Vector3<S>::UnitZ()) *
+                Eigen::AngleAxis<S>(S(0.15), Vector3<S>::UnitX()) * Eigen::AngleAxis<S>(S(0.1), Vector3<S>::UnitY()))
+                   .toRotationMatrix();
+  T.translation() = Vector3<S>(S(0.01 * std::sin(0.2 * k)), S(0.008 * std::cos(0.25 * k)), S(0.8 + 0.005 * std::sin(0.15 * k)));
+  return T;
+}
+
+template <typename S>
+struct PlateScene {
+  render::Mesh<S> mesh = render::make_box<S>(Vector3<S>(S(0.16), S(0.11), S(0.01)));
+  camera::Pinhole<S> pinhole{S(525), S(525), S(319.5), S(239.5), 640, 480};
+  Image<std::uint8_t> grey;
+  Image<S> depth{640, 480};
+  render::Renderer<S> renderer;
+  render::RenderMaps<S> maps;
+  std::mt19937 rng{5};
+
+  /// Frame k: the grey image (flat shading, a cluttered background, noise 2 grey levels) and
+  /// the depth (exact, plus 1 mm Gaussian noise; 0 off the plate).
+  track::RgbdFrame<S> frame(int k) {
+    edge::SceneOptions<S> scene;
+    scene.seed = unsigned(k + 1);
+    REQUIRE(edge::render_scene(mesh.view(), pinhole, plate_pose<S>(k), scene, grey));
+    REQUIRE(renderer.render(mesh.view(), pinhole, plate_pose<S>(k), maps));
+    std::normal_distribution<double> noise(0, 0.001);
+    for (int y = 0; y < pinhole.height; ++y)
+      for (int x = 0; x < pinhole.width; ++x) {
+        const S d = maps.depth(x, y);
+        depth(x, y) = std::isfinite(d) ? S(double(d) + noise(rng)) : S(0);
+      }
+    track::RgbdFrame<S> f;
+    f.grey = ImageView<const std::uint8_t>(grey.view());
+    f.depth = ImageView<const S>(depth.view());
+    return f;
+  }
+};
+
+struct PlateRun {
+  std::vector<double> deg;         ///< per frame from 3 on: rotation error
+  double worst_mm = 0;             ///< the plate centre's largest error from frame 3 on
+  double worst_in_plane_mm = 0;    ///< its component across the line of sight
+  double worst_along_axis_mm = 0;  ///< and along it
+  int tracking = 0;
+};
+
+/// Tracks 20 frames of the plate from a start 1.7 deg and 6 mm off.
+template <typename S, typename Tracker>
+PlateRun track_plate(Tracker& tracker) {
+  PlateScene<S> scene;
+  Isometry3<S> T0 = plate_pose<S>(0);
+  T0.linear() = Eigen::AngleAxis<S>(S(0.03), Vector3<S>(1, 1, 0).normalized()).toRotationMatrix() * T0.linear();
+  T0.translation() += Vector3<S>(S(0.004), S(-0.003), S(0.004));
+  REQUIRE(tracker.reset(T0));
+  typename Tracker::Report report;
+  PlateRun run;
+  for (int k = 0; k < 20; ++k) {
+    REQUIRE(tracker.track(scene.frame(k), report));
+    run.tracking += report.state == TrackingState::Tracking;
+    if (k < 3) continue;  // the start's error is being corrected
+    const Isometry3<S> T = plate_pose<S>(k);
+    const Isometry3<S> E = report.T_camera_object * T.inverse();
+    const Vector3<S> centre = T.translation(), moved = E * centre - centre;
+    run.deg.push_back(double(so3::angle(so3::log(Matrix3<S>(E.linear())))) * 180 / kPi);
+    run.worst_mm = std::max(run.worst_mm, double(moved.norm()) * 1000);
+    run.worst_in_plane_mm = std::max(run.worst_in_plane_mm, double(moved.template head<2>().norm()) * 1000);
+    run.worst_along_axis_mm = std::max(run.worst_along_axis_mm, double(std::abs(moved.z())) * 1000);
+  }
+  return run;
+}
+
+double p90(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() * 9 / 10];
+}
+}  // namespace
+
+TEMPLATE_TEST_CASE("Edges alone slide along the line of sight and depth alone across it, together they hold", "[track][joint]",
+                   float, double) {
+  using S = TestType;
+  PlateScene<S> scene;
+  const camera::PinholeCamera<S> camera(scene.pinhole);
+  Edges<S> edges(camera);
+  Depth<S> depth(camera);
+  REQUIRE(edges.set_model(scene.mesh.view()));
+  REQUIRE(depth.set_model(scene.mesh.view()));
+
+  track::Tracker<Motion<S>, Edges<S>> edges_alone(std::make_tuple(edges));
+  const PlateRun e = track_plate<S>(edges_alone);
+  track::Tracker<Motion<S>, Depth<S>> depth_alone(std::make_tuple(depth));
+  const PlateRun d = track_plate<S>(depth_alone);
+  track::Tracker<Motion<S>, Edges<S>, Depth<S>> joint(std::make_tuple(edges, depth));
+  const PlateRun j = track_plate<S>(joint);
+  CAPTURE(p90(e.deg), e.worst_along_axis_mm, e.worst_in_plane_mm, p90(d.deg), d.worst_in_plane_mm, d.worst_along_axis_mm,
+          p90(j.deg), j.worst_mm, j.tracking);
+  // Measured (float): edges alone p90 3.0 deg, 3.1 mm along the axis, 0.19 mm across it; depth
+  // alone 13.2 mm across, 1.3 mm along; joint p90 0.11 deg, 0.19 mm at worst.
+  CHECK(e.worst_along_axis_mm > 1.5);
+  CHECK(d.worst_in_plane_mm > 5.0);
+  CHECK(p90(j.deg) < 0.2);
+  CHECK(*std::max_element(j.deg.begin(), j.deg.end()) < 0.3);
+  CHECK(j.worst_mm < 1.0);
+  CHECK(j.tracking == 20);
+}
+
+TEST_CASE("The joint tracker: a cue with no data leaves the frame to the others, and bad input names its Status",
+          "[track][joint]") {
+  using S = float;
+  PlateScene<S> scene;
+  const camera::PinholeCamera<S> camera(scene.pinhole);
+  Edges<S> edges(camera);
+  Depth<S> depth(camera);
+  REQUIRE(edges.set_model(scene.mesh.view()));
+  REQUIRE(depth.set_model(scene.mesh.view()));
+  track::Tracker<Motion<S>, Edges<S>, Depth<S>> joint(std::make_tuple(edges, depth));
+  REQUIRE(joint.reset(plate_pose<S>(0)));
+  decltype(joint)::Report report;
+  track::RgbdFrame<S> frame = scene.frame(0);
+  REQUIRE(joint.track(frame, report));
+  CHECK(report.state == TrackingState::Tracking);
+
+  // The depth camera sees nothing this frame: the edges carry it.
+  Image<S> none(640, 480, S(0));
+  frame = scene.frame(1);
+  frame.depth = ImageView<const S>(none.view());
+  REQUIRE(joint.track(frame, report));
+  CHECK(report.modalities[0].active);
+  CHECK(!report.modalities[1].active);
+  CHECK(report.modalities[1].status.code() == StatusCode::TooFewCorrespondences);
+  CHECK(report.state == TrackingState::Tracking);
+
+  // Colour and depth of different sizes: the depth cue's SizeMismatch, the pose unchanged.
+  const Isometry3<S> before = joint.pose();
+  Image<S> small(320, 240, S(0.8));
+  frame = scene.frame(2);
+  frame.depth = ImageView<const S>(small.view());
+  CHECK(joint.track(frame, report).code() == StatusCode::SizeMismatch);
+  CHECK(report.state == TrackingState::Lost);
+  CHECK(joint.pose().isApprox(before));
+  // No grey image: the edge cue's EmptyInput.
+  frame = scene.frame(2);
+  frame.grey = ImageView<const std::uint8_t>();
+  CHECK(joint.track(frame, report).code() == StatusCode::EmptyInput);
+  CHECK(joint.pose().isApprox(before));
+  // An edge cue with bad options, and one without a model.
+  edge::EdgeModalityOptions<S> bad;
+  bad.min_scale = 0;
+  CHECK(Edges<S>(camera, bad).status().code() == StatusCode::InvalidArgument);
+  Edges<S> no_model(camera);
+  CHECK(no_model.prepare(scene.frame(3), plate_pose<S>(3), 0).code() == StatusCode::InvalidArgument);
+}
