@@ -58,14 +58,14 @@ if(POSEKIT_BENCH_PEERS)
   find_path(STB_INCLUDE_DIR stb/stb_image.h)
   find_library(STB_LIBRARY stb)
   if(VISP_FOUND AND CLI11_FOUND AND STB_INCLUDE_DIR AND STB_LIBRARY)
-    message(STATUS "posekit: ViSP ${VISP_VERSION} found: building edge_vs_visp and depth_vs_visp")
+    message(STATUS "posekit: ViSP ${VISP_VERSION} found: building edge_vs_visp and rgbd_vs_visp")
     add_executable(edge_vs_visp edge_vs_visp.cpp)
     target_include_directories(edge_vs_visp SYSTEM PRIVATE ${VISP_INCLUDE_DIRS} ${STB_INCLUDE_DIR})
     target_link_libraries(edge_vs_visp PRIVATE posekit::posekit CLI11::CLI11 nlohmann_json::nlohmann_json ${VISP_LIBRARIES}
                           ${STB_LIBRARY} posekit_warnings)
-    add_executable(depth_vs_visp depth_vs_visp.cpp)
-    target_include_directories(depth_vs_visp SYSTEM PRIVATE ${VISP_INCLUDE_DIRS} ${STB_INCLUDE_DIR})
-    target_link_libraries(depth_vs_visp PRIVATE posekit::posekit CLI11::CLI11 nlohmann_json::nlohmann_json ${VISP_LIBRARIES}
+    add_executable(rgbd_vs_visp rgbd_vs_visp.cpp)
+    target_include_directories(rgbd_vs_visp SYSTEM PRIVATE ${VISP_INCLUDE_DIRS} ${STB_INCLUDE_DIR})
+    target_link_libraries(rgbd_vs_visp PRIVATE posekit::posekit CLI11::CLI11 nlohmann_json::nlohmann_json ${VISP_LIBRARIES}
                           ${STB_LIBRARY} posekit_warnings)
   endif()
   find_path(POSEKIT_PCL_INCLUDE_DIR pcl/registration/icp.h PATH_SUFFIXES pcl-1.14 pcl-1.13 pcl-1.12 pcl-1.11)
