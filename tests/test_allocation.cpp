@@ -7,6 +7,7 @@
 #include <posekit/depth/odometry.hpp>
 #include <posekit/depth/synthetic.hpp>
 #include <posekit/depth/tracker.hpp>
+#include <posekit/edge/modality.hpp>
 #include <posekit/edge/synthetic.hpp>
 #include <posekit/edge/tracker.hpp>
 #include <posekit/geometry/kdtree.hpp>
@@ -18,6 +19,7 @@
 #include <catch2/catch.hpp>
 
 #include <atomic>
+#include <cmath>
 #include <cstddef>
 #include <cstdlib>
 #include <new>
@@ -262,6 +264,38 @@ TEST_CASE("edge tracking allocates nothing after the first frame", "[alloc][edge
   for (std::size_t k = 1; k < frames.size(); ++k) {
     CHECK(allocations_in([&] { tracker.track(ImageView<const std::uint8_t>(frames[k].view()), report); }) == 0);
     CHECK(report.state == TrackingState::Tracking);
+  }
+
+  // The joint tracker skeleton: the edge modality with the dense depth of the same frames.
+  using Edges = edge::EdgeModality<camera::PinholeCamera<S>>;
+  using Dense = depth::DenseDepth<camera::PinholeCamera<S>>;
+  const camera::PinholeCamera<S> camera(cam);
+  Edges edges(camera);
+  Dense dense(camera);
+  REQUIRE(edges.set_model(mesh.view()));
+  REQUIRE(dense.set_model(mesh.view()));
+  track::Tracker<track::ConstantVelocity<S>, Edges, Dense> joint(std::make_tuple(edges, dense));
+  REQUIRE(joint.reset(T));
+  std::vector<Image<S>> depths(frames.size());
+  render::Renderer<S> renderer;
+  render::RenderMaps<S> maps;
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    Isometry3<S> Tk = T;
+    Tk.translation().x() += S(0.002) * S(k);
+    REQUIRE(renderer.render(mesh.view(), cam, Tk, maps));
+    depths[k] = maps.depth;
+    for (std::size_t i = 0; i < depths[k].size(); ++i)
+      if (!std::isfinite(depths[k].data()[i])) depths[k].data()[i] = S(0);
+  }
+  decltype(joint)::Report joint_report;
+  const auto frame = [&](std::size_t k) {
+    return track::RgbdFrame<S>{ImageView<const std::uint8_t>(frames[k].view()), ImageView<const S>(depths[k].view())};
+  };
+  REQUIRE(joint.track(frame(0), joint_report));
+  for (std::size_t k = 1; k < frames.size(); ++k) {
+    const track::RgbdFrame<S> f = frame(k);
+    CHECK(allocations_in([&] { joint.track(f, joint_report); }) == 0);
+    CHECK(joint_report.state == TrackingState::Tracking);
   }
 }
 

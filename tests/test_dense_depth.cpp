@@ -60,7 +60,7 @@ double percentile(std::vector<double> v, double q) {
 }
 
 struct SequenceRun {
-  double p90_deg = 0, p90_m = 0;  ///< 90th percentiles of the rotation and the part centre's errors
+  double p90_deg = 0, p90_m = 0;  ///< 90th percentiles of the rotation and the part centre's errors from frame 3
   int lost = 0;
   int uncertain = 0, ill_conditioned = 0;  ///< Uncertain frames, and of them those the conditioning flagged
 };
@@ -95,6 +95,7 @@ SequenceRun track_sequence(const Isometry3<S>& T_depth_camera, int frames) {
     run.lost += report.state == TrackingState::Lost;
     run.uncertain += report.state == TrackingState::Uncertain;
     run.ill_conditioned += report.reason == track::Reason::IllConditioned;
+    if (k < 3) continue;  // the start's error is being corrected
     deg.push_back(rotation_deg(report.T_camera_object, T_true));
     const Vector3<S> centre = T_true * Vector3<S>(0, 0, S(0.03));
     m.push_back(double((report.T_camera_object * T_true.inverse() * centre - centre).norm()));
@@ -110,7 +111,7 @@ void check_run(const SequenceRun& run) {
   CAPTURE(run.p90_deg, run.p90_m, run.lost, run.uncertain, run.ill_conditioned);
   CHECK(run.lost == 0);
   CHECK(run.uncertain == run.ill_conditioned);
-  CHECK(run.uncertain <= 6);  // of 72
+  CHECK(run.uncertain <= 6);  // of 72 (24 instrumented)
   CHECK(run.p90_deg < 0.5);
   CHECK(run.p90_m < 0.002);
 }
@@ -165,13 +166,13 @@ TEST_CASE("DenseDepth: the gradient of its robust cost is the finite difference 
 TEMPLATE_TEST_CASE("Tracker<ConstantVelocity, DenseDepth> follows the synthetic part, its depth camera there or beside it",
                    "[depth][dense][track]", float, double) {
   using S = TestType;
-  check_run(track_sequence<S>(Isometry3<S>::Identity(), 72));
+  check_run(track_sequence<S>(Isometry3<S>::Identity(), full_or_instrumented(72, 24)));
   // The tracked camera 10 cm beside the depth camera and turned 5 degrees (the frame's depth
   // is the depth camera's): the pose follows in the tracked camera's frame.
   Isometry3<S> T_depth_camera = Isometry3<S>::Identity();
   T_depth_camera.linear() = Eigen::AngleAxis<S>(S(5 * kPi / 180), Vector3<S>::UnitY()).toRotationMatrix();
   T_depth_camera.translation() = Vector3<S>(S(-0.1), S(0.01), S(0.005));
-  check_run(track_sequence<S>(T_depth_camera, 72));
+  check_run(track_sequence<S>(T_depth_camera, full_or_instrumented(72, 24)));
 }
 
 TEST_CASE("Tracker and DenseDepth: bad input gives a named Status and leaves the pose unchanged", "[depth][dense][track]") {

@@ -76,7 +76,7 @@ struct PlateRun {
   int tracking = 0;
 };
 
-/// Tracks 20 frames of the plate from a start 1.7 deg and 6 mm off.
+/// Tracks 20 frames of the plate (8 under the sanitizers) from a start 1.7 deg and 6 mm off.
 template <typename S, typename Tracker>
 PlateRun track_plate(Tracker& tracker) {
   PlateScene<S> scene;
@@ -86,7 +86,7 @@ PlateRun track_plate(Tracker& tracker) {
   REQUIRE(tracker.reset(T0));
   typename Tracker::Report report;
   PlateRun run;
-  for (int k = 0; k < 20; ++k) {
+  for (int k = 0; k < full_or_instrumented(20, 8); ++k) {
     REQUIRE(tracker.track(scene.frame(k), report));
     run.tracking += report.state == TrackingState::Tracking;
     if (k < 3) continue;  // the start's error is being corrected
@@ -127,12 +127,13 @@ TEMPLATE_TEST_CASE("Edges alone slide along the line of sight and depth alone ac
           p90(j.deg), j.worst_mm, j.tracking);
   // Measured (float): edges alone p90 3.0 deg, 3.1 mm along the axis, 0.19 mm across it; depth
   // alone 13.2 mm across, 1.3 mm along; joint p90 0.11 deg, 0.19 mm at worst.
-  CHECK(e.worst_along_axis_mm > 1.5);
-  CHECK(d.worst_in_plane_mm > 5.0);
+  CHECK(j.tracking == full_or_instrumented(20, 8));
   CHECK(p90(j.deg) < 0.2);
   CHECK(*std::max_element(j.deg.begin(), j.deg.end()) < 0.3);
   CHECK(j.worst_mm < 1.0);
-  CHECK(j.tracking == 20);
+  if (kSanitized) return;  // the slides grow over the whole run
+  CHECK(e.worst_along_axis_mm > 1.5);
+  CHECK(d.worst_in_plane_mm > 5.0);
 }
 
 TEST_CASE("The joint tracker: a cue with no data leaves the frame to the others, and bad input names its Status",
