@@ -6,14 +6,14 @@
 /// pose). The dense-depth feature of ViSP's generic tracker (Trinh, Spindler, Marchand &
 /// Chaumette 2018), on posekit's camera models and robust kernels.
 ///
-/// Once per frame, at the prediction T_pred (T_camera_object, camera = the tracker's, e.g. the
-/// colour camera) and the depth camera's pose M = T_depth_camera:
-///   - the model is rendered in the depth camera at 1/step resolution (face ids), at M T_pred;
+/// Each round, at its start pose T (T_camera_object, camera = the tracker's, e.g. the colour
+/// camera) and the depth camera's pose M = T_depth_camera:
+///   - the model is rendered in the depth camera at 1/step resolution (face ids), at M T;
 ///   - depth pixel u = step (i, j) gives the point p_d = z ray(u) (the depth camera's full
 ///     model, so distortion is honoured; the rays are tabulated once), kept when the render
-///     has the same front face f within `margin` render pixels of it, the face is seen within
-///     max_view_angle, and |r| <= max_distance at T_pred; it is stored in the camera frame,
-///     p = M^-1 p_d.
+///     shows the same surface `margin` render pixels around it (faces within max_crease_angle
+///     count as one), its face is seen within max_view_angle, and |r| <= max_distance at T;
+///     it is stored in the camera frame, p = M^-1 p_d.
 /// Each linearisation at T (plane n_o . X + d_o = 0 of face f in the object frame, outward n_o):
 ///
 ///     n = R n_o,  d = d_o - n . t,   r(T) = n . p + d                       (metres)
@@ -21,7 +21,7 @@
 ///
 /// with a Tukey kernel at the MAD scale (floored at min_scale). r < 0 is a point behind the
 /// face, inside the object: beyond see_through_gap the sensor saw through where the model
-/// should be. Nothing is allocated after set_camera and set_model.
+/// should be. Nothing is allocated after the first frame.
 
 #include <posekit/camera/camera.hpp>
 #include <posekit/core/image.hpp>
