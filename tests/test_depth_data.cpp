@@ -210,12 +210,7 @@ void track_dense(const Camera& camera, const posekit::render::Mesh<float>& mesh,
   Dense dense(camera, T_depth_color.cast<float>());
   REQUIRE(dense.set_model(mesh.view()));
   posekit::track::Tracker<Motion, Dense> tracker(std::make_tuple(dense), {}, Motion(Motion::Options{false}));
-  posekit::Vector3<float> lo = mesh.vertices.front(), hi = lo;
-  for (const auto& v : mesh.vertices) {
-    lo = lo.cwiseMin(v);
-    hi = hi.cwiseMax(v);
-  }
-  REQUIRE(tracker.set_pivot((lo + hi) / 2));
+  REQUIRE(tracker.set_pivot(posekit_test::box_centre(mesh)));
   REQUIRE(tracker.reset(T_init.cast<float>()));
   posekit::Image<float> depth;
   std::string error;

@@ -33,6 +33,20 @@
 
 namespace posekit::edge {
 
+/// The edge cue's thresholds (EdgeTracker's and EdgeModality's): Tracking with at least 60% of the control points matched at an
+/// RMS distance of at most 0.8 px; Lost below 25% or for a correction beyond 0.35 rad / 0.08
+/// model units at the model's origin.
+template <typename Scalar>
+track::GateOptions<Scalar> default_gate() {
+  track::GateOptions<Scalar> g;
+  g.min_fitness_tracking = Scalar(0.6);
+  g.max_residual_tracking = Scalar(0.8);
+  g.min_fitness_uncertain = Scalar(0.25);
+  g.max_step_rotation = Scalar(0.35);
+  g.max_step_translation = Scalar(0.08);
+  return g;
+}
+
 template <typename Scalar>
 struct EdgeModalityOptions {
   EdgeModelOptions<Scalar> model;
@@ -45,13 +59,8 @@ struct EdgeModalityOptions {
   Scalar max_scale = std::numeric_limits<Scalar>::infinity();  ///< pixels: and its cap
   Scalar weight = Scalar(1);                                   ///< relative weight in a joint solve
   /// Tracking / Uncertain / Lost of this cue (fitness: matched / control points; residual: their
-  /// RMS distance, pixels): the edge tracker's thresholds.
-  track::GateOptions<Scalar> gate = [] {
-    track::GateOptions<Scalar> g;
-    g.min_fitness_tracking = Scalar(0.6);
-    g.max_residual_tracking = Scalar(0.8);
-    return g;
-  }();
+  /// RMS distance, pixels).
+  track::GateOptions<Scalar> gate = default_gate<Scalar>();
 };
 
 template <typename Scalar>
@@ -169,17 +178,7 @@ class EdgeModality {
   void learn(TrackingState state, const Frame&, const Isometry3<Scalar>& T_camera_object) {
     if (state == TrackingState::Lost) appearance_.forget();
     if (state != TrackingState::Tracking || !options_.use_appearance) return;
-    for (const EdgeMeasurement<Scalar>& m : measurements_) {
-      const ControlPoint<Scalar>& cp = points_[static_cast<std::size_t>(m.point)];
-      const std::ptrdiff_t site = appearance_.site(cp);
-      if (site < 0) continue;
-      Scalar base = 0;
-      if (!edge_residual(camera_, cp, T_camera_object, Scalar(0), base)) continue;
-      const int best = nearest_hypothesis(m, base);
-      if (!(std::abs(base - m.offset[static_cast<std::size_t>(best)]) <= options_.match_distance)) continue;
-      appearance_.sign[static_cast<std::size_t>(site)] = m.sign[static_cast<std::size_t>(best)];
-      appearance_.strength[static_cast<std::size_t>(site)] = m.strength[static_cast<std::size_t>(best)];
-    }
+    learn_appearance(camera_, points_, measurements_, T_camera_object, options_.match_distance, appearance_);
   }
 
   /// The last round's control points and measurements (for overlays).

@@ -50,6 +50,26 @@ Status edge_residual(const CameraModel& camera, const ControlPoint<Scalar>& poin
   return Status::ok();
 }
 
+/// Each site's appearance at T from the matched points (nearest hypothesis within
+/// match_distance pixels): the sign and strength |g_n| of that hypothesis. Sites with no matched
+/// point keep what they had (an occluded stretch keeps its memory).
+template <typename CameraModel, typename Scalar = typename CameraModel::Scalar>
+void learn_appearance(const CameraModel& camera, const std::vector<ControlPoint<Scalar>>& points,
+                      const std::vector<EdgeMeasurement<Scalar>>& measurements, const Isometry3<Scalar>& T_camera_object,
+                      Scalar match_distance, EdgeAppearance<Scalar>& appearance) {
+  for (const EdgeMeasurement<Scalar>& m : measurements) {
+    const ControlPoint<Scalar>& cp = points[static_cast<std::size_t>(m.point)];
+    const std::ptrdiff_t site = appearance.site(cp);
+    if (site < 0) continue;
+    Scalar base = 0;
+    if (!edge_residual(camera, cp, T_camera_object, Scalar(0), base)) continue;
+    const int best = nearest_hypothesis(m, base);
+    if (!(std::abs(base - m.offset[static_cast<std::size_t>(best)]) <= match_distance)) continue;
+    appearance.sign[static_cast<std::size_t>(site)] = m.sign[static_cast<std::size_t>(best)];
+    appearance.strength[static_cast<std::size_t>(site)] = m.strength[static_cast<std::size_t>(best)];
+  }
+}
+
 /// Robust multi-hypothesis edge alignment over the measurements of one search.
 template <typename CameraModel, typename Kernel = robust::Tukey<typename CameraModel::Scalar>>
 class EdgeProblem {

@@ -45,6 +45,7 @@
 #include <posekit/core/status.hpp>
 #include <posekit/core/tracking_state.hpp>
 #include <posekit/edge/control_points.hpp>
+#include <posekit/edge/modality.hpp>
 #include <posekit/edge/model.hpp>
 #include <posekit/edge/primitives.hpp>
 #include <posekit/edge/problem.hpp>
@@ -68,20 +69,6 @@ namespace edge {
 
 /// Pyramid levels the tracker can use.
 inline constexpr int kMaxLevels = 3;
-
-/// The edge tracker's thresholds: Tracking with at least 60% of the control points matched at an
-/// RMS distance of at most 0.8 px; Lost below 25% or for a correction beyond 0.35 rad / 0.08
-/// model units at the model's origin.
-template <typename Scalar>
-track::GateOptions<Scalar> default_gate() {
-  track::GateOptions<Scalar> g;
-  g.min_fitness_tracking = Scalar(0.6);
-  g.max_residual_tracking = Scalar(0.8);
-  g.min_fitness_uncertain = Scalar(0.25);
-  g.max_step_rotation = Scalar(0.35);
-  g.max_step_translation = Scalar(0.08);
-  return g;
-}
 
 template <typename Scalar>
 struct EdgeTrackerOptions {
@@ -337,7 +324,8 @@ class EdgeTracker {
     } else {
       const Isometry3<Scalar> T_new = se3::normalized(T);
       motion_.accept(T_new);
-      if (options_.use_appearance && report.state == TrackingState::Tracking) learn_appearance(T_new);
+      if (options_.use_appearance && report.state == TrackingState::Tracking)
+        learn_appearance(levels_[0].camera, points_, measurements_, T_new, options_.match_distance, appearance_);
       if (options_.texture.enabled && texture_due(report.state, T_new)) learn_texture(image, T_new);
     }
     report.T_camera_object = motion_.pose();
@@ -606,23 +594,6 @@ class EdgeTracker {
     if (!sample_texture(texture_maps_, levels_[0].camera, T, ImageView<const Scalar>(texture_grey_.view()), texture_gradient_,
                         options_.texture, texture_points_))
       texture_points_.clear();
-  }
-
-  /// Each site's appearance at T from the matched points (nearest hypothesis within
-  /// match_distance): the sign and strength |g_n| of that hypothesis. Sites with no matched
-  /// point this frame keep what they had (an occluded stretch keeps its memory).
-  void learn_appearance(const Isometry3<Scalar>& T) {
-    for (const EdgeMeasurement<Scalar>& m : measurements_) {
-      const ControlPoint<Scalar>& cp = points_[static_cast<std::size_t>(m.point)];
-      const std::ptrdiff_t site = appearance_.site(cp);
-      if (site < 0) continue;
-      Scalar base = 0;
-      if (!edge_residual(levels_[0].camera, cp, T, Scalar(0), base)) continue;
-      const int best = nearest_hypothesis(m, base);
-      if (!(std::abs(base - m.offset[static_cast<std::size_t>(best)]) <= options_.match_distance)) continue;
-      appearance_.sign[static_cast<std::size_t>(site)] = m.sign[static_cast<std::size_t>(best)];
-      appearance_.strength[static_cast<std::size_t>(site)] = m.strength[static_cast<std::size_t>(best)];
-    }
   }
 
   Camera camera_;
