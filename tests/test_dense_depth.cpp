@@ -235,7 +235,10 @@ TEST_CASE("Tracker and DenseDepth: bad input gives a named Status and leaves the
   CHECK(Dense<S>(seq.camera(), Isometry3<S>::Identity(), bad).status().code() == StatusCode::InvalidArgument);
   Dense<S> no_model(seq.camera());
   CHECK(no_model.prepare(frame, T_gt).code() == StatusCode::InvalidArgument);
+  bad = {};
+  bad.gate.max_step_rotation = 0;  // the step bound lives in the modality's gate
+  CHECK(Dense<S>(seq.camera(), Isometry3<S>::Identity(), bad).status().code() == StatusCode::InvalidArgument);
   track::TrackerOptions<S> bad_tracker;
-  bad_tracker.max_step_rotation = 0;
+  bad_tracker.rounds = 0;
   CHECK(DenseTracker<S>(std::make_tuple(dense), bad_tracker).status().code() == StatusCode::InvalidArgument);
 }

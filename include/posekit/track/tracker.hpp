@@ -14,10 +14,11 @@
 ///    lambda_k (the modality's weight()). The rounds end when every scale changed by at most
 ///    irls.scale_tolerance, or after irls.max_rounds; steps 2-3 repeat `rounds` times, each
 ///    preparing at the pose the last solve reached;
-/// 4. each modality's evidence at the result, judged by its own gate (track/gate.hpp); the
-///    frame's state is the best of theirs (a cue that is occluded or out of range does not
-///    lose a frame the others hold), Lost when the correction of T_pred exceeds the tracker's
-///    max_step_* at the model's origin; the motion model accepts or loses the frame.
+/// 4. each modality's evidence at the result, with the joint solve's conditioning and the
+///    correction of T_pred (measured at the model's origin), judged by its own gate
+///    (track/gate.hpp, whose max_step_* bound that correction); the frame's state is the best
+///    of theirs (a cue that is occluded or out of range does not lose a frame the others
+///    hold); the motion model accepts or loses the frame.
 ///
 /// **The modality contract** (`is_modality_v<M, Frame>`; a part that misses a member fails to
 /// compile with one sentence naming it):
@@ -143,8 +144,6 @@ struct TrackerOptions {
   /// further round prepares them again at the corrected pose (renders, samples, searches there)
   /// and solves again, so a prediction a few degrees off still gets its samples on the right faces.
   int rounds = 2;
-  Scalar max_step_rotation = Scalar(0.35);     ///< radians: a larger correction of the prediction is Lost
-  Scalar max_step_translation = Scalar(0.08);  ///< model units, at the model's origin
 };
 
 template <typename Scalar>
@@ -153,8 +152,6 @@ Status validate(const TrackerOptions<Scalar>& o) {
   if (o.solver.max_iterations < 1 || o.irls.max_rounds < 1 || !(o.irls.scale_tolerance >= 0) || o.rounds < 1)
     return Status(StatusCode::InvalidArgument,
                   "track::TrackerOptions: need solver.max_iterations, irls.max_rounds and rounds >= 1");
-  if (!(o.max_step_rotation > 0) || !(o.max_step_translation > 0))
-    return Status(StatusCode::InvalidArgument, "track::TrackerOptions: max_step_rotation and max_step_translation must be > 0");
   return Status::ok();
 }
 
@@ -394,18 +391,18 @@ class Tracker {
     report.state = TrackingState::Lost;
     report.reason = Reason::NotSolved;
     if (!solved) return;
-    if (!(step.step_rotation <= options_.max_step_rotation) || !(step.step_translation <= options_.max_step_translation)) {
-      report.reason = Reason::StepTooLarge;
-      return;
-    }
+    bool judged = false;
     for_each(report, [&](auto& m, ModalityReport<Scalar>& r) {
       if (!r.active) return;
       r.evidence = m.evidence(T);
       r.evidence.conditioning = report.conditioning;
+      r.evidence.step_rotation = step.step_rotation;
+      r.evidence.step_translation = step.step_translation;
       r.verdict = ConfidenceGate<Scalar>(m.gate()).judge(r.evidence);
-      if (better(r.verdict.state, report.state)) {
+      if (!judged || better(r.verdict.state, report.state)) {
         report.state = r.verdict.state;
         report.reason = r.verdict.reason;
+        judged = true;
       }
     });
   }
