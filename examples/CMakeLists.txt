@@ -101,3 +101,33 @@ if(POSEKIT_BUILD_TESTS)
                            --intrinsics "476 476 311 246" --inverse-distortion --init ${POSEKIT_CASTLE}/chateau.0.pos --poses /dev/null)
   endif()
 endif()
+
+# track_rgbd: edges, dense depth and texture in one robust solve (track/tracker.hpp).
+add_executable(track_rgbd track_rgbd.cpp)
+target_include_directories(track_rgbd SYSTEM PRIVATE ${STB_INCLUDE_DIR})
+target_link_libraries(track_rgbd PRIVATE posekit::posekit CLI11::CLI11 nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader
+                      ${STB_LIBRARY} posekit_warnings)
+if(POSEKIT_BUILD_TESTS)
+  posekit_cli_error_test(track_rgbd_missing_model "no_such_model.cao" track_rgbd --model no_such_model.cao
+                         --color c_%04d.png --depth d_%04d.png --intrinsics "500 500 320 240" --init "0 0 0.5 0 0 0 1" --poses /dev/null)
+  posekit_cli_error_test(track_rgbd_bad_modality "not \"colour\"" track_rgbd --model no_such_model.cao --color c_%04d.png
+                         --intrinsics "500 500 320 240" --modalities edges,colour --init "0 0 0.5 0 0 0 1" --poses /dev/null)
+  posekit_cli_error_test(track_rgbd_depth_needs_pattern "needs --depth" track_rgbd --model no_such_model.cao --color c_%04d.png
+                         --intrinsics "500 500 320 240" --modalities edges,depth --init "0 0 0.5 0 0 0 1" --poses /dev/null)
+  posekit_cli_error_test(track_rgbd_bad_intrinsics "--depth-intrinsics \"600 0 320 240\"" track_rgbd --model no_such_model.cao
+                         --color c_%04d.png --depth d_%04d.png --intrinsics "500 500 320 240" --depth-intrinsics "600 0 320 240"
+                         --init "0 0 0.5 0 0 0 1" --poses /dev/null)
+  set(POSEKIT_TEABOX_RGBD ${PROJECT_SOURCE_DIR}/../shared/data/visp_teabox_blender)
+  if(EXISTS ${POSEKIT_TEABOX_RGBD}/model/teabox/teabox.cao)
+    set(POSEKIT_TEABOX_RGBD_ARGS --model ${POSEKIT_TEABOX_RGBD}/model/teabox/teabox.cao
+        --color ${POSEKIT_TEABOX_RGBD}/color/%04d_L.jpg --intrinsics "700 700 319.5 239.5"
+        --depth ${POSEKIT_TEABOX_RGBD}/depth_png/depth_%04d.png --depth-scale 0.0001
+        --depth-intrinsics "600 600 319.5 239.5" --init ${POSEKIT_TEABOX_RGBD}/ground-truth/Camera_L_0001.txt --first 1)
+    # A depth_M_color that is not a pose (non-finite): refused, naming the flag.
+    posekit_cli_error_test(track_rgbd_bad_extrinsics "--depth-M-color" track_rgbd ${POSEKIT_TEABOX_RGBD_ARGS}
+                           --depth-M-color "nan 0 0 0 0 0 1" --last 2 --poses /dev/null)
+    add_test(NAME track_rgbd_teabox_runs COMMAND track_rgbd ${POSEKIT_TEABOX_RGBD_ARGS}
+             --depth-M-color ${POSEKIT_TEABOX_RGBD}/depth_M_color.txt --last 6 --modalities edges,depth,texture
+             --poses track_rgbd_teabox.txt --csv track_rgbd_teabox.csv --overlay ${CMAKE_CURRENT_BINARY_DIR} --every 5)
+  endif()
+endif()

@@ -20,10 +20,10 @@
 
 #include "io/cao_io.hpp"
 #include "io/mesh_io.hpp"
+#include "io/overlay.hpp"
 #include "io/rgbd_io.hpp"
 
 #include <CLI/CLI.hpp>
-#include <stb/stb_image_write.h>
 
 #include <algorithm>
 #include <chrono>
@@ -49,54 +49,26 @@ bool ends_with(const std::string& s, const char* ext) {
                                      [](char a, char b) { return std::tolower(static_cast<unsigned char>(a)) == b; });
 }
 
-struct Overlay {
-  posekit::edge::EdgeModel<Scalar> model;
-  posekit::render::Renderer<Scalar> renderer;
-  posekit::render::RenderMaps<Scalar> maps;
-  std::vector<posekit::edge::ControlPoint<Scalar>> dense;
-
-  /// The frame in grey, the visible model edges at T in the state's colour, matched points blue.
-  template <typename Tracker>
-  void draw(const posekit::Image<std::uint8_t>& grey, const posekit::render::Mesh<Scalar>& mesh, const Camera& camera,
-            const Tracker& tracker, posekit::TrackingState state, std::vector<unsigned char>& rgb) {
-    const int W = grey.width(), H = grey.height();
-    rgb.resize(static_cast<std::size_t>(W * H * 3));
-    for (int i = 0; i < W * H; ++i)
-      rgb[std::size_t(3 * i)] = rgb[std::size_t(3 * i + 1)] = rgb[std::size_t(3 * i + 2)] = grey.data()[i];
-    auto put = [&](const posekit::Vector2<Scalar>& q, const unsigned char* c, int radius) {
-      const int x0 = int(std::lround(q.x())), y0 = int(std::lround(q.y()));
-      for (int y = y0 - radius; y <= y0 + radius; ++y)
-        for (int x = x0 - radius; x <= x0 + radius; ++x) {
-          if (x < 0 || y < 0 || x >= W || y >= H) continue;
-          unsigned char* p = &rgb[static_cast<std::size_t>(3 * (y * W + x))];
-          p[0] = c[0];
-          p[1] = c[1];
-          p[2] = c[2];
-        }
-    };
-    const unsigned char colour[3][3] = {{40, 230, 40}, {250, 210, 30}, {240, 40, 40}};
-    const unsigned char blue[3] = {40, 120, 255};
-    const posekit::Isometry3<Scalar>& T = tracker.pose();
-    model.classify(T);
-    renderer.render(mesh.view(), camera, T, maps);
-    posekit::edge::ControlPointOptions<Scalar> dense_options;
-    dense_options.step = 1;
-    dense_options.border = 0;
-    dense_options.max_points = 200000;
-    posekit::edge::sample_control_points(model, camera, T, maps, dense_options, dense);
-    for (const auto& p : dense) put(p.pixel, colour[static_cast<int>(state)], 0);
-    // Matched points of the last search: the nearest hypothesis of each control point.
-    const auto& points = tracker.control_points();
-    for (const auto& m : tracker.measurements()) {
-      const auto& cp = points[static_cast<std::size_t>(m.point)];
-      Scalar base = 0;
-      if (!posekit::edge::edge_residual(camera, cp, T, Scalar(0), base)) continue;
-      const int best = posekit::edge::nearest_hypothesis(m, base);
-      if (std::abs(base - m.offset[std::size_t(best)]) > tracker.options().match_distance) continue;
-      put(posekit::Vector2<Scalar>(cp.pixel + m.offset[std::size_t(best)] * cp.normal), blue, 1);
-    }
+/// The frame in grey, the visible model edges at the tracked pose in the state's colour, and
+/// each control point's matched edge (the hypothesis nearest the model, within match_distance)
+/// in blue.
+template <typename Tracker>
+void draw_overlay(posekit_examples::Canvas& canvas, posekit_examples::ModelOutline<Scalar>& outline,
+                  const posekit::Image<std::uint8_t>& grey, const posekit::render::Mesh<Scalar>& mesh, const Camera& camera,
+                  const Tracker& tracker, posekit::TrackingState state) {
+  canvas.from_grey(grey);
+  const posekit::Isometry3<Scalar>& T = tracker.pose();
+  outline.draw(canvas, mesh.view(), camera, T, posekit_examples::state_colour(state));
+  const auto& points = tracker.control_points();
+  for (const auto& m : tracker.measurements()) {
+    const auto& cp = points[static_cast<std::size_t>(m.point)];
+    Scalar base = 0;
+    if (!posekit::edge::edge_residual(camera, cp, T, Scalar(0), base)) continue;
+    const int best = posekit::edge::nearest_hypothesis(m, base);
+    if (std::abs(base - m.offset[std::size_t(best)]) > tracker.options().match_distance) continue;
+    canvas.put(posekit::Vector2<Scalar>(cp.pixel + m.offset[std::size_t(best)] * cp.normal), {40, 120, 255}, 1);
   }
-};
+}
 
 template <typename Tracker>
 int run(Tracker& tracker, const posekit::render::Mesh<Scalar>& mesh, const Camera& camera, posekit::Image<std::uint8_t>& grey,
@@ -110,10 +82,10 @@ int run(Tracker& tracker, const posekit::render::Mesh<Scalar>& mesh, const Camer
     if (!csv) return fail(csv_path + ": cannot write");
     csv << "frame,ms,points,matched,fitness,residual,scale,step_deg,step_mm,state\n";
   }
-  Overlay overlay;
-  if (!overlay_dir.empty()) overlay.model.build(mesh.view());
+  posekit_examples::ModelOutline<Scalar> outline;
+  posekit_examples::Canvas canvas;
+  if (!overlay_dir.empty()) outline.build(mesh.view());
   posekit::edge::EdgeFrameReport<Scalar> report;
-  std::vector<unsigned char> rgb;
   std::vector<double> ms;
   int counts[3] = {0, 0, 0}, frames = 0;
   std::string error;
@@ -140,11 +112,10 @@ int run(Tracker& tracker, const posekit::render::Mesh<Scalar>& mesh, const Camer
       csv << row;
     }
     if (!overlay_dir.empty() && (k - first) % every == 0) {
-      overlay.draw(grey, mesh, camera, tracker, report.state, rgb);
+      draw_overlay(canvas, outline, grey, mesh, camera, tracker, report.state);
       char name[64];
       std::snprintf(name, sizeof name, "/edges_%04d.png", k);
-      if (!stbi_write_png((overlay_dir + name).c_str(), grey.width(), grey.height(), 3, rgb.data(), grey.width() * 3))
-        return fail(overlay_dir + name + ": cannot write (does the directory exist?)");
+      if (!canvas.write_png(overlay_dir + name)) return fail(overlay_dir + name + ": cannot write (does the directory exist?)");
     }
     if (frames % 50 == 0) std::fprintf(stderr, "track_edges: frame %d, %s, %.2f ms\n", k, posekit::to_string(report.state), t_ms);
   }

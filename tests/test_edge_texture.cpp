@@ -1,14 +1,18 @@
 // edge/texture.hpp: the photometric residual's Jacobian against finite differences, texture
 // sampling on the model's faces, photometric alignment alone recovering a known motion, the
-// tracker with the texture cue on a textured synthetic sequence, and bad input.
+// tracker with the texture cue on a textured synthetic sequence, the texture modality on the
+// tracker skeleton (alone and with the edges), and bad input.
 #include "edge_scene.hpp"
 
 #include <posekit/edge/synthetic.hpp>
+#include <posekit/edge/modality.hpp>
 #include <posekit/edge/texture.hpp>
+#include <posekit/edge/texture_modality.hpp>
 #include <posekit/edge/tracker.hpp>
 #include <posekit/render/mesh.hpp>
 #include <posekit/solve/gauss_newton.hpp>
 #include <posekit/solve/irls.hpp>
+#include <posekit/track/tracker.hpp>
 
 #include <catch2/catch.hpp>
 
@@ -276,4 +280,61 @@ TEMPLATE_TEST_CASE("binomial blur: the [1 4 6 4 1] / 16 kernel inside the box, t
   binomial_blur(ImageView<const std::uint8_t>(in.view()), box, 3, out, tmp);
   for (int y = box.y0; y <= box.y1; ++y)
     for (int x = box.x0; x <= box.x1; ++x) CHECK(std::abs(out(x, y) - S(40)) < S(1e-4));
+}
+
+TEMPLATE_TEST_CASE("texture modality on the tracker skeleton: alone and with the edges it tracks the textured box; bad input",
+                   "[edge][texture][track]", float, double) {
+  using S = TestType;
+  using Camera = camera::PinholeCamera<S>;
+  using Motion = track::ConstantVelocity<S>;
+  const camera::Pinhole<S> cam(S(600), S(600), S(319.5), S(239.5), 640, 480);
+  const auto mesh = render::make_box<S>(kBoxSize<S>);
+  TextureModality<Camera> texture{Camera(cam)};
+  EdgeModality<Camera> edges{Camera(cam)};
+  REQUIRE(texture.status());
+  // No model yet: prepare() says so.
+  {
+    track::Tracker<Motion, TextureModality<Camera>> bare(std::make_tuple(texture));
+    REQUIRE(bare.reset(textured_box_pose<S>()));
+    Image<std::uint8_t> grey(640, 480);
+    track::RgbdFrame<S> frame;
+    frame.grey = ImageView<const std::uint8_t>(grey.view());
+    typename decltype(bare)::Report report;
+    CHECK(bare.track(frame, report).code() == StatusCode::InvalidArgument);
+  }
+  REQUIRE(texture.set_model(mesh.view()));
+  REQUIRE(edges.set_model(mesh.view()));
+  auto scene = textured_scene<S>();
+  Vector6<S> motion;
+  motion << S(0.0008), S(0.0005), S(-0.0005), S(0.004), S(0.003), S(-0.005);  // per frame: 0.07 deg, 7 mm (about 6 px)
+  const auto run = [&](auto tracker, const char* who) {
+    const Isometry3<S> T0 = textured_box_pose<S>();
+    REQUIRE(tracker.reset(T0));
+    Isometry3<S> T_true = T0;
+    typename decltype(tracker)::Report report;
+    Image<std::uint8_t> grey;
+    for (int k = 0; k < 12; ++k) {
+      scene.seed = unsigned(k + 1);
+      REQUIRE(render_scene(mesh.view(), cam, T_true, scene, grey));
+      track::RgbdFrame<S> frame;
+      frame.grey = ImageView<const std::uint8_t>(grey.view());
+      REQUIRE(tracker.track(frame, report));
+      INFO(who << ", frame " << k);
+      CHECK(report.state == TrackingState::Tracking);
+      const Isometry3<S> error = report.T_camera_object * T_true.inverse();
+      CHECK(so3::angle(so3::log(Matrix3<S>(error.linear()))) < S(0.5 * kPi / 180));
+      CHECK((error * T_true.translation() - T_true.translation()).norm() < S(0.002));
+      // (The speed changes every frame, so constant velocity alone would be 2-4 mm off.)
+      T_true = se3::exp(Vector6<S>(motion * S(k % 2 == 0 ? 0.5 : 1.0))) * T_true;
+    }
+    // A frame of another size: SizeMismatch, the pose unchanged.
+    const Isometry3<S> before = tracker.pose();
+    Image<std::uint8_t> small(320, 240);
+    track::RgbdFrame<S> bad;
+    bad.grey = ImageView<const std::uint8_t>(small.view());
+    CHECK(tracker.track(bad, report).code() == StatusCode::SizeMismatch);
+    CHECK(tracker.pose().matrix() == before.matrix());
+  };
+  run(track::Tracker<Motion, TextureModality<Camera>>(std::make_tuple(texture)), "texture alone");
+  run(track::Tracker<Motion, EdgeModality<Camera>, TextureModality<Camera>>(std::make_tuple(edges, texture)), "edges + texture");
 }

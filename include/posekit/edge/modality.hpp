@@ -173,6 +173,12 @@ class EdgeModality {
   Scalar weight() const { return options_.weight; }
   const track::GateOptions<Scalar>& gate() const { return options_.gate; }
 
+  /// A restart (Tracker::reset): the sites' contrasts and the faces' visibility are forgotten.
+  void reset(const Isometry3<Scalar>& /*T_camera_object*/) {
+    appearance_.forget();
+    model_.reset_visibility();
+  }
+
   /// After the frame: a Tracking frame teaches each site its contrast, a Lost one forgets all.
   template <typename Frame>
   void learn(TrackingState state, const Frame&, const Isometry3<Scalar>& T_camera_object) {

@@ -330,6 +330,25 @@ class TextureTerm {
     return used;
   }
 
+  /// Points whose residual r - b_f at T has a positive weight at the term's scale (the offsets
+  /// of the last linearisation), and their RMS (grey levels) in `*rms` when given.
+  std::size_t count_inliers(const Isometry3<Scalar>& T_camera_object, Scalar* rms = nullptr) {
+    if (rms) *rms = 0;
+    if (!active()) return 0;
+    evaluate(T_camera_object, false);
+    std::size_t n = 0;
+    Scalar sum = 0;
+    for (std::size_t i = 0; i < points_->size(); ++i) {
+      if (!rows_[i].usable) continue;
+      const Scalar r = rows_[i].r - offset(i);
+      if (!(kernel_.weight(r * r) > 0)) continue;
+      ++n;
+      sum += r * r;
+    }
+    if (rms && n > 0) *rms = std::sqrt(sum / Scalar(n));
+    return n;
+  }
+
   /// Points that project usably at T (facing the camera, inside the frame box).
   std::size_t usable(const Isometry3<Scalar>& T_camera_object) const {
     if (!active()) return 0;

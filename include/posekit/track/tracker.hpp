@@ -37,7 +37,8 @@
 /// Jacobians are taken w.r.t. the left increment of T = T_camera_object (core/se3.hpp); a
 /// modality whose sensor is another camera holds that camera's pose in the tracker's frame.
 /// Optional: `void learn(TrackingState, const Frame&, const Isometry3<Scalar>& T)`, called after
-/// the state is known (appearance, keyframes).
+/// the state is known (appearance, keyframes), and `void reset(const Isometry3<Scalar>& T)`,
+/// called by Tracker::reset (forget what was learnt; a keyframe cue takes its next at T).
 /// A `Frame` is any struct with the members the modalities read (RgbdFrame: grey, depth).
 /// Nothing is allocated by track() when the modalities allocate nothing.
 
@@ -90,6 +91,8 @@ using gate_op = decltype(std::declval<const M&>().gate());
 template <typename M, typename Frame>
 using learn_op =
     decltype(std::declval<M&>().learn(TrackingState::Tracking, std::declval<const Frame&>(), std::declval<iso_of<M>>()));
+template <typename M>
+using reset_op = decltype(std::declval<M&>().reset(std::declval<iso_of<M>>()));
 template <typename M>
 using scalar_of = typename M::Scalar;
 
@@ -225,6 +228,15 @@ class Tracker {
       return Status(StatusCode::BehindCamera, "track::Tracker::reset: the model is behind the camera");
     motion_.reset(T_camera_object);
     has_pose_ = true;
+    std::apply(
+        [&](auto&... m) {
+          (
+              [&](auto& one) {
+                if constexpr (traits::is_detected_v<detail::reset_op, std::decay_t<decltype(one)>>) one.reset(T_camera_object);
+              }(m),
+              ...);
+        },
+        modalities_);
     return Status::ok();
   }
 

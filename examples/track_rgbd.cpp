@@ -1,0 +1,437 @@
+// track_rgbd: track a rigid object through an RGB-D sequence with posekit's joint tracker
+// (track/tracker.hpp): the edges of the colour camera (edge/modality.hpp), the dense depth of a
+// depth camera that may be another camera with distortion (depth/dense.hpp) and the texture of
+// the colour camera (edge/texture_modality.hpp), any subset of them, in one robust solve.
+//
+//   track_rgbd --model teabox.cao --color color/%04d_L.jpg --intrinsics "700 700 319.5 239.5"
+//       --depth depth/depth_%04d.png --depth-scale 0.0001 --depth-intrinsics "600 600 319.5 239.5"
+//       --depth-M-color depth_M_color.txt --init cMo_0001.txt --first 1 --last 49
+//       --modalities edges,depth --poses poses.txt [--csv frames.csv] [--overlay DIR] [--every K]
+//
+// Poses (--init, --poses) are the colour camera's cMo (object to camera, metres). Without
+// --depth-intrinsics the depth is registered to the colour image (same camera, same size);
+// with it, the depth camera is its own (--depth-distortion, --inverse-distortion) at
+// --depth-M-color (X_depth = M X_colour; default the identity). metres = depth-scale * raw +
+// depth-offset (raw > 0; 0 is no measurement).
+//
+// --poses writes "frame tx ty tz qx qy qz qw" per frame. --csv writes per frame: frame, ms,
+// state, reason, iterations, conditioning, step_deg, step_mm, then for each modality given:
+// its points (edges: control points; depth: samples; texture: keyframe points), fitness,
+// residual and scale (edges px, depth mm, texture grey levels), state and reason by its own
+// gate. --overlay writes PNGs of the colour frame with the visible model edges at the tracked
+// pose in the state's colour (green Tracking, yellow Uncertain, red Lost) and each cue's
+// matches in its own colour: edges blue, depth samples cyan, texture points orange.
+// POSE: a ViSP .pos (tx ty tz theta-u), a 4x4 JSON or 16-number text file, or
+// "tx ty tz qx qy qz qw". Exit 0 on success, 1 for a file or data error (the message names the
+// file), 2 for a usage error.
+
+#include <posekit/depth/dense.hpp>
+#include <posekit/edge/modality.hpp>
+#include <posekit/edge/texture_modality.hpp>
+#include <posekit/track/tracker.hpp>
+
+#include "io/cao_io.hpp"
+#include "io/mesh_io.hpp"
+#include "io/overlay.hpp"
+#include "io/rgbd_io.hpp"
+
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+using Scalar = float;
+using Pose = posekit::Isometry3<double>;
+using ColorCamera = posekit::camera::PinholeCamera<Scalar>;
+using Iso = posekit::Isometry3<Scalar>;
+
+int fail(const std::string& message) {
+  std::fprintf(stderr, "track_rgbd: %s\n", message.c_str());
+  return 1;
+}
+
+int usage(const std::string& message) {
+  std::fprintf(stderr, "track_rgbd: %s (see --help)\n", message.c_str());
+  return 2;
+}
+
+template <typename M, typename Frame>
+auto learn_of(M& m, posekit::TrackingState s, const Frame& f, const Iso& T, int) -> decltype(m.learn(s, f, T), void()) {
+  m.learn(s, f, T);
+}
+template <typename M, typename Frame>
+void learn_of(M&, posekit::TrackingState, const Frame&, const Iso&, long) {}
+template <typename M>
+auto reset_of(M& m, const Iso& T, int) -> decltype(m.reset(T), void()) {
+  m.reset(T);
+}
+template <typename M>
+void reset_of(M&, const Iso&, long) {}
+
+/// A modality switched on or off at run time: off, it prepares nothing and has no data, so one
+/// Tracker type serves every subset of --modalities.
+template <typename M>
+struct Switched {
+  using Scalar = typename M::Scalar;
+  M m;
+  bool on = true;
+
+  template <typename Frame>
+  posekit::Status prepare(const Frame& frame, const Iso& T, int round) {
+    return on ? m.prepare(frame, T, round) : posekit::Status::ok();
+  }
+  bool active() const { return on && m.active(); }
+  posekit::Result<Scalar> update_scale(const Iso& T) { return m.update_scale(T); }
+  template <typename Accumulator>
+  posekit::Status linearize(const Iso& T, Accumulator& ne) {
+    return m.linearize(T, ne);
+  }
+  posekit::track::Evidence<Scalar> evidence(const Iso& T) { return m.evidence(T); }
+  Scalar weight() const { return m.weight(); }
+  const posekit::track::GateOptions<Scalar>& gate() const { return m.gate(); }
+  template <typename Frame>
+  void learn(posekit::TrackingState state, const Frame& frame, const Iso& T) {
+    if (on) learn_of(m, state, frame, T, 0);
+  }
+  void reset(const Iso& T) { reset_of(m, T, 0); }
+};
+
+struct Settings {
+  std::string model_path, color_pattern, depth_pattern, poses_path, csv_path, overlay_dir;
+  float depth_scale = 0.001f, depth_offset = 0.0f, texture_weight = 0.05f;
+  int first = 0, last = -1, every = 10, step = 2;
+  bool edges = false, depth = false, texture = false, no_velocity = false;
+  Pose T_init = Pose::Identity();         ///< --init: the colour camera's cMo
+  Pose T_depth_color = Pose::Identity();  ///< --depth-M-color
+  posekit::camera::Pinhole<Scalar> color;
+  posekit::render::Mesh<Scalar> mesh;
+  std::vector<posekit::edge::ModelLine<Scalar>> free_lines;
+};
+
+/// Frame k: the grey colour image (when a cue or the overlay reads it) and the depth in
+/// metres (when the depth cue is on). Sizes are checked against the cameras.
+bool read_frame(const Settings& s, int depth_width, int depth_height, int k, posekit::Image<std::uint8_t>& grey,
+                posekit::Image<Scalar>& depth, std::string& error) {
+  if (!s.color_pattern.empty()) {
+    const std::string path = posekit_examples::format_frame(s.color_pattern, k);
+    if (!posekit_examples::read_grey(path, grey, error)) return false;
+    if (grey.width() != s.color.width || grey.height() != s.color.height) {
+      error = path + ": " + std::to_string(grey.width()) + "x" + std::to_string(grey.height()) + ", not the first frame's " +
+              std::to_string(s.color.width) + "x" + std::to_string(s.color.height);
+      return false;
+    }
+  }
+  if (!s.depth) return true;
+  const std::string path = posekit_examples::format_frame(s.depth_pattern, k);
+  if (!posekit_examples::read_depth(path, s.depth_scale, depth, error)) return false;
+  if (depth.width() != depth_width || depth.height() != depth_height) {
+    error = path + ": " + std::to_string(depth.width()) + "x" + std::to_string(depth.height()) + ", not the depth camera's " +
+            std::to_string(depth_width) + "x" + std::to_string(depth_height);
+    return false;
+  }
+  if (s.depth_offset != 0)
+    for (std::size_t i = 0; i < depth.size(); ++i)
+      if (depth.data()[i] > 0) depth.data()[i] += s.depth_offset;
+  return true;
+}
+
+/// The per-modality CSV columns: points, fitness, residual, scale, state, reason.
+template <typename Scalar_>
+void csv_modality(std::ostringstream& row, std::size_t points, const posekit::track::ModalityReport<Scalar_>& r, double unit) {
+  char cell[160];
+  if (!r.active) {
+    std::snprintf(cell, sizeof cell, ",%zu,,,,,%s", points, r.status.message());
+  } else {
+    std::snprintf(cell, sizeof cell, ",%zu,%.4f,%.4f,%.4f,%s,%s", points, double(r.evidence.fitness),
+                  double(r.evidence.residual) * unit, double(r.scale) * unit, posekit::to_string(r.verdict.state),
+                  posekit::track::to_string(r.verdict.reason));
+  }
+  row << cell;
+}
+
+template <typename Tracker, typename EdgesM, typename DepthM, typename TextureM>
+void draw_overlay(posekit_examples::Canvas& canvas, posekit_examples::ModelOutline<Scalar>& outline, const Settings& s,
+                  const Tracker& tracker, const EdgesM& edges, const DepthM& depth, const TextureM& texture,
+                  posekit::TrackingState state) {
+  const Iso& T = tracker.pose();
+  outline.draw(canvas, s.mesh.view(), s.color, T, posekit_examples::state_colour(state));
+  const ColorCamera camera(s.color);
+  if (s.depth) {
+    const auto& samples = depth.sample_points();
+    for (std::size_t i = 0; i < samples.size(); i += 3) {
+      posekit::Vector2<Scalar> q;
+      if (camera.project(samples[i].point, q)) canvas.put(q, {0, 220, 230});
+    }
+  }
+  if (s.texture)
+    for (const auto& p : texture.keyframe_points()) {
+      posekit::Vector2<Scalar> q;
+      if (camera.project(posekit::Vector3<Scalar>(T * p.point_object), q)) canvas.put(q, {255, 140, 0});
+    }
+  if (s.edges) {
+    const auto& points = edges.control_points();
+    for (const auto& m : edges.measurements()) {
+      const auto& cp = points[static_cast<std::size_t>(m.point)];
+      Scalar base = 0;
+      if (!posekit::edge::edge_residual(camera, cp, T, Scalar(0), base)) continue;
+      const int best = posekit::edge::nearest_hypothesis(m, base);
+      if (std::abs(base - m.offset[std::size_t(best)]) > edges.options().match_distance) continue;
+      canvas.put(posekit::Vector2<Scalar>(cp.pixel + m.offset[std::size_t(best)] * cp.normal), {40, 120, 255}, 1);
+    }
+  }
+}
+
+template <typename DepthCamera>
+int run(const Settings& s, const DepthCamera& depth_camera) {
+  using Edges = Switched<posekit::edge::EdgeModality<ColorCamera>>;
+  using Depth = Switched<posekit::depth::DenseDepth<DepthCamera>>;
+  using Texture = Switched<posekit::edge::TextureModality<ColorCamera>>;
+  using Motion = posekit::track::ConstantVelocity<Scalar>;
+  using Tracker = posekit::track::Tracker<Motion, Edges, Depth, Texture>;
+
+  const ColorCamera color(s.color);
+  posekit::depth::DenseDepthOptions<Scalar> depth_options;
+  depth_options.step = s.step;
+  posekit::edge::TextureModalityOptions<Scalar> texture_options;
+  texture_options.texture.weight = s.texture_weight;
+  Edges edges{posekit::edge::EdgeModality<ColorCamera>(color), s.edges};
+  Depth depth{posekit::depth::DenseDepth<DepthCamera>(depth_camera, s.T_depth_color.cast<Scalar>(), depth_options), s.depth};
+  Texture texture{posekit::edge::TextureModality<ColorCamera>(color, texture_options), s.texture};
+  const char* names[3] = {"edges", "depth", "texture"};
+  const posekit::Status built[3] = {edges.m.status() ? edges.m.set_model(s.mesh.view(), s.free_lines) : edges.m.status(),
+                                    depth.m.status() ? depth.m.set_model(s.mesh.view()) : depth.m.status(),
+                                    texture.m.status() ? texture.m.set_model(s.mesh.view()) : texture.m.status()};
+  for (int i = 0; i < 3; ++i)
+    if (!built[i]) return fail(s.model_path + " (" + names[i] + "): " + built[i].message());
+
+  Tracker tracker(std::make_tuple(edges, depth, texture), {}, Motion(Motion::Options{!s.no_velocity}));
+  posekit::Vector3<Scalar> lo = s.mesh.vertices.front(), hi = lo;
+  for (const auto& v : s.mesh.vertices) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  tracker.set_pivot((lo + hi) / 2);
+  if (posekit::Status st = tracker.reset(s.T_init.cast<Scalar>()); !st) return fail("--init: " + std::string(st.message()));
+
+  std::ofstream poses(s.poses_path);
+  if (!poses) return fail(s.poses_path + ": cannot write");
+  std::ofstream csv;
+  if (!s.csv_path.empty()) {
+    csv.open(s.csv_path);
+    if (!csv) return fail(s.csv_path + ": cannot write");
+    csv << "frame,ms,state,reason,iterations,conditioning,step_deg,step_mm";
+    const bool on[3] = {s.edges, s.depth, s.texture};
+    const char* units[3] = {"px", "mm", "grey"};
+    for (int i = 0; i < 3; ++i)
+      if (on[i])
+        csv << "," << names[i] << "_points," << names[i] << "_fitness," << names[i] << "_residual_" << units[i] << "," << names[i]
+            << "_scale_" << units[i] << "," << names[i] << "_state," << names[i] << "_reason";
+    csv << "\n";
+  }
+  posekit_examples::ModelOutline<Scalar> outline;
+  posekit_examples::Canvas canvas;
+  if (!s.overlay_dir.empty()) {
+    if (posekit::Status st = outline.build(s.mesh.view()); !st) return fail(s.model_path + ": " + st.message());
+  }
+  posekit::Image<std::uint8_t> grey;
+  posekit::Image<Scalar> depth_image;
+  typename Tracker::Report report;
+  std::vector<double> ms;
+  int counts[3] = {0, 0, 0}, frames = 0;
+  std::string error;
+  const auto& dp = depth_camera.projection();
+  for (int k = s.first; s.last < 0 || k <= s.last; ++k) {
+    const std::string key_path = posekit_examples::format_frame(s.color_pattern.empty() ? s.depth_pattern : s.color_pattern, k);
+    if (s.last < 0 && k > s.first && !std::ifstream(key_path)) break;  // the end of an open-ended sequence
+    if (!read_frame(s, dp.width, dp.height, k, grey, depth_image, error)) return fail(error);
+    posekit::track::RgbdFrame<Scalar> frame;
+    if (!s.color_pattern.empty()) frame.grey = posekit::ImageView<const std::uint8_t>(grey.view());
+    if (s.depth) frame.depth = posekit::ImageView<const Scalar>(depth_image.view());
+    const auto t0 = std::chrono::steady_clock::now();
+    const posekit::Status st = tracker.track(frame, report);
+    const double t_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    if (!st) return fail(key_path + ": " + st.message());
+    ms.push_back(t_ms);
+    ++counts[static_cast<int>(report.state)];
+    ++frames;
+    poses << posekit_examples::pose_line(k, report.T_camera_object.template cast<double>()) << "\n";
+    if (csv.is_open()) {
+      std::ostringstream row;
+      char head[192];
+      std::snprintf(head, sizeof head, "%d,%.3f,%s,%s,%d,%.4f,%.3f,%.2f", k, t_ms, posekit::to_string(report.state),
+                    posekit::track::to_string(report.reason), report.iterations, double(report.conditioning),
+                    double(report.step_rotation) * 180 / posekit::kPi, double(report.step_translation) * 1000);
+      row << head;
+      if (s.edges) csv_modality(row, tracker.template modality<0>().m.control_points().size(), report.modalities[0], 1.0);
+      if (s.depth) csv_modality(row, tracker.template modality<1>().m.samples(), report.modalities[1], 1000.0);
+      if (s.texture) csv_modality(row, tracker.template modality<2>().m.keyframe_points().size(), report.modalities[2], 1.0);
+      csv << row.str() << "\n";
+    }
+    if (!s.overlay_dir.empty() && (k - s.first) % s.every == 0) {
+      canvas.from_grey(grey);
+      draw_overlay(canvas, outline, s, tracker, tracker.template modality<0>().m, tracker.template modality<1>().m,
+                   tracker.template modality<2>().m, report.state);
+      char name[64];
+      std::snprintf(name, sizeof name, "/rgbd_%04d.png", k);
+      if (!canvas.write_png(s.overlay_dir + name))
+        return fail(s.overlay_dir + name + ": cannot write (does the directory exist?)");
+    }
+    if (frames % 50 == 0) std::fprintf(stderr, "track_rgbd: frame %d, %s, %.2f ms\n", k, posekit::to_string(report.state), t_ms);
+  }
+  if (frames == 0) return fail(posekit_examples::format_frame(s.color_pattern, s.first) + ": no frames");
+  std::sort(ms.begin(), ms.end());
+  std::printf("%d frames: Tracking %d, Uncertain %d, Lost %d; median %.2f ms per frame (one thread)\n", frames, counts[0],
+              counts[1], counts[2], ms[ms.size() / 2]);
+  std::printf("poses in %s\n", s.poses_path.c_str());
+  return 0;
+}
+
+bool ends_with(const std::string& s, const char* ext) {
+  const std::size_t n = std::strlen(ext);
+  return s.size() >= n && std::equal(s.end() - static_cast<std::ptrdiff_t>(n), s.end(), ext,
+                                     [](char a, char b) { return std::tolower(static_cast<unsigned char>(a)) == b; });
+}
+
+/// --modalities: a comma-separated subset of edges, depth, texture; false for another word.
+bool parse_modalities(const std::string& text, Settings& s, std::string& bad) {
+  std::istringstream in(text);
+  std::string word;
+  while (std::getline(in, word, ',')) {
+    if (word == "edges")
+      s.edges = true;
+    else if (word == "depth")
+      s.depth = true;
+    else if (word == "texture")
+      s.texture = true;
+    else {
+      bad = word;
+      return false;
+    }
+  }
+  return s.edges || s.depth || s.texture;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "Track a rigid object (ViSP .cao, .obj or .ply model, metres) through an RGB-D sequence with posekit's "
+      "joint tracker: edges, dense depth and texture in one robust solve"};
+  Settings s;
+  std::string modalities = "edges,depth", intrinsics, depth_intrinsics, distortion, depth_M_color, init;
+  bool inverse_distortion = false, model_z_up = false;
+  app.add_option("--model", s.model_path, "the object's model: .cao (ViSP), .obj or .ply, in metres")->required();
+  app.add_option("--color", s.color_pattern, "colour frames: printf pattern of PNG/JPG, e.g. dir/%04d.png (edges, texture)");
+  app.add_option("--depth", s.depth_pattern, "depth frames: printf pattern of 16-bit PNGs (depth)");
+  app.add_option("--depth-scale", s.depth_scale, "metres per raw depth unit (0.001 for millimetres)")->check(CLI::PositiveNumber);
+  app.add_option("--depth-offset", s.depth_offset, "metres added to every measured depth pixel after the scale");
+  app.add_option("--intrinsics", intrinsics, "\"fx fy cx cy\" of the colour camera (the poses' camera)")->required();
+  app.add_option("--depth-intrinsics", depth_intrinsics,
+                 "\"fx fy cx cy\" of a separate depth camera (default: the depth is registered to the colour image)");
+  app.add_option("--depth-distortion", distortion, "\"k1 k2 p1 p2 k3\": the depth camera's Brown-Conrady coefficients");
+  app.add_flag("--inverse-distortion", inverse_distortion,
+               "the coefficients map pixels to rays (inverse Brown-Conrady, RealSense)");
+  app.add_option("--depth-M-color", depth_M_color, "X_depth = M X_colour (file or pose string); default the identity");
+  app.add_option("--init", init, "the first frame's cMo: ViSP .pos, 4x4 JSON or text file, or \"tx ty tz qx qy qz qw\"")
+      ->required();
+  app.add_option("--first", s.first, "first frame index")->check(CLI::Range(0, 100000000));
+  app.add_option("--last", s.last, "last frame index (inclusive; default: until a frame is missing)");
+  app.add_option("--modalities", modalities, "comma-separated subset of edges, depth, texture (default edges,depth)");
+  app.add_option("--poses", s.poses_path, "write one line per frame: frame tx ty tz qx qy qz qw (cMo)")->required();
+  app.add_option("--csv", s.csv_path, "write per-frame and per-modality figures (CSV)");
+  app.add_option("--overlay", s.overlay_dir, "write overlay PNGs into this directory (must exist; needs --color)");
+  app.add_option("--every", s.every, "overlay every K frames")->check(CLI::Range(1, 100000));
+  app.add_option("--step", s.step, "depth sampling grid, depth pixels")->check(CLI::Range(1, 16));
+  app.add_option("--texture-weight", s.texture_weight, "weight of the texture cue against the others")
+      ->check(CLI::Range(0.0, 100.0));
+  app.add_flag("--model-z-up", model_z_up, "poses refer to the Y-up mesh turned +90 deg about X (visp_rbt_rgbd_sequence)");
+  app.add_flag("--no-velocity", s.no_velocity, "predict the last pose instead of constant velocity");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : 2;
+  }
+
+  std::string bad;
+  if (!parse_modalities(modalities, s, bad))
+    return usage("--modalities \"" + modalities + "\": expected a comma-separated subset of edges, depth, texture" +
+                 (bad.empty() ? std::string() : " (not \"" + bad + "\")"));
+  if ((s.edges || s.texture) && s.color_pattern.empty()) return usage("--modalities " + modalities + " needs --color");
+  if (s.depth && s.depth_pattern.empty()) return usage("--modalities " + modalities + " needs --depth");
+  if (!s.overlay_dir.empty() && s.color_pattern.empty()) return usage("--overlay needs --color");
+  if (!s.color_pattern.empty() && !posekit_examples::valid_pattern(s.color_pattern))
+    return usage("--color " + s.color_pattern + ": needs exactly one integer conversion such as %04d");
+  if (!s.depth_pattern.empty() && !posekit_examples::valid_pattern(s.depth_pattern))
+    return usage("--depth " + s.depth_pattern + ": needs exactly one integer conversion such as %04d");
+  if (inverse_distortion && distortion.empty()) return usage("--inverse-distortion needs --depth-distortion");
+  if (depth_intrinsics.empty() && (!distortion.empty() || !depth_M_color.empty()))
+    return usage("--depth-distortion and --depth-M-color describe a separate depth camera: give --depth-intrinsics too");
+
+  float fx = 0, fy = 0, cx = 0, cy = 0;
+  if (!posekit_examples::parse_intrinsics(intrinsics, fx, fy, cx, cy))
+    return usage("--intrinsics \"" + intrinsics + "\": expected \"fx fy cx cy\" with fx, fy > 0");
+  float dfx = fx, dfy = fy, dcx = cx, dcy = cy;
+  if (!depth_intrinsics.empty() && !posekit_examples::parse_intrinsics(depth_intrinsics, dfx, dfy, dcx, dcy))
+    return usage("--depth-intrinsics \"" + depth_intrinsics + "\": expected \"fx fy cx cy\" with fx, fy > 0");
+  std::vector<float> k;
+  if (!distortion.empty()) {
+    std::istringstream in(distortion);
+    float v = 0;
+    while (in >> v) k.push_back(v);
+    if (!in.eof() || k.size() != 5 || !std::all_of(k.begin(), k.end(), [](float c) { return std::isfinite(c); }))
+      return usage("--depth-distortion \"" + distortion + "\": expected 5 finite numbers \"k1 k2 p1 p2 k3\"");
+  }
+  std::string error;
+  if (ends_with(s.model_path, ".cao")) {
+    if (!posekit_examples::read_cao(s.model_path, s.mesh, error, nullptr, &s.free_lines)) return fail(error);
+  } else if (!posekit_examples::read_mesh(s.model_path, s.mesh, error)) {
+    return fail(error);
+  }
+  if (model_z_up) posekit_examples::turn_y_up_to_z_up(s.mesh);
+  if (!posekit_examples::parse_pose(init, s.T_init, error)) return fail("--init " + error);
+  if (!depth_M_color.empty() && !posekit_examples::parse_pose(depth_M_color, s.T_depth_color, error))
+    return fail("--depth-M-color " + error);
+
+  // The cameras' sizes come from the first frames; a registered depth must be the colour's size.
+  posekit::Image<std::uint8_t> grey;
+  posekit::Image<Scalar> depth;
+  int cw = 0, ch = 0, dw = 0, dh = 0;
+  if (!s.color_pattern.empty()) {
+    if (!posekit_examples::read_grey(posekit_examples::format_frame(s.color_pattern, s.first), grey, error)) return fail(error);
+    cw = grey.width();
+    ch = grey.height();
+  }
+  if (s.depth) {
+    const std::string path = posekit_examples::format_frame(s.depth_pattern, s.first);
+    if (!posekit_examples::read_depth(path, 1.0f, depth, error)) return fail(error);
+    dw = depth.width();
+    dh = depth.height();
+    if (depth_intrinsics.empty() && cw > 0 && (dw != cw || dh != ch))
+      return fail(path + ": " + std::to_string(dw) + "x" + std::to_string(dh) + " but the colour frame is " + std::to_string(cw) +
+                  "x" + std::to_string(ch) + ": a registered depth must be the colour image's size (or give --depth-intrinsics)");
+  }
+  if (cw == 0) {  // depth alone, no colour frames: the poses' camera is the (registered) depth camera
+    cw = dw;
+    ch = dh;
+  }
+  if (dw == 0) {
+    dw = cw;
+    dh = ch;
+  }
+  s.color = posekit::camera::Pinhole<Scalar>(fx, fy, cx, cy, cw, ch);
+  const posekit::camera::Pinhole<Scalar> pinhole(dfx, dfy, dcx, dcy, dw, dh);
+  if (k.empty()) return run(s, posekit::camera::PinholeCamera<Scalar>(pinhole));
+  if (inverse_distortion)
+    return run(s, posekit::camera::InverseBrownConradyCamera<Scalar>(
+                      pinhole, posekit::camera::InverseBrownConrady<Scalar>(k[0], k[1], k[2], k[3], k[4])));
+  return run(s, posekit::camera::BrownConradyCamera<Scalar>(pinhole,
+                                                            posekit::camera::BrownConrady<Scalar>(k[0], k[1], k[2], k[3], k[4])));
+}
