@@ -20,12 +20,16 @@
 // residual and scale (edges px, depth mm, texture grey levels), state and reason by its own
 // gate. --overlay writes PNGs of the colour frame with the visible model edges at the tracked
 // pose in the state's colour (green Tracking, yellow Uncertain, red Lost) and each cue's
-// matches in its own colour: edges blue, depth samples cyan, texture points orange.
+// matches in its own colour: edges blue, depth samples (or the projective cue's model points)
+// cyan, texture points orange. --depth-cue picks the depth modality: dense (depth pixels held
+// to the model's faces, as ViSP's dense depth) or projective (the model's surface associated
+// with the bilateral-filtered live vertex map, coarse to fine, as DepthTracker).
 // POSE: a ViSP .pos (tx ty tz theta-u), a 4x4 JSON or 16-number text file, or
 // "tx ty tz qx qy qz qw". Exit 0 on success, 1 for a file or data error (the message names the
 // file), 2 for a usage error.
 
 #include <posekit/depth/dense.hpp>
+#include <posekit/depth/projective.hpp>
 #include <posekit/edge/modality.hpp>
 #include <posekit/edge/texture_modality.hpp>
 #include <posekit/track/tracker.hpp>
@@ -106,8 +110,9 @@ struct Switched {
 struct Settings {
   std::string model_path, color_pattern, depth_pattern, poses_path, csv_path, overlay_dir;
   float depth_scale = 0.001f, depth_offset = 0.0f, texture_weight = 0.05f;
-  int first = 0, last = -1, every = 10, step = 2;
+  int first = 0, last = -1, every = 10, step = 2, rounds = 2, depth_levels = 2;
   bool edges = false, depth = false, texture = false, no_velocity = false;
+  bool projective = false;                ///< --depth-cue projective (else dense)
   Pose T_init = Pose::Identity();         ///< --init: the colour camera's cMo
   Pose T_depth_color = Pose::Identity();  ///< --depth-M-color
   posekit::camera::Pinhole<Scalar> color;
@@ -156,18 +161,26 @@ void csv_modality(std::ostringstream& row, std::size_t points, const posekit::tr
   row << cell;
 }
 
-template <typename Tracker, typename EdgesM, typename DepthM, typename TextureM>
+template <typename Tracker, typename EdgesM, typename DepthM, typename TextureM, typename IcpM>
 void draw_overlay(posekit_examples::Canvas& canvas, posekit_examples::ModelOutline<Scalar>& outline, const Settings& s,
-                  const Tracker& tracker, const EdgesM& edges, const DepthM& depth, const TextureM& texture,
+                  const Tracker& tracker, const EdgesM& edges, const DepthM& depth, const TextureM& texture, const IcpM& icp,
                   posekit::TrackingState state) {
   const Iso& T = tracker.pose();
   outline.draw(canvas, s.mesh.view(), s.color, T, posekit_examples::state_colour(state));
   const ColorCamera camera(s.color);
-  if (s.depth) {
+  const posekit_examples::Rgb cyan{0, 220, 230};
+  if (s.depth && !s.projective) {
     const auto& samples = depth.sample_points();
     for (std::size_t i = 0; i < samples.size(); i += 3) {
       posekit::Vector2<Scalar> q;
-      if (camera.project(samples[i].point, q)) canvas.put(q, {0, 220, 230});
+      if (camera.project(samples[i].point, q)) canvas.put(q, cyan);
+    }
+  }
+  if (s.depth && s.projective) {
+    const auto& points = icp.points_object();
+    for (std::size_t i = 0; i < points.size(); i += 3) {
+      posekit::Vector2<Scalar> q;
+      if (camera.project(posekit::Vector3<Scalar>(T * points[i]), q)) canvas.put(q, cyan);
     }
   }
   if (s.texture)
@@ -193,8 +206,9 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
   using Edges = Switched<posekit::edge::EdgeModality<ColorCamera>>;
   using Depth = Switched<posekit::depth::DenseDepth<DepthCamera>>;
   using Texture = Switched<posekit::edge::TextureModality<ColorCamera>>;
+  using Icp = Switched<posekit::depth::ProjectiveDepth<DepthCamera>>;
   using Motion = posekit::track::ConstantVelocity<Scalar>;
-  using Tracker = posekit::track::Tracker<Motion, Edges, Depth, Texture>;
+  using Tracker = posekit::track::Tracker<Motion, Edges, Depth, Texture, Icp>;
 
   const ColorCamera color(s.color);
   posekit::depth::DenseDepthOptions<Scalar> depth_options;
@@ -202,16 +216,25 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
   posekit::edge::TextureModalityOptions<Scalar> texture_options;
   texture_options.texture.weight = s.texture_weight;
   Edges edges{posekit::edge::EdgeModality<ColorCamera>(color), s.edges};
-  Depth depth{posekit::depth::DenseDepth<DepthCamera>(depth_camera, s.T_depth_color.cast<Scalar>(), depth_options), s.depth};
+  Depth depth{posekit::depth::DenseDepth<DepthCamera>(depth_camera, s.T_depth_color.cast<Scalar>(), depth_options),
+              s.depth && !s.projective};
+  posekit::depth::ProjectiveDepthOptions<Scalar> icp_options;
+  icp_options.pyramid.levels = s.depth_levels;
+  Icp icp{posekit::depth::ProjectiveDepth<DepthCamera>(depth_camera, s.T_depth_color.cast<Scalar>(), icp_options),
+          s.depth && s.projective};
   Texture texture{posekit::edge::TextureModality<ColorCamera>(color, texture_options), s.texture};
   const char* names[3] = {"edges", "depth", "texture"};
   const posekit::Status built[3] = {edges.m.status() ? edges.m.set_model(s.mesh.view(), s.free_lines) : edges.m.status(),
                                     depth.m.status() ? depth.m.set_model(s.mesh.view()) : depth.m.status(),
                                     texture.m.status() ? texture.m.set_model(s.mesh.view()) : texture.m.status()};
+  if (posekit::Status st = icp.m.status() ? icp.m.set_model(s.mesh.view()) : icp.m.status(); !st)
+    return fail(s.model_path + " (depth): " + st.message());
   for (int i = 0; i < 3; ++i)
     if (!built[i]) return fail(s.model_path + " (" + names[i] + "): " + built[i].message());
 
-  Tracker tracker(std::make_tuple(edges, depth, texture), {}, Motion(Motion::Options{!s.no_velocity}));
+  typename Tracker::Options options;
+  options.rounds = s.rounds;
+  Tracker tracker(std::make_tuple(edges, depth, texture, icp), options, Motion(Motion::Options{!s.no_velocity}));
   posekit::Vector3<Scalar> lo = s.mesh.vertices.front(), hi = lo;
   for (const auto& v : s.mesh.vertices) {
     lo = lo.cwiseMin(v);
@@ -270,14 +293,16 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
                     double(report.step_rotation) * 180 / posekit::kPi, double(report.step_translation) * 1000);
       row << head;
       if (s.edges) csv_modality(row, tracker.template modality<0>().m.control_points().size(), report.modalities[0], 1.0);
-      if (s.depth) csv_modality(row, tracker.template modality<1>().m.samples(), report.modalities[1], 1000.0);
+      if (s.depth && !s.projective) csv_modality(row, tracker.template modality<1>().m.samples(), report.modalities[1], 1000.0);
+      if (s.depth && s.projective)
+        csv_modality(row, tracker.template modality<3>().m.model_points(), report.modalities[3], 1000.0);
       if (s.texture) csv_modality(row, tracker.template modality<2>().m.keyframe_points().size(), report.modalities[2], 1.0);
       csv << row.str() << "\n";
     }
     if (!s.overlay_dir.empty() && (k - s.first) % s.every == 0) {
       canvas.from_grey(grey);
       draw_overlay(canvas, outline, s, tracker, tracker.template modality<0>().m, tracker.template modality<1>().m,
-                   tracker.template modality<2>().m, report.state);
+                   tracker.template modality<2>().m, tracker.template modality<3>().m, report.state);
       char name[64];
       std::snprintf(name, sizeof name, "/rgbd_%04d.png", k);
       if (!canvas.write_png(s.overlay_dir + name))
@@ -348,7 +373,17 @@ int main(int argc, char** argv) {
   app.add_option("--csv", s.csv_path, "write per-frame and per-modality figures (CSV)");
   app.add_option("--overlay", s.overlay_dir, "write overlay PNGs into this directory (must exist; needs --color)");
   app.add_option("--every", s.every, "overlay every K frames")->check(CLI::Range(1, 100000));
-  app.add_option("--step", s.step, "depth sampling grid, depth pixels")->check(CLI::Range(1, 16));
+  std::string depth_cue = "dense";
+  app.add_option("--depth-cue", depth_cue,
+                 "dense: depth pixels held to the model's faces (ViSP's dense depth); projective: the model's surface "
+                 "associated with the filtered live vertex map, coarse to fine (DepthTracker's ICP)")
+      ->check(CLI::IsMember({"dense", "projective"}));
+  app.add_option("--depth-levels", s.depth_levels,
+                 "pyramid levels of the projective cue: round r works on level levels - 1 - r (give --rounds >= levels)")
+      ->check(CLI::Range(1, 4));
+  app.add_option("--step", s.step, "depth sampling grid of the dense cue, depth pixels")->check(CLI::Range(1, 16));
+  app.add_option("--rounds", s.rounds, "prepare-and-solve rounds per frame (each renders and searches again)")
+      ->check(CLI::Range(1, 16));
   app.add_option("--texture-weight", s.texture_weight, "weight of the texture cue against the others")
       ->check(CLI::Range(0.0, 100.0));
   app.add_flag("--model-z-up", model_z_up, "poses refer to the Y-up mesh turned +90 deg about X (visp_rbt_rgbd_sequence)");
@@ -360,6 +395,7 @@ int main(int argc, char** argv) {
     return code == 0 ? 0 : 2;
   }
 
+  s.projective = depth_cue == "projective";
   std::string bad;
   if (!parse_modalities(modalities, s, bad))
     return usage("--modalities \"" + modalities + "\": expected a comma-separated subset of edges, depth, texture" +

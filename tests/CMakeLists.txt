@@ -37,6 +37,7 @@ add_executable(posekit_tests
   test_render.cpp
   test_depth.cpp
   test_dense_depth.cpp
+  test_projective_depth.cpp
   test_joint.cpp
   test_edge.cpp
   test_edge_texture.cpp
@@ -48,7 +49,7 @@ posekit_unity_group(solve test_solve.cpp test_pnp.cpp test_geometry.cpp)
 posekit_unity_group(icp test_icp_metrics.cpp test_icp_parts.cpp)
 posekit_unity_group(icp_driver test_icp_driver.cpp)
 posekit_unity_group(depth test_render.cpp test_depth.cpp)
-posekit_unity_group(track test_dense_depth.cpp test_joint.cpp)
+posekit_unity_group(track test_dense_depth.cpp test_projective_depth.cpp test_joint.cpp)
 posekit_unity_group(edge test_edge.cpp test_edge_texture.cpp)
 # OpenMP is optional for the library; the tests use it when present, so the thread-count
 # determinism test runs two real threads.

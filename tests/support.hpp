@@ -5,9 +5,11 @@
 
 #include <posekit/core/se3.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
+#include <vector>
 
 namespace posekit_test {
 
@@ -22,6 +24,12 @@ inline constexpr bool kSanitized = false;
 
 /// `full`, or `instrumented` in the sanitizer pass.
 constexpr int full_or_instrumented(int full, int instrumented) { return kSanitized ? instrumented : full; }
+
+/// The q-quantile of v (q in [0, 1]): its element at rank floor(q n), the last for q = 1.
+inline double percentile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * double(v.size())))];
+}
 
 using posekit::Isometry3;
 using posekit::Vector3;

@@ -54,11 +54,6 @@ double rotation_deg(const Isometry3<S>& A, const Isometry3<S>& B) {
   return double(se3::rotation_distance(A, B)) * 180 / kPi;
 }
 
-double percentile(std::vector<double> v, double q) {
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * double(v.size())))];
-}
-
 struct SequenceRun {
   double p90_deg = 0, p90_m = 0;  ///< 90th percentiles of the rotation and the part centre's errors from frame 3
   int lost = 0;

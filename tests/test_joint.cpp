@@ -101,10 +101,6 @@ PlateRun track_plate(Tracker& tracker) {
   return run;
 }
 
-double p90(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() * 9 / 10];
-}
 }  // namespace
 
 TEMPLATE_TEST_CASE("Edges alone slide along the line of sight and depth alone across it, together they hold", "[track][joint]",
@@ -123,12 +119,12 @@ TEMPLATE_TEST_CASE("Edges alone slide along the line of sight and depth alone ac
   const PlateRun d = track_plate<S>(depth_alone);
   track::Tracker<Motion<S>, Edges<S>, Depth<S>> joint(std::make_tuple(edges, depth));
   const PlateRun j = track_plate<S>(joint);
-  CAPTURE(p90(e.deg), e.worst_along_axis_mm, e.worst_in_plane_mm, p90(d.deg), d.worst_in_plane_mm, d.worst_along_axis_mm,
-          p90(j.deg), j.worst_mm, j.tracking);
+  CAPTURE(percentile(e.deg, 0.9), e.worst_along_axis_mm, e.worst_in_plane_mm, percentile(d.deg, 0.9), d.worst_in_plane_mm,
+          d.worst_along_axis_mm, percentile(j.deg, 0.9), j.worst_mm, j.tracking);
   // Measured (float): edges alone p90 3.0 deg, 3.1 mm along the axis, 0.19 mm across it; depth
   // alone 13.2 mm across, 1.3 mm along; joint p90 0.11 deg, 0.19 mm at worst.
   CHECK(j.tracking == full_or_instrumented(20, 8));
-  CHECK(p90(j.deg) < 0.2);
+  CHECK(percentile(j.deg, 0.9) < 0.2);
   CHECK(*std::max_element(j.deg.begin(), j.deg.end()) < 0.3);
   CHECK(j.worst_mm < 1.0);
   if (kSanitized) return;  // the slides grow over the whole run

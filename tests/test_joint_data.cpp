@@ -18,6 +18,7 @@
 #include <vector>
 
 namespace {
+using posekit_test::percentile;
 using S = float;
 using Pose = posekit::Isometry3<double>;
 using Pinhole = posekit::camera::PinholeCamera<S>;
@@ -25,10 +26,6 @@ using Motion = posekit::track::ConstantVelocity<S>;
 
 double rotation_deg(const Pose& A, const Pose& B) {
   return posekit::so3::angle(posekit::so3::log(Eigen::Matrix3d(A.linear() * B.linear().transpose()))) * 180 / posekit::kPi;
-}
-double percentile(std::vector<double> v, double q) {
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * double(v.size())))];
 }
 
 struct Run {
