@@ -32,6 +32,13 @@ if(POSEKIT_BUILD_TESTS)
   add_test(NAME bench_edge_smoke COMMAND bench_edge --benchmark_min_time=0.001)
 endif()
 
+# The joint RGB-D frame against EdgeTracker + DepthTracker (docs/track.md).
+add_executable(bench_track bench_track.cpp)
+target_link_libraries(bench_track PRIVATE posekit::posekit benchmark::benchmark posekit_warnings)
+if(POSEKIT_BUILD_TESTS)
+  add_test(NAME bench_track_smoke COMMAND bench_track --benchmark_min_time=0.001)
+endif()
+
 add_executable(bench_icp bench_icp.cpp)
 target_link_libraries(bench_icp PRIVATE posekit::posekit benchmark::benchmark posekit_warnings)
 target_include_directories(bench_icp PRIVATE ${PROJECT_SOURCE_DIR}/tests)

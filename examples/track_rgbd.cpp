@@ -110,6 +110,8 @@ struct Switched {
 struct Settings {
   std::string model_path, color_pattern, depth_pattern, poses_path, csv_path, overlay_dir;
   float depth_scale = 0.001f, depth_offset = 0.0f, texture_weight = 0.05f;
+  float face_angle = 90.0f, appear_angle = 90.0f, edge_step = 6.0f, threshold = 8.0f;  ///< the edge cue's (degrees, px)
+  int range = 8;
   int first = 0, last = -1, every = 10, step = 2, rounds = 2, depth_levels = 2;
   bool edges = false, depth = false, texture = false, no_velocity = false;
   bool projective = false;                ///< --depth-cue projective (else dense)
@@ -215,7 +217,14 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
   depth_options.step = s.step;
   posekit::edge::TextureModalityOptions<Scalar> texture_options;
   texture_options.texture.weight = s.texture_weight;
-  Edges edges{posekit::edge::EdgeModality<ColorCamera>(color), s.edges};
+  posekit::edge::EdgeModalityOptions<Scalar> edge_options;
+  const float deg = float(posekit::kPi) / 180.0f;
+  edge_options.model.max_face_angle = std::min(s.face_angle * deg, 1.5707964f);
+  edge_options.model.appear_face_angle = std::min(std::min(s.appear_angle, s.face_angle) * deg, 1.5707964f);
+  edge_options.points.step = s.edge_step;
+  edge_options.search.range = s.range;
+  edge_options.search.threshold = s.threshold;
+  Edges edges{posekit::edge::EdgeModality<ColorCamera>(color, edge_options), s.edges};
   Depth depth{posekit::depth::DenseDepth<DepthCamera>(depth_camera, s.T_depth_color.cast<Scalar>(), depth_options),
               s.depth && !s.projective};
   posekit::depth::ProjectiveDepthOptions<Scalar> icp_options;
@@ -384,6 +393,15 @@ int main(int argc, char** argv) {
   app.add_option("--step", s.step, "depth sampling grid of the dense cue, depth pixels")->check(CLI::Range(1, 16));
   app.add_option("--rounds", s.rounds, "prepare-and-solve rounds per frame (each renders and searches again)")
       ->check(CLI::Range(1, 16));
+  app.add_option("--max-face-angle", s.face_angle,
+                 "degrees: faces seen more obliquely lose their edges (ViSP's angle_disappear; 90: back-face test only)")
+      ->check(CLI::Range(1.0f, 90.0f));
+  app.add_option("--appear-face-angle", s.appear_angle,
+                 "degrees: a hidden face's edges return only within this angle (ViSP's angle_appear)")
+      ->check(CLI::Range(1.0f, 90.0f));
+  app.add_option("--edge-step", s.edge_step, "pixels between the edge cue's control points")->check(CLI::Range(1.0f, 100.0f));
+  app.add_option("--range", s.range, "moving-edge search range, pixels either side")->check(CLI::Range(1, 48));
+  app.add_option("--threshold", s.threshold, "minimum edge strength, grey levels per pixel")->check(CLI::Range(0.0f, 255.0f));
   app.add_option("--texture-weight", s.texture_weight, "weight of the texture cue against the others")
       ->check(CLI::Range(0.0, 100.0));
   app.add_flag("--model-z-up", model_z_up, "poses refer to the Y-up mesh turned +90 deg about X (visp_rbt_rgbd_sequence)");
