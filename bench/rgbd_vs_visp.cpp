@@ -34,6 +34,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <map>
 #include <memory>
 #include <optional>
@@ -75,6 +76,9 @@ struct Settings {
   double depth_scale = 0.001, depth_offset = 0;
   bool inverse_distortion = false, no_velocity = false;
   int first = 0, last = -1, step = 2, reference_frame = -1;
+  int restarts = 0;             ///< > 0: the recovery runs, a start every this many frames
+  std::string reference_track;  ///< poses file (frame tx ty tz qx qy qz qw) standing in for the truth
+  std::string visp_poses;       ///< where to write ViSP's poses (the same format)
 };
 
 struct Errors {
@@ -173,6 +177,28 @@ bool read_inputs(const Settings& s, const Camera& depth_camera, int k, posekit::
   return true;
 }
 
+/// One frame of ViSP's tracker; false when it throws.
+bool track_visp(const Settings& s, Visp& visp, vpImage<unsigned char>& I, const posekit::Image<Scalar>& depth,
+                const std::vector<vpColVector>& cloud) {
+  std::map<std::string, const vpImage<unsigned char>*> images{{visp.colour, &I}};
+  std::map<std::string, const std::vector<vpColVector>*> clouds;
+  std::map<std::string, unsigned> widths, heights;
+  if (s.depth) {
+    clouds[visp.depth] = &cloud;
+    widths[visp.depth] = static_cast<unsigned>(depth.width());
+    heights[visp.depth] = static_cast<unsigned>(depth.height());
+  }
+  try {
+    if (s.depth)
+      visp.tracker->track(images, clouds, widths, heights);
+    else
+      visp.tracker->track(I);
+  } catch (const vpException&) {
+    return false;
+  }
+  return true;
+}
+
 template <typename Tracker, typename Camera>
 int compare(const Settings& s, Tracker& ours, Visp& visp, const Camera& depth_camera, const Pose& M,
             const std::optional<Pose>& reference, vpImage<unsigned char>& I) {
@@ -182,6 +208,14 @@ int compare(const Settings& s, Tracker& ours, Visp& visp, const Camera& depth_ca
   std::vector<vpColVector> cloud;
   std::string error;
   typename Tracker::Report report;
+  std::ofstream visp_poses;
+  if (!s.visp_poses.empty()) {
+    visp_poses.open(s.visp_poses);
+    if (!visp_poses) {
+      std::fprintf(stderr, "rgbd_vs_visp: %s: cannot write\n", s.visp_poses.c_str());
+      return 1;
+    }
+  }
   for (int k = s.first; s.last < 0 || k <= s.last; ++k) {
     if (!read_inputs(s, depth_camera, k, grey, I, depth, cloud, error)) {
       if (s.last < 0 && k > s.first) break;
@@ -194,21 +228,8 @@ int compare(const Settings& s, Tracker& ours, Visp& visp, const Camera& depth_ca
     const auto t0 = std::chrono::steady_clock::now();
     ours.track(frame, report);
     const auto t1 = std::chrono::steady_clock::now();
-    std::map<std::string, const vpImage<unsigned char>*> images{{visp.colour, &I}};
-    std::map<std::string, const std::vector<vpColVector>*> clouds;
-    std::map<std::string, unsigned> widths, heights;
-    if (s.depth) {
-      clouds[visp.depth] = &cloud;
-      widths[visp.depth] = static_cast<unsigned>(depth.width());
-      heights[visp.depth] = static_cast<unsigned>(depth.height());
-    }
-    try {
-      if (s.depth)
-        visp.tracker->track(images, clouds, widths, heights);
-      else
-        visp.tracker->track(I);
-    } catch (const vpException& ex) {
-      std::fprintf(stderr, "rgbd_vs_visp: ViSP failed at frame %d: %s\n", k, ex.getMessage());
+    if (!track_visp(s, visp, I, depth, cloud)) {
+      std::fprintf(stderr, "rgbd_vs_visp: ViSP failed at frame %d\n", k);
       break;
     }
     const auto t2 = std::chrono::steady_clock::now();
@@ -231,11 +252,140 @@ int compare(const Settings& s, Tracker& ours, Visp& visp, const Camera& depth_ca
     e_ours.add(report.T_camera_object.template cast<double>(), truth);
     const Pose T_visp = from_visp(visp.tracker->getPose());
     e_visp.add(visp.depth_only ? Pose(M.inverse() * T_visp) : T_visp, truth);
+    if (visp_poses.is_open())
+      visp_poses << posekit_examples::pose_line(k, visp.depth_only ? Pose(M.inverse() * T_visp) : T_visp) << "\n";
   }
   std::printf("rgbd_vs_visp: %s, %zu frames, depth step %d, one thread\n", s.modalities.c_str(), e_ours.ms.size(), s.step);
   e_ours.print("posekit track::Tracker");
   e_visp.print("ViSP vpMbGenericTracker");
   std::printf("  time ratio posekit / ViSP (medians): %.2f\n", percentile(e_ours.ms, 0.5) / percentile(e_visp.ms, 0.5));
+  return 0;
+}
+
+/// The truth (or the reference track's pose) at frame k, when known.
+struct Truth {
+  const Settings& s;
+  std::map<int, Pose> track;  ///< --reference-track
+  bool load(std::string& error) {
+    if (s.reference_track.empty()) return true;
+    std::ifstream in(s.reference_track);
+    if (!in) {
+      error = s.reference_track + ": cannot open";
+      return false;
+    }
+    int k = 0;
+    double t[3], q[4];
+    while (in >> k >> t[0] >> t[1] >> t[2] >> q[0] >> q[1] >> q[2] >> q[3]) {
+      Pose T = Pose::Identity();
+      T.linear() = Eigen::Quaterniond(q[3], q[0], q[1], q[2]).normalized().toRotationMatrix();
+      T.translation() = Eigen::Vector3d(t[0], t[1], t[2]);
+      track[k] = T;
+    }
+    if (track.empty()) error = s.reference_track + ": no poses";
+    return !track.empty();
+  }
+  std::optional<Pose> at(int k) const {
+    if (!track.empty()) {
+      const auto it = track.find(k);
+      return it == track.end() ? std::nullopt : std::optional<Pose>(it->second);
+    }
+    Pose G;
+    std::string error;
+    if (s.ground_truth.empty() || !posekit_examples::parse_pose(posekit_examples::format_frame(s.ground_truth, k), G, error))
+      return std::nullopt;
+    return G;
+  }
+};
+
+/// The recovery runs: from every `restarts`-th frame k, both trackers start at the truth turned
+/// about the model's centre by `deg` and shifted by `mm` in one of four fixed directions, track
+/// frames k..k+10, and count as back when frame k+10 is within 1 deg / 5 mm of the truth.
+/// --reference-track self: each tracker's own undisturbed track from --init, as its truth.
+template <typename Tracker, typename Camera>
+bool self_tracks(const Settings& s, Tracker& ours, const posekit::camera::Pinhole<Scalar>& colour, const Camera& depth_camera,
+                 const Pose& M, const Pose& T_init, Truth& truth_ours, Truth& truth_visp) {
+  posekit::Image<Scalar> depth;
+  posekit::Image<std::uint8_t> grey;
+  std::vector<vpColVector> cloud;
+  vpImage<unsigned char> I(static_cast<unsigned>(colour.height), static_cast<unsigned>(colour.width), 0);
+  std::string error;
+  typename Tracker::Report report;
+  if (!read_inputs(s, depth_camera, s.first, grey, I, depth, cloud, error)) return false;
+  Visp visp = make_visp(s, colour, depth_camera, M, T_init, I);
+  ours.reset(T_init.cast<Scalar>());
+  for (int k = s.first; k <= s.last; ++k) {
+    if (k > s.first && !read_inputs(s, depth_camera, k, grey, I, depth, cloud, error)) return false;
+    posekit::track::RgbdFrame<Scalar> frame;
+    frame.depth = posekit::ImageView<const Scalar>(depth.view());
+    frame.grey = posekit::ImageView<const std::uint8_t>(grey.view());
+    ours.track(frame, report);
+    if (!track_visp(s, visp, I, depth, cloud)) return false;
+    truth_ours.track[k] = report.T_camera_object.template cast<double>();
+    const Pose T_visp = from_visp(visp.tracker->getPose());
+    truth_visp.track[k] = visp.depth_only ? Pose(M.inverse() * T_visp) : T_visp;
+  }
+  return true;
+}
+
+template <typename Tracker, typename Camera>
+int recover(const Settings& s, Tracker& ours, const posekit::camera::Pinhole<Scalar>& colour, const Camera& depth_camera,
+            const Pose& M, const Eigen::Vector3d& centre, const Truth& truth_ours, const Truth& truth_visp) {
+  const Eigen::Vector3d axes[4] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 1, 1}};
+  const Eigen::Vector3d shifts[4] = {{0, 1, 0}, {0, 0, 1}, {1, 0, 0}, {-1, 1, 1}};
+  posekit::Image<Scalar> depth;
+  posekit::Image<std::uint8_t> grey;
+  std::vector<vpColVector> cloud;
+  vpImage<unsigned char> I(static_cast<unsigned>(colour.height), static_cast<unsigned>(colour.width), 0);
+  std::string error;
+  typename Tracker::Report report;
+  std::printf("rgbd_vs_visp: %s, recovery: a start every %d frames, 4 directions, back = within 1 deg / 5 mm after 10 frames\n",
+              s.modalities.c_str(), s.restarts);
+  for (const auto& [deg, mm] : {std::pair<double, double>{5, 10}, {10, 20}}) {
+    int runs = 0, back_ours = 0, back_visp = 0;
+    for (int k0 = s.first; k0 + 10 <= s.last; k0 += s.restarts) {
+      const std::optional<Pose> start = truth_ours.at(k0), end = truth_ours.at(k0 + 10);
+      const std::optional<Pose> start_visp = truth_visp.at(k0), end_visp = truth_visp.at(k0 + 10);
+      if (!start || !end || !start_visp || !end_visp) continue;
+      for (int d = 0; d < 4; ++d) {
+        const auto disturbed = [&](const Pose& T) {
+          const Eigen::Vector3d c = T * centre;
+          Pose D = Pose::Identity();
+          D.linear() = Eigen::AngleAxisd(deg * posekit::kPi / 180, axes[d].normalized()).toRotationMatrix();
+          D.translation() = c - D.linear() * c + shifts[d].normalized() * mm / 1000;
+          return Pose(D * T);
+        };
+        if (!read_inputs(s, depth_camera, k0, grey, I, depth, cloud, error)) {
+          std::fprintf(stderr, "rgbd_vs_visp: %s\n", error.c_str());
+          return 1;
+        }
+        Visp visp = make_visp(s, colour, depth_camera, M, disturbed(*start_visp), I);
+        ours.reset(disturbed(*start).template cast<Scalar>());
+        bool visp_ok = true;
+        for (int k = k0; k <= k0 + 10; ++k) {
+          if (k > k0 && !read_inputs(s, depth_camera, k, grey, I, depth, cloud, error)) {
+            std::fprintf(stderr, "rgbd_vs_visp: %s\n", error.c_str());
+            return 1;
+          }
+          posekit::track::RgbdFrame<Scalar> frame;
+          frame.depth = posekit::ImageView<const Scalar>(depth.view());
+          frame.grey = posekit::ImageView<const std::uint8_t>(grey.view());
+          ours.track(frame, report);
+          if (visp_ok && !track_visp(s, visp, I, depth, cloud)) visp_ok = false;
+        }
+        const auto close = [&](const Pose& T, const Pose& E) {
+          return posekit::so3::angle(posekit::so3::log(Eigen::Matrix3d(T.linear() * E.linear().transpose()))) * 180 /
+                         posekit::kPi <
+                     1.0 &&
+                 (T.translation() - E.translation()).norm() < 0.005;
+        };
+        const Pose T_visp = from_visp(visp.tracker->getPose());
+        ++runs;
+        back_ours += close(report.T_camera_object.template cast<double>(), *end) ? 1 : 0;
+        back_visp += visp_ok && close(visp.depth_only ? Pose(M.inverse() * T_visp) : T_visp, *end_visp) ? 1 : 0;
+      }
+    }
+    std::printf("  %4.0f deg / %2.0f mm: back posekit %d / %d, ViSP %d / %d\n", deg, mm, back_ours, runs, back_visp, runs);
+  }
   return 0;
 }
 
@@ -276,8 +426,21 @@ int run(const Settings& s, const posekit::camera::Pinhole<Scalar>& colour, const
   Visp visp = make_visp(s, colour, camera, M, T_init, I);
   using Motion = posekit::track::ConstantVelocity<Scalar>;
   const Motion motion(typename Motion::Options{!s.no_velocity});
+  Truth truth{s, {}}, truth_visp{s, {}};
+  const bool self = s.reference_track == "self";
+  if (!self && !truth.load(error)) {
+    std::fprintf(stderr, "rgbd_vs_visp: --reference-track %s\n", error.c_str());
+    return 1;
+  }
+  if (!self) truth_visp.track = truth.track;
   const auto go = [&](auto ours) {
     ours.set_pivot((lo + hi) / 2);
+    if (self && !self_tracks(s, ours, colour, camera, M, T_init, truth, truth_visp)) {
+      std::fprintf(stderr, "rgbd_vs_visp: the undisturbed tracks failed (a frame missing or ViSP threw)\n");
+      return 1;
+    }
+    if (s.restarts > 0)
+      return recover(s, ours, colour, camera, M, Eigen::Vector3d(((lo + hi) / 2).template cast<double>()), truth, truth_visp);
     ours.reset(T_init.cast<Scalar>());
     return compare(s, ours, visp, camera, M, reference, I);
   };
@@ -310,6 +473,14 @@ int main(int argc, char** argv) {
   app.add_option("--step", s.step, "sampling step of both trackers, depth pixels")->check(CLI::Range(1, 16));
   app.add_flag("--no-velocity", s.no_velocity, "posekit predicts from the last pose (ViSP's tracker has no motion model)");
   app.add_option("--ground-truth", s.ground_truth, "printf pattern of per-frame cMo files (4x4 text)");
+  app.add_option("--restarts", s.restarts,
+                 "recovery runs: from every N-th frame, both trackers start from the truth disturbed by 5 deg / 1 cm and "
+                 "10 deg / 2 cm in 4 fixed directions; back = within 1 deg / 5 mm after 10 frames")
+      ->check(CLI::Range(1, 1000));
+  app.add_option("--reference-track", s.reference_track,
+                 "a poses file (frame tx ty tz qx qy qz qw, colour camera) standing in for the ground truth; \"self\": "
+                 "each tracker's own undisturbed track from --init");
+  app.add_option("--visp-poses", s.visp_poses, "write ViSP's pose per frame (frame tx ty tz qx qy qz qw, colour camera)");
   app.add_option("--reference-frame", s.reference_frame, "the frame --reference is for");
   app.add_option("--reference", s.reference, "a reference cMo at --reference-frame");
   CLI11_PARSE(app, argc, argv);
