@@ -4,10 +4,12 @@
 #include "pnp_scene.hpp"
 
 #include <posekit/depth/dense.hpp>
+#include <posekit/depth/projective.hpp>
 #include <posekit/depth/odometry.hpp>
 #include <posekit/depth/synthetic.hpp>
 #include <posekit/depth/tracker.hpp>
 #include <posekit/edge/modality.hpp>
+#include <posekit/edge/texture_modality.hpp>
 #include <posekit/edge/synthetic.hpp>
 #include <posekit/edge/tracker.hpp>
 #include <posekit/geometry/kdtree.hpp>
@@ -296,6 +298,23 @@ TEST_CASE("edge tracking allocates nothing after the first frame", "[alloc][edge
     const track::RgbdFrame<S> f = frame(k);
     CHECK(allocations_in([&] { joint.track(f, joint_report); }) == 0);
     CHECK(joint_report.state == TrackingState::Tracking);
+  }
+
+  // Edges, the projective depth and the texture cue together.
+  using Projective = depth::ProjectiveDepth<camera::PinholeCamera<S>>;
+  using Texture = edge::TextureModality<camera::PinholeCamera<S>>;
+  Projective projective(camera);
+  Texture texture(camera);
+  REQUIRE(projective.set_model(mesh.view()));
+  REQUIRE(texture.set_model(mesh.view()));
+  track::Tracker<track::ConstantVelocity<S>, Edges, Projective, Texture> three(std::make_tuple(edges, projective, texture));
+  REQUIRE(three.reset(T));
+  decltype(three)::Report three_report;
+  REQUIRE(three.track(frame(0), three_report));
+  for (std::size_t k = 1; k < frames.size(); ++k) {
+    const track::RgbdFrame<S> f = frame(k);
+    CHECK(allocations_in([&] { three.track(f, three_report); }) == 0);
+    CHECK(three_report.state == TrackingState::Tracking);
   }
 }
 
