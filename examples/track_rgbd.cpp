@@ -111,7 +111,7 @@ struct Settings {
   std::string model_path, color_pattern, depth_pattern, poses_path, csv_path, overlay_dir;
   float depth_scale = 0.001f, depth_offset = 0.0f, texture_weight = 0.05f;
   float face_angle = 90.0f, appear_angle = 90.0f, edge_step = 6.0f, threshold = 8.0f;  ///< the edge cue's (degrees, px)
-  int range = 8;
+  int range = 8, visibility_scale = 2;
   int first = 0, last = -1, every = 10, step = 2, rounds = 2, depth_levels = 2;
   bool edges = false, depth = false, texture = false, no_velocity = false;
   bool projective = false;                ///< --depth-cue projective (else dense)
@@ -224,6 +224,7 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
   edge_options.points.step = s.edge_step;
   edge_options.search.range = s.range;
   edge_options.search.threshold = s.threshold;
+  edge_options.visibility_scale = s.visibility_scale;
   Edges edges{posekit::edge::EdgeModality<ColorCamera>(color, edge_options), s.edges};
   Depth depth{posekit::depth::DenseDepth<DepthCamera>(depth_camera, s.T_depth_color.cast<Scalar>(), depth_options),
               s.depth && !s.projective};
@@ -400,6 +401,9 @@ int main(int argc, char** argv) {
                  "degrees: a hidden face's edges return only within this angle (ViSP's angle_appear)")
       ->check(CLI::Range(1.0f, 90.0f));
   app.add_option("--edge-step", s.edge_step, "pixels between the edge cue's control points")->check(CLI::Range(1.0f, 100.0f));
+  app.add_option("--visibility-scale", s.visibility_scale,
+                 "the edge cue's z-buffer (non-convex models) at 1 / this of the colour image's resolution")
+      ->check(CLI::Range(1, 2));
   app.add_option("--range", s.range, "moving-edge search range, pixels either side")->check(CLI::Range(1, 48));
   app.add_option("--threshold", s.threshold, "minimum edge strength, grey levels per pixel")->check(CLI::Range(0.0f, 255.0f));
   app.add_option("--texture-weight", s.texture_weight, "weight of the texture cue against the others")

@@ -2,8 +2,8 @@
 /// \file
 /// `EdgeModality`: the edge cue of the tracker skeleton (track/tracker.hpp), from the parts of
 /// edge/. Each round at its start pose T (T_camera_object of the grey image's camera):
-///   - candidate edges at T (model.hpp) and, unless the model is convex, its z-buffer at T for
-///     hidden-edge removal (render/);
+///   - candidate edges at T (model.hpp) and, unless the model is convex, its z-buffer for
+///     hidden-edge removal (render/), drawn at the first round's pose;
 ///   - control points every `points.step` pixels on the visible edges (control_points.hpp);
 ///   - a 1D search along each normal on the Sobel gradient for up to K hypotheses of the
 ///     contrast each site last showed (search.hpp, EdgeAppearance).
@@ -58,6 +58,10 @@ struct EdgeModalityOptions {
   Scalar min_scale = Scalar(0.5);                              ///< pixels: the MAD scale's floor
   Scalar max_scale = std::numeric_limits<Scalar>::infinity();  ///< pixels: and its cap
   Scalar weight = Scalar(1);                                   ///< relative weight in a joint solve
+  /// The z-buffer for hidden-edge removal (non-convex models) is drawn once per frame, at the
+  /// first round's pose (later rounds reuse it: the hidden-edge test tolerates a few pixels),
+  /// at 1 / visibility_scale of the image's resolution (1 or 2).
+  int visibility_scale = 2;
   /// Tracking / Uncertain / Lost of this cue (fitness: matched / control points; residual: their
   /// RMS distance, pixels).
   track::GateOptions<Scalar> gate = default_gate<Scalar>();
@@ -67,9 +71,11 @@ template <typename Scalar>
 Status validate(const EdgeModalityOptions<Scalar>& o) {
   if (const Status s = validate(o.points); !s) return s;
   if (const Status s = validate(o.search); !s) return s;
-  if (!(o.match_distance > 0) || o.min_points < 6 || !(o.min_scale > 0) || !(o.max_scale >= o.min_scale) || !(o.weight >= 0))
+  if (!(o.match_distance > 0) || o.min_points < 6 || !(o.min_scale > 0) || !(o.max_scale >= o.min_scale) || !(o.weight >= 0) ||
+      (o.visibility_scale != 1 && o.visibility_scale != 2))
     return Status(StatusCode::InvalidArgument,
-                  "EdgeModalityOptions: need match_distance > 0, min_points >= 6, 0 < min_scale <= max_scale, weight >= 0");
+                  "EdgeModalityOptions: need match_distance > 0, min_points >= 6, 0 < min_scale <= max_scale, weight >= 0, "
+                  "visibility_scale 1 or 2");
   return track::validate(o.gate);
 }
 
@@ -135,7 +141,7 @@ class EdgeModality {
       model_.reset_visibility();
     }
     if (!(T_camera_object.translation().z() > options_.points.near_plane)) return Status::ok();
-    if (!sample(T_camera_object)) return Status::ok();  // nothing visible: no data this round
+    if (!sample(T_camera_object, round)) return Status::ok();  // nothing visible: no data this round
     const auto& pinhole = detail::pinhole_of(camera_);
     gradient_.ensure(grey, search_box(points_, options_.search.range, pinhole.width, pinhole.height));
     if (const Status s =
@@ -193,19 +199,24 @@ class EdgeModality {
   const EdgeModel<Scalar>& model() const { return model_; }
 
  private:
-  /// The visible control points at T into points_: false when too few.
-  bool sample(const Isometry3<Scalar>& T) {
+  /// The visible control points at T into points_ (the z-buffer drawn in round 0): false
+  /// when too few.
+  bool sample(const Isometry3<Scalar>& T, int round) {
     model_.classify(T);
     Status sampled = Status::ok();
     if (model_.convex()) {
       sampled = sample_control_points(model_, camera_, T, options_.points, points_);
     } else {
-      render::RenderOptions<Scalar> ro;
-      ro.near_plane = options_.points.near_plane;
-      ro.depth_only = true;  // the hidden-edge test reads depth only
-      const auto& pinhole = detail::pinhole_of(camera_);
-      sampled = renderer_.render(mesh_.view(), pinhole, T, maps_, ro);
-      if (sampled) sampled = sample_control_points(model_, camera_, T, maps_, options_.points, points_, &pinhole);
+      if (round == 0 || !has_maps_) {
+        render::RenderOptions<Scalar> ro;
+        ro.near_plane = options_.points.near_plane;
+        ro.depth_only = true;  // the hidden-edge test reads depth only
+        maps_camera_ = detail::pinhole_of(camera_);
+        if (options_.visibility_scale == 2) maps_camera_ = camera::pyramid_camera(maps_camera_, 1);
+        sampled = renderer_.render(mesh_.view(), maps_camera_, T, maps_, ro);
+        has_maps_ = sampled.is_ok();
+      }
+      if (sampled) sampled = sample_control_points(model_, camera_, T, maps_, options_.points, points_, &maps_camera_);
     }
     if (!sampled || points_.size() < options_.min_points) {
       points_.clear();
@@ -221,7 +232,9 @@ class EdgeModality {
   EdgeModel<Scalar> model_;
   render::Mesh<Scalar> mesh_;
   render::Renderer<Scalar> renderer_;
-  render::RenderMaps<Scalar> maps_;
+  render::RenderMaps<Scalar> maps_;      ///< the z-buffer of this frame (round 0) ...
+  camera::Pinhole<Scalar> maps_camera_;  ///< ... through this camera
+  bool has_maps_ = false;
   GradientImage<Scalar> gradient_;
   EdgeAppearance<Scalar> appearance_;
   std::vector<ControlPoint<Scalar>> points_;
