@@ -188,7 +188,7 @@ void draw_overlay(posekit_examples::Canvas& canvas, posekit_examples::ModelOutli
   if (s.texture)
     for (const auto& p : texture.keyframe_points()) {
       posekit::Vector2<Scalar> q;
-      if (camera.project(posekit::Vector3<Scalar>(T * p.point_object), q)) canvas.put(q, {255, 140, 0});
+      if (camera.project(posekit::Vector3<Scalar>(T * p.point_object), q)) canvas.put(q, {255, 140, 0}, 1);
     }
   if (s.edges) {
     const auto& points = edges.control_points();

@@ -51,6 +51,7 @@
 #include <posekit/depth/pyramid.hpp>
 #include <posekit/depth/synthetic.hpp>
 #include <posekit/depth/dense.hpp>
+#include <posekit/depth/projective.hpp>
 #include <posekit/depth/tracker.hpp>
 #include <posekit/edge/control_points.hpp>
 #include <posekit/edge/model.hpp>
@@ -60,6 +61,7 @@
 #include <posekit/edge/synthetic.hpp>
 #include <posekit/edge/texture.hpp>
 #include <posekit/edge/modality.hpp>
+#include <posekit/edge/texture_modality.hpp>
 #include <posekit/edge/tracker.hpp>
 #include <posekit/track/gate.hpp>
 #include <posekit/track/motion.hpp>
