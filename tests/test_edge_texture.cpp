@@ -282,7 +282,7 @@ TEMPLATE_TEST_CASE("binomial blur: the [1 4 6 4 1] / 16 kernel inside the box, t
     for (int x = box.x0; x <= box.x1; ++x) CHECK(std::abs(out(x, y) - S(40)) < S(1e-4));
 }
 
-TEMPLATE_TEST_CASE("texture modality on the tracker skeleton: alone and with the edges it tracks the textured box; bad input",
+TEMPLATE_TEST_CASE("texture modality on the tracker skeleton: alone and with the edges it tracks the textured box, and bad input",
                    "[edge][texture][track]", float, double) {
   using S = TestType;
   using Camera = camera::PinholeCamera<S>;

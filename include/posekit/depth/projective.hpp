@@ -273,7 +273,7 @@ class ProjectiveDepth {
       if (y < b.y0) continue;
       for (int x = b.x0 - b.x0 % stride; x <= b.x1; x += stride) {
         if (x < b.x0 || render_.face(x, y) < 0) continue;
-        if (points_.size() == points_.capacity()) return;
+        if (points_.size() == 2 * options_.max_points) return;  // the buffers' size (reserve())
         points_.push_back(T_object_depth * render_.vertex(x, y));
         normals_.push_back(R_object_depth * render_.normal(x, y));
         pixels_.push_back(Vector2<Scalar>(Scalar(x), Scalar(y)));
