@@ -2,6 +2,7 @@
 // ground truth, and the milk carton recovered inside its Kinect scene. Also the examples'
 // PLY / PCD reader over every format the data uses (ascii / binary LE / BE PLY; ascii, binary
 // and binary_compressed PCD), with its errors.
+#include "../examples/io/mesh_io.hpp"
 #include "../examples/io/point_cloud_io.hpp"
 #include "../bench/basin_starts.hpp"
 #include "support.hpp"
@@ -139,6 +140,56 @@ TEST_CASE("The examples' reader: PCD ascii and binary with NaN points, and its e
   CHECK(error.find("unsupported PLY format") != std::string::npos);
   std::remove(bad_ply.c_str());
   std::remove(binary.c_str());
+}
+
+TEST_CASE("The examples' readers refuse hostile headers, naming the file and the limit", "[io]") {
+  PointCloudFile<float> cloud;
+  posekit::render::Mesh<float> mesh;
+  std::string error;
+  const auto write = [](const std::string& path, const std::string& text) {
+    std::ofstream out(path, std::ios::binary);
+    out << text;
+  };
+  const std::string pcd = temp_path("hostile.pcd"), ply = temp_path("hostile.ply");
+  // A negative COUNT (read as 2^64 - 1 before) with binary data: refused, nothing read.
+  write(pcd, "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT -1 1 1\nWIDTH 1\nHEIGHT 1\nDATA binary\nxxxxxxxxxxxx");
+  CHECK_FALSE(read_point_cloud(pcd, cloud, error));
+  CHECK(error.find("hostile.pcd") != std::string::npos);
+  CHECK(error.find("PCD COUNT") != std::string::npos);
+  // A point count beyond the limit, and one within it that the file is far too short for
+  // (refused before the 1.2 GB it would allocate).
+  write(pcd, "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1000000000000\nHEIGHT 1\nDATA binary\n");
+  CHECK_FALSE(read_point_cloud(pcd, cloud, error));
+  CHECK(error.find("above the limit") != std::string::npos);
+  write(pcd, "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 100000000\nHEIGHT 1\nDATA binary\n0123456789ab");
+  CHECK_FALSE(read_point_cloud(pcd, cloud, error));
+  CHECK(error.find("shorter") != std::string::npos);
+  write(pcd, "FIELDS x y z\nSIZE 4 4 16\nTYPE F F F\nWIDTH 1\nHEIGHT 1\nDATA binary\n0123456789ab");
+  CHECK_FALSE(read_point_cloud(pcd, cloud, error));
+  CHECK(error.find("PCD SIZE") != std::string::npos);
+  // PLY: an element count beyond the limit; ASCII "nan nan nan" vertices (as PCL writes
+  // organised clouds) are dropped, not an error.
+  write(ply,
+        "ply\nformat ascii 1.0\nelement vertex 1000000000000\nproperty float x\nproperty float y\nproperty float z\n"
+        "end_header\n");
+  CHECK_FALSE(read_point_cloud(ply, cloud, error));
+  CHECK(error.find("above the limit") != std::string::npos);
+  write(ply,
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n"
+        "1 2 3\nnan nan nan\n4 5 6\n");
+  REQUIRE(read_point_cloud(ply, cloud, error));
+  CHECK(cloud.points.size() == 2);
+  // A PLY mesh whose face names vertex 1e17 (undefined behaviour as an int before).
+  write(ply,
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+        "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 1e17\n");
+  CHECK_FALSE(posekit_examples::read_mesh(ply, mesh, error));
+  CHECK(error.find("names vertex") != std::string::npos);
+  write(ply, "ply\nformat ascii 1.0\nelement vertex -5\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n");
+  CHECK_FALSE(posekit_examples::read_mesh(ply, mesh, error));
+  CHECK(error.find("the count must be in") != std::string::npos);
+  std::remove(pcd.c_str());
+  std::remove(ply.c_str());
 }
 
 TEST_CASE("Real data: the milk carton PCDs (binary_compressed) decode to the documented clouds", "[io][data]") {

@@ -3,7 +3,10 @@
 // Wavefront OBJ through tinyobjloader (Debian's libtinyobjloader-dev), polygons triangulated
 // by it; PLY through point_cloud_io's reader is not enough (it skips faces), so PLY meshes
 // are read here: `vertex` x y z and a `face` list of vertex indices (fans for polygons).
-// Errors name the file and the problem.
+// Errors name the file and the problem; a PLY header cannot declare more than kMaxItems
+// vertices or faces (limits.hpp), and every face index must name a vertex.
+
+#include "limits.hpp"
 
 #include <posekit/render/mesh.hpp>
 
@@ -11,6 +14,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <fstream>
@@ -89,8 +93,13 @@ bool read_ply_mesh(const std::string& path, posekit::render::Mesh<Scalar>& mesh,
     if (word == "format")
       ls >> format;
     else if (word == "element") {
-      std::size_t n = 0;
-      ls >> current >> n;
+      long long count = -1;
+      ls >> current >> count;
+      if (!ls || count < 0 || static_cast<unsigned long long>(count) > kMaxItems) {
+        error = path + ": PLY element line '" + line + "': the count must be in [0, " + std::to_string(kMaxItems) + "]";
+        return false;
+      }
+      const auto n = static_cast<std::size_t>(count);
       if (current == "vertex")
         vertices = n;
       else if (current == "face")
@@ -161,7 +170,7 @@ bool read_ply_mesh(const std::string& path, posekit::render::Mesh<Scalar>& mesh,
   };
   auto read_value = [&](const std::string& t, double& value) { return ascii ? bool(in >> value) : read_binary(t, value); };
   posekit::render::Mesh<Scalar> out;
-  out.vertices.reserve(vertices);
+  out.vertices.reserve(detail::reserve_for(vertices));
   for (std::size_t i = 0; i < vertices; ++i) {
     double xyz[3] = {0, 0, 0};
     for (std::size_t p = 0; p < vertex_types.size(); ++p) {
@@ -181,8 +190,8 @@ bool read_ply_mesh(const std::string& path, posekit::render::Mesh<Scalar>& mesh,
   }
   for (std::size_t f = 0; f < faces; ++f) {
     double count = 0;
-    if (!read_value(list_count_type, count) || count < 3 || count > 64) {
-      error = path + ": bad face list";
+    if (!read_value(list_count_type, count) || !(count >= 3 && count <= 64) || count != std::floor(count)) {
+      error = path + ": bad face list (face " + std::to_string(f) + ": 3 to 64 vertices)";
       return false;
     }
     std::int32_t idx[64];
@@ -190,6 +199,10 @@ bool read_ply_mesh(const std::string& path, posekit::render::Mesh<Scalar>& mesh,
       double v = 0;
       if (!read_value(list_index_type, v)) {
         error = path + ": truncated face data";
+        return false;
+      }
+      if (!(v >= 0 && v < double(vertices)) || v != std::floor(v)) {
+        error = path + ": face " + std::to_string(f) + " names vertex " + std::to_string(v) + " of " + std::to_string(vertices);
         return false;
       }
       idx[k] = static_cast<std::int32_t>(v);

@@ -7,7 +7,12 @@
 //   PCD: DATA ascii / binary / binary_compressed (LZF via Debian's liblzf; field-major after
 //        decompression); fields x y z and, when present, normal_x normal_y normal_z.
 // Points with a non-finite coordinate are dropped unless keep_invalid is set (organised clouds
-// keep their width x height layout then). Errors name the file and the problem.
+// keep their width x height layout then). Errors name the file and the problem. A header
+// cannot ask for more than kMaxItems items per element (points), kMaxListLength values per
+// PLY list or PCD COUNT, or more data than the file holds: each limit is refused with its
+// value in the message, before anything is allocated for it.
+#include "limits.hpp"
+
 #include <posekit/core/types.hpp>
 
 #include <liblzf/lzf.h>
@@ -33,6 +38,26 @@ struct PointCloudFile {
 };
 
 namespace detail {
+
+/// Bytes left in `in` from its position (its size when it cannot seek: then no check).
+inline std::size_t bytes_left(std::istream& in) {
+  const std::streampos at = in.tellg();
+  if (at < 0) return std::numeric_limits<std::size_t>::max();
+  in.seekg(0, std::ios::end);
+  const std::streampos end = in.tellg();
+  in.seekg(at);
+  return end >= at ? static_cast<std::size_t>(end - at) : 0;
+}
+
+/// The next whitespace-separated token of `in` as a number (strtod: "nan" and "inf" too);
+/// false when there is none or it is not a number.
+inline bool next_number(std::istream& in, double& value) {
+  std::string token;
+  if (!(in >> token)) return false;
+  char* end = nullptr;
+  value = std::strtod(token.c_str(), &end);
+  return end != token.c_str() && *end == '\0';
+}
 
 enum class Type { Int8, UInt8, Int16, UInt16, Int32, UInt32, Float32, Float64, Unknown };
 
@@ -144,6 +169,10 @@ bool read_ply(std::istream& in, const std::string& path, PointCloudFile<Scalar>&
       long long count = -1;
       ls >> e.name >> count;
       if (!ls || count < 0) return fail(error, path, "bad PLY element line '" + line + "'");
+      if (static_cast<unsigned long long>(count) > kMaxItems)
+        return fail(error, path,
+                    "PLY element '" + e.name + "' declares " + std::to_string(count) + " items, above the limit of " +
+                        std::to_string(kMaxItems));
       e.count = static_cast<std::size_t>(count);
       elements.push_back(e);
     } else if (key == "property") {
@@ -183,7 +212,7 @@ bool read_ply(std::istream& in, const std::string& path, PointCloudFile<Scalar>&
     if (is_vertex) {
       seen_vertex = true;
       if (ix < 0 || iy < 0 || iz < 0) return fail(error, path, "PLY vertex element lacks x, y or z");
-      out.points.reserve(e.count);
+      out.points.reserve(reserve_for(e.count));
     }
     const bool has_normals = is_vertex && inx >= 0 && iny >= 0 && inz >= 0;
     std::vector<double> values(e.properties.size());
@@ -194,15 +223,16 @@ bool read_ply(std::istream& in, const std::string& path, PointCloudFile<Scalar>&
         std::istringstream ls(line);
         for (std::size_t p = 0; p < e.properties.size(); ++p) {
           if (e.properties[p].list) {
-            std::size_t n = 0;
-            ls >> n;
+            double n = 0;
+            if (!next_number(ls, n) || !(n >= 0 && n <= double(kMaxListLength)))
+              return fail(error, path, "bad PLY list length in vertex line " + std::to_string(k));
             double dummy;
-            for (std::size_t j = 0; j < n; ++j) ls >> dummy;
-          } else {
-            ls >> values[p];
+            for (std::size_t j = 0; j < std::size_t(n); ++j)
+              if (!next_number(ls, dummy)) return fail(error, path, "bad PLY vertex line " + std::to_string(k));
+          } else if (!next_number(ls, values[p])) {  // "nan" is a number: the point is dropped below
+            return fail(error, path, "bad PLY vertex line " + std::to_string(k));
           }
         }
-        if (!ls) return fail(error, path, "bad PLY vertex line " + std::to_string(k));
       } else {
         for (std::size_t p = 0; p < e.properties.size(); ++p) {
           const PlyProperty& prop = e.properties[p];
@@ -212,6 +242,9 @@ bool read_ply(std::istream& in, const std::string& path, PointCloudFile<Scalar>&
               return fail(error, path, "PLY ends inside element '" + e.name + "'");
             const double n = read_value(buf, prop.count_type, swap);
             if (!(n >= 0)) return fail(error, path, "negative PLY list length");
+            if (n > double(kMaxListLength))
+              return fail(error, path,
+                          "a PLY list of " + std::to_string(n) + " values, above the limit of " + std::to_string(kMaxListLength));
             in.seekg(std::streamoff(double(type_size(prop.type)) * n), std::ios::cur);
           } else {
             if (!in.read(reinterpret_cast<char*>(buf), std::streamsize(type_size(prop.type))))
@@ -250,6 +283,14 @@ bool read_pcd(std::istream& in, const std::string& path, PointCloudFile<Scalar>&
   std::vector<std::string> fields;
   std::vector<std::size_t> sizes, counts;
   std::vector<char> types;
+  // SIZE and COUNT entries as signed numbers, so "-1" is refused rather than read as 2^64 - 1.
+  const auto read_sizes = [&](std::istringstream& ls, std::vector<std::size_t>& to, long long lo, long long hi) {
+    for (long long v; ls >> v;) {
+      if (v < lo || v > hi) return false;
+      to.push_back(static_cast<std::size_t>(v));
+    }
+    return ls.eof();
+  };
   long long width = -1, height = 1, points = -1;
   std::string data, line;
   while (std::getline(in, line)) {
@@ -261,11 +302,12 @@ bool read_pcd(std::istream& in, const std::string& path, PointCloudFile<Scalar>&
     if (key == "FIELDS") {
       for (std::string f; ls >> f;) fields.push_back(f);
     } else if (key == "SIZE") {
-      for (std::size_t v; ls >> v;) sizes.push_back(v);
+      if (!read_sizes(ls, sizes, 1, 8)) return fail(error, path, "PCD SIZE '" + line + "': each must be in [1, 8] bytes");
     } else if (key == "TYPE") {
       for (char v; ls >> v;) types.push_back(v);
     } else if (key == "COUNT") {
-      for (std::size_t v; ls >> v;) counts.push_back(v);
+      if (!read_sizes(ls, counts, 1, static_cast<long long>(kMaxListLength)))
+        return fail(error, path, "PCD COUNT '" + line + "': each must be in [1, " + std::to_string(kMaxListLength) + "]");
     } else if (key == "WIDTH") {
       ls >> width;
     } else if (key == "HEIGHT") {
@@ -280,9 +322,14 @@ bool read_pcd(std::istream& in, const std::string& path, PointCloudFile<Scalar>&
   if (data.empty()) return fail(error, path, "PCD header has no DATA line");
   if (fields.empty() || sizes.size() != fields.size() || types.size() != fields.size())
     return fail(error, path, "PCD FIELDS, SIZE and TYPE do not match");
+  if (fields.size() > 1024)
+    return fail(error, path, "PCD has " + std::to_string(fields.size()) + " fields, above the limit of 1024");
   if (counts.empty()) counts.assign(fields.size(), 1);
   if (counts.size() != fields.size()) return fail(error, path, "PCD COUNT does not match FIELDS");
   if (width < 0 || height < 1) return fail(error, path, "PCD WIDTH / HEIGHT missing or invalid");
+  const long long max_items = static_cast<long long>(kMaxItems);
+  if (width > max_items || height > max_items || width * height > max_items || points > max_items)
+    return fail(error, path, "PCD WIDTH x HEIGHT (or POINTS) above the limit of " + std::to_string(kMaxItems) + " points");
   if (points < 0) points = width * height;
   if (points != width * height) return fail(error, path, "PCD POINTS differs from WIDTH * HEIGHT");
   const std::size_t n = static_cast<std::size_t>(points);
@@ -306,7 +353,7 @@ bool read_pcd(std::istream& in, const std::string& path, PointCloudFile<Scalar>&
   if (fx < 0 || fy < 0 || fz < 0) return fail(error, path, "PCD has no x, y or z field");
   const bool has_normals = fnx >= 0 && fny >= 0 && fnz >= 0;
   out.format = "pcd " + data;
-  out.points.reserve(n);
+  out.points.reserve(reserve_for(n));
 
   // The value of field f (first of its COUNT) of point i, for the three layouts.
   std::vector<unsigned char> bytes;
@@ -332,6 +379,7 @@ bool read_pcd(std::istream& in, const std::string& path, PointCloudFile<Scalar>&
       push_point(out, xyz, nn, has_normals, keep_invalid);
     }
   } else if (data == "binary") {
+    if (n * record > bytes_left(in)) return fail(error, path, "PCD binary data is shorter than POINTS * record size");
     bytes.resize(n * record);
     if (!in.read(reinterpret_cast<char*>(bytes.data()), std::streamsize(bytes.size())))
       return fail(error, path, "PCD binary data is shorter than POINTS * record size");
@@ -340,6 +388,10 @@ bool read_pcd(std::istream& in, const std::string& path, PointCloudFile<Scalar>&
     if (!in.read(reinterpret_cast<char*>(sizes_le), 8)) return fail(error, path, "PCD binary_compressed header is truncated");
     const std::uint32_t compressed = sizes_le[0], uncompressed = sizes_le[1];
     if (uncompressed != n * record) return fail(error, path, "PCD binary_compressed size differs from POINTS * record size");
+    if (compressed > bytes_left(in)) return fail(error, path, "PCD binary_compressed data is truncated");
+    // LZF expands a byte to at most a few hundred: a larger claim is a corrupt header.
+    if (std::size_t(uncompressed) > 512 * std::size_t(compressed) + 512)
+      return fail(error, path, "PCD binary_compressed sizes are inconsistent (corrupt header)");
     std::vector<unsigned char> packed(compressed);
     if (!in.read(reinterpret_cast<char*>(packed.data()), std::streamsize(compressed)))
       return fail(error, path, "PCD binary_compressed data is truncated");
