@@ -14,6 +14,7 @@ option(POSEKIT_BUILD_EXAMPLES "Build posekit's example programs" ${POSEKIT_IS_TO
 option(POSEKIT_BUILD_BENCH "Build posekit's Google Benchmark microbenchmarks" ${POSEKIT_IS_TOP_LEVEL})
 option(POSEKIT_WARNINGS_AS_ERRORS "Treat warnings as errors in posekit's own targets" OFF)
 option(POSEKIT_SANITIZE "Build tests with -fsanitize=address,undefined" OFF)
+option(POSEKIT_BUILD_FUZZERS "Build the libFuzzer targets of the examples' readers (Clang; fuzz/)" OFF)
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
@@ -43,7 +44,7 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/posekitConfig.cmake
         DESTINATION ${POSEKIT_CMAKE_DIR})
 
 # ---- posekit's own programs ---------------------------------------------------------------
-if(POSEKIT_BUILD_TESTS OR POSEKIT_BUILD_EXAMPLES OR POSEKIT_BUILD_BENCH)
+if(POSEKIT_BUILD_TESTS OR POSEKIT_BUILD_EXAMPLES OR POSEKIT_BUILD_BENCH OR POSEKIT_BUILD_FUZZERS)
   add_library(posekit_warnings INTERFACE)
   target_compile_options(posekit_warnings INTERFACE -Wall -Wextra -Wpedantic
     $<$<BOOL:${POSEKIT_WARNINGS_AS_ERRORS}>:-Werror>)
@@ -74,4 +75,7 @@ if(POSEKIT_BUILD_EXAMPLES)
 endif()
 if(POSEKIT_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(POSEKIT_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
 endif()

@@ -179,6 +179,17 @@ TEST_CASE("The examples' readers refuse hostile headers, naming the file and the
         "1 2 3\nnan nan nan\n4 5 6\n");
   REQUIRE(read_point_cloud(ply, cloud, error));
   CHECK(cloud.points.size() == 2);
+  // A binary element without properties declaring 2e8 items (fuzz_ply_cloud's first timeout):
+  // its items hold no bytes and are not counted through.
+  {
+    std::ofstream out(ply, std::ios::binary);
+    out << "ply\nformat binary_little_endian 1.0\nelement junk 200000000\nelement vertex 1\nproperty float x\n"
+           "property float y\nproperty float z\nend_header\n";
+    const float xyz[3] = {1, 2, 3};
+    out.write(reinterpret_cast<const char*>(xyz), sizeof xyz);
+  }
+  REQUIRE(read_point_cloud(ply, cloud, error));
+  CHECK(cloud.points.size() == 1);
   // A PLY mesh whose face names vertex 1e17 (undefined behaviour as an int before).
   write(ply,
         "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"

@@ -70,12 +70,21 @@ bool read_obj(const std::string& path, posekit::render::Mesh<Scalar>& mesh, std:
 /// Reads an ASCII or binary PLY mesh (vertex x y z as float/double, face vertex_indices as a
 /// uchar/int list of int/uint indices).
 template <typename Scalar>
+bool read_ply_mesh(std::istream& in, const std::string& path, posekit::render::Mesh<Scalar>& mesh, std::string& error);
+
+template <typename Scalar>
 bool read_ply_mesh(const std::string& path, posekit::render::Mesh<Scalar>& mesh, std::string& error) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     error = path + ": cannot open";
     return false;
   }
+  return read_ply_mesh(in, path, mesh, error);
+}
+
+/// As above from a stream (`path` names it in errors).
+template <typename Scalar>
+bool read_ply_mesh(std::istream& in, const std::string& path, posekit::render::Mesh<Scalar>& mesh, std::string& error) {
   std::string line, format;
   std::size_t vertices = 0, faces = 0;
   std::vector<std::string> vertex_types, vertex_names;

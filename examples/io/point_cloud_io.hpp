@@ -215,6 +215,7 @@ bool read_ply(std::istream& in, const std::string& path, PointCloudFile<Scalar>&
       out.points.reserve(reserve_for(e.count));
     }
     const bool has_normals = is_vertex && inx >= 0 && iny >= 0 && inz >= 0;
+    if (binary && e.properties.empty()) continue;  // its items hold no bytes
     std::vector<double> values(e.properties.size());
     for (std::size_t k = 0; k < e.count; ++k) {
       if (!binary) {

@@ -91,12 +91,16 @@ inline bool read_grey(const std::string& path, posekit::Image<std::uint8_t>& gre
   return true;
 }
 
-inline bool read_text(const std::string& path, std::string& text) {
-  std::ifstream in(path);
+/// The text of a small file (a pose, a matrix): false when it cannot be opened or holds more
+/// than max_bytes (1 MiB; /dev/zero is not a pose file).
+inline bool read_text(const std::string& path, std::string& text, std::size_t max_bytes = std::size_t(1) << 20) {
+  std::ifstream in(path, std::ios::binary);
   if (!in) return false;
-  std::stringstream ss;
-  ss << in.rdbuf();
-  text = ss.str();
+  text.assign(max_bytes + 1, '\0');
+  in.read(&text[0], static_cast<std::streamsize>(text.size()));
+  const auto got = static_cast<std::size_t>(in.gcount());
+  if (got > max_bytes) return false;
+  text.resize(got);
   return true;
 }
 
@@ -112,11 +116,18 @@ bool parse_intrinsics(const std::string& text, Scalar& fx, Scalar& fy, Scalar& c
 
 /// A pose from `spec`: a file holding a 4x4 JSON array (row-major) or a ViSP .pos (6 numbers:
 /// tx ty tz theta-u), or the string "tx ty tz qx qy qz qw" itself.
+inline bool parse_pose_text(const std::string& text, const std::string& what, posekit::Isometry3<double>& T, std::string& error);
+
 inline bool parse_pose(const std::string& spec, posekit::Isometry3<double>& T, std::string& error) {
   std::string text;
   const bool is_file = read_text(spec, text);
   if (!is_file) text = spec;
-  const std::string what = is_file ? spec : "pose \"" + spec + "\"";
+  return parse_pose_text(text, is_file ? spec : "pose \"" + spec + "\"", T, error);
+}
+
+/// The pose in `text` (a pose file's content or the pose string itself); `what` names it in
+/// the error.
+inline bool parse_pose_text(const std::string& text, const std::string& what, posekit::Isometry3<double>& T, std::string& error) {
   T = posekit::Isometry3<double>::Identity();
   const std::size_t first = text.find_first_not_of(" \t\r\n");
   if (first != std::string::npos && text[first] == '[') {
