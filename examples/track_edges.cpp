@@ -59,15 +59,8 @@ void draw_overlay(posekit_examples::Canvas& canvas, posekit_examples::ModelOutli
   canvas.from_grey(grey);
   const posekit::Isometry3<Scalar>& T = tracker.pose();
   outline.draw(canvas, mesh.view(), camera, T, posekit_examples::state_colour(state));
-  const auto& points = tracker.control_points();
-  for (const auto& m : tracker.measurements()) {
-    const auto& cp = points[static_cast<std::size_t>(m.point)];
-    Scalar base = 0;
-    if (!posekit::edge::edge_residual(camera, cp, T, Scalar(0), base)) continue;
-    const int best = posekit::edge::nearest_hypothesis(m, base);
-    if (std::abs(base - m.offset[std::size_t(best)]) > tracker.options().match_distance) continue;
-    canvas.put(posekit::Vector2<Scalar>(cp.pixel + m.offset[std::size_t(best)] * cp.normal), {40, 120, 255}, 1);
-  }
+  posekit_examples::draw_edge_matches(canvas, camera, tracker.control_points(), tracker.measurements(), T,
+                                      tracker.options().match_distance);
 }
 
 template <typename Tracker>

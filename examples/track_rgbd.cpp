@@ -190,17 +190,9 @@ void draw_overlay(posekit_examples::Canvas& canvas, posekit_examples::ModelOutli
       posekit::Vector2<Scalar> q;
       if (camera.project(posekit::Vector3<Scalar>(T * p.point_object), q)) canvas.put(q, {255, 140, 0}, 1);
     }
-  if (s.edges) {
-    const auto& points = edges.control_points();
-    for (const auto& m : edges.measurements()) {
-      const auto& cp = points[static_cast<std::size_t>(m.point)];
-      Scalar base = 0;
-      if (!posekit::edge::edge_residual(camera, cp, T, Scalar(0), base)) continue;
-      const int best = posekit::edge::nearest_hypothesis(m, base);
-      if (std::abs(base - m.offset[std::size_t(best)]) > edges.options().match_distance) continue;
-      canvas.put(posekit::Vector2<Scalar>(cp.pixel + m.offset[std::size_t(best)] * cp.normal), {40, 120, 255}, 1);
-    }
-  }
+  if (s.edges)
+    posekit_examples::draw_edge_matches(canvas, camera, edges.control_points(), edges.measurements(), T,
+                                        edges.options().match_distance);
 }
 
 template <typename DepthCamera>

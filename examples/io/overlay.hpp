@@ -6,6 +6,7 @@
 #include <posekit/core/tracking_state.hpp>
 #include <posekit/edge/control_points.hpp>
 #include <posekit/edge/model.hpp>
+#include <posekit/edge/problem.hpp>
 #include <posekit/render/renderer.hpp>
 
 #include <stb/stb_image_write.h>
@@ -64,6 +65,21 @@ struct Canvas {
     return stbi_write_png(path.c_str(), width, height, 3, rgb.data(), width * 3) != 0;
   }
 };
+
+/// Each control point's matched edge (the hypothesis nearest the model at T, within
+/// match_distance pixels) as a blue square.
+template <typename Camera, typename Points, typename Measurements, typename Scalar>
+void draw_edge_matches(Canvas& canvas, const Camera& camera, const Points& points, const Measurements& measurements,
+                       const posekit::Isometry3<Scalar>& T, Scalar match_distance) {
+  for (const auto& m : measurements) {
+    const auto& cp = points[static_cast<std::size_t>(m.point)];
+    Scalar base = 0;
+    if (!posekit::edge::edge_residual(camera, cp, T, Scalar(0), base)) continue;
+    const int best = posekit::edge::nearest_hypothesis(m, base);
+    if (std::abs(base - m.offset[std::size_t(best)]) > match_distance) continue;
+    canvas.put(posekit::Vector2<Scalar>(cp.pixel + m.offset[std::size_t(best)] * cp.normal), {40, 120, 255}, 1);
+  }
+}
 
 /// The model's visible edges (silhouette and creases, hidden ones removed by the z-buffer) at a
 /// pose, sampled every pixel, for drawing.

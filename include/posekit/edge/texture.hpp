@@ -148,6 +148,19 @@ void binomial_blur(const ImageView<const Pixel>& in, PixelBox box, int passes, I
   }
 }
 
+/// What the texture term reads: `image` blurred by `passes` of binomial_blur inside `box` into
+/// `blurred` (`scratch` is scratch), and its gradient one pixel further in (the Sobel reads its
+/// neighbours). Returns that inner box, where both are valid.
+template <typename Pixel, typename Scalar>
+PixelBox blur_for_texture(const ImageView<const Pixel>& image, const PixelBox& box, int passes, Image<Scalar>& blurred,
+                          Image<Scalar>& scratch, GradientImage<Scalar>& gradient) {
+  binomial_blur(image, box, passes, blurred, scratch);
+  const ImageView<const Scalar> view(blurred.view());
+  const PixelBox inner{box.x0 + 1, box.y0 + 1, box.x1 - 1, box.y1 - 1};
+  if (gradient.reset(view)) gradient.ensure(view, inner);
+  return inner;
+}
+
 /// Samples texture points of the model at T from `image`, given `maps` rendered at T with the
 /// camera's pinhole (vertex and normal maps: depth_only = false) and the image's gradient
 /// (computed at least inside maps.bounds). A grid pixel (every `step`) is kept when its

@@ -209,15 +209,10 @@ class TextureModality {
       points_.clear();
   }
 
-  /// grey_: the frame blurred (texture.blur) inside `box`, and its gradient one pixel further
-  /// in; returns that inner box, where both are valid.
+  /// grey_ and gradient_ from the frame inside `box` (blur_for_texture); the box where both hold.
   template <typename Pixel>
   PixelBox smooth(const ImageView<const Pixel>& grey, const PixelBox& box) {
-    binomial_blur(grey, box, options_.texture.blur, grey_, scratch_);
-    const ImageView<const Scalar> view(grey_.view());
-    const PixelBox inner{box.x0 + 1, box.y0 + 1, box.x1 - 1, box.y1 - 1};
-    if (gradient_.reset(view)) gradient_.ensure(view, inner);
-    return inner;
+    return blur_for_texture(grey, box, options_.texture.blur, grey_, scratch_, gradient_);
   }
 
   Camera camera_;

@@ -563,11 +563,7 @@ class EdgeTracker {
   /// where both are valid.
   template <typename Pixel>
   PixelBox smooth_for_texture(const ImageView<const Pixel>& image, const PixelBox& box) {
-    binomial_blur(image, box, options_.texture.blur, texture_grey_, texture_scratch_);
-    const ImageView<const Scalar> grey(texture_grey_.view());
-    const PixelBox inner{box.x0 + 1, box.y0 + 1, box.x1 - 1, box.y1 - 1};
-    if (texture_gradient_.reset(grey)) texture_gradient_.ensure(grey, inner);
-    return inner;
+    return blur_for_texture(image, box, options_.texture.blur, texture_grey_, texture_scratch_, texture_gradient_);
   }
 
   /// Whether to resample the texture points after this frame (TextureOptions::refresh_angle).
