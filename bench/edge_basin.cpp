@@ -10,6 +10,7 @@
 //
 // Prints a Markdown table, a row per (degrees, metres) pair and a column per shift-search
 // radius (0: off; 8: the default). --float runs the tracker in float.
+#include "../examples/io/cli.hpp"
 #include "edge_scene.hpp"
 
 #include <CLI/CLI.hpp>
@@ -67,13 +68,13 @@ int main(int argc, char** argv) {
   std::vector<double> metres{0.005, 0.005, 0.01, 0.01, 0.01, 0.02, 0.02};
   std::vector<int> radii{0, 8};
   bool use_float = false;
-  app.add_option("--starts", starts, "random starts per row")->check(CLI::PositiveNumber);
+  app.add_option("--starts", starts, "random starts per row")->check(posekit_examples::positive());
   app.add_option("--seed", seed, "random seed of the starts");
   app.add_option("--degrees", degrees, "rotation of each row's starts, degrees");
   app.add_option("--metres", metres, "translation of each row's starts, metres (as many as --degrees)");
   app.add_option("--shift-search", radii, "shift-search radii, one column each (0: off)")->check(CLI::Range(0, 64));
   app.add_flag("--float", use_float, "run the tracker in float (default double)");
-  CLI11_PARSE(app, argc, argv);
+  if (const int code = posekit_examples::parse(app, argc, argv); code >= 0) return code;
   if (degrees.size() != metres.size()) {
     std::fprintf(stderr, "edge_basin: --degrees has %zu values and --metres %zu; give one translation per rotation\n",
                  degrees.size(), metres.size());

@@ -16,6 +16,7 @@
 
 #include <posekit/edge/tracker.hpp>
 
+#include "../examples/io/cli.hpp"
 #include "../examples/io/cao_io.hpp"
 #include "../examples/io/pose_compare.hpp"
 #include "../examples/io/rgbd_io.hpp"
@@ -114,11 +115,11 @@ int main(int argc, char** argv) {
   int recovery = 0, recovery_step = 10;
   double recovery_deg = 4, recovery_mm = 4;
   app.add_option("--recovery", recovery, "recovery test: frames each tracker runs from a perturbed copy of ViSP's pose (0: off)")
-      ->check(CLI::NonNegativeNumber);
-  app.add_option("--recovery-step", recovery_step, "frames between recovery starts")->check(CLI::PositiveNumber);
+      ->check(posekit_examples::non_negative());
+  app.add_option("--recovery-step", recovery_step, "frames between recovery starts")->check(posekit_examples::positive());
   app.add_option("--recovery-deg", recovery_deg, "rotation of the perturbations about the model's centre, degrees");
   app.add_option("--recovery-mm", recovery_mm, "translation of the perturbations, millimetres");
-  CLI11_PARSE(app, argc, argv);
+  if (const int code = posekit_examples::parse(app, argc, argv); code >= 0) return code;
 
   double fx = 0, fy = 0, cx = 0, cy = 0;
   if (!posekit_examples::parse_intrinsics(intrinsics_text, fx, fy, cx, cy)) {

@@ -11,6 +11,7 @@
 // and open3d_point_to_plane (all points, target normals k = 10, --peer-max-distance, default
 // 2 cm = posekit's coarsest level, and --peer-iterations, default 50) run from exactly the
 // same starts.
+#include "../examples/io/cli.hpp"
 #include "../examples/io/point_cloud_io.hpp"
 #include "../examples/io/icp_names.hpp"
 #include "basin_starts.hpp"
@@ -141,7 +142,7 @@ int main(int argc, char** argv) {
                  "posekit: RegistrationOptions::compare_deeper_pyramid (also one level more, the fitter one refined)")
       ->capture_default_str();
   app.add_flag("--verbose", verbose, "print each failed start (angle, seed, termination, error, fitness) on stderr");
-  CLI11_PARSE(app, argc, argv);
+  if (const int code = posekit_examples::parse(app, argc, argv); code >= 0) return code;
 #if defined(POSEKIT_WITH_PEERS)
   omp_set_num_threads(1);
 #endif

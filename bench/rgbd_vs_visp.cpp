@@ -21,6 +21,7 @@
 #include <posekit/edge/modality.hpp>
 #include <posekit/track/tracker.hpp>
 
+#include "../examples/io/cli.hpp"
 #include "../examples/io/cao_io.hpp"
 #include "../examples/io/rgbd_io.hpp"
 
@@ -461,14 +462,14 @@ int main(int argc, char** argv) {
   app.add_option("--xml", s.xml, "ViSP's colour-camera (edge) settings .xml");
   app.add_option("--depth-xml", s.depth_xml, "ViSP's depth settings .xml");
   app.add_option("--depth", s.depth_pattern, "printf pattern of 16-bit PNG depth frames")->required();
-  app.add_option("--depth-scale", s.depth_scale, "metres per raw unit")->check(CLI::PositiveNumber);
+  app.add_option("--depth-scale", s.depth_scale, "metres per raw unit")->check(posekit_examples::positive());
   app.add_option("--depth-offset", s.depth_offset, "metres added to every measured pixel (after the scale)");
   app.add_option("--depth-intrinsics", s.intrinsics, "\"fx fy cx cy\" of the depth camera")->required();
   app.add_option("--depth-distortion", s.distortion, "\"k1 k2 p1 p2 k3\" of the depth camera");
   app.add_flag("--inverse-distortion", s.inverse_distortion, "the coefficients map pixels to rays (RealSense)");
   app.add_option("--depth-M-color", s.depth_M_color, "X_depth = M X_colour (file or pose string)");
   app.add_option("--init", s.init, "first frame's cMo (colour camera with --depth-M-color)")->required();
-  app.add_option("--first", s.first, "first frame index")->check(CLI::NonNegativeNumber);
+  app.add_option("--first", s.first, "first frame index")->check(posekit_examples::non_negative());
   app.add_option("--last", s.last, "last frame index (inclusive)");
   app.add_option("--step", s.step, "sampling step of both trackers, depth pixels")->check(CLI::Range(1, 16));
   app.add_flag("--no-velocity", s.no_velocity, "posekit predicts from the last pose (ViSP's tracker has no motion model)");
@@ -483,7 +484,7 @@ int main(int argc, char** argv) {
   app.add_option("--visp-poses", s.visp_poses, "write ViSP's pose per frame (frame tx ty tz qx qy qz qw, colour camera)");
   app.add_option("--reference-frame", s.reference_frame, "the frame --reference is for");
   app.add_option("--reference", s.reference, "a reference cMo at --reference-frame");
-  CLI11_PARSE(app, argc, argv);
+  if (const int code = posekit_examples::parse(app, argc, argv); code >= 0) return code;
   s.edges = s.modalities == "edges" || s.modalities == "edges,depth";
   s.depth = s.modalities == "depth" || s.modalities == "edges,depth";
   if (!s.edges && !s.depth) {

@@ -16,10 +16,12 @@
 // README); in your code, replace SyntheticSequence::frame by your sensor's depth in metres.
 //
 // Exit status: 0 when every frame was tracked and the 90th-percentile error is under
-// --max-deg / --max-mm, 1 otherwise (so CI notices a regression), 105 for a usage error.
+// --max-deg / --max-mm, 1 otherwise (so CI notices a regression), 2 for a usage error.
 
 #include <posekit/depth/synthetic.hpp>
 #include <posekit/depth/tracker.hpp>
+
+#include "io/cli.hpp"
 
 #include <CLI/CLI.hpp>
 #include <stb/stb_image_write.h>
@@ -85,7 +87,7 @@ int main(int argc, char** argv) {
   app.add_option("--frames", frames, "frames to synthesise and track")->check(CLI::Range(2, 100000));
   app.add_option("--seed", seed, "noise seed");
   app.add_option("--overlay", overlay, "write overlay PNGs into this directory (must exist)");
-  app.add_option("--every", every, "overlay every K frames")->check(CLI::PositiveNumber);
+  app.add_option("--every", every, "overlay every K frames")->check(posekit_examples::positive());
   app.add_option("--csv", csv, "write per-frame figures to this CSV file");
   app.add_option("--init-deg", init_deg, "rotation error of the initial pose, degrees");
   app.add_option("--init-mm", init_mm, "translation error of the initial pose, mm");
@@ -96,7 +98,7 @@ int main(int argc, char** argv) {
   app.add_flag("--no-filter", no_filter, "track without the bilateral filter");
   app.add_flag("--no-velocity", no_velocity, "predict the last pose instead of constant velocity");
   app.add_flag("--quiet", quiet, "print the summary only");
-  CLI11_PARSE(app, argc, argv);
+  if (const int code = posekit_examples::parse(app, argc, argv); code >= 0) return code;
 
   posekit::depth::SyntheticSequence<Scalar>::Options so;
   so.frames = frames;

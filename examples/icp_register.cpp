@@ -5,8 +5,9 @@
 //
 // Without --voxel the finest voxel is 1/250 of the target's bounding-box diagonal; without
 // --max-distance the finest-level bound is 5 voxels. Exit status: 0 on success, 1 for a bad
-// file or a failed registration, 2 for bad flags (CLI11's usage errors also exit non-zero).
+// file or a failed registration, 2 for bad flags.
 #include "io/icp_names.hpp"  // register_clouds, compiled in posekit_register_instances
+#include "io/cli.hpp"
 #include "io/point_cloud_io.hpp"
 
 #include <CLI/CLI.hpp>
@@ -79,18 +80,19 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember(kernels))
       ->capture_default_str();
   app.add_option("--max-distance", max_distance, "max correspondence distance at the finest level (default 5 voxels)")
-      ->check(CLI::PositiveNumber);
+      ->check(posekit_examples::positive());
   app.add_option("--max-iterations", max_iterations, "iterations per pyramid level")
       ->check(CLI::Range(1, 10000))
       ->capture_default_str();
-  app.add_option("--voxel", voxel, "finest voxel size (default: target bounding-box diagonal / 250)")->check(CLI::PositiveNumber);
+  app.add_option("--voxel", voxel, "finest voxel size (default: target bounding-box diagonal / 250)")
+      ->check(posekit_examples::positive());
   app.add_option("--levels", levels, "coarse-to-fine voxel levels (x2 each)")->check(CLI::Range(1, 8))->capture_default_str();
   app.add_option("--init", init_text, "initial T as \"tx ty tz qx qy qz qw\" (default identity)");
   app.add_option("--threads", threads, "threads (0 = OMP_NUM_THREADS; needs an OpenMP build)")
       ->check(CLI::Range(0, 256))
       ->capture_default_str();
   app.add_flag("--json", json, "print one JSON object on stdout");
-  CLI11_PARSE(app, argc, argv);
+  if (const int code = posekit_examples::parse(app, argc, argv); code >= 0) return code;
 
   posekit::Isometry3<Scalar> T = posekit::Isometry3<Scalar>::Identity();
   std::string error;

@@ -17,6 +17,8 @@
 
 #include <posekit/posekit.hpp>
 
+#include "io/cli.hpp"
+
 #include <CLI/CLI.hpp>
 #include <stb/stb_image_write.h>
 
@@ -214,9 +216,9 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 60.0));
   app.add_option("--seed", seed, "random seed");
   app.add_option("--overlay", overlay, "directory for overlay PNGs");
-  app.add_option("--every", every, "write an overlay every K frames")->check(CLI::PositiveNumber);
+  app.add_option("--every", every, "write an overlay every K frames")->check(posekit_examples::positive());
   app.add_flag("--quiet", quiet, "print only the summary");
-  CLI11_PARSE(app, argc, argv);
+  if (const int code = posekit_examples::parse(app, argc, argv); code >= 0) return code;
 
   const Camera camera(posekit::camera::Pinhole<Scalar>(600, 600, 319.5, 239.5, 640, 480));
   const Part part;

@@ -21,10 +21,11 @@
 // tracked pose over the colour image (green Tracking, yellow Uncertain, red Lost).
 // POSE: a file with a 4x4 JSON cMo (row-major), a ViSP .pos file (tx ty tz theta-u), or the
 // string "tx ty tz qx qy qz qw". Exit 0 on success, 1 for a file or data error (the message
-// names the file), 105-ish for a usage error (CLI11).
+// names the file), 2 for a usage error.
 
 #include <posekit/depth/tracker.hpp>
 
+#include "io/cli.hpp"
 #include "io/cao_io.hpp"
 #include "io/mesh_io.hpp"
 #include "io/rgbd_io.hpp"
@@ -197,7 +198,7 @@ int main(int argc, char** argv) {
   auto* tum_opt = app.add_option("--tum", tum_dir, "a TUM RGB-D folder (depth.txt, rgb.txt) instead of --depth/--color");
   depth_opt->excludes(tum_opt);
   app.add_option("--depth-scale", r.depth_scale, "metres per depth unit (0.001 for millimetres; TUM: 0.0002)")
-      ->check(CLI::PositiveNumber);
+      ->check(posekit_examples::positive());
   app.add_option("--intrinsics", intrinsics_text, "\"fx fy cx cy\" of the depth camera")->required();
   app.add_option("--depth-distortion", distortion_text, "\"k1 k2 p1 p2 k3\": the depth camera's Brown-Conrady coefficients");
   app.add_flag("--inverse-distortion", inverse_distortion,
@@ -207,16 +208,16 @@ int main(int argc, char** argv) {
       "X_depth = M X_colour (file or pose string): a separate depth camera; --init and --poses stay the colour camera's");
   app.add_option("--color-intrinsics", color_intrinsics_text,
                  "\"fx fy cx cy\" of the colour camera, for overlays with --depth-M-color");
-  app.add_option("--first", r.first, "first frame index")->check(CLI::NonNegativeNumber);
+  app.add_option("--first", r.first, "first frame index")->check(posekit_examples::non_negative());
   app.add_option("--last", r.last, "last frame index (inclusive; default: until a frame is missing)");
   app.add_option("--init", init_spec, "initial cMo: 4x4 JSON file, ViSP .pos file, or \"tx ty tz qx qy qz qw\"")->required();
   app.add_option("--poses", r.poses_path, "write one line per frame: frame tx ty tz qx qy qz qw (cMo)")->required();
   app.add_option("--csv", r.csv_path, "write per-frame figures (CSV)");
   app.add_option("--overlay", r.overlay_dir, "write overlay PNGs into this directory (must exist)");
-  app.add_option("--every", r.every, "overlay every K frames")->check(CLI::PositiveNumber);
-  app.add_option("--threads", r.threads, "ICP threads (OpenMP; 1 = serial)")->check(CLI::NonNegativeNumber);
+  app.add_option("--every", r.every, "overlay every K frames")->check(posekit_examples::positive());
+  app.add_option("--threads", r.threads, "ICP threads (OpenMP; 1 = serial)")->check(posekit_examples::non_negative());
   app.add_flag("--no-velocity", r.no_velocity, "predict the last pose instead of constant velocity");
-  CLI11_PARSE(app, argc, argv);
+  if (const int code = posekit_examples::parse(app, argc, argv); code >= 0) return code;
   if (depth_pattern.empty() && tum_dir.empty()) return fail("give --depth PATTERN or --tum DIR");
   if (!depth_pattern.empty() && !posekit_examples::valid_pattern(depth_pattern))
     return fail("--depth " + depth_pattern + ": needs exactly one integer conversion such as %04d");

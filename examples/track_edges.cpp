@@ -14,10 +14,11 @@
 // with the visible model edges at the tracked pose (green Tracking, yellow Uncertain, red Lost)
 // and the matched edge points (blue). POSE: a ViSP .pos file (tx ty tz theta-u), a 4x4 JSON cMo
 // or "tx ty tz qx qy qz qw". Exit 0 on success, 1 for a file or data error (the message names
-// the file), CLI11's code for a usage error.
+// the file), 2 for a usage error.
 
 #include <posekit/edge/tracker.hpp>
 
+#include "io/cli.hpp"
 #include "io/cao_io.hpp"
 #include "io/mesh_io.hpp"
 #include "io/overlay.hpp"
@@ -131,7 +132,7 @@ int main(int argc, char** argv) {
   bool rapid = false, no_velocity = false, primitives = false, texture = false;
   app.add_option("--model", model_path, "the object's model: .cao (ViSP), .obj or .ply, in metres")->required();
   app.add_option("--frames", pattern, "frames: printf pattern of grey or colour PNG/JPG, e.g. dir/frame_%04d.png")->required();
-  app.add_option("--first", first, "first frame index")->check(CLI::NonNegativeNumber);
+  app.add_option("--first", first, "first frame index")->check(posekit_examples::non_negative());
   app.add_option("--last", last, "last frame index (inclusive; default: until a frame is missing)");
   app.add_option("--intrinsics", intrinsics_text, "\"fx fy cx cy\" (pixels, no distortion)")->required();
   app.add_option("--init", init_spec, "the first frame's cMo: ViSP .pos file, 4x4 JSON file, or \"tx ty tz qx qy qz qw\"")
@@ -139,10 +140,11 @@ int main(int argc, char** argv) {
   app.add_option("--poses", poses_path, "write one line per frame: frame tx ty tz qx qy qz qw (cMo)")->required();
   app.add_option("--csv", csv_path, "write per-frame figures (CSV)");
   app.add_option("--overlay", overlay_dir, "write overlay PNGs into this directory (must exist)");
-  app.add_option("--every", every, "overlay every K frames")->check(CLI::PositiveNumber);
+  app.add_option("--every", every, "overlay every K frames")->check(posekit_examples::positive());
   app.add_option("--range", range, "moving-edge search range, pixels either side")->check(CLI::Range(1, 48));
-  app.add_option("--threshold", threshold, "minimum edge strength, grey levels per pixel")->check(CLI::NonNegativeNumber);
-  app.add_option("--step", step, "pixels between control points")->check(CLI::PositiveNumber);
+  app.add_option("--threshold", threshold, "minimum edge strength, grey levels per pixel")
+      ->check(posekit_examples::non_negative());
+  app.add_option("--step", step, "pixels between control points")->check(posekit_examples::positive());
   app.add_option("--contrast-tolerance", contrast,
                  "keep edges whose contrast is within this fraction of the model edge's last one (<= 0: off)");
   app.add_option("--max-face-angle", face_angle,
@@ -160,21 +162,21 @@ int main(int argc, char** argv) {
   float texture_weight = 0.05f, texture_gradient = 4.0f, texture_refresh = 10.0f;
   app.add_option("--texture-refresh", texture_refresh,
                  "degrees the object turns before its texture is sampled again (0: every frame)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(posekit_examples::non_negative());
   app.add_flag("--texture", texture, "add the texture cue: photometric residuals of the faces' texture from a keyframe");
   app.add_option("--texture-weight", texture_weight, "weight of the texture cue against the edges")
-      ->check(CLI::NonNegativeNumber);
+      ->check(posekit_examples::non_negative());
   app.add_option("--texture-step", texture_step, "pixels between texture samples")->check(CLI::Range(1, 64));
   app.add_option("--texture-points", texture_points, "at most this many texture samples")->check(CLI::Range(6, 100000));
   app.add_option("--texture-gradient", texture_gradient, "minimum |grad I| of a texture sample, grey levels per pixel")
-      ->check(CLI::NonNegativeNumber);
+      ->check(posekit_examples::non_negative());
   app.add_option("--shift-search", shift_search,
                  "coarsest-level pixels of the image-shift search on the first frame and after a loss (0: off; default 8)")
       ->check(CLI::Range(0, 64));
   app.add_flag("--rapid", rapid, "the RAPiD baseline: nearest edge, least squares, one step per frame");
   app.add_flag("--primitives", primitives, "edge primitives: RANSAC one image line per model edge (Armstrong & Zisserman)");
   app.add_flag("--no-velocity", no_velocity, "predict the last pose instead of constant velocity");
-  CLI11_PARSE(app, argc, argv);
+  if (const int code = posekit_examples::parse(app, argc, argv); code >= 0) return code;
   if (!posekit_examples::valid_pattern(pattern))
     return fail("--frames " + pattern + ": needs exactly one integer conversion such as %04d");
 

@@ -34,6 +34,7 @@
 #include <posekit/edge/texture_modality.hpp>
 #include <posekit/track/tracker.hpp>
 
+#include "io/cli.hpp"
 #include "io/cao_io.hpp"
 #include "io/mesh_io.hpp"
 #include "io/overlay.hpp"
@@ -357,7 +358,8 @@ int main(int argc, char** argv) {
   app.add_option("--model", s.model_path, "the object's model: .cao (ViSP), .obj or .ply, in metres")->required();
   app.add_option("--color", s.color_pattern, "colour frames: printf pattern of PNG/JPG, e.g. dir/%04d.png (edges, texture)");
   app.add_option("--depth", s.depth_pattern, "depth frames: printf pattern of 16-bit PNGs (depth)");
-  app.add_option("--depth-scale", s.depth_scale, "metres per raw depth unit (0.001 for millimetres)")->check(CLI::PositiveNumber);
+  app.add_option("--depth-scale", s.depth_scale, "metres per raw depth unit (0.001 for millimetres)")
+      ->check(posekit_examples::positive());
   app.add_option("--depth-offset", s.depth_offset, "metres added to every measured depth pixel after the scale");
   app.add_option("--intrinsics", intrinsics, "\"fx fy cx cy\" of the colour camera (the poses' camera)")->required();
   app.add_option("--depth-intrinsics", depth_intrinsics,
@@ -402,12 +404,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 100.0));
   app.add_flag("--model-z-up", model_z_up, "poses refer to the Y-up mesh turned +90 deg about X (visp_rbt_rgbd_sequence)");
   app.add_flag("--no-velocity", s.no_velocity, "predict the last pose instead of constant velocity");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? 0 : 2;
-  }
+  if (const int code = posekit_examples::parse(app, argc, argv); code >= 0) return code;
 
   s.projective = depth_cue == "projective";
   std::string bad;

@@ -1,0 +1,47 @@
+#pragma once
+// Command-line helpers shared by the examples (CLI11): bounds whose message is one short line
+// naming the flag and the accepted range, and parsing that exits with status 2 on a usage
+// error (1 stays the status of a file or data error, 0 of success and --help).
+
+#include <CLI/CLI.hpp>
+
+#include <cmath>
+#include <string>
+
+namespace posekit_examples {
+
+/// A check that the value is a finite number above `lo` (or at least `lo` when `inclusive`).
+inline CLI::Validator bounded_below(double lo, bool inclusive) {
+  const std::string bound = std::string(inclusive ? ">= " : "> ") + CLI::detail::to_string(lo);
+  return CLI::Validator(
+      [lo, inclusive, bound](std::string& text) -> std::string {
+        double v = 0;
+        try {
+          std::size_t used = 0;
+          v = std::stod(text, &used);
+          if (used != text.size()) throw std::invalid_argument(text);
+        } catch (const std::exception&) {
+          return "expected a number " + bound + ", not '" + text + "'";
+        }
+        if (!std::isfinite(v) || (inclusive ? !(v >= lo) : !(v > lo))) return "expected a number " + bound + ", not " + text;
+        return std::string();
+      },
+      bound);
+}
+/// > 0 and >= 0, in place of CLI::PositiveNumber / NonNegativeNumber (whose message spells
+/// out DBL_MAX in 300 digits).
+inline CLI::Validator positive() { return bounded_below(0, false); }
+inline CLI::Validator non_negative() { return bounded_below(0, true); }
+
+/// Parses the command line: -1 to go on, else the status to exit with (0 after --help, 2 for a
+/// usage error, whose message CLI11 has printed).
+inline int parse(CLI::App& app, int argc, char** argv) {
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  return -1;
+}
+
+}  // namespace posekit_examples
