@@ -98,7 +98,11 @@ int main(int argc, char** argv) {
   app.add_flag("--no-filter", no_filter, "track without the bilateral filter");
   app.add_flag("--no-velocity", no_velocity, "predict the last pose instead of constant velocity");
   app.add_flag("--quiet", quiet, "print the summary only");
-  if (const int code = posekit_examples::parse(app, argc, argv); code >= 0) return code;
+  if (const int code = posekit_examples::parse(app, argc, argv,
+                                               "Exit status: 0 when every frame was tracked within --max-deg / --max-mm at "
+                                               "the 90th percentile, 1 otherwise, 2 for a usage error.");
+      code >= 0)
+    return code;
 
   posekit::depth::SyntheticSequence<Scalar>::Options so;
   so.frames = frames;

@@ -218,7 +218,12 @@ int main(int argc, char** argv) {
   app.add_option("--overlay", overlay, "directory for overlay PNGs");
   app.add_option("--every", every, "write an overlay every K frames")->check(posekit_examples::positive());
   app.add_flag("--quiet", quiet, "print only the summary");
-  if (const int code = posekit_examples::parse(app, argc, argv); code >= 0) return code;
+  if (const int code = posekit_examples::parse(
+          app, argc, argv,
+          "Exit status: 0 when the Tukey IRLS tracker holds every frame (1 deg / 10 mm), 1 otherwise or for a file "
+          "error, 2 for a usage error.");
+      code >= 0)
+    return code;
 
   const Camera camera(posekit::camera::Pinhole<Scalar>(600, 600, 319.5, 239.5, 640, 480));
   const Part part;
@@ -279,7 +284,7 @@ int main(int argc, char** argv) {
       const double bar_x = 120 + 400.0 * (frames > 1 ? double(k) / double(frames - 1) : 0.0);
       if (!write_overlay(overlay + name, camera, part, f, tracks[2].T, bar_x)) {
         std::fprintf(stderr, "pnp_demo: cannot write overlay %s%s\n", overlay.c_str(), name);
-        return 2;
+        return 1;
       }
     }
   }

@@ -33,9 +33,14 @@ inline CLI::Validator bounded_below(double lo, bool inclusive) {
 inline CLI::Validator positive() { return bounded_below(0, false); }
 inline CLI::Validator non_negative() { return bounded_below(0, true); }
 
+/// The exit statuses every tool documents in its --help.
+inline constexpr const char* kExitStatus =
+    "Exit status: 0 on success, 1 for a file or data error (the message names the file), 2 for a usage error.";
+
 /// Parses the command line: -1 to go on, else the status to exit with (0 after --help, 2 for a
-/// usage error, whose message CLI11 has printed).
-inline int parse(CLI::App& app, int argc, char** argv) {
+/// usage error, whose message CLI11 has printed). `--help` ends with `exit_status`.
+inline int parse(CLI::App& app, int argc, char** argv, const std::string& exit_status = kExitStatus) {
+  app.footer(exit_status);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
