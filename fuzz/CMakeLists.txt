@@ -1,5 +1,5 @@
 # libFuzzer targets for the examples' readers (POSEKIT_BUILD_FUZZERS=ON, Clang only): each is
-# built with -fsanitize=fuzzer,address,undefined; scripts/fuzz.sh runs them on fuzz/corpus/.
+# built with -fsanitize=fuzzer,address,undefined; scripts/fuzz.sh runs them on the seeds fuzz/make_corpus.py writes.
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "POSEKIT_BUILD_FUZZERS needs Clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++")
 endif()

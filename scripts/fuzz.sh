@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets of the examples' readers (fuzz/) with Clang in build-fuzz/ and
-# runs each for SECONDS (default 180) on a working copy of its seed corpus (fuzz/corpus/TARGET;
-# the copy grows, the seeds do not), inputs up to 4 KiB, 1 s a run at most. Prints each
+# runs each for SECONDS (default 180) on a working corpus seeded by fuzz/make_corpus.py (the
+# seeds are written into build-fuzz/seeds/TARGET; the working copy grows, the seeds do not),
+# inputs up to 4 KiB, 1 s a run at most. Prints each
 # target's executions and coverage, and exits non-zero at the first crash, leak or timeout,
 # whose input libFuzzer leaves in build-fuzz/artifacts/.
 #   scripts/fuzz.sh [SECONDS] [TARGET...]     (default: every target)
@@ -11,7 +12,7 @@ seconds="${1:-180}"
 shift || true
 source "$root/scripts/packages.sh"
 bash "$root/scripts/install_deps.sh" "${POSEKIT_BUILD_PACKAGES[@]}" "${POSEKIT_EXAMPLE_PACKAGES[@]}" \
-  "${POSEKIT_SANITIZE_PACKAGES[@]}"
+  "${POSEKIT_SANITIZE_PACKAGES[@]}" python3
 build="$root/build-fuzz"
 cmake -S "$root" -B "$build" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPOSEKIT_BUILD_FUZZERS=ON \
   -DPOSEKIT_BUILD_TESTS=OFF -DPOSEKIT_BUILD_EXAMPLES=OFF -DPOSEKIT_BUILD_BENCH=OFF -DPOSEKIT_WARNINGS_AS_ERRORS=ON >/dev/null
@@ -19,6 +20,7 @@ targets=("$@")
 [ ${#targets[@]} -eq 0 ] && targets=(fuzz_ply_cloud fuzz_pcd fuzz_ply_mesh fuzz_pose fuzz_cao)
 cmake --build "$build" -j"$(nproc)" --target "${targets[@]}"
 mkdir -p "$build/artifacts"
+python3 "$root/fuzz/make_corpus.py" "$build/seeds"
 export ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 printf '%-16s %12s %10s %8s\n' target executions exec/s coverage
 for t in "${targets[@]}"; do
@@ -26,7 +28,7 @@ for t in "${targets[@]}"; do
   mkdir -p "$work"
   log="$build/$t.log"
   if ! "$build/fuzz/$t" -max_total_time="$seconds" -max_len=4096 -timeout=1 -rss_limit_mb=2048 -print_final_stats=1 \
-       -artifact_prefix="$build/artifacts/$t-" "$work" "$root/fuzz/corpus/$t" >"$log" 2>&1; then
+       -artifact_prefix="$build/artifacts/$t-" "$work" "$build/seeds/$t" >"$log" 2>&1; then
     echo "posekit: $t failed (crash, leak or timeout); the tail of $log:" >&2
     tail -n 40 "$log" >&2
     exit 1
