@@ -390,6 +390,8 @@ bool read_pcd(std::istream& in, const std::string& path, PointCloudFile<Scalar>&
     const std::uint32_t compressed = sizes_le[0], uncompressed = sizes_le[1];
     if (uncompressed != n * record) return fail(error, path, "PCD binary_compressed size differs from POINTS * record size");
     if (compressed > bytes_left(in)) return fail(error, path, "PCD binary_compressed data is truncated");
+    // (liblzf reads its first byte even for an empty input.)
+    if (uncompressed > 0 && compressed == 0) return fail(error, path, "PCD binary_compressed data is empty");
     // LZF expands a byte to at most a few hundred: a larger claim is a corrupt header.
     if (std::size_t(uncompressed) > 512 * std::size_t(compressed) + 512)
       return fail(error, path, "PCD binary_compressed sizes are inconsistent (corrupt header)");
