@@ -6,15 +6,27 @@ endif()
 find_path(LZF_INCLUDE_DIR liblzf/lzf.h REQUIRED)
 find_library(LZF_LIBRARY lzf REQUIRED)
 find_path(STB_INCLUDE_DIR stb/stb_image.h REQUIRED)
-find_library(STB_LIBRARY stb REQUIRED)
+find_path(TINYOBJ_INCLUDE_DIR tiny_obj_loader.h REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
-find_package(tinyobjloader REQUIRED)
-foreach(target fuzz_ply_cloud fuzz_pcd fuzz_ply_mesh fuzz_pose fuzz_cao)
+set(POSEKIT_FUZZ_FLAGS -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
+
+# stb_image and tinyobjloader from source with the same instrumentation (third_party.cpp);
+# their own warnings are theirs, so posekit's warning flags are not applied to them. Their
+# undefined behaviour is reported and the run goes on (-fsanitize-recover; scripts/fuzz.sh
+# lists each site): it is in Debian's packages, outside posekit's reach. Memory errors in them
+# still stop the run (AddressSanitizer does not recover), and posekit's own code stops at its
+# first undefined behaviour. Not reported at all: stb_image's memcpy(NULL, p, 0) for an empty
+# PNG IDAT chunk, undefined by the letter of the standard and harmless in every libc.
+add_library(posekit_fuzz_third_party STATIC third_party.cpp)
+target_include_directories(posekit_fuzz_third_party SYSTEM PRIVATE ${STB_INCLUDE_DIR} ${TINYOBJ_INCLUDE_DIR})
+target_compile_options(posekit_fuzz_third_party PRIVATE ${POSEKIT_FUZZ_FLAGS} -fsanitize-recover=undefined
+                       -fno-sanitize=nonnull-attribute -w)
+
+foreach(target fuzz_ply_cloud fuzz_pcd fuzz_ply_mesh fuzz_obj fuzz_pose fuzz_cao fuzz_image fuzz_tum)
   add_executable(${target} ${target}.cpp)
-  target_include_directories(${target} SYSTEM PRIVATE ${LZF_INCLUDE_DIR} ${STB_INCLUDE_DIR})
-  target_compile_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
-                         -fno-omit-frame-pointer -g)
+  target_include_directories(${target} SYSTEM PRIVATE ${LZF_INCLUDE_DIR} ${STB_INCLUDE_DIR} ${TINYOBJ_INCLUDE_DIR})
+  target_compile_options(${target} PRIVATE ${POSEKIT_FUZZ_FLAGS})
   target_link_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
-  target_link_libraries(${target} PRIVATE posekit::posekit nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader
-                        ${LZF_LIBRARY} ${STB_LIBRARY} posekit_warnings)
+  target_link_libraries(${target} PRIVATE posekit::posekit nlohmann_json::nlohmann_json posekit_fuzz_third_party ${LZF_LIBRARY}
+                        posekit_warnings)
 endforeach()

@@ -4,6 +4,7 @@ reader accepts, made up here (no data set is copied). Usage: make_corpus.py OUT_
 import os
 import struct
 import sys
+import zlib
 
 out = sys.argv[1]
 
@@ -55,3 +56,45 @@ w("fuzz_pose", "intrinsics.txt", "600 600 319.5 239.5")
 w("fuzz_cao", "box.cao", "V1\n# a box\n8\n0 0 0\n0.1 0 0\n0.1 0.1 0\n0 0.1 0\n0 0 0.1\n0.1 0 0.1\n0.1 0.1 0.1\n"
   "0 0.1 0.1\n3\n0 1\n1 2\n2 3\n1\n3 0 1 2\n2\n4 4 5 6 7\n4 0 4 7 3\n1\n0 1 0.02\n1\n0.03 0 1 2\n")
 w("fuzz_cao", "load.cao", 'V1\nload("box.cao")\n0\n0\n0\n0\n0\n0\n')
+
+w("fuzz_obj", "quads.obj", "# a unit square and a triangle\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\n"
+  "vt 0 0\nvt 1 0\nvt 1 1\nvn 0 0 1\ng square\nf 1/1/1 2/2/1 3/3/1 4/1/1\no tri\nf -1 -2 -3\nf 1//1 2//1 5//1\n")
+
+
+def png(width, height, depth, colour, rows):
+    """A PNG (no filter on each row) of the given bit depth and colour type."""
+    def chunk(kind, body):
+        return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body) & 0xffffffff)
+    raw = b"".join(b"\x00" + r for r in rows)
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, depth, colour, 0, 0, 0)) +
+            chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
+
+
+# fuzz_image: the first byte picks the decoder (0 depth, 1 colour, 2 grey).
+JPEG_4x4 = bytes.fromhex(
+    "ffd8ffe000104a46494600010100000100010000ffdb008400100b0c0e0c0a100e0d0e1211101318281a181616183123"
+    "251d283a333d3c3933383740485c4e404457453738506d51575f626768673e4d71797064785c65676301111212181518"
+    "2f1a1a2f6342384263636363636363636363636363636363636363636363636363636363636363636363636363636363"
+    "63636363636363636363ffc00011080004000403012200021101031101ffc401a2000001050101010101010000000000"
+    "0000000102030405060708090a0b100002010303020403050504040000017d0102030004110512213141061351610722"
+    "7114328191a1082342b1c11552d1f02433627282090a161718191a25262728292a3435363738393a434445464748494a"
+    "535455565758595a636465666768696a737475767778797a838485868788898a92939495969798999aa2a3a4a5a6a7a8"
+    "a9aab2b3b4b5b6b7b8b9bac2c3c4c5c6c7c8c9cad2d3d4d5d6d7d8d9dae1e2e3e4e5e6e7e8e9eaf1f2f3f4f5f6f7f8f9"
+    "fa0100030101010101010101010000000000000102030405060708090a0b110002010204040304070504040001027700"
+    "0102031104052131061241510761711322328108144291a1b1c109233352f0156272d10a162434e125f11718191a2627"
+    "28292a35363738393a434445464748494a535455565758595a636465666768696a737475767778797a82838485868788"
+    "898a92939495969798999aa2a3a4a5a6a7a8a9aab2b3b4b5b6b7b8b9bac2c3c4c5c6c7c8c9cad2d3d4d5d6d7d8d9dae2"
+    "e3e4e5e6e7e8e9eaf2f3f4f5f6f7f8f9faffda000c03010002110311003f005b6b68260c64881c6dc6d665c028ad8c29"
+    "1d37103db03b54df60b4ff009e2dff007fa4ff00e2a92c7eebff00c03ff45255aae8f66bfa6ce6bb67ffd9")
+w("fuzz_image", "depth16.png", b"\x00" + png(3, 2, 16, 0, [struct.pack(">HHH", 0, 1000, 65535)] * 2))
+w("fuzz_image", "grey8.png", b"\x02" + png(2, 2, 8, 0, [b"\x00\xff", b"\x80\x10"]))
+w("fuzz_image", "rgb.png", b"\x01" + png(2, 1, 8, 2, [b"\x01\x02\x03\x04\x05\x06"]))
+w("fuzz_image", "colour.jpg", b"\x01" + JPEG_4x4)
+w("fuzz_image", "grey.pgm", b"\x02P5\n3 2\n255\n" + bytes(range(6)))
+w("fuzz_image", "rgb.ppm", b"\x01P6\n1 2\n255\n" + bytes(range(6)))
+
+# fuzz_tum: depth.txt, a NUL, rgb.txt; the first line is also tried as a frame pattern.
+w("fuzz_tum", "lists.txt", "# depth maps\n1305031102.160407 depth/1305031102.160407.png\n"
+  "1305031102.194330 depth/1305031102.194330.png\n\0# color images\n1305031102.175304 rgb/1305031102.175304.png\n"
+  "1305031102.211214 rgb/1305031102.211214.png\n")
+w("fuzz_tum", "pattern.txt", "frames/frame_%04d.png\n")

@@ -6,6 +6,8 @@
 # target's executions and coverage, and exits non-zero at the first crash, leak or timeout,
 # whose input libFuzzer leaves in build-fuzz/artifacts/.
 #   scripts/fuzz.sh [SECONDS] [TARGET...]     (default: every target)
+# POSEKIT_FUZZ_RUNS=N also stops each target after N executions (the long runs: 10000000 and
+# 7200 s, whichever comes first).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 seconds="${1:-180}"
@@ -17,17 +19,19 @@ build="$root/build-fuzz"
 cmake -S "$root" -B "$build" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPOSEKIT_BUILD_FUZZERS=ON \
   -DPOSEKIT_BUILD_TESTS=OFF -DPOSEKIT_BUILD_EXAMPLES=OFF -DPOSEKIT_BUILD_BENCH=OFF -DPOSEKIT_WARNINGS_AS_ERRORS=ON >/dev/null
 targets=("$@")
-[ ${#targets[@]} -eq 0 ] && targets=(fuzz_ply_cloud fuzz_pcd fuzz_ply_mesh fuzz_pose fuzz_cao)
+[ ${#targets[@]} -eq 0 ] && targets=(fuzz_ply_cloud fuzz_pcd fuzz_ply_mesh fuzz_obj fuzz_pose fuzz_cao fuzz_image fuzz_tum)
 cmake --build "$build" -j"$(nproc)" --target "${targets[@]}"
 mkdir -p "$build/artifacts"
 python3 "$root/fuzz/make_corpus.py" "$build/seeds"
-export ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+# halt_on_error=0 lets only the third-party code (built recoverable, fuzz/CMakeLists.txt) go on
+# after undefined behaviour; posekit's own code is built to stop at it.
+export ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=0:halt_on_error=0
 printf '%-16s %12s %10s %8s\n' target executions exec/s coverage
 for t in "${targets[@]}"; do
   work="$build/corpus/$t"
   mkdir -p "$work"
   log="$build/$t.log"
-  if ! "$build/fuzz/$t" -max_total_time="$seconds" -max_len=4096 -timeout=1 -rss_limit_mb=2048 -print_final_stats=1 \
+  if ! "$build/fuzz/$t" -max_total_time="$seconds" -runs="${POSEKIT_FUZZ_RUNS:--1}" -max_len=4096 -timeout=1 -rss_limit_mb=2048 -print_final_stats=1 \
        -artifact_prefix="$build/artifacts/$t-" "$work" "$build/seeds/$t" >"$log" 2>&1; then
     echo "posekit: $t failed (crash, leak or timeout); the tail of $log:" >&2
     tail -n 40 "$log" >&2
@@ -37,4 +41,6 @@ for t in "${targets[@]}"; do
   rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log")
   cov=$(grep -o 'cov: [0-9]*' "$log" | tail -n 1 | cut -d' ' -f2)
   printf '%-16s %12s %10s %8s\n' "$t" "$runs" "$rate" "$cov"
+  # Undefined behaviour reported in Debian's stb_image / tinyobjloader (each site once).
+  grep -o '/usr/include/[^ ]*: runtime error: .*' "$log" | sort -u | sed "s|^|  $t, third-party: |" || true
 done

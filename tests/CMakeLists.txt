@@ -69,14 +69,14 @@ find_path(STB_INCLUDE_DIR stb/stb_image.h REQUIRED)
 find_library(STB_LIBRARY stb REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(tinyobjloader REQUIRED)
-add_executable(posekit_data_tests test_icp_data.cpp test_depth_data.cpp test_edge_data.cpp test_joint_data.cpp
+add_executable(posekit_data_tests test_icp_data.cpp test_io_hostile.cpp test_depth_data.cpp test_edge_data.cpp test_joint_data.cpp
                $<TARGET_OBJECTS:posekit_catch_main>)
 target_include_directories(posekit_data_tests SYSTEM PRIVATE ${LZF_INCLUDE_DIR} ${STB_INCLUDE_DIR})
 target_compile_definitions(posekit_data_tests PRIVATE "POSEKIT_SHARED_DATA=\"${PROJECT_SOURCE_DIR}/../shared/data\"")
 target_link_libraries(posekit_data_tests PRIVATE posekit_register_instances Catch2::Catch2 ${LZF_LIBRARY} ${STB_LIBRARY}
                       nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader posekit_warnings)
 posekit_test_target(posekit_data_tests)
-posekit_unity_group(data_icp test_icp_data.cpp)
+posekit_unity_group(data_icp test_icp_data.cpp test_io_hostile.cpp)
 posekit_unity_group(data_trackers test_depth_data.cpp test_edge_data.cpp)
 posekit_unity_group(data_joint test_joint_data.cpp)
 catch_discover_tests(posekit_data_tests TEST_PREFIX "data: " EXTRA_ARGS -w NoTests)

@@ -38,15 +38,40 @@ bool adopt(posekit::render::Mesh<Scalar>&& out, const std::string& path, posekit
 }
 }  // namespace detail
 
-/// Reads `path` (.obj) into `mesh`; false with `error` set (file and problem) otherwise.
+namespace detail {
+/// The lines of OBJ text that carry geometry or grouping (v, vt, vn, f, g, o, s, usemtl) and
+/// comments; the others (vw, vp, l, p, mtllib, curves, ...) are dropped, as posekit reads only
+/// vertices and faces and tinyobjloader 2.0.0rc10 converts some of their numbers unchecked.
+inline std::string obj_geometry_lines(const std::string& text) {
+  static const char* const kept[] = {"v", "vt", "vn", "f", "g", "o", "s", "usemtl"};
+  std::string out;
+  out.reserve(text.size());
+  std::size_t begin = 0;
+  while (begin < text.size()) {
+    std::size_t end = text.find_first_of("\r\n", begin);
+    if (end == std::string::npos) end = text.size();
+    const std::size_t first = text.find_first_not_of(" \t", begin);
+    const std::size_t word_end = first < end ? std::min(end, text.find_first_of(" \t", first)) : end;
+    const std::string word = first < end ? text.substr(first, word_end - first) : std::string();
+    bool keep = word.empty() || word[0] == '#';
+    for (const char* k : kept) keep = keep || word == k;
+    if (keep) out.append(text, begin, end - begin).push_back('\n');
+    begin = end + 1;
+  }
+  return out;
+}
+}  // namespace detail
+
+/// Parses OBJ text (`path` names it in errors) into `mesh`: vertices and faces, polygons
+/// triangulated by tinyobjloader; only the lines detail::obj_geometry_lines keeps are read (no
+/// materials). False with `error` set otherwise, `mesh` then unchanged.
 template <typename Scalar>
-bool read_obj(const std::string& path, posekit::render::Mesh<Scalar>& mesh, std::string& error) {
+bool parse_obj(const std::string& text, const std::string& path, posekit::render::Mesh<Scalar>& mesh, std::string& error) {
   tinyobj::ObjReader reader;
   tinyobj::ObjReaderConfig config;
   config.triangulate = true;
   config.vertex_color = false;
-  config.mtl_search_path = "";  // materials are not needed (and often absent)
-  if (!reader.ParseFromFile(path, config)) {
+  if (!reader.ParseFromString(detail::obj_geometry_lines(text), std::string(), config)) {
     error = path + ": " + (reader.Error().empty() ? std::string("cannot read the OBJ file") : reader.Error());
     while (!error.empty() && error.back() == '\n') error.pop_back();
     return false;
@@ -58,6 +83,7 @@ bool read_obj(const std::string& path, posekit::render::Mesh<Scalar>& mesh, std:
   for (const tinyobj::shape_t& shape : reader.GetShapes()) {
     std::size_t offset = 0;
     for (const unsigned char fv : shape.mesh.num_face_vertices) {
+      if (offset + fv > shape.mesh.indices.size()) break;
       if (fv == 3)
         out.triangles.emplace_back(shape.mesh.indices[offset].vertex_index, shape.mesh.indices[offset + 1].vertex_index,
                                    shape.mesh.indices[offset + 2].vertex_index);
@@ -65,6 +91,18 @@ bool read_obj(const std::string& path, posekit::render::Mesh<Scalar>& mesh, std:
     }
   }
   return detail::adopt(std::move(out), path, mesh, error);
+}
+
+/// Reads `path` (.obj, at most kMaxModelBytes) into `mesh`, as parse_obj.
+template <typename Scalar>
+bool read_obj(const std::string& path, posekit::render::Mesh<Scalar>& mesh, std::string& error) {
+  std::string text;
+  switch (read_bounded(path, kMaxModelBytes, text)) {
+    case ReadResult::CannotOpen: error = path + ": cannot open"; return false;
+    case ReadResult::TooLarge: error = path + ": the model is larger than " + size_text(kMaxModelBytes); return false;
+    case ReadResult::Ok: break;
+  }
+  return parse_obj(text, path, mesh, error);
 }
 
 /// Reads an ASCII or binary PLY mesh (vertex x y z as float/double, face vertex_indices as a

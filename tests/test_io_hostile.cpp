@@ -1,0 +1,196 @@
+// The inputs the fuzz targets (fuzz/, docs/fuzz.md) found, kept as regression cases of the
+// examples' readers: each is refused with a message naming the file and the problem, the
+// output left unchanged; and the readers' ordinary inputs still read.
+#include "../examples/io/mesh_io.hpp"
+#include "../examples/io/point_cloud_io.hpp"
+#include "../examples/io/rgbd_io.hpp"
+
+#include <stb/stb_image_write.h>
+
+#include <catch2/catch.hpp>
+
+#include <cstdint>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+std::string temp_file(const std::string& name, const std::string& bytes) {
+  const std::string path = "/tmp/posekit_hostile_" + name;
+  std::ofstream out(path, std::ios::binary);
+  out << bytes;
+  return path;
+}
+
+/// The bytes of base64 text (the form libFuzzer prints its inputs in).
+std::string base64(const std::string& text) {
+  const std::string table = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  unsigned value = 0;
+  int bits = 0;
+  for (const char c : text) {
+    const std::size_t k = table.find(c);
+    if (k == std::string::npos) continue;  // '=' padding
+    value = (value << 6) | unsigned(k);
+    bits += 6;
+    if (bits >= 8) {
+      bits -= 8;
+      out.push_back(char((value >> bits) & 0xFF));
+    }
+  }
+  return out;
+}
+
+const unsigned char* bytes_of(const std::string& s) { return reinterpret_cast<const unsigned char*>(s.data()); }
+
+/// A 4 x 4 colour JPEG written by stb_image_write.
+std::string small_jpeg() {
+  std::vector<unsigned char> pixels(4 * 4 * 3);
+  for (std::size_t i = 0; i < pixels.size(); ++i) pixels[i] = static_cast<unsigned char>(i * 37);
+  std::string jpeg;
+  stbi_write_jpg_to_func(
+      [](void* context, void* data, int size) {
+        static_cast<std::string*>(context)->append(static_cast<char*>(data), std::size_t(size));
+      },
+      &jpeg, 4, 4, 3, pixels.data(), 90);
+  return jpeg;
+}
+
+}  // namespace
+
+TEST_CASE("Fuzz regressions: images are refused before stb decodes what it cannot bound", "[io]") {
+  using namespace posekit_examples;
+  posekit::Image<std::uint8_t> grey;
+  posekit::Image<float> depth;
+  std::vector<unsigned char> rgb;
+  int width = 0, height = 0;
+  std::string error;
+  grey.resize(2, 1);  // a sentinel size: a refused file leaves the image as it was
+
+  // Ordinary files decode: an 8-bit PGM as depth (raw * scale), a JPEG as colour and grey.
+  const std::string pgm = std::string("P5\n2 1\n255\n") + std::string("\xFA\x00", 2);
+  REQUIRE(decode_depth(bytes_of(pgm), pgm.size(), "d.pgm", 0.001f, depth, error));
+  CHECK(depth.width() == 2);
+  CHECK(depth(0, 0) == Approx(0.25f));
+  CHECK(depth(1, 0) == 0.0f);
+  // 16-bit PGM: stb 2.27 reads it in the wrong byte order (1000 as 59395).
+  const std::string pgm16 = std::string("P5\n2 1\n65535\n") + std::string("\x03\xE8\x00\x00", 4);
+  CHECK_FALSE(decode_depth(bytes_of(pgm16), pgm16.size(), "d16.pgm", 0.001f, depth, error));
+  CHECK(error == "d16.pgm: the depth image is a 16-bit PGM/PPM, which stb_image 2.27 reads in the wrong byte order");
+  const std::string jpeg = small_jpeg();
+  REQUIRE(decode_rgb(bytes_of(jpeg), jpeg.size(), "c.jpg", rgb, width, height, error));
+  CHECK((width == 4 && height == 4 && rgb.size() == 48));
+
+  // A 16-bit PPM read as one channel: stb_image 2.27 converted its channels as 8-bit data and
+  // returned a buffer half the size it reported (a heap-buffer-overflow in decode_depth).
+  const std::string ppm16 = base64("OVA2MSAKMjI1NQoyMjU1CgABAAH3AwQF").substr(1);  // minus the decoder byte
+  CHECK_FALSE(decode_depth(bytes_of(ppm16), ppm16.size(), "d.ppm", 0.001f, depth, error));
+  CHECK(error.find("d.ppm") != std::string::npos);
+  CHECK(depth.width() == 2);
+  // A JPEG Huffman table of 513 codes in a 3-byte segment (stb wrote past its 257-byte array).
+  const std::string dht =
+      base64(
+          "Af/Y/+AAEEpGSUYAARgVAQAAAQABAAD/2wCEABALDA4CnBAODQ4SERATGCgaGBYWGDEjJR0oOjM9PDkzODdASFxOQERXRTc4UG1R"
+          "V19iZ2hnPk1xeXBkeFxlZ2MBERISGBUYLxoaL2NCOEJjAf/Y/+AAEEpGSQCJAP8QSkZJRgABQEhcTkBEV0U3OFBtUVdfYmdoZz5N"
+          "cXlwZHhcZWdjARISERgVGC8aGi9jQjhCY2NjY2NjY2NjY2MBAGKQBNuvdGNjY2NjY2MAEQgABAAEAwEiAAIRAQMRAfoB/8QAAwEF"
+          "AQEBAQAAAAAAAAAAp6ipqgH/2P/gABBKRv9Ux5kRye8QDuLjXeXm5+jp6vLz9PX29/jAP/RSVaro9mv6bOa7Z//Z")
+          .substr(1);
+  CHECK_FALSE(decode_grey(bytes_of(dht), dht.size(), "f.jpg", grey, error));
+  CHECK(error.find("f.jpg: the frame is a corrupt JPEG") != std::string::npos);
+  CHECK(grey.width() == 2);
+  // A PPM width of ten digits (an int overflow inside stb), and a 22-byte PPM declaring
+  // 2251 x 22522 pixels (over a second of converting unread memory).
+  const std::string digits = base64("OVA2IAoyMjIyNTUyMjU1CgABAAH3AwoAAQAB9wMEBQ==").substr(1);
+  CHECK_FALSE(decode_grey(bytes_of(digits), digits.size(), "f.ppm", grey, error));
+  CHECK(error.find("more than 9 digits") != std::string::npos);
+  const std::string short_ppm = base64("OVA2IAoyMjUxCjIyNTIyIf//////BAU=").substr(1);
+  CHECK_FALSE(decode_grey(bytes_of(short_ppm), short_ppm.size(), "f.ppm", grey, error));
+  INFO(error);
+  CHECK(error.find("is truncated (2251 x 22522 pixels cannot be held in 22 bytes)") != std::string::npos);
+  // The JPEG above declaring 8000 x 8000 pixels (stb would decode 64 M pixels of zeros).
+  std::string large = jpeg;
+  const std::size_t sof = large.find("\xFF\xC0");
+  REQUIRE(sof != std::string::npos);
+  large[sof + 5] = large[sof + 7] = char(8000 >> 8);
+  large[sof + 6] = large[sof + 8] = char(8000 & 0xFF);
+  CHECK_FALSE(decode_grey(bytes_of(large), large.size(), "f.jpg", grey, error));
+  CHECK(error.find("is truncated (8000 x 8000 pixels") != std::string::npos);
+  // More pixels than a frame may hold, another format, an empty file.
+  const std::string huge = "P5\n10000 10000\n255\n";
+  CHECK_FALSE(decode_grey(bytes_of(huge), huge.size(), "f.pgm", grey, error));
+  CHECK(error.find("10000 x 10000 pixels, more than the 67108864") != std::string::npos);
+  const std::string gif = "GIF89a\x01\x00\x01\x00";
+  CHECK_FALSE(decode_grey(bytes_of(gif), gif.size(), "f.gif", grey, error));
+  CHECK(error.find("not a PNG, JPEG or binary PGM/PPM") != std::string::npos);
+  const std::string empty = temp_file("empty.png", "");
+  CHECK_FALSE(read_grey(empty, grey, error));
+  CHECK(error == empty + ": the frame is an empty file");
+  CHECK_FALSE(read_grey("/tmp/posekit_hostile_absent.png", grey, error));
+  CHECK(error == "/tmp/posekit_hostile_absent.png: cannot open the frame");
+  CHECK(grey.width() == 2);
+  std::remove(empty.c_str());
+}
+
+TEST_CASE("Fuzz regressions: OBJ lines posekit does not read never reach tinyobjloader", "[io]") {
+  using posekit_examples::parse_obj;
+  posekit::render::Mesh<float> mesh;
+  std::string error;
+  // A skin-weight line whose joint id is 1.2e21: tinyobjloader converted it to int (UB).
+  const std::string obj =
+      "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvw 3 1.2e21 0.5\nvp 0.1 0.2\nl 1 2\nmtllib none.mtl\nf 1 2 3 4\nf -1 -2 -3\n";
+  REQUIRE(parse_obj(obj, "m.obj", mesh, error));
+  CHECK(mesh.vertices.size() == 4);
+  CHECK(mesh.triangles.size() == 3);  // the quad in two, the relative-index triangle
+  CHECK(posekit_examples::detail::obj_geometry_lines(obj).find("vw") == std::string::npos);
+  CHECK_FALSE(parse_obj("v 0 0 0\nf 1 2 3\n", "bad.obj", mesh, error));
+  CHECK(error.find("bad.obj") != std::string::npos);
+  CHECK(mesh.vertices.size() == 4);
+}
+
+TEST_CASE("Fuzz regressions: TUM lists and frame patterns", "[io]") {
+  using namespace posekit_examples;
+  TumList depth, rgb;
+  std::string error;
+  std::istringstream d("# depth\n1.00 depth/1.png\n2.00 depth/2.png\r\n");
+  std::istringstream c("# rgb\n0.98 rgb/a.png\n1.40 rgb/b.png\n2.10 rgb/c.png\n");
+  REQUIRE(parse_tum_list(d, "depth.txt", "tum", depth, error));
+  REQUIRE(parse_tum_list(c, "rgb.txt", "tum", rgb, error));
+  const std::vector<TumFrame> frames = associate_tum(depth, rgb);
+  REQUIRE(frames.size() == 2);
+  CHECK(frames[0].rgb == "tum/rgb/a.png");
+  CHECK(frames[1].rgb == "tum/rgb/c.png");
+  CHECK(frames[1].depth == "tum/depth/2.png");
+  std::istringstream backwards("2.0 a.png\n1.0 b.png\n"), bad("1.0\n"), extra("1.0 a.png b.png\n"), none("# only\n\n");
+  CHECK_FALSE(parse_tum_list(backwards, "rgb.txt", "", rgb, error));
+  CHECK(error == "rgb.txt:2: the timestamps go back in time");
+  CHECK_FALSE(parse_tum_list(bad, "rgb.txt", "", rgb, error));
+  CHECK(error == "rgb.txt:1: expected \"timestamp path\"");
+  CHECK_FALSE(parse_tum_list(extra, "rgb.txt", "", rgb, error));
+  CHECK_FALSE(parse_tum_list(none, "rgb.txt", "", rgb, error));
+  CHECK(error == "rgb.txt: no frames listed");
+  CHECK(rgb.size() == 3);  // unchanged by the refusals
+
+  CHECK(valid_pattern("frames/frame_%04d.png"));
+  CHECK(format_frame("f_%03d.png", 7) == "f_007.png");
+  CHECK(format_frame("%999d", 1).size() == 999);
+  CHECK_FALSE(valid_pattern("f_%9999d.png"));  // a width of 4 digits
+  CHECK_FALSE(valid_pattern("f_%s.png"));
+  CHECK_FALSE(valid_pattern("f_%d_%d.png"));
+  CHECK_FALSE(valid_pattern("f.png"));
+}
+
+TEST_CASE("Fuzz regressions: a PCD binary_compressed block of 0 bytes for 12 is refused", "[io]") {
+  posekit_examples::PointCloudFile<float> cloud;
+  std::string error;
+  // fuzz_pcd in CI: liblzf read the first byte of the empty block (a SEGV).
+  std::string pcd =
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA binary_compressed\n";
+  pcd += std::string("\x00\x00\x00\x00\x0C\x00\x00\x00", 8);
+  const std::string path = temp_file("empty_lzf.pcd", pcd);
+  CHECK_FALSE(posekit_examples::read_point_cloud(path, cloud, error));
+  CHECK(error == path + ": PCD binary_compressed data is empty");
+  std::remove(path.c_str());
+}
