@@ -131,3 +131,14 @@ if(POSEKIT_BUILD_TESTS)
              --poses track_rgbd_teabox.txt --csv track_rgbd_teabox.csv --overlay ${CMAKE_CURRENT_BINARY_DIR} --every 5)
   endif()
 endif()
+
+# The command-line contract of every tool (tests/cli/test_cli.py): each bounded flag out of
+# range exits 2 with one line naming the flag; each input file missing, empty, truncated or of
+# the wrong kind exits 1 naming the file; --help ends with the exit statuses.
+if(POSEKIT_BUILD_TESTS)
+  find_package(Python3 REQUIRED COMPONENTS Interpreter)
+  foreach(tool icp_register track_edges track_depth track_rgbd depth_demo pnp_demo)
+    add_test(NAME cli_contract_${tool}
+             COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/tests/cli/test_cli.py $<TARGET_FILE_DIR:${tool}> ${tool})
+  endforeach()
+endif()
