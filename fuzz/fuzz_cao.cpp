@@ -11,7 +11,9 @@
 #include <vector>
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  static const std::string path = "/tmp/posekit_fuzz_cao_" + std::to_string(getpid()) + ".cao";
+  // In memory (/dev/shm) where the system has it: a file is written for every input.
+  static const std::string path =
+      std::string(access("/dev/shm", W_OK) == 0 ? "/dev/shm" : "/tmp") + "/posekit_fuzz_cao_" + std::to_string(getpid()) + ".cao";
   {
     std::ofstream out(path, std::ios::binary | std::ios::trunc);
     out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
