@@ -118,6 +118,13 @@ TEST_CASE("Fuzz regressions: images are refused before stb decodes what it canno
   large[sof + 6] = large[sof + 8] = char(8000 & 0xFF);
   CHECK_FALSE(decode_grey(bytes_of(large), large.size(), "f.jpg", grey, error));
   CHECK(error.find("is truncated (8000 x 8000 pixels") != std::string::npos);
+  // A 3 x 2 PNG whose IDAT chunk declares 3.9 GB in a 77-byte file (stb allocated 2 GiB).
+  const std::string idat = base64(
+                               "AIlQTkcNChoKAAAADUlIRFIAAAADAABAAhAAAAAA6I/"
+                               "lhQAAABJJREFUeJxjYIR+AgAf7wWFAAAAEklEQVR4nGNYAERJREFUeJxjYIR+AgBJRU5EXa5CYII=")
+                               .substr(1);
+  CHECK_FALSE(decode_grey(bytes_of(idat), idat.size(), "f.png", grey, error));
+  CHECK(error.find("f.png: the frame is a truncated PNG") != std::string::npos);
   // More pixels than a frame may hold, another format, an empty file.
   const std::string huge = "P5\n10000 10000\n255\n";
   CHECK_FALSE(decode_grey(bytes_of(huge), huge.size(), "f.pgm", grey, error));

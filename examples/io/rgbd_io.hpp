@@ -106,6 +106,20 @@ inline bool jpeg_tables_ok(const unsigned char* data, std::size_t size) {
   return true;
 }
 
+/// True when every PNG chunk up to IEND declares no more bytes than the file holds after it.
+/// stb_image 2.27 allocates an IDAT buffer of the declared length before reading it (2 GiB for
+/// a 60-byte file).
+inline bool png_chunks_ok(const unsigned char* data, std::size_t size) {
+  for (std::size_t i = 8; i + 8 <= size;) {  // after the signature: length, type, data, CRC
+    const std::size_t length = (std::size_t(data[i]) << 24) | (std::size_t(data[i + 1]) << 16) | (std::size_t(data[i + 2]) << 8) |
+                               std::size_t(data[i + 3]);
+    if (length > size - i - 8) return false;
+    if (std::memcmp(data + i + 4, "IEND", 4) == 0) return true;
+    i += 12 + length;
+  }
+  return true;  // truncated before IEND: stb refuses it itself
+}
+
 /// Pixels a JPEG byte can code at most: a JPEG's first DC scan spends at least one bit on each
 /// 8 x 8 block of its first component, so a file of n bytes holds at most 512 n pixels.
 inline constexpr std::size_t kJpegPixelsPerByte = 512;
@@ -147,6 +161,10 @@ inline bool check_image_header(const unsigned char* data, std::size_t size, cons
   }
   if (starts("\xFF\xD8", 2) && !jpeg_tables_ok(data, size)) {
     error = path + ": the " + what + " is a corrupt JPEG (a Huffman table of more than 256 codes or not filling its segment)";
+    return false;
+  }
+  if (starts("\x89PNG", 4) && !png_chunks_ok(data, size)) {
+    error = path + ": the " + what + " is a truncated PNG (a chunk declares more bytes than the file holds)";
     return false;
   }
   if (pnm && !pnm_header_ok(data, size)) {
