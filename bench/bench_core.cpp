@@ -8,7 +8,9 @@
 // Run single-threaded: OMP_NUM_THREADS=1 build/bench/bench_core
 #include "pnp_scene.hpp"
 
+#include <posekit/pose/p3p.hpp>
 #include <posekit/pose/pnp.hpp>
+#include <posekit/pose/pnp_ransac.hpp>
 #include <posekit/solve/gauss_newton.hpp>
 
 #include <benchmark/benchmark.h>
@@ -199,7 +201,59 @@ void BM_PnP(benchmark::State& state) {
   state.counters["last_iterations"] = iterations;
 }
 
+/// One P3P solve (pose/p3p.hpp) of a random triple in front of the camera, cycling 64 triples.
+template <typename S>
+void BM_P3P(benchmark::State& state) {
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> u(-0.3, 0.3), depth(0.5, 3.0);
+  std::vector<std::array<Vector3<S>, 3>> bearings(64), points(64);
+  for (int t = 0; t < 64; ++t) {
+    Vector6<S> xi;
+    for (int k = 0; k < 6; ++k) xi[k] = S(k < 3 ? u(rng) : 3 * u(rng));
+    const Isometry3<S> T = se3::exp(xi);
+    for (int i = 0; i < 3; ++i) {
+      const Vector3<S> p(S(2 * u(rng)), S(2 * u(rng)), S(depth(rng)));
+      points[std::size_t(t)][std::size_t(i)] = T.inverse() * p;
+      bearings[std::size_t(t)][std::size_t(i)] = p.normalized();
+    }
+  }
+  pose::P3PSolutions<S> solutions;
+  std::size_t t = 0, count = 0;
+  for (auto _ : state) {
+    pose::p3p(bearings[t], points[t], solutions);
+    count += std::size_t(solutions.count);
+    t = (t + 1) % 64;
+    benchmark::DoNotOptimize(solutions.T_camera_object.data());
+  }
+  state.counters["solutions"] = double(count) / double(state.iterations());
+}
+
+/// PnP with no guess (pose/pnp_ransac.hpp): 200 points, 0.5 px noise, `outlier %` gross outliers.
+void BM_PnPRansac(benchmark::State& state) {
+  using S = double;
+  std::mt19937 rng(3);
+  auto scene = posekit_test::make_pnp_scene<S>(rng, 200, double(state.range(0)) / 100);
+  std::normal_distribution<double> noise(0, 0.5);
+  for (std::size_t i = 0; i < scene.pixels.size(); ++i)
+    if (!scene.is_outlier[i]) scene.pixels[i] += Vector2<S>(noise(rng), noise(rng));
+  solve::RansacSummary<S> summary;
+  double error = 0;
+  for (auto _ : state) {
+    Isometry3<S> T = Isometry3<S>::Identity();
+    pose::solve_pnp_ransac(scene.camera, scene.points.data(), scene.pixels.data(), scene.points.size(), T, summary);
+    error = se3::rotation_distance(T, scene.T_camera_object);
+    benchmark::DoNotOptimize(T.data());
+  }
+  state.counters["rot_error"] = error;
+  state.counters["samples"] = summary.iterations;
+  state.counters["inliers"] = double(summary.inliers);
+}
+
 }  // namespace
+
+BENCHMARK_TEMPLATE(BM_P3P, float);
+BENCHMARK_TEMPLATE(BM_P3P, double);
+BENCHMARK(BM_PnPRansac)->Arg(0)->Arg(30)->Arg(50)->Unit(benchmark::kMicrosecond);
 
 BENCHMARK_TEMPLATE(BM_Eigen_AngleAxis_ToMatrix, float);
 BENCHMARK_TEMPLATE(BM_SO3_Exp, float);

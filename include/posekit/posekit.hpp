@@ -4,6 +4,7 @@
 /// keep compile times short.
 
 #include <posekit/core/image.hpp>
+#include <posekit/core/random.hpp>
 #include <posekit/core/se3.hpp>
 #include <posekit/core/so3.hpp>
 #include <posekit/core/status.hpp>
@@ -26,6 +27,7 @@
 #include <posekit/solve/options.hpp>
 #include <posekit/solve/pivot.hpp>
 #include <posekit/solve/problem.hpp>
+#include <posekit/solve/ransac.hpp>
 
 #include <posekit/geometry/alignment.hpp>
 #include <posekit/geometry/covariances.hpp>
@@ -41,7 +43,9 @@
 #include <posekit/icp/register.hpp>
 #include <posekit/icp/rejectors.hpp>
 
+#include <posekit/pose/p3p.hpp>
 #include <posekit/pose/pnp.hpp>
+#include <posekit/pose/pnp_ransac.hpp>
 
 #include <posekit/render/mesh.hpp>
 #include <posekit/render/renderer.hpp>
