@@ -201,3 +201,25 @@ TEST_CASE("Fuzz regressions: a PCD binary_compressed block of 0 bytes for 12 is 
   CHECK(error == path + ": PCD binary_compressed data is empty");
   std::remove(path.c_str());
 }
+
+TEST_CASE("Fuzz regressions: a PCD whose DATA line ends the file is not read as 1.2 GB of binary data", "[io]") {
+  posekit_examples::PointCloudFile<float> cloud;
+  std::string error;
+  // fuzz_pcd's long run (a timeout): with no newline after DATA the stream was at its end, the
+  // size check could not seek and passed, and 1.2 GB were allocated and cleared.
+  const std::string pcd =
+      base64(
+          "AFZFNwpGSUVMRFMgeCB5IHoKU0laRSA0IDggOApUWVBFIEYgRiBGCkNPVU5UIDEgMSA5MQpXSfcjSQF6WgVXSQpXSURUSCAxNjY2"
+          "NjY3KP7//9EzMzMzMUEKREFUQSBiaW5hcnkgNCA0IDQgNCAxVQ==")
+          .substr(1);
+  const std::string path = temp_file("data_at_end.pcd", pcd);
+  CHECK_FALSE(posekit_examples::read_point_cloud(path, cloud, error));
+  CHECK(error == path + ": PCD binary data is shorter than POINTS * record size");
+  // The cause: at the stream's end the bytes left are 0, not "cannot tell".
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  while (std::getline(in, line)) {
+  }
+  CHECK(posekit_examples::detail::bytes_left(in) == 0);
+  std::remove(path.c_str());
+}

@@ -39,8 +39,10 @@ struct PointCloudFile {
 
 namespace detail {
 
-/// Bytes left in `in` from its position (its size when it cannot seek: then no check).
+/// Bytes left in `in` from its position: 0 at its end (a header whose last line has no
+/// newline ends the stream, and tellg() then fails), SIZE_MAX when it cannot seek.
 inline std::size_t bytes_left(std::istream& in) {
+  if (in.eof()) return 0;
   const std::streampos at = in.tellg();
   if (at < 0) return std::numeric_limits<std::size_t>::max();
   in.seekg(0, std::ios::end);
@@ -381,9 +383,13 @@ bool read_pcd(std::istream& in, const std::string& path, PointCloudFile<Scalar>&
     }
   } else if (data == "binary") {
     if (n * record > bytes_left(in)) return fail(error, path, "PCD binary data is shorter than POINTS * record size");
-    bytes.resize(n * record);
-    if (!in.read(reinterpret_cast<char*>(bytes.data()), std::streamsize(bytes.size())))
-      return fail(error, path, "PCD binary data is shorter than POINTS * record size");
+    // Read in pieces of at most 16 MiB, so a stream that cannot seek costs only what it holds.
+    for (std::size_t want = n * record; bytes.size() < want;) {
+      const std::size_t at = bytes.size(), piece = std::min<std::size_t>(want - at, std::size_t(1) << 24);
+      bytes.resize(at + piece);
+      if (!in.read(reinterpret_cast<char*>(bytes.data() + at), std::streamsize(piece)))
+        return fail(error, path, "PCD binary data is shorter than POINTS * record size");
+    }
   } else if (data == "binary_compressed") {
     std::uint32_t sizes_le[2];
     if (!in.read(reinterpret_cast<char*>(sizes_le), 8)) return fail(error, path, "PCD binary_compressed header is truncated");
