@@ -58,6 +58,11 @@ if(POSEKIT_BUILD_TESTS OR POSEKIT_BUILD_EXAMPLES OR POSEKIT_BUILD_BENCH OR POSEK
   # icp::register_clouds for float and double, compiled once for the programs that call it
   # (examples/io/register_instances.hpp declares the instantiations).
   # With OpenMP when it is installed, so RegistrationOptions::threads works in those programs.
+  # The examples' image decoding (examples/io/image_io.hpp): libpng and libjpeg-turbo.
+  find_package(PNG REQUIRED)
+  find_package(JPEG REQUIRED)
+  add_library(posekit_image_io INTERFACE)
+  target_link_libraries(posekit_image_io INTERFACE PNG::PNG JPEG::JPEG)
   add_library(posekit_register_instances OBJECT examples/io/register_instances.cpp)
   target_link_libraries(posekit_register_instances PUBLIC posekit::posekit posekit_warnings)
   find_package(OpenMP)

@@ -68,11 +68,11 @@ if(POSEKIT_BENCH_PEERS)
     message(STATUS "posekit: ViSP ${VISP_VERSION} found: building edge_vs_visp and rgbd_vs_visp")
     add_executable(edge_vs_visp edge_vs_visp.cpp)
     target_include_directories(edge_vs_visp SYSTEM PRIVATE ${VISP_INCLUDE_DIRS} ${STB_INCLUDE_DIR})
-    target_link_libraries(edge_vs_visp PRIVATE posekit::posekit CLI11::CLI11 nlohmann_json::nlohmann_json ${VISP_LIBRARIES}
+    target_link_libraries(edge_vs_visp PRIVATE posekit::posekit posekit_image_io CLI11::CLI11 nlohmann_json::nlohmann_json ${VISP_LIBRARIES}
                           ${STB_LIBRARY} posekit_warnings)
     add_executable(rgbd_vs_visp rgbd_vs_visp.cpp)
     target_include_directories(rgbd_vs_visp SYSTEM PRIVATE ${VISP_INCLUDE_DIRS} ${STB_INCLUDE_DIR})
-    target_link_libraries(rgbd_vs_visp PRIVATE posekit::posekit CLI11::CLI11 nlohmann_json::nlohmann_json ${VISP_LIBRARIES}
+    target_link_libraries(rgbd_vs_visp PRIVATE posekit::posekit posekit_image_io CLI11::CLI11 nlohmann_json::nlohmann_json ${VISP_LIBRARIES}
                           ${STB_LIBRARY} posekit_warnings)
   endif()
   find_path(POSEKIT_PCL_INCLUDE_DIR pcl/registration/icp.h PATH_SUFFIXES pcl-1.14 pcl-1.13 pcl-1.12 pcl-1.11)

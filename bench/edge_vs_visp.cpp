@@ -22,7 +22,6 @@
 #include "../examples/io/rgbd_io.hpp"
 
 #include <CLI/CLI.hpp>
-#include <stb/stb_image.h>
 #include <stb/stb_image_write.h>
 #include <visp3/core/vpCameraParameters.h>
 #include <visp3/core/vpHomogeneousMatrix.h>

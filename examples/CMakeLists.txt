@@ -46,7 +46,7 @@ endif()
 find_package(tinyobjloader REQUIRED)
 add_executable(track_edges track_edges.cpp)
 target_include_directories(track_edges SYSTEM PRIVATE ${STB_INCLUDE_DIR})
-target_link_libraries(track_edges PRIVATE posekit::posekit CLI11::CLI11 nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader
+target_link_libraries(track_edges PRIVATE posekit::posekit posekit_image_io CLI11::CLI11 nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader
                       ${STB_LIBRARY} posekit_warnings)
 if(POSEKIT_BUILD_TESTS)
   posekit_cli_error_test(track_edges_missing_model "no_such_model.cao" track_edges --model no_such_model.cao
@@ -67,7 +67,7 @@ endif()
 find_package(tinyobjloader REQUIRED)
 add_executable(track_depth track_depth.cpp)
 target_include_directories(track_depth SYSTEM PRIVATE ${STB_INCLUDE_DIR})
-target_link_libraries(track_depth PRIVATE posekit::posekit CLI11::CLI11 nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader
+target_link_libraries(track_depth PRIVATE posekit::posekit posekit_image_io CLI11::CLI11 nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader
                       ${STB_LIBRARY} posekit_warnings)
 if(OpenMP_CXX_FOUND)
   target_link_libraries(track_depth PRIVATE OpenMP::OpenMP_CXX)
@@ -105,7 +105,7 @@ endif()
 # track_rgbd: edges, dense depth and texture in one robust solve (track/tracker.hpp).
 add_executable(track_rgbd track_rgbd.cpp)
 target_include_directories(track_rgbd SYSTEM PRIVATE ${STB_INCLUDE_DIR})
-target_link_libraries(track_rgbd PRIVATE posekit::posekit CLI11::CLI11 nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader
+target_link_libraries(track_rgbd PRIVATE posekit::posekit posekit_image_io CLI11::CLI11 nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader
                       ${STB_LIBRARY} posekit_warnings)
 if(POSEKIT_BUILD_TESTS)
   posekit_cli_error_test(track_rgbd_missing_model "no_such_model.cao" track_rgbd --model no_such_model.cao

@@ -76,7 +76,7 @@ add_executable(posekit_data_tests test_icp_data.cpp test_io_hostile.cpp test_dep
                $<TARGET_OBJECTS:posekit_catch_main>)
 target_include_directories(posekit_data_tests SYSTEM PRIVATE ${LZF_INCLUDE_DIR} ${STB_INCLUDE_DIR})
 target_compile_definitions(posekit_data_tests PRIVATE "POSEKIT_SHARED_DATA=\"${PROJECT_SOURCE_DIR}/../shared/data\"")
-target_link_libraries(posekit_data_tests PRIVATE posekit_register_instances Catch2::Catch2 ${LZF_LIBRARY} ${STB_LIBRARY}
+target_link_libraries(posekit_data_tests PRIVATE posekit_register_instances posekit_image_io Catch2::Catch2 ${LZF_LIBRARY} ${STB_LIBRARY}
                       nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader posekit_warnings)
 posekit_test_target(posekit_data_tests)
 posekit_unity_group(data_icp test_icp_data.cpp test_io_hostile.cpp)

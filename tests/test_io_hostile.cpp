@@ -61,7 +61,7 @@ std::string small_jpeg() {
 
 }  // namespace
 
-TEST_CASE("Fuzz regressions: images are refused before stb decodes what it cannot bound", "[io]") {
+TEST_CASE("Fuzz regressions: hostile images are refused before or by libpng / libjpeg, bounded in size", "[io]") {
   using namespace posekit_examples;
   posekit::Image<std::uint8_t> grey;
   posekit::Image<float> depth;
@@ -76,10 +76,10 @@ TEST_CASE("Fuzz regressions: images are refused before stb decodes what it canno
   CHECK(depth.width() == 2);
   CHECK(depth(0, 0) == Approx(0.25f));
   CHECK(depth(1, 0) == 0.0f);
-  // 16-bit PGM: stb 2.27 reads it in the wrong byte order (1000 as 59395).
+  // A 16-bit PGM is big-endian (stb_image 2.27, used before, read 1000 as 59395).
   const std::string pgm16 = std::string("P5\n2 1\n65535\n") + std::string("\x03\xE8\x00\x00", 4);
-  CHECK_FALSE(decode_depth(bytes_of(pgm16), pgm16.size(), "d16.pgm", 0.001f, depth, error));
-  CHECK(error == "d16.pgm: the depth image is a 16-bit PGM/PPM, which stb_image 2.27 reads in the wrong byte order");
+  REQUIRE(decode_depth(bytes_of(pgm16), pgm16.size(), "d16.pgm", 0.001f, depth, error));
+  CHECK(depth(0, 0) == Approx(1.0f));
   const std::string jpeg = small_jpeg();
   REQUIRE(decode_rgb(bytes_of(jpeg), jpeg.size(), "c.jpg", rgb, width, height, error));
   CHECK((width == 4 && height == 4 && rgb.size() == 48));
@@ -90,7 +90,8 @@ TEST_CASE("Fuzz regressions: images are refused before stb decodes what it canno
   CHECK_FALSE(decode_depth(bytes_of(ppm16), ppm16.size(), "d.ppm", 0.001f, depth, error));
   CHECK(error.find("d.ppm") != std::string::npos);
   CHECK(depth.width() == 2);
-  // A JPEG Huffman table of 513 codes in a 3-byte segment (stb wrote past its 257-byte array).
+  // A JPEG Huffman table of 513 codes in a 3-byte segment (stb_image wrote past its 257-byte
+  // array; libjpeg refuses it).
   const std::string dht =
       base64(
           "Af/Y/+AAEEpGSUYAARgVAQAAAQABAAD/2wCEABALDA4CnBAODQ4SERATGCgaGBYWGDEjJR0oOjM9PDkzODdASFxOQERXRTc4UG1R"
@@ -99,17 +100,20 @@ TEST_CASE("Fuzz regressions: images are refused before stb decodes what it canno
           "AQEBAQAAAAAAAAAAp6ipqgH/2P/gABBKRv9Ux5kRye8QDuLjXeXm5+jp6vLz9PX29/jAP/RSVaro9mv6bOa7Z//Z")
           .substr(1);
   CHECK_FALSE(decode_grey(bytes_of(dht), dht.size(), "f.jpg", grey, error));
-  CHECK(error.find("f.jpg: the frame is a corrupt JPEG") != std::string::npos);
+  CHECK(error.find("f.jpg: cannot read the frame (") != std::string::npos);
   CHECK(grey.width() == 2);
-  // A PPM width of ten digits (an int overflow inside stb), and a 22-byte PPM declaring
+  // A PPM width of ten digits (an int overflow inside stb_image), and a 22-byte PPM declaring
   // 2251 x 22522 pixels (over a second of converting unread memory).
   const std::string digits = base64("OVA2IAoyMjIyNTUyMjU1CgABAAH3AwoAAQAB9wMEBQ==").substr(1);
   CHECK_FALSE(decode_grey(bytes_of(digits), digits.size(), "f.ppm", grey, error));
-  CHECK(error.find("more than 9 digits") != std::string::npos);
+  CHECK(error.find("bad PGM/PPM header") != std::string::npos);
   const std::string short_ppm = base64("OVA2IAoyMjUxCjIyNTIyIf//////BAU=").substr(1);
   CHECK_FALSE(decode_grey(bytes_of(short_ppm), short_ppm.size(), "f.ppm", grey, error));
   INFO(error);
-  CHECK(error.find("is truncated (2251 x 22522 pixels cannot be held in 22 bytes)") != std::string::npos);
+  CHECK(error.find("bad PGM/PPM header") != std::string::npos);  // it has no maximum value either
+  const std::string short_header = "P6\n2251 22522\n255\n" + std::string(4, '\x10');
+  CHECK_FALSE(decode_grey(bytes_of(short_header), short_header.size(), "g.ppm", grey, error));
+  CHECK(error == "g.ppm: the frame is truncated (2251 x 22522 pixels need 152091066 bytes, the file holds 4)");
   // The JPEG above declaring 8000 x 8000 pixels (stb would decode 64 M pixels of zeros).
   std::string large = jpeg;
   const std::size_t sof = large.find("\xFF\xC0");
@@ -118,17 +122,17 @@ TEST_CASE("Fuzz regressions: images are refused before stb decodes what it canno
   large[sof + 6] = large[sof + 8] = char(8000 & 0xFF);
   CHECK_FALSE(decode_grey(bytes_of(large), large.size(), "f.jpg", grey, error));
   CHECK(error.find("is truncated (8000 x 8000 pixels") != std::string::npos);
-  // A 3 x 2 PNG whose IDAT chunk declares 3.9 GB in a 77-byte file (stb allocated 2 GiB).
+  // A PNG whose IDAT chunk declares more than its 77-byte file holds (stb_image allocated 2 GiB).
   const std::string idat = base64(
                                "AIlQTkcNChoKAAAADUlIRFIAAAADAABAAhAAAAAA6I/"
                                "lhQAAABJJREFUeJxjYIR+AgAf7wWFAAAAEklEQVR4nGNYAERJREFUeJxjYIR+AgBJRU5EXa5CYII=")
                                .substr(1);
   CHECK_FALSE(decode_grey(bytes_of(idat), idat.size(), "f.png", grey, error));
-  CHECK(error.find("f.png: the frame is a truncated PNG") != std::string::npos);
+  CHECK(error.find("f.png: cannot read the frame (") != std::string::npos);
   // More pixels than a frame may hold, another format, an empty file.
   const std::string huge = "P5\n10000 10000\n255\n";
   CHECK_FALSE(decode_grey(bytes_of(huge), huge.size(), "f.pgm", grey, error));
-  CHECK(error.find("10000 x 10000 pixels, more than the 67108864") != std::string::npos);
+  CHECK(error.find("10000 x 10000 pixels; a frame holds 1 to 67108864") != std::string::npos);
   const std::string gif = "GIF89a\x01\x00\x01\x00";
   CHECK_FALSE(decode_grey(bytes_of(gif), gif.size(), "f.gif", grey, error));
   CHECK(error.find("not a PNG, JPEG or binary PGM/PPM") != std::string::npos);

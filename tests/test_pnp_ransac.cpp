@@ -14,7 +14,7 @@
 using namespace posekit;
 using namespace posekit_test;
 
-TEST_CASE("Random: xoshiro256** from SplitMix64, the same sequence everywhere; unbiased indices and normals", "[random]") {
+TEST_CASE("Random: xoshiro256** from SplitMix64, the same sequence everywhere, unbiased indices and normals", "[random]") {
   Random random(42);
   // From a separate Python transcription of the reference algorithms (seed 42).
   CHECK(random.next() == 0x15780b2e0c2ec716ull);

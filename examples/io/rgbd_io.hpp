@@ -1,17 +1,17 @@
 #pragma once
 // RGB-D frame and pose reading for the examples and data tests (the library does no I/O):
-// 16-bit depth PNGs and colour JPG/PNG through stb_image (Debian's libstb), printf patterns,
+// depth PNGs (16- or 8-bit) and colour JPG/PNG decoded by image_io.hpp, printf patterns,
 // TUM RGB-D folders (rgb.txt / depth.txt associated by timestamp), and poses as a 4x4 JSON
 // array (row-major cMo), a ViSP .pos file (tx ty tz theta-u) or "tx ty tz qx qy qz qw".
 // Errors name the file and the problem.
 
+#include "image_io.hpp"
 #include "limits.hpp"
 
 #include <posekit/core/image.hpp>
 #include <posekit/core/types.hpp>
 
 #include <nlohmann/json.hpp>
-#include <stb/stb_image.h>
 
 #include <cctype>
 #include <cmath>
@@ -66,195 +66,43 @@ inline bool read_image_bytes(const std::string& path, const char* what, std::str
   }
   return false;
 }
-
-/// True when every Huffman table (DHT segment) of a JPEG, in its header and between the scans
-/// of a progressive one, holds at most 256 codes and the tables fill their segment exactly. stb_image 2.27 copies a
-/// table's codes into a 256-byte array without that check (a heap overflow), so posekit checks
-/// it first. Segments are walked by their lengths as stb walks them (bytes between segments
-/// skipped); entropy-coded data is skipped to the next marker that is neither a stuffed 0xFF00
-/// nor a restart marker.
-inline bool jpeg_tables_ok(const unsigned char* data, std::size_t size) {
-  std::size_t i = 2;  // after SOI
-  while (i + 1 < size) {
-    if (data[i] != 0xFF) {  // padding between segments, which stb skips byte by byte
-      ++i;
-      continue;
-    }
-    while (i + 1 < size && data[i + 1] == 0xFF) ++i;  // fill bytes
-    if (i + 1 >= size) return true;
-    const unsigned marker = data[i + 1];
-    i += 2;
-    if (marker == 0xD9) return true;                                     // EOI
-    if (marker == 0x01 || (marker >= 0xD0 && marker <= 0xD7)) continue;  // TEM, RSTn: no length
-    if (i + 2 > size) return true;                                       // truncated: stb refuses it itself
-    const std::size_t length = (std::size_t(data[i]) << 8) | data[i + 1];
-    if (length < 2) return true;
-    if (marker == 0xC4) {  // stb reads each table whole, past the segment or file end (as zeros)
-      std::size_t t = i + 2;
-      while (t < i + length) {
-        std::size_t codes = 0;
-        for (std::size_t k = 1; k <= 16 && t + k < size; ++k) codes += data[t + k];
-        if (codes > 256) return false;
-        t += 17 + codes;
-      }
-      if (t != i + length) return false;  // stb refuses this too, after reading past the segment
-    }
-    i += length;
-    if (marker == 0xDA)  // a scan: its entropy-coded data runs to the next real marker
-      while (i + 1 < size && !(data[i] == 0xFF && data[i + 1] != 0 && !(data[i + 1] >= 0xD0 && data[i + 1] <= 0xD7))) ++i;
-  }
-  return true;
-}
-
-/// True when every PNG chunk up to IEND declares no more bytes than the file holds after it.
-/// stb_image 2.27 allocates an IDAT buffer of the declared length before reading it (2 GiB for
-/// a 60-byte file).
-inline bool png_chunks_ok(const unsigned char* data, std::size_t size) {
-  for (std::size_t i = 8; i + 8 <= size;) {  // after the signature: length, type, data, CRC
-    const std::size_t length = (std::size_t(data[i]) << 24) | (std::size_t(data[i + 1]) << 16) | (std::size_t(data[i + 2]) << 8) |
-                               std::size_t(data[i + 3]);
-    if (length > size - i - 8) return false;
-    if (std::memcmp(data + i + 4, "IEND", 4) == 0) return true;
-    i += 12 + length;
-  }
-  return true;  // truncated before IEND: stb refuses it itself
-}
-
-/// Pixels a JPEG byte can code at most: a JPEG's first DC scan spends at least one bit on each
-/// 8 x 8 block of its first component, so a file of n bytes holds at most 512 n pixels.
-inline constexpr std::size_t kJpegPixelsPerByte = 512;
-
-/// True when a binary PGM/PPM header's width, height and maximum value have at most 9 digits
-/// each (stb_image 2.27 accumulates them in an int without an overflow check).
-inline bool pnm_header_ok(const unsigned char* data, std::size_t size) {
-  std::size_t i = 2;  // after P5 / P6
-  for (int number = 0; number < 3; ++number) {
-    while (i < size && (std::isspace(data[i]) || data[i] == '#'))
-      if (data[i] == '#')
-        while (i < size && data[i] != '\n' && data[i] != '\r') ++i;
-      else
-        ++i;
-    std::size_t digits = 0;
-    for (; i < size && std::isdigit(data[i]); ++i) ++digits;
-    if (digits > 9) return false;
-  }
-  return true;
-}
-
-/// Checks an encoded image's header before stb decodes it into `components` channels: false
-/// (with `error` naming the file) unless it is a PNG, a JPEG or a binary PGM/PPM (P5/P6; stb's
-/// other formats are refused) that stb can read, of at most kMaxPixels pixels, whose size the
-/// file can hold. 16-bit PGM/PPM files are refused: stb_image 2.27 reads their samples
-/// little-endian (the format is big-endian) and converts their channels as 8-bit data,
-/// returning a buffer half the size it reports.
-inline bool check_image_header(const unsigned char* data, std::size_t size, const std::string& path, const char* what,
-                               std::string& error) {
-  const auto starts = [&](const char* magic, std::size_t n) { return size >= n && std::memcmp(data, magic, n) == 0; };
-  const bool pnm = starts("P5", 2) || starts("P6", 2);
-  if (size == 0) {
-    error = path + ": the " + what + " is an empty file";
-    return false;
-  }
-  if (!starts("\x89PNG", 4) && !starts("\xFF\xD8", 2) && !pnm) {
-    error = path + ": the " + what + " is not a PNG, JPEG or binary PGM/PPM file";
-    return false;
-  }
-  if (starts("\xFF\xD8", 2) && !jpeg_tables_ok(data, size)) {
-    error = path + ": the " + what + " is a corrupt JPEG (a Huffman table of more than 256 codes or not filling its segment)";
-    return false;
-  }
-  if (starts("\x89PNG", 4) && !png_chunks_ok(data, size)) {
-    error = path + ": the " + what + " is a truncated PNG (a chunk declares more bytes than the file holds)";
-    return false;
-  }
-  if (pnm && !pnm_header_ok(data, size)) {
-    error = path + ": the " + what + " is a corrupt PGM/PPM (a header number of more than 9 digits)";
-    return false;
-  }
-  int w = 0, h = 0, channels = 0;
-  if (size > kMaxImageBytes || !stbi_info_from_memory(data, static_cast<int>(size), &w, &h, &channels)) {
-    error = path + ": cannot read the " + what + " (" + (stbi_failure_reason() ? stbi_failure_reason() : "unknown") + ")";
-    return false;
-  }
-  if (w <= 0 || h <= 0 || std::size_t(w) * std::size_t(h) > kMaxPixels) {
-    error = path + ": the " + what + " is " + std::to_string(w) + " x " + std::to_string(h) + " pixels, more than the " +
-            std::to_string(kMaxPixels) + " a frame may hold";
-    return false;
-  }
-  // Short files that declare large images: stb would decode their missing data as zeros (JPEG) or
-  // convert a mostly unread buffer (PNM), so the work is bounded by the bytes the file holds.
-  const std::size_t pixels = std::size_t(w) * std::size_t(h);
-  const bool wide = stbi_is_16_bit_from_memory(data, static_cast<int>(size)) != 0;
-  if ((pnm && pixels * std::size_t(channels) * (wide ? 2 : 1) > size) ||
-      (starts("\xFF\xD8", 2) && pixels > kJpegPixelsPerByte * size + 65536)) {
-    error = path + ": the " + what + " is truncated (" + std::to_string(w) + " x " + std::to_string(h) +
-            " pixels cannot be held in " + std::to_string(size) + " bytes)";
-    return false;
-  }
-  if (pnm && wide) {
-    error = path + ": the " + what + " is a 16-bit PGM/PPM, which stb_image 2.27 reads in the wrong byte order";
-    return false;
-  }
-  return true;
-}
-
 inline const unsigned char* as_bytes(const std::string& s) { return reinterpret_cast<const unsigned char*>(s.data()); }
-inline std::string stb_reason() { return stbi_failure_reason() ? stbi_failure_reason() : "unknown"; }
 }  // namespace detail
 
-/// An encoded single-channel depth image (a 16- or 8-bit PNG, an 8-bit PGM) in memory:
+/// An encoded single-channel depth image (a 16- or 8-bit PNG or PGM; image_io.hpp) in memory:
 /// metres = raw * scale (0 stays 0). `path` names it in errors; `depth` is unchanged on failure.
 inline bool decode_depth(const unsigned char* data, std::size_t size, const std::string& path, float scale,
                          posekit::Image<float>& depth, std::string& error) {
-  if (!detail::check_image_header(data, size, path, "depth image", error)) return false;
-  // An 8-bit file's samples are its raw values (stb's 16-bit load would scale them by 257).
-  int w = 0, h = 0, channels = 0;
-  const bool wide = stbi_is_16_bit_from_memory(data, static_cast<int>(size)) != 0;
-  void* raw = wide ? static_cast<void*>(stbi_load_16_from_memory(data, static_cast<int>(size), &w, &h, &channels, 1))
-                   : static_cast<void*>(stbi_load_from_memory(data, static_cast<int>(size), &w, &h, &channels, 1));
-  if (!raw) {
-    error = path + ": cannot read the depth image (" + detail::stb_reason() + ")";
-    return false;
+  DecodedImage image;
+  if (!decode_image(data, size, path, "depth image", ImageForm::Depth, image, error)) return false;
+  depth.resize(image.width, image.height);
+  for (std::size_t i = 0; i < std::size_t(image.width) * std::size_t(image.height); ++i) {
+    std::uint16_t raw = image.bytes[i];
+    if (image.wide) std::memcpy(&raw, &image.bytes[2 * i], 2);
+    depth.data()[i] = raw ? float(raw) * scale : 0.0f;
   }
-  depth.resize(w, h);
-  for (std::size_t i = 0; i < std::size_t(w) * std::size_t(h); ++i) {
-    const unsigned value = wide ? static_cast<const stbi_us*>(raw)[i] : static_cast<const stbi_uc*>(raw)[i];
-    depth.data()[i] = value ? float(value) * scale : 0.0f;
-  }
-  stbi_image_free(raw);
   return true;
 }
 
-/// An 8-bit RGB image (grey or colour PNG/JPG/PGM, converted to RGB) in memory.
+/// An 8-bit RGB image (grey or colour PNG, JPEG, PGM/PPM) in memory.
 inline bool decode_rgb(const unsigned char* data, std::size_t size, const std::string& path, std::vector<unsigned char>& rgb,
                        int& width, int& height, std::string& error) {
-  if (!detail::check_image_header(data, size, path, "colour image", error)) return false;
-  int w = 0, h = 0, channels = 0;
-  unsigned char* p = stbi_load_from_memory(data, static_cast<int>(size), &w, &h, &channels, 3);
-  if (!p) {
-    error = path + ": cannot read the colour image (" + detail::stb_reason() + ")";
-    return false;
-  }
-  rgb.assign(p, p + std::size_t(w) * std::size_t(h) * 3);
-  width = w;
-  height = h;
-  stbi_image_free(p);
+  DecodedImage image;
+  if (!decode_image(data, size, path, "colour image", ImageForm::Rgb8, image, error)) return false;
+  rgb = std::move(image.bytes);
+  width = image.width;
+  height = image.height;
   return true;
 }
 
-/// An 8-bit grey image (grey or colour PNG/JPG/PGM, converted to grey by stb) in memory.
+/// An 8-bit grey image (grey or colour PNG, JPEG, PGM/PPM; colour through image_io.hpp's luma)
+/// in memory.
 inline bool decode_grey(const unsigned char* data, std::size_t size, const std::string& path, posekit::Image<std::uint8_t>& grey,
                         std::string& error) {
-  if (!detail::check_image_header(data, size, path, "frame", error)) return false;
-  int w = 0, h = 0, channels = 0;
-  unsigned char* p = stbi_load_from_memory(data, static_cast<int>(size), &w, &h, &channels, 1);
-  if (!p) {
-    error = path + ": cannot read the frame (" + detail::stb_reason() + ")";
-    return false;
-  }
-  grey.resize(w, h);
-  std::copy(p, p + std::size_t(w) * std::size_t(h), grey.data());
-  stbi_image_free(p);
+  DecodedImage image;
+  if (!decode_image(data, size, path, "frame", ImageForm::Grey8, image, error)) return false;
+  grey.resize(image.width, image.height);
+  std::copy(image.bytes.begin(), image.bytes.end(), grey.data());
   return true;
 }
 
