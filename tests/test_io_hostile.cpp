@@ -145,6 +145,28 @@ TEST_CASE("Fuzz regressions: hostile images are refused before or by libpng / li
   std::remove(empty.c_str());
 }
 
+TEST_CASE("Fuzz regressions: a PLY mesh must hold what its header declares", "[io]") {
+  posekit::render::Mesh<float> mesh;
+  std::string error;
+  // fuzz_ply_mesh's long run (a timeout): a vertex element with no properties and 77 777 741
+  // vertices, each read from no bytes into 930 MB of vertices.
+  std::istringstream no_xyz(
+      "ply\nformat binary_little_endian 1.0\nelement vertex 77777741\nelement face 2\n"
+      "property list uchar int vertex_indices\nend_header\n0123456789");
+  CHECK_FALSE(posekit_examples::read_ply_mesh(no_xyz, "m.ply", mesh, error));
+  CHECK(error == "m.ply: the PLY vertex element needs x, y and z properties");
+  std::istringstream short_data(
+      "ply\nformat ascii 1.0\nelement vertex 77777741\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n");
+  CHECK_FALSE(posekit_examples::read_ply_mesh(short_data, "m.ply", mesh, error));
+  CHECK(error == "m.ply: the PLY data is shorter than its header's 77777741 vertices and 2 faces");
+  std::istringstream fine(
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+      "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2");
+  REQUIRE(posekit_examples::read_ply_mesh(fine, "m.ply", mesh, error));
+  CHECK(mesh.triangles.size() == 1);
+}
+
 TEST_CASE("Fuzz regressions: OBJ lines posekit does not read never reach tinyobjloader", "[io]") {
   using posekit_examples::parse_obj;
   posekit::render::Mesh<float> mesh;

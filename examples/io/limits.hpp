@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cstddef>
 #include <fstream>
+#include <istream>
+#include <limits>
 #include <string>
 
 namespace posekit_examples {
@@ -23,6 +25,18 @@ inline constexpr std::size_t kMaxModelBytes = std::size_t(1) << 30;
 inline constexpr std::size_t kMaxFrames = std::size_t(1) << 24;
 
 namespace detail {
+/// Bytes left in `in` from its position: 0 at its end (a header whose last line has no
+/// newline ends the stream, and tellg() then fails), SIZE_MAX when it cannot seek.
+inline std::size_t bytes_left(std::istream& in) {
+  if (in.eof()) return 0;
+  const std::streampos at = in.tellg();
+  if (at < 0) return std::numeric_limits<std::size_t>::max();
+  in.seekg(0, std::ios::end);
+  const std::streampos end = in.tellg();
+  in.seekg(at);
+  return end >= at ? static_cast<std::size_t>(end - at) : 0;
+}
+
 /// Items to reserve for a declared count (the file may still be shorter than it says).
 inline std::size_t reserve_for(std::size_t declared) { return std::min<std::size_t>(declared, std::size_t(1) << 20); }
 }  // namespace detail

@@ -187,6 +187,26 @@ bool read_ply_mesh(std::istream& in, const std::string& path, posekit::render::M
     error = path + ": unknown PLY format '" + format + "'";
     return false;
   }
+  // The file must hold the data its header declares, each vertex and face at its smallest (a
+  // binary record; "0 " per ASCII value, "3 0 1 2" per ASCII face), so a hostile count is refused
+  // before anything is read or allocated for it.
+  const auto has = [&](const char* name) {
+    return std::find(vertex_names.begin(), vertex_names.end(), name) != vertex_names.end();
+  };
+  if (!has("x") || !has("y") || !has("z")) {
+    error = path + ": the PLY vertex element needs x, y and z properties";
+    return false;
+  }
+  std::size_t vertex_bytes = ascii ? 2 * vertex_types.size() : 0, face_bytes = ascii ? 8 : 0;
+  if (!ascii) {
+    for (const std::string& t : vertex_types) vertex_bytes += size_of(t);
+    face_bytes = size_of(list_count_type) + 3 * size_of(list_index_type);
+  }
+  if (vertices * vertex_bytes + faces * face_bytes > detail::bytes_left(in) + 1) {
+    error = path + ": the PLY data is shorter than its header's " + std::to_string(vertices) + " vertices and " +
+            std::to_string(faces) + " faces";
+    return false;
+  }
   auto read_binary = [&](const std::string& t, double& value) {
     unsigned char b[8];
     const std::size_t n = size_of(t);

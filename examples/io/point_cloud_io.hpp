@@ -39,18 +39,6 @@ struct PointCloudFile {
 
 namespace detail {
 
-/// Bytes left in `in` from its position: 0 at its end (a header whose last line has no
-/// newline ends the stream, and tellg() then fails), SIZE_MAX when it cannot seek.
-inline std::size_t bytes_left(std::istream& in) {
-  if (in.eof()) return 0;
-  const std::streampos at = in.tellg();
-  if (at < 0) return std::numeric_limits<std::size_t>::max();
-  in.seekg(0, std::ios::end);
-  const std::streampos end = in.tellg();
-  in.seekg(at);
-  return end >= at ? static_cast<std::size_t>(end - at) : 0;
-}
-
 /// The next whitespace-separated token of `in` as a number (strtod: "nan" and "inf" too);
 /// false when there is none or it is not a number.
 inline bool next_number(std::istream& in, double& value) {
