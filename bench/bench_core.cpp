@@ -8,6 +8,7 @@
 // Run single-threaded: OMP_NUM_THREADS=1 build/bench/bench_core
 #include "pnp_scene.hpp"
 
+#include <posekit/filter/kalman_se3.hpp>
 #include <posekit/pose/p3p.hpp>
 #include <posekit/pose/pnp.hpp>
 #include <posekit/pose/pnp_ransac.hpp>
@@ -201,6 +202,24 @@ void BM_PnP(benchmark::State& state) {
   state.counters["last_iterations"] = iterations;
 }
 
+/// One frame of the Kalman filter on SE(3) (filter/kalman_se3.hpp): predict, then fuse a pose.
+template <typename S>
+void BM_KalmanSE3(benchmark::State& state) {
+  filter::KalmanSE3<S> kf;
+  kf.reset(Isometry3<S>(Eigen::Translation<S, 3>(0, 0, 1)));
+  Vector6<S> step;
+  step << S(0.001), S(-0.002), S(0.001), S(0.003), S(0.002), S(-0.001);
+  const Matrix6<S> R = Matrix6<S>::Identity() * S(1e-6);
+  Isometry3<S> Z = kf.pose();
+  filter::KalmanUpdate<S> u;
+  for (auto _ : state) {
+    Z = se3::exp(step) * Z;
+    kf.predict();
+    kf.update(Z, R, u);
+    benchmark::DoNotOptimize(kf.pose().data());
+  }
+}
+
 /// One P3P solve (pose/p3p.hpp) of a random triple in front of the camera, cycling 64 triples.
 template <typename S>
 void BM_P3P(benchmark::State& state) {
@@ -251,6 +270,8 @@ void BM_PnPRansac(benchmark::State& state) {
 
 }  // namespace
 
+BENCHMARK_TEMPLATE(BM_KalmanSE3, float);
+BENCHMARK_TEMPLATE(BM_KalmanSE3, double);
 BENCHMARK_TEMPLATE(BM_P3P, float);
 BENCHMARK_TEMPLATE(BM_P3P, double);
 BENCHMARK(BM_PnPRansac)->Arg(0)->Arg(30)->Arg(50)->Unit(benchmark::kMicrosecond);

@@ -43,6 +43,7 @@
 #include <posekit/icp/register.hpp>
 #include <posekit/icp/rejectors.hpp>
 
+#include <posekit/filter/kalman_se3.hpp>
 #include <posekit/pose/p3p.hpp>
 #include <posekit/pose/pnp.hpp>
 #include <posekit/pose/pnp_ransac.hpp>
