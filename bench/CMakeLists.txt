@@ -46,6 +46,16 @@ if(POSEKIT_BUILD_TESTS)
   add_test(NAME bench_icp_smoke COMMAND bench_icp --benchmark_min_time=0.001 "--benchmark_filter=/10000|640")
 endif()
 
+# PnP with no guess against OpenCV's solvePnPRansac in the same run (optional peer: built only
+# when Debian's OpenCV is installed; docs/solve.md).
+find_package(OpenCV QUIET COMPONENTS core calib3d)
+if(OpenCV_FOUND)
+  add_executable(pnp_vs_opencv pnp_vs_opencv.cpp)
+  target_include_directories(pnp_vs_opencv PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+  target_include_directories(pnp_vs_opencv SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+  target_link_libraries(pnp_vs_opencv PRIVATE posekit::posekit benchmark::benchmark ${OpenCV_LIBS} posekit_warnings)
+endif()
+
 # Side by side with PCL and Open3D (optional peers, never required: built only when both are
 # installed; -DPOSEKIT_BENCH_PEERS=OFF skips them). PCL is found by its headers and libraries
 # rather than PCLConfig.cmake, whose VTK dependency fails to configure on Debian 12 without MPI.
