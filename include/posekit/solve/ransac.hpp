@@ -11,8 +11,9 @@
 ///     N = log(1 - p) / log(1 - w^k),                    p = Options::confidence, k = sample size
 ///
 /// each new best hypothesis locally optimised on its inliers when the problem can refine
-/// (LO-RANSAC, Chum et al. 2003), and the inlier set of the result recomputed at the
-/// result itself (not the sample's hypothesis's set).
+/// (LO-RANSAC, Chum et al. 2003: one refinement per new best, and one more of the final best
+/// on its own inliers), and the inlier set of the result recomputed at the result itself (not
+/// the sample's hypothesis's set).
 ///
 /// **The problem contract** (`is_ransac_problem_v<P>`):
 ///
@@ -140,14 +141,15 @@ class Ransac {
         best_cost = cost;
         best_inliers = inliers;
         candidate = hypotheses_[std::size_t(h)];
-        optimize_locally(problem, t2, candidate, best_cost, best_inliers, summary);
+        optimize_locally(problem, t2, candidate, best_cost, best_inliers, summary, 1);
         needed = required_iterations(best_inliers, n);
       }
     }
     summary.required_iterations = required_iterations(best_inliers, n);
     if (best_inliers < std::size_t(k))
       return summary.status = Status(StatusCode::TooFewCorrespondences, "RANSAC: no hypothesis has a sample's worth of inliers");
-    // The result's own inlier set, and its cost.
+    // The best refined once more on its own inliers, then its inlier set and cost.
+    optimize_locally(problem, t2, candidate, best_cost, best_inliers, summary, 1);
     summary.cost = score(problem, candidate, t2, summary.inliers, &inlier_mask_);
     summary.inlier_ratio = Scalar(summary.inliers) / Scalar(n);
     if (summary.required_iterations > options_.max_iterations)
@@ -188,12 +190,12 @@ class Ransac {
     return cost;
   }
 
-  /// LO: refine `h` on its inliers while that lowers the cost (at most a few times).
+  /// LO: refine `h` on its inliers while that lowers the cost, at most `passes` times.
   void optimize_locally(Problem& problem, Scalar t2, Hypothesis& h, Scalar& cost, std::size_t& inliers,
-                        RansacSummary<Scalar>& summary) {
+                        RansacSummary<Scalar>& summary, int passes) {
     if constexpr (traits::is_detected_v<detail::ransac_refine_op, Problem>) {
       if (!options_.local_optimization) return;
-      for (int pass = 0; pass < 3; ++pass) {
+      for (int pass = 0; pass < passes; ++pass) {
         std::size_t m = 0;
         for (std::size_t i = 0; i < problem.size(); ++i)
           if (problem.squared_error(h, i) < t2) inlier_list_[m++] = i;
@@ -208,7 +210,7 @@ class Ransac {
         ++summary.local_optimizations;
       }
     } else {
-      (void)problem, (void)t2, (void)h, (void)cost, (void)inliers, (void)summary;
+      (void)problem, (void)t2, (void)h, (void)cost, (void)inliers, (void)summary, (void)passes;
     }
   }
 
