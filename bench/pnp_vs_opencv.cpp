@@ -2,11 +2,13 @@
 // 200 correspondences (tests/pnp_scene.hpp: a 640x480 camera, 0.5 px noise on the inliers, a
 // fraction of gross outliers 20-200 px off), posekit's solve_pnp_ransac (P3P, MSAC, LO by
 // refine_pnp) against cv::solvePnPRansac with SOLVEPNP_EPNP and SOLVEPNP_P3P (confidence 0.99,
-// 8 px, OpenCV's default refinement of the inliers). Counters: the rotation (deg) and
+// 8 px, OpenCV's default refinement of the inliers), and EPnP alone on the inliers against
+// cv::solvePnP(SOLVEPNP_EPNP). Counters: the rotation (deg) and
 // translation (mm) error of the returned pose, and how many of the true inliers and outliers
 // the returned inlier set holds. Run single-threaded: OMP_NUM_THREADS=1 and cv::setNumThreads(1).
 #include "pnp_scene.hpp"
 
+#include <posekit/pose/epnp.hpp>
 #include <posekit/pose/pnp_ransac.hpp>
 
 #include <benchmark/benchmark.h>
@@ -94,6 +96,41 @@ void BM_opencv(benchmark::State& state, int method) {
   report(state, s, T, mask);
 }
 void BM_opencv_EPnP(benchmark::State& state) { BM_opencv(state, cv::SOLVEPNP_EPNP); }
+
+/// EPnP alone on the scene's inliers (no RANSAC): posekit's pose::epnp and cv::solvePnP(EPNP).
+void BM_posekit_epnp_alone(benchmark::State& state) {
+  const Scene s = make_scene(0);
+  std::vector<Vector3<double>> bearings;
+  for (const Vector2<double>& px : s.scene.pixels) {
+    Vector3<double> ray;
+    s.scene.camera.ray(px, ray);
+    bearings.push_back(ray);
+  }
+  Isometry3<double> T = Isometry3<double>::Identity();
+  for (auto _ : state) {
+    pose::epnp(bearings.data(), s.scene.points.data(), bearings.size(), T);
+    benchmark::DoNotOptimize(T.data());
+  }
+  report(state, s, T, std::vector<bool>(s.object.size(), true));
+}
+void BM_opencv_epnp_alone(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const Scene s = make_scene(0);
+  const cv::Matx33d K(600, 0, 320, 0, 600, 240, 0, 0, 1);
+  cv::Mat rvec, tvec;
+  for (auto _ : state) {
+    cv::solvePnP(s.object, s.image, K, cv::noArray(), rvec, tvec, false, cv::SOLVEPNP_EPNP);
+    benchmark::DoNotOptimize(rvec.data);
+  }
+  cv::Mat R;
+  cv::Rodrigues(rvec, R);
+  Isometry3<double> T = Isometry3<double>::Identity();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) T.linear()(r, c) = R.at<double>(r, c);
+    T.translation()[r] = tvec.at<double>(r);
+  }
+  report(state, s, T, std::vector<bool>(s.object.size(), true));
+}
 void BM_opencv_P3P(benchmark::State& state) { BM_opencv(state, cv::SOLVEPNP_P3P); }
 
 }  // namespace
@@ -102,5 +139,7 @@ void BM_opencv_P3P(benchmark::State& state) { BM_opencv(state, cv::SOLVEPNP_P3P)
 BENCHMARK(BM_posekit)->Args({30, 8})->Args({50, 8})->Args({30, 4})->Args({50, 4})->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_opencv_EPnP)->Args({30, 8})->Args({50, 8})->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_opencv_P3P)->Args({30, 8})->Args({50, 8})->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_posekit_epnp_alone)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_opencv_epnp_alone)->Unit(benchmark::kMicrosecond);
 
 BENCHMARK_MAIN();

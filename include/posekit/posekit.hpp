@@ -44,6 +44,7 @@
 #include <posekit/icp/rejectors.hpp>
 
 #include <posekit/filter/kalman_se3.hpp>
+#include <posekit/pose/epnp.hpp>
 #include <posekit/pose/p3p.hpp>
 #include <posekit/pose/pnp.hpp>
 #include <posekit/pose/pnp_ransac.hpp>
