@@ -4,6 +4,7 @@
 
 #include <posekit/depth/dense.hpp>
 #include <posekit/depth/synthetic.hpp>
+#include <posekit/filter/kalman_se3.hpp>
 #include <posekit/track/tracker.hpp>
 
 #include <catch2/catch.hpp>
@@ -62,22 +63,22 @@ struct SequenceRun {
 
 /// Tracks the synthetic sequence's first `frames` frames from a 4 deg / 1.5 cm start with the
 /// depth camera at T_depth_camera from the tracking camera.
-template <typename S>
-SequenceRun track_sequence(const Isometry3<S>& T_depth_camera, int frames) {
+template <typename S, typename Motion = track::ConstantVelocity<S>>
+SequenceRun track_sequence(const Isometry3<S>& T_depth_camera, int frames, const Motion& motion = Motion()) {
   typename depth::SyntheticSequence<S>::Options so;
   so.frames = 72;  // up to ~2.5 degrees per frame (the dense modality has no pyramid)
   depth::SyntheticSequence<S> seq(so);
   Dense<S> dense(seq.camera(), T_depth_camera);
   REQUIRE(dense.status());
   REQUIRE(dense.set_model(seq.model().view()));
-  DenseTracker<S> tracker(std::make_tuple(dense));
+  track::Tracker<Motion, Dense<S>> tracker(std::make_tuple(dense), track::TrackerOptions<S>(), motion);
   REQUIRE(tracker.status());
   REQUIRE(tracker.set_pivot(Vector3<S>(0, 0, S(0.03))));
   const Isometry3<S> T_camera_depth = T_depth_camera.inverse();
   REQUIRE(tracker.reset(disturbed<S>(Isometry3<S>(T_camera_depth * seq.pose(0)), S(4), Vector3<S>(1, -2, 1),
                                      Vector3<S>(S(0.01), S(-0.01), S(0.005)))));
   Image<S> depth;
-  typename DenseTracker<S>::Report report;
+  typename track::Tracker<Motion, Dense<S>>::Report report;
   std::vector<double> deg, m;
   SequenceRun run;
   for (int k = 0; k < frames; ++k) {
@@ -168,6 +169,20 @@ TEMPLATE_TEST_CASE("Tracker<ConstantVelocity, DenseDepth> follows the synthetic 
   T_depth_camera.linear() = Eigen::AngleAxis<S>(S(5 * kPi / 180), Vector3<S>::UnitY()).toRotationMatrix();
   T_depth_camera.translation() = Vector3<S>(S(-0.1), S(0.01), S(0.005));
   check_run(track_sequence<S>(T_depth_camera, full_or_instrumented(72, 24)));
+}
+
+TEMPLATE_TEST_CASE("Tracker<KalmanMotion, DenseDepth>: the Kalman filter on SE(3) as the motion model",
+                   "[depth][dense][track][kalman]", float, double) {
+  using S = TestType;
+  filter::KalmanMotion<S> motion;
+  Matrix6<S> R = Matrix6<S>::Zero();  // the frame's pose: about 1 mm and 0.2 deg
+  R.diagonal() << Vector3<S>::Constant(S(1e-6)), Vector3<S>::Constant(S(1.2e-5));
+  REQUIRE(motion.set_measurement_covariance(R));
+  const SequenceRun run = track_sequence<S>(Isometry3<S>::Identity(), full_or_instrumented(72, 24), motion);
+  CAPTURE(run.p90_deg, run.p90_m, run.lost, run.uncertain);
+  CHECK(run.lost == 0);
+  CHECK(run.p90_deg < 0.5);
+  CHECK(run.p90_m < 0.002);
 }
 
 TEST_CASE("Tracker and DenseDepth: bad input gives a named Status and leaves the pose unchanged", "[depth][dense][track]") {

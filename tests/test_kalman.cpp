@@ -98,13 +98,26 @@ TEMPLATE_TEST_CASE("Kalman on SE(3): a measurement beyond the gate keeps the pre
   CHECK(u.d2 > kf.options().gate);
   CHECK(kf.pose().matrix() == predicted.matrix());
   CHECK(kf.covariance() == P);
-  // The motion model: a frame solved far off is not taken; the tracker keeps the prediction.
-  filter::KalmanMotion<S> motion;
+  // The motion model: the first pose after reset starts it (a corrected start is not motion);
+  // then a frame solved far off is not taken and the prediction stands, up to max_rejections
+  // frames in a row, after which the filter starts again at the frame's pose.
+  filter::KalmanMotion<S> motion(filter::KalmanOptions<S>(), 2);
   motion.reset(Isometry3<S>(Eigen::Translation<S, 3>(0, 0, 1)));
-  const Isometry3<S> ahead = motion.predict();
-  motion.accept(far);
-  CHECK_FALSE(motion.last_update().accepted);
-  CHECK(motion.pose().isApprox(ahead));
+  const Isometry3<S> start = se3::exp(Vector6<S>((Vector6<S>() << S(0.01), 0, 0, 0, S(0.05), 0).finished())) *
+                             Isometry3<S>(Eigen::Translation<S, 3>(0, 0, 1));
+  motion.accept(start);
+  CHECK(motion.last_update().accepted);
+  CHECK(motion.pose().isApprox(start));
+  const Isometry3<S> jump = se3::exp(Vector6<S>((Vector6<S>() << S(0.5), 0, 0, 0, S(0.8), 0).finished())) * start;
+  for (int k = 0; k < 2; ++k) {
+    const Isometry3<S> ahead = motion.predict();
+    motion.accept(jump);
+    CHECK_FALSE(motion.last_update().accepted);
+    CHECK(motion.pose().isApprox(ahead));
+  }
+  motion.accept(jump);  // the third in a row: the motion was not constant, start again there
+  CHECK(motion.last_update().accepted);
+  CHECK(motion.pose().isApprox(jump));
 }
 
 TEMPLATE_TEST_CASE("Kalman on SE(3) bad input: a named Status and the state unchanged", "[kalman][status]", float, double) {

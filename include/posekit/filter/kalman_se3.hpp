@@ -169,15 +169,19 @@ class KalmanSE3 {
   bool started_ = false;
 };
 
-/// KalmanSE3 as a tracker's motion model (track/motion.hpp's contract): predict() is the
-/// filter's one-frame prediction; accept(T) predicts and fuses T with the measurement
-/// covariance `R` (set_measurement_covariance; by default 1 mm and 0.1 deg), so a frame whose
-/// pose is beyond the gate keeps the prediction; lose() predicts without a measurement.
+/// KalmanSE3 as a tracker's motion model (track/motion.hpp's contract). predict() is the
+/// filter's one-frame prediction. accept(T) predicts and fuses T with the measurement
+/// covariance (set_measurement_covariance; by default 1 mm and 0.1 deg), so a frame whose pose
+/// is beyond the gate keeps the prediction; the first pose after reset() or after a re-start
+/// starts the filter there instead (a corrected start is not motion), and so does a pose after
+/// `max_rejections` frames in a row beyond the gate (the motion was not constant). lose()
+/// predicts without a measurement.
 template <typename Scalar_>
 class KalmanMotion {
  public:
   using Scalar = Scalar_;
-  explicit KalmanMotion(const KalmanOptions<Scalar>& options = KalmanOptions<Scalar>()) : filter_(options) {
+  explicit KalmanMotion(const KalmanOptions<Scalar>& options = KalmanOptions<Scalar>(), int max_rejections = 3)
+      : filter_(options), max_rejections_(max_rejections) {
     R_.setZero();
     R_.diagonal() << Vector3<Scalar>::Constant(Scalar(1e-6)), Vector3<Scalar>::Constant(Scalar(3e-6));
   }
@@ -190,12 +194,27 @@ class KalmanMotion {
     return Status::ok();
   }
 
-  void reset(const Isometry3<Scalar>& T) { filter_.reset(T); }
+  void reset(const Isometry3<Scalar>& T) {
+    filter_.reset(T);
+    started_ = false;
+    rejections_ = 0;
+  }
   Isometry3<Scalar> motion() const { return se3::exp(filter_.velocity()); }
   Isometry3<Scalar> predict() const { return filter_.predicted_pose(); }
   void accept(const Isometry3<Scalar>& T) {
-    filter_.predict();
-    filter_.update(T, R_, last_);
+    last_ = KalmanUpdate<Scalar>();
+    if (started_) {
+      KalmanSE3<Scalar> before = filter_;
+      filter_.predict();
+      filter_.update(T, R_, last_);
+      rejections_ = last_.accepted ? 0 : rejections_ + 1;
+      if (rejections_ <= max_rejections_) return;
+      filter_ = before;
+    }
+    filter_.reset(T);  // a start, or a motion the model could not follow
+    last_.accepted = true;
+    started_ = true;
+    rejections_ = 0;
   }
   void lose() {
     filter_.predict();
@@ -211,6 +230,9 @@ class KalmanMotion {
   KalmanSE3<Scalar> filter_;
   Matrix6<Scalar> R_;
   KalmanUpdate<Scalar> last_;
+  int max_rejections_;
+  int rejections_ = 0;
+  bool started_ = false;
 };
 
 }  // namespace posekit::filter
