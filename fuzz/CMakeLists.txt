@@ -5,7 +5,6 @@ if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
 endif()
 find_path(LZF_INCLUDE_DIR liblzf/lzf.h REQUIRED)
 find_library(LZF_LIBRARY lzf REQUIRED)
-find_path(STB_INCLUDE_DIR stb/stb_image.h REQUIRED)
 find_path(TINYOBJ_INCLUDE_DIR tiny_obj_loader.h REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 set(POSEKIT_FUZZ_FLAGS -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
@@ -23,7 +22,7 @@ target_compile_options(posekit_fuzz_third_party PRIVATE ${POSEKIT_FUZZ_FLAGS} -f
 
 foreach(target fuzz_ply_cloud fuzz_pcd fuzz_ply_mesh fuzz_obj fuzz_pose fuzz_cao fuzz_image fuzz_tum)
   add_executable(${target} ${target}.cpp)
-  target_include_directories(${target} SYSTEM PRIVATE ${LZF_INCLUDE_DIR} ${STB_INCLUDE_DIR} ${TINYOBJ_INCLUDE_DIR})
+  target_include_directories(${target} SYSTEM PRIVATE ${LZF_INCLUDE_DIR} ${TINYOBJ_INCLUDE_DIR})
   target_compile_options(${target} PRIVATE ${POSEKIT_FUZZ_FLAGS})
   target_link_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_libraries(${target} PRIVATE posekit::posekit posekit_image_io nlohmann_json::nlohmann_json posekit_fuzz_third_party ${LZF_LIBRARY}

@@ -54,6 +54,15 @@ Status validate(const KalmanOptions<Scalar>& o) {
   return Status::ok();
 }
 
+namespace detail {
+/// A finite, symmetric (to 1e-6 relative), positive definite 6 x 6 matrix.
+template <typename Scalar>
+bool symmetric_positive_definite(const Matrix6<Scalar>& A) {
+  if (!A.allFinite() || !A.isApprox(A.transpose(), Scalar(1e-6))) return false;
+  return Eigen::LLT<Matrix6<Scalar>>(A).info() == Eigen::Success;
+}
+}  // namespace detail
+
 /// What update() did with a measurement.
 template <typename Scalar>
 struct KalmanUpdate {
@@ -78,7 +87,7 @@ class KalmanSE3 {
   Status reset(const Isometry3<Scalar>& T, const Matrix6<Scalar>* pose_covariance = nullptr) {
     if (!status_) return status_;
     if (!T.matrix().allFinite()) return Status(StatusCode::NonFinite, "filter::KalmanSE3::reset: the pose is not finite");
-    if (pose_covariance && !positive_definite(*pose_covariance))
+    if (pose_covariance && !detail::symmetric_positive_definite(*pose_covariance))
       return Status(StatusCode::InvalidArgument, "filter::KalmanSE3::reset: the covariance is not symmetric positive definite");
     pose_ = se3::normalized(T);
     velocity_.setZero();
@@ -131,7 +140,7 @@ class KalmanSE3 {
     if (!started_) return Status(StatusCode::InvalidArgument, "filter::KalmanSE3::update: no state (call reset)");
     if (!Z.matrix().allFinite() || !R.allFinite())
       return Status(StatusCode::NonFinite, "filter::KalmanSE3::update: the measurement is not finite");
-    if (!positive_definite(R))
+    if (!detail::symmetric_positive_definite(R))
       return Status(StatusCode::InvalidArgument, "filter::KalmanSE3::update: R is not symmetric positive definite");
     const Vector6<Scalar> y = se3::log(Isometry3<Scalar>(Z * pose_.inverse()));
     const Matrix6<Scalar> S = P_.template topLeftCorner<6, 6>() + R;
@@ -156,11 +165,6 @@ class KalmanSE3 {
   }
 
  private:
-  static bool positive_definite(const Matrix6<Scalar>& A) {
-    if (!A.allFinite() || !A.isApprox(A.transpose(), Scalar(1e-6))) return false;
-    return Eigen::LLT<Matrix6<Scalar>>(A).info() == Eigen::Success;
-  }
-
   Options options_;
   Status status_;
   Isometry3<Scalar> pose_ = Isometry3<Scalar>::Identity();
@@ -188,7 +192,7 @@ class KalmanMotion {
 
   /// The covariance of the poses accept() is given (symmetric positive definite, else refused).
   Status set_measurement_covariance(const Matrix6<Scalar>& R) {
-    if (!R.allFinite() || !R.isApprox(R.transpose(), Scalar(1e-6)) || Eigen::LLT<Matrix6<Scalar>>(R).info() != Eigen::Success)
+    if (!detail::symmetric_positive_definite(R))
       return Status(StatusCode::InvalidArgument, "filter::KalmanMotion: R is not symmetric positive definite");
     R_ = R;
     return Status::ok();
@@ -204,12 +208,10 @@ class KalmanMotion {
   void accept(const Isometry3<Scalar>& T) {
     last_ = KalmanUpdate<Scalar>();
     if (started_) {
-      KalmanSE3<Scalar> before = filter_;
       filter_.predict();
       filter_.update(T, R_, last_);
       rejections_ = last_.accepted ? 0 : rejections_ + 1;
       if (rejections_ <= max_rejections_) return;
-      filter_ = before;
     }
     filter_.reset(T);  // a start, or a motion the model could not follow
     last_.accepted = true;

@@ -23,6 +23,20 @@
 namespace posekit {
 namespace geometry {
 
+/// The rotation nearest a cross-covariance Sigma = sum_i (q_i - mu_q)(p_i - mu_p)^T, the one
+/// maximising trace(R^T Sigma): Sigma = U D V^T, R = U S V^T with S = diag(1, 1, det(U) det(V))
+/// (the SVD step of Umeyama's and Kabsch's solutions). `s` and `singular_values`, when given,
+/// receive S's diagonal and D's.
+inline Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& Sigma, Eigen::Vector3d* s = nullptr,
+                                        Eigen::Vector3d* singular_values = nullptr) {
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(Sigma, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Vector3d d(1, 1, 1);
+  if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0) d(2) = -1;
+  if (s) *s = d;
+  if (singular_values) *singular_values = svd.singularValues();
+  return svd.matrixU() * d.asDiagonal() * svd.matrixV().transpose();
+}
+
 template <typename Scalar>
 struct AlignmentResult {
   Isometry3<Scalar> T_target_source = Isometry3<Scalar>::Identity();
@@ -73,11 +87,9 @@ Status align_points(const PointCloudView<Scalar>& source, const PointCloudView<S
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> spread(Cp, Eigen::EigenvaluesOnly);
   if (!(sigma_p2 > 0) || spread.eigenvalues()(1) <= 1e-12 * sigma_p2)
     return Status(StatusCode::Degenerate, "source points are collinear or coincident");
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(Sigma, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Vector3d s(1, 1, 1);
-  if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0) s(2) = -1;
-  const Eigen::Matrix3d R = svd.matrixU() * s.asDiagonal() * svd.matrixV().transpose();
-  const double c = with_scale ? svd.singularValues().dot(s) / sigma_p2 : 1.0;
+  Eigen::Vector3d s, singular_values;
+  const Eigen::Matrix3d R = nearest_rotation(Sigma, &s, &singular_values);
+  const double c = with_scale ? singular_values.dot(s) / sigma_p2 : 1.0;
   const Eigen::Vector3d t = mu_q - c * R * mu_p;
   if (!R.allFinite() || !t.allFinite() || !std::isfinite(c))
     return Status(StatusCode::NumericalFailure, "alignment is not finite");

@@ -23,11 +23,11 @@
 #include <posekit/core/se3.hpp>
 #include <posekit/core/status.hpp>
 #include <posekit/core/types.hpp>
+#include <posekit/geometry/alignment.hpp>
 #include <posekit/pose/p3p.hpp>
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>
-#include <Eigen/SVD>
 
 #include <array>
 #include <cmath>
@@ -200,11 +200,8 @@ class EpnpSolver {
     cx /= double(n_), cp /= double(n_);
     Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
     for (std::size_t i = 0; i < n_; ++i) H += (camera_point(i) - cp) * (X_[i].template cast<double>() - cx).transpose();
-    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    Eigen::Matrix3d S = Eigen::Matrix3d::Identity();
-    S(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
     T = Isometry3<double>::Identity();
-    T.linear() = svd.matrixU() * S * svd.matrixV().transpose();
+    T.linear() = geometry::nearest_rotation(H);
     T.translation() = cp - T.linear() * cx;
     return T.matrix().allFinite();
   }

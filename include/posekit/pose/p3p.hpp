@@ -24,9 +24,9 @@
 #include <posekit/core/se3.hpp>
 #include <posekit/core/status.hpp>
 #include <posekit/core/types.hpp>
+#include <posekit/geometry/alignment.hpp>
 
 #include <Eigen/Eigenvalues>
-#include <Eigen/SVD>
 
 #include <array>
 #include <cmath>
@@ -151,11 +151,8 @@ inline Isometry3<double> rigid_motion(const std::array<Eigen::Vector3d, 3>& x, c
   const Eigen::Vector3d cx = (x[0] + x[1] + x[2]) / 3, cp = (p[0] + p[1] + p[2]) / 3;
   Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
   for (int i = 0; i < 3; ++i) H += (p[std::size_t(i)] - cp) * (x[std::size_t(i)] - cx).transpose();
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d S = Eigen::Matrix3d::Identity();
-  S(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
   Isometry3<double> T = Isometry3<double>::Identity();
-  T.linear() = svd.matrixU() * S * svd.matrixV().transpose();
+  T.linear() = geometry::nearest_rotation(H);
   T.translation() = cp - T.linear() * cx;
   return T;
 }
