@@ -6,6 +6,25 @@ find_path(LZF_INCLUDE_DIR liblzf/lzf.h REQUIRED)
 find_library(LZF_LIBRARY lzf REQUIRED)
 find_package(OpenMP)
 
+# ORB features for --redetect (io/orb_features.hpp): Debian's libopencv-features2d-dev when it
+# is installed (its headers and two libraries; libopencv-dev's CMake package is not needed). The
+# tools build without it and then say that --redetect needs it.
+option(POSEKIT_WITH_ORB "build the tracking tools' --redetect with OpenCV's ORB when it is found" ON)
+add_library(posekit_features INTERFACE)
+set(POSEKIT_HAVE_ORB 0)
+if(POSEKIT_WITH_ORB)
+  find_path(POSEKIT_OPENCV_INCLUDE_DIR opencv2/features2d.hpp PATH_SUFFIXES opencv4)
+  find_library(POSEKIT_OPENCV_CORE opencv_core)
+  find_library(POSEKIT_OPENCV_FEATURES2D opencv_features2d)
+  if(POSEKIT_OPENCV_INCLUDE_DIR AND POSEKIT_OPENCV_CORE AND POSEKIT_OPENCV_FEATURES2D)
+    set(POSEKIT_HAVE_ORB 1)
+    target_include_directories(posekit_features SYSTEM INTERFACE ${POSEKIT_OPENCV_INCLUDE_DIR})
+    target_link_libraries(posekit_features INTERFACE ${POSEKIT_OPENCV_FEATURES2D} ${POSEKIT_OPENCV_CORE})
+  endif()
+endif()
+target_compile_definitions(posekit_features INTERFACE POSEKIT_HAVE_ORB=${POSEKIT_HAVE_ORB})
+message(STATUS "posekit: --redetect with OpenCV's ORB: ${POSEKIT_HAVE_ORB}")
+
 # A command-line error case: the tool exits non-zero (test NAME) with a message matching
 # REGEX (test NAME_message); the command follows the regex.
 function(posekit_cli_error_test name regex)
@@ -46,7 +65,7 @@ endif()
 find_package(tinyobjloader REQUIRED)
 add_executable(track_edges track_edges.cpp)
 target_include_directories(track_edges SYSTEM PRIVATE ${STB_INCLUDE_DIR})
-target_link_libraries(track_edges PRIVATE posekit::posekit posekit_image_io CLI11::CLI11 nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader
+target_link_libraries(track_edges PRIVATE posekit::posekit posekit_image_io posekit_features CLI11::CLI11 nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader
                       ${STB_LIBRARY} posekit_warnings)
 if(POSEKIT_BUILD_TESTS)
   posekit_cli_error_test(track_edges_missing_model "no_such_model.cao" track_edges --model no_such_model.cao
@@ -67,7 +86,7 @@ endif()
 find_package(tinyobjloader REQUIRED)
 add_executable(track_depth track_depth.cpp)
 target_include_directories(track_depth SYSTEM PRIVATE ${STB_INCLUDE_DIR})
-target_link_libraries(track_depth PRIVATE posekit::posekit posekit_image_io CLI11::CLI11 nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader
+target_link_libraries(track_depth PRIVATE posekit::posekit posekit_image_io posekit_features CLI11::CLI11 nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader
                       ${STB_LIBRARY} posekit_warnings)
 if(OpenMP_CXX_FOUND)
   target_link_libraries(track_depth PRIVATE OpenMP::OpenMP_CXX)
@@ -105,7 +124,7 @@ endif()
 # track_rgbd: edges, dense depth and texture in one robust solve (track/tracker.hpp).
 add_executable(track_rgbd track_rgbd.cpp)
 target_include_directories(track_rgbd SYSTEM PRIVATE ${STB_INCLUDE_DIR})
-target_link_libraries(track_rgbd PRIVATE posekit::posekit posekit_image_io CLI11::CLI11 nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader
+target_link_libraries(track_rgbd PRIVATE posekit::posekit posekit_image_io posekit_features CLI11::CLI11 nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader
                       ${STB_LIBRARY} posekit_warnings)
 if(POSEKIT_BUILD_TESTS)
   posekit_cli_error_test(track_rgbd_missing_model "no_such_model.cao" track_rgbd --model no_such_model.cao
@@ -130,6 +149,33 @@ if(POSEKIT_BUILD_TESTS)
              --depth-M-color ${POSEKIT_TEABOX_RGBD}/depth_M_color.txt --last 6 --modalities edges,depth,texture
              --poses track_rgbd_teabox.txt --csv track_rgbd_teabox.csv --overlay ${CMAKE_CURRENT_BINARY_DIR} --every 5)
   endif()
+endif()
+
+# Re-initialisation (--redetect, io/redetect.hpp): the rendered tea box with frames 21-30
+# blanked (the box turns 19 deg and moves 27 mm meanwhile); every frame from 36 on must be
+# within 1 deg / 5 mm of the exact ground truth. Without --redetect the same check fails.
+set(POSEKIT_TEABOX_RGBD ${PROJECT_SOURCE_DIR}/../shared/data/visp_teabox_blender)
+if(POSEKIT_BUILD_TESTS AND POSEKIT_HAVE_ORB AND EXISTS ${POSEKIT_TEABOX_RGBD}/model/teabox/teabox.cao)
+  find_package(Python3 REQUIRED COMPONENTS Interpreter)
+  set(check ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/cli/check_poses.py)
+  set(truth ${POSEKIT_TEABOX_RGBD}/ground-truth/Camera_L_%04d.txt)
+  set(colour --model ${POSEKIT_TEABOX_RGBD}/model/teabox/teabox.cao --intrinsics "700 700 319.5 239.5"
+      --init ${POSEKIT_TEABOX_RGBD}/ground-truth/Camera_L_0001.txt --first 1 --last 49 --blank-frames 21-30)
+  set(depth --depth ${POSEKIT_TEABOX_RGBD}/depth_png/depth_%04d.png --depth-scale 0.000116446 --depth-offset -0.072674
+      --depth-M-color ${POSEKIT_TEABOX_RGBD}/depth_M_color.txt)
+  add_test(NAME track_edges_redetect_teabox COMMAND ${check} redetect_edges.txt ${truth} 36 1 5 -- $<TARGET_FILE:track_edges>
+           ${colour} --frames ${POSEKIT_TEABOX_RGBD}/color/%04d_L.jpg --redetect --poses redetect_edges.txt)
+  add_test(NAME track_edges_without_redetect_stays_lost COMMAND ${check} lost_edges.txt ${truth} 36 1 5 --
+           $<TARGET_FILE:track_edges> ${colour} --frames ${POSEKIT_TEABOX_RGBD}/color/%04d_L.jpg --poses lost_edges.txt)
+  set_tests_properties(track_edges_without_redetect_stays_lost PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME track_rgbd_redetect_teabox COMMAND ${check} redetect_rgbd.txt ${truth} 36 1 5 -- $<TARGET_FILE:track_rgbd>
+           ${colour} --color ${POSEKIT_TEABOX_RGBD}/color/%04d_L.jpg ${depth} --depth-intrinsics "600 600 319.5 239.5"
+           --modalities edges,depth --redetect --poses redetect_rgbd.txt)
+  add_test(NAME track_depth_redetect_teabox COMMAND ${check} redetect_depth.txt ${truth} 36 1 5 -- $<TARGET_FILE:track_depth>
+           --model ${POSEKIT_TEABOX_RGBD}/model/teabox/teabox.cao --intrinsics "600 600 319.5 239.5"
+           --color-intrinsics "700 700 319.5 239.5" --init ${POSEKIT_TEABOX_RGBD}/ground-truth/Camera_L_0001.txt
+           --first 1 --last 49 --blank-frames 21-30 --color ${POSEKIT_TEABOX_RGBD}/color/%04d_L.jpg ${depth}
+           --redetect --poses redetect_depth.txt)
 endif()
 
 # The command-line contract of every tool (tests/cli/test_cli.py): each bounded flag out of

@@ -20,7 +20,10 @@
 // conditioning, step_deg, step_mm, state), --overlay PNGs of the model's silhouette and crease edges at the
 // tracked pose over the colour image (green Tracking, yellow Uncertain, red Lost).
 // POSE: a file with a 4x4 JSON cMo (row-major), a ViSP .pos file (tx ty tz theta-u), or the
-// string "tx ty tz qx qy qz qw". Exit 0 on success, 1 for a file or data error (the message
+// string "tx ty tz qx qy qz qw". --redetect (OpenCV's ORB; io/redetect.hpp) learns keyframes of
+// the colour frames at Tracking poses and re-initialises the tracker on a frame it is not
+// confident on from the frame's features matched to them (the CSV adds keyframes, redetect and
+// redetect_inliers); --blank-frames empties the listed frames. Exit 0 on success, 1 for a file or data error (the message
 // names the file), 2 for a usage error.
 
 #include <posekit/depth/tracker.hpp>
@@ -28,6 +31,7 @@
 #include "io/cli.hpp"
 #include "io/cao_io.hpp"
 #include "io/mesh_io.hpp"
+#include "io/redetect.hpp"
 #include "io/rgbd_io.hpp"
 
 #include <CLI/CLI.hpp>
@@ -45,6 +49,11 @@
 namespace {
 
 using Scalar = float;
+
+int usage(const std::string& message) {
+  std::fprintf(stderr, "track_depth: %s\n", message.c_str());
+  return 2;
+}
 
 int fail(const std::string& message) {
   std::fprintf(stderr, "track_depth: %s\n", message.c_str());
@@ -83,9 +92,10 @@ void draw_model(std::vector<unsigned char>& rgb, int W, int H, const posekit::re
 struct Run {
   std::string model_path, poses_path, csv_path, overlay_dir;
   std::function<std::string(int)> depth_path, color_path;
-  float depth_scale = 0.001f;
+  float depth_scale = 0.001f, depth_offset = 0.0f;
   int first = 0, last = -1, every = 10, threads = 1;
-  bool no_velocity = false;
+  bool no_velocity = false, redetect = false;
+  posekit_examples::FrameRanges blank;                                                ///< --blank-frames
   posekit::Isometry3<double> T_init_color = posekit::Isometry3<double>::Identity();   ///< --init (colour camera's cMo)
   posekit::Isometry3<double> T_depth_color = posekit::Isometry3<double>::Identity();  ///< --depth-M-color
   bool has_color_camera = false;
@@ -111,8 +121,19 @@ int run(const Camera& camera, const Run& r, const posekit::render::Mesh<Scalar>&
   if (!r.csv_path.empty()) {
     csv.open(r.csv_path);
     if (!csv) return fail(r.csv_path + ": cannot write");
-    csv << "frame,ms,iterations,model_points,inliers,fitness,residual_mm,conditioning,step_deg,step_mm,state\n";
+    csv << "frame,ms,iterations,model_points,inliers,fitness,residual_mm,conditioning,step_deg,step_mm,state"
+        << (r.redetect ? ",keyframes,redetect,redetect_inliers\n" : "\n");
   }
+  // --redetect: ORB on the colour frames, in the colour camera (at depth_M_color) when it is
+  // separate, else in the depth camera (registered colour).
+  posekit_examples::Redetector<Camera> redetector(r.has_color_camera ? Camera(r.color_camera) : camera, mesh.view());
+  if (r.redetect && !redetector.status()) return fail(r.model_path + ": " + redetector.status().message());
+  const posekit::Isometry3<Scalar> T_tracker_detector =
+      r.has_color_camera ? r.T_depth_color.cast<Scalar>() : posekit::Isometry3<Scalar>::Identity();
+  posekit::Image<std::uint8_t> grey;
+  posekit::pose::Redetection<Scalar> found;
+  posekit_examples::Redetect outcome = posekit_examples::Redetect::off;
+  int redetections = 0;
   posekit::depth::FrameReport<Scalar> report;
   posekit::render::Renderer<Scalar> renderer;
   posekit::render::RenderMaps<Scalar> maps;
@@ -125,22 +146,35 @@ int run(const Camera& camera, const Run& r, const posekit::render::Mesh<Scalar>&
       if (r.last < 0 && !std::ifstream(path)) break;  // the end of an open-ended sequence
       if (!posekit_examples::read_depth(path, r.depth_scale, depth, error)) return fail(error);
     }
+    if (r.depth_offset != 0)
+      for (std::size_t i = 0; i < depth.size(); ++i)
+        if (depth.data()[i] > 0) depth.data()[i] += r.depth_offset;
+    if (r.redetect && !posekit_examples::read_grey(r.color_path(k), grey, error)) return fail(error);
+    if (r.blank.contains(k)) {
+      depth.fill(0);
+      grey.fill(0);
+    }
     const auto t0 = std::chrono::steady_clock::now();
-    const posekit::Status s = tracker.track(depth.view(), report);
+    const posekit::Status s = posekit_examples::track_with_redetection(
+        tracker, depth.view(), grey, r.redetect ? &redetector : nullptr, report, found, outcome, T_tracker_detector);
     const double t_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    if (!s) return fail(r.depth_path(k) + ": " + s.message());
+    if (!s && s != posekit::StatusCode::EmptyInput) return fail(r.depth_path(k) + ": " + s.message());
+    if (!s) report.state = posekit::TrackingState::Lost;  // no depth where the object can be: a Lost frame
     ms.push_back(t_ms);
+    if (outcome == posekit_examples::Redetect::reinitialised) ++redetections;
     ++counts[static_cast<int>(report.state)];
     ++frames;
     const posekit::Isometry3<double> T_color_object = T_color_depth * report.T_camera_object.cast<double>();
     poses << posekit_examples::pose_line(k, T_color_object) << "\n";
     if (csv.is_open()) {
       char row[256];
-      std::snprintf(row, sizeof row, "%d,%.3f,%d,%zu,%zu,%.4f,%.3f,%.4f,%.3f,%.2f,%s\n", k, t_ms, report.iterations,
+      std::snprintf(row, sizeof row, "%d,%.3f,%d,%zu,%zu,%.4f,%.3f,%.4f,%.3f,%.2f,%s", k, t_ms, report.iterations,
                     report.model_points, report.inliers, double(report.fitness), double(report.rmse) * 1000,
                     double(report.conditioning), double(report.step_rotation) * 180 / posekit::kPi,
                     double(report.step_translation) * 1000, posekit::depth::to_string(report.state));
       csv << row;
+      if (r.redetect) csv << "," << redetector.keyframes() << "," << posekit_examples::to_string(outcome) << "," << found.inliers;
+      csv << "\n";
     }
     if (!r.overlay_dir.empty() && (k - r.first) % r.every == 0) {
       int w = 0, h = 0;
@@ -178,6 +212,7 @@ int run(const Camera& camera, const Run& r, const posekit::render::Mesh<Scalar>&
   std::printf(
       "%d frames: Tracking %d, Uncertain %d, Lost %d; median %.2f ms per frame (filter + pyramid + render + ICP, %d thread%s)\n",
       frames, counts[0], counts[1], counts[2], ms[ms.size() / 2], r.threads, r.threads == 1 ? "" : "s");
+  if (r.redetect) std::printf("redetect: %d frame(s) re-initialised, %zu keyframe(s)\n", redetections, redetector.keyframes());
   std::printf("poses in %s\n", r.poses_path.c_str());
   return 0;
 }
@@ -199,6 +234,7 @@ int main(int argc, char** argv) {
   depth_opt->excludes(tum_opt);
   app.add_option("--depth-scale", r.depth_scale, "metres per depth unit (0.001 for millimetres; TUM: 0.0002)")
       ->check(posekit_examples::positive());
+  app.add_option("--depth-offset", r.depth_offset, "metres added to every measured depth (metres = scale * raw + offset)");
   app.add_option("--intrinsics", intrinsics_text, "\"fx fy cx cy\" of the depth camera")->required();
   app.add_option("--depth-distortion", distortion_text, "\"k1 k2 p1 p2 k3\": the depth camera's Brown-Conrady coefficients");
   app.add_flag("--inverse-distortion", inverse_distortion,
@@ -217,8 +253,19 @@ int main(int argc, char** argv) {
   app.add_option("--every", r.every, "overlay every K frames")->check(posekit_examples::positive());
   app.add_option("--threads", r.threads, "ICP threads (OpenMP; 1 = serial)")->check(posekit_examples::non_negative());
   app.add_flag("--no-velocity", r.no_velocity, "predict the last pose instead of constant velocity");
+  app.add_flag("--redetect", r.redetect,
+               "re-initialise a lost tracker from ORB features of the colour frames matched to keyframes (needs OpenCV, "
+               "--color or --tum, and --color-intrinsics with --depth-M-color)");
+  std::string blank_text;
+  app.add_option("--blank-frames", blank_text, "frames to replace by empty ones, e.g. \"21-30,40\" (tests re-initialisation)");
   if (const int code = posekit_examples::parse(app, argc, argv); code >= 0) return code;
   if (depth_pattern.empty() && tum_dir.empty()) return fail("give --depth PATTERN or --tum DIR");
+  if (!blank_text.empty() && !posekit_examples::parse_frame_ranges(blank_text, r.blank))
+    return usage("--blank-frames \"" + blank_text + "\": expected frame ranges such as \"21-30,40\"");
+  if (r.redetect && color_pattern.empty() && tum_dir.empty()) return usage("--redetect needs --color or --tum");
+  if (r.redetect && !extrinsics_spec.empty() && color_intrinsics_text.empty())
+    return usage("--redetect with --depth-M-color needs --color-intrinsics");
+  if (r.redetect && !posekit_examples::OrbFeatures::available()) return fail(posekit_examples::no_orb_message());
   if (!depth_pattern.empty() && !posekit_examples::valid_pattern(depth_pattern))
     return fail("--depth " + depth_pattern + ": needs exactly one integer conversion such as %04d");
   if (!color_pattern.empty() && !posekit_examples::valid_pattern(color_pattern))

@@ -4,7 +4,7 @@
 //
 //   track_edges --model teabox.cao --frames frames/frame_%04d.png --first 0 --last 38
 //       --intrinsics "839.2147 839.44555 325.66776 243.69727" --init teabox.0.pos --poses poses.txt
-//       [--csv frames.csv] [--overlay DIR] [--every K] [--rapid]
+//       [--csv frames.csv] [--overlay DIR] [--every K] [--rapid] [--redetect] [--blank-frames 21-30]
 //
 // --model: a ViSP .cao (faces, lines, cylinders, circles; load() includes), .obj or .ply, in
 // metres. --poses writes "frame tx ty tz qx qy qz qw" (cMo: object to camera, metres) for
@@ -13,7 +13,10 @@
 // correction of the prediction), state. --overlay writes PNGs
 // with the visible model edges at the tracked pose (green Tracking, yellow Uncertain, red Lost)
 // and the matched edge points (blue). POSE: a ViSP .pos file (tx ty tz theta-u), a 4x4 JSON cMo
-// or "tx ty tz qx qy qz qw". Exit 0 on success, 1 for a file or data error (the message names
+// or "tx ty tz qx qy qz qw". --redetect (OpenCV's ORB; io/redetect.hpp) learns keyframes from
+// Tracking frames and re-initialises the tracker on a Lost frame from the frame's features
+// matched to them; the CSV then adds keyframes, redetect (none, failed, confirmed, rejected, reinitialised) and inliers. --blank-frames
+// replaces the listed frames by black ones. Exit 0 on success, 1 for a file or data error (the message names
 // the file), 2 for a usage error.
 
 #include <posekit/edge/tracker.hpp>
@@ -22,6 +25,7 @@
 #include "io/cao_io.hpp"
 #include "io/mesh_io.hpp"
 #include "io/overlay.hpp"
+#include "io/redetect.hpp"
 #include "io/rgbd_io.hpp"
 
 #include <CLI/CLI.hpp>
@@ -44,6 +48,11 @@ int fail(const std::string& message) {
   return 1;
 }
 
+int usage(const std::string& message) {
+  std::fprintf(stderr, "track_edges: %s\n", message.c_str());
+  return 2;
+}
+
 bool ends_with(const std::string& s, const char* ext) {
   const std::size_t n = std::strlen(ext);
   return s.size() >= n && std::equal(s.end() - static_cast<std::ptrdiff_t>(n), s.end(), ext,
@@ -64,24 +73,33 @@ void draw_overlay(posekit_examples::Canvas& canvas, posekit_examples::ModelOutli
                                       tracker.options().match_distance);
 }
 
+/// --redetect and --blank-frames: the detector (null when off) and the frames to blank.
+struct Recovery {
+  posekit_examples::Redetector<Camera>* redetector = nullptr;
+  posekit_examples::FrameRanges blank;
+};
+
 template <typename Tracker>
 int run(Tracker& tracker, const posekit::render::Mesh<Scalar>& mesh, const Camera& camera, posekit::Image<std::uint8_t>& grey,
         const std::string& pattern, int first, int last, const std::string& poses_path, const std::string& csv_path,
-        const std::string& overlay_dir, int every) {
+        const std::string& overlay_dir, int every, Recovery& recovery) {
   std::ofstream poses(poses_path);
   if (!poses) return fail(poses_path + ": cannot write");
   std::ofstream csv;
   if (!csv_path.empty()) {
     csv.open(csv_path);
     if (!csv) return fail(csv_path + ": cannot write");
-    csv << "frame,ms,points,matched,fitness,residual,scale,step_deg,step_mm,state\n";
+    csv << "frame,ms,points,matched,fitness,residual,scale,step_deg,step_mm,state"
+        << (recovery.redetector ? ",keyframes,redetect,inliers\n" : "\n");
   }
   posekit_examples::ModelOutline<Scalar> outline;
   posekit_examples::Canvas canvas;
   if (!overlay_dir.empty()) outline.build(mesh.view());
   posekit::edge::EdgeFrameReport<Scalar> report;
   std::vector<double> ms;
-  int counts[3] = {0, 0, 0}, frames = 0;
+  int counts[3] = {0, 0, 0}, frames = 0, redetections = 0;
+  posekit::pose::Redetection<Scalar> found;
+  posekit_examples::Redetect outcome = posekit_examples::Redetect::off;
   std::string error;
   for (int k = first; last < 0 || k <= last; ++k) {
     const std::string path = posekit_examples::format_frame(pattern, k);
@@ -89,21 +107,27 @@ int run(Tracker& tracker, const posekit::render::Mesh<Scalar>& mesh, const Camer
       if (last < 0 && !std::ifstream(path)) break;  // the end of an open-ended sequence
       if (!posekit_examples::read_grey(path, grey, error)) return fail(error);
     }
+    if (recovery.blank.contains(k)) grey.fill(0);
     const auto t0 = std::chrono::steady_clock::now();
-    const posekit::Status s = tracker.track(posekit::ImageView<const std::uint8_t>(grey.view()), report);
+    const posekit::Status s = posekit_examples::track_with_redetection(
+        tracker, posekit::ImageView<const std::uint8_t>(grey.view()), grey, recovery.redetector, report, found, outcome);
     const double t_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     if (!s) return fail(path + ": " + s.message());
     ms.push_back(t_ms);
+    if (outcome == posekit_examples::Redetect::reinitialised) ++redetections;
     ++counts[static_cast<int>(report.state)];
     ++frames;
     poses << posekit_examples::pose_line(k, report.T_camera_object.template cast<double>()) << "\n";
     if (csv.is_open()) {
       char row[256];
-      std::snprintf(row, sizeof row, "%d,%.3f,%zu,%zu,%.4f,%.3f,%.3f,%.3f,%.2f,%s\n", k, t_ms, report.points, report.matched,
+      std::snprintf(row, sizeof row, "%d,%.3f,%zu,%zu,%.4f,%.3f,%.3f,%.3f,%.2f,%s", k, t_ms, report.points, report.matched,
                     double(report.fitness), double(report.residual), double(report.scale),
                     double(report.step_rotation) * 180 / posekit::kPi, double(report.step_translation) * 1000,
                     posekit::to_string(report.state));
       csv << row;
+      if (recovery.redetector)
+        csv << "," << recovery.redetector->keyframes() << "," << posekit_examples::to_string(outcome) << "," << found.inliers;
+      csv << "\n";
     }
     if (!overlay_dir.empty() && (k - first) % every == 0) {
       draw_overlay(canvas, outline, grey, mesh, camera, tracker, report.state);
@@ -117,6 +141,8 @@ int run(Tracker& tracker, const posekit::render::Mesh<Scalar>& mesh, const Camer
   std::sort(ms.begin(), ms.end());
   std::printf("%d frames: Tracking %d, Uncertain %d, Lost %d; median %.2f ms per frame (one thread)\n", frames, counts[0],
               counts[1], counts[2], ms[ms.size() / 2]);
+  if (recovery.redetector)
+    std::printf("redetect: %d frame(s) re-initialised, %zu keyframe(s)\n", redetections, recovery.redetector->keyframes());
   std::printf("poses in %s\n", poses_path.c_str());
   return 0;
 }
@@ -129,7 +155,8 @@ int main(int argc, char** argv) {
   int first = 0, last = -1, every = 10, range = 8, hypotheses = 4, levels = 3;
   float threshold = 8, step = 6, contrast = 0.0f, face_angle = 90.0f, appear_angle = 90.0f, max_scale = 0.0f,
         coarse_below = -1.0f;
-  bool rapid = false, no_velocity = false, primitives = false, texture = false;
+  bool rapid = false, no_velocity = false, primitives = false, texture = false, redetect = false;
+  std::string blank_text;
   app.add_option("--model", model_path, "the object's model: .cao (ViSP), .obj or .ply, in metres")->required();
   app.add_option("--frames", pattern, "frames: printf pattern of grey or colour PNG/JPG, e.g. dir/frame_%04d.png")->required();
   app.add_option("--first", first, "first frame index")->check(posekit_examples::non_negative());
@@ -176,7 +203,14 @@ int main(int argc, char** argv) {
   app.add_flag("--rapid", rapid, "the RAPiD baseline: nearest edge, least squares, one step per frame");
   app.add_flag("--primitives", primitives, "edge primitives: RANSAC one image line per model edge (Armstrong & Zisserman)");
   app.add_flag("--no-velocity", no_velocity, "predict the last pose instead of constant velocity");
+  app.add_flag("--redetect", redetect,
+               "re-initialise a lost tracker from ORB features matched to keyframes of its confident frames (needs OpenCV)");
+  app.add_option("--blank-frames", blank_text, "frames to replace by black ones, e.g. \"21-30,40\" (tests re-initialisation)");
   if (const int code = posekit_examples::parse(app, argc, argv); code >= 0) return code;
+  posekit_examples::FrameRanges blank;
+  if (!blank_text.empty() && !posekit_examples::parse_frame_ranges(blank_text, blank))
+    return usage("--blank-frames \"" + blank_text + "\": expected frame ranges such as \"21-30,40\"");
+  if (redetect && !posekit_examples::OrbFeatures::available()) return fail(posekit_examples::no_orb_message());
   if (!posekit_examples::valid_pattern(pattern))
     return fail("--frames " + pattern + ": needs exactly one integer conversion such as %04d");
 
@@ -228,7 +262,14 @@ int main(int argc, char** argv) {
     if (posekit::Status s = tracker.status(); !s) return fail(std::string("tracker: ") + s.message());
     if (posekit::Status s = tracker.set_model(mesh.view(), free_lines); !s) return fail(model_path + ": " + s.message());
     if (posekit::Status s = tracker.reset(T_init.cast<Scalar>()); !s) return fail("--init: " + std::string(s.message()));
-    return run(tracker, mesh, camera, grey, pattern, first, last, poses_path, csv_path, overlay_dir, every);
+    Recovery recovery;
+    recovery.blank = blank;
+    posekit_examples::Redetector<Camera> redetector(camera, mesh.view());
+    if (redetect) {
+      if (posekit::Status s = redetector.status(); !s) return fail(model_path + ": " + s.message());
+      recovery.redetector = &redetector;
+    }
+    return run(tracker, mesh, camera, grey, pattern, first, last, poses_path, csv_path, overlay_dir, every, recovery);
   };
   if (rapid) {
     posekit::edge::EdgeTracker<Camera, posekit::robust::L2<Scalar>> tracker(camera, options);

@@ -24,6 +24,10 @@
 // cyan, texture points orange. --depth-cue picks the depth modality: dense (depth pixels held
 // to the model's faces, as ViSP's dense depth) or projective (the model's surface associated
 // with the bilateral-filtered live vertex map, coarse to fine, as DepthTracker).
+// --redetect (OpenCV's ORB; io/redetect.hpp) learns keyframes of the colour frames at Tracking
+// poses and re-initialises the tracker on a frame it is not confident on from the frame's
+// features matched to them; the CSV then adds keyframes, redetect (none, failed, confirmed, rejected, reinitialised) and inliers.
+// --blank-frames replaces the listed frames (colour and depth) by empty ones.
 // POSE: a ViSP .pos (tx ty tz theta-u), a 4x4 JSON or 16-number text file, or
 // "tx ty tz qx qy qz qw". Exit 0 on success, 1 for a file or data error (the message names the
 // file), 2 for a usage error.
@@ -38,6 +42,7 @@
 #include "io/cao_io.hpp"
 #include "io/mesh_io.hpp"
 #include "io/overlay.hpp"
+#include "io/redetect.hpp"
 #include "io/rgbd_io.hpp"
 
 #include <CLI/CLI.hpp>
@@ -115,6 +120,8 @@ struct Settings {
   int range = 8, visibility_scale = 2;
   int first = 0, last = -1, every = 10, step = 2, rounds = 2, depth_levels = 2;
   bool edges = false, depth = false, texture = false, no_velocity = false;
+  bool redetect = false;                  ///< --redetect (needs --color)
+  posekit_examples::FrameRanges blank;    ///< --blank-frames
   bool projective = false;                ///< --depth-cue projective (else dense)
   Pose T_init = Pose::Identity();         ///< --init: the colour camera's cMo
   Pose T_depth_color = Pose::Identity();  ///< --depth-M-color
@@ -259,7 +266,7 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
       if (on[i])
         csv << "," << names[i] << "_points," << names[i] << "_fitness," << names[i] << "_residual_" << units[i] << "," << names[i]
             << "_scale_" << units[i] << "," << names[i] << "_state," << names[i] << "_reason";
-    csv << "\n";
+    csv << (s.redetect ? ",keyframes,redetect,inliers\n" : "\n");
   }
   posekit_examples::ModelOutline<Scalar> outline;
   posekit_examples::Canvas canvas;
@@ -270,21 +277,31 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
   posekit::Image<Scalar> depth_image;
   typename Tracker::Report report;
   std::vector<double> ms;
-  int counts[3] = {0, 0, 0}, frames = 0;
+  int counts[3] = {0, 0, 0}, frames = 0, redetections = 0;
   std::string error;
   const auto& dp = depth_camera.projection();
+  posekit_examples::Redetector<ColorCamera> redetector(color, s.mesh.view());
+  if (s.redetect && !redetector.status()) return fail(s.model_path + ": " + redetector.status().message());
+  posekit::pose::Redetection<Scalar> found;
+  posekit_examples::Redetect outcome = posekit_examples::Redetect::off;
   for (int k = s.first; s.last < 0 || k <= s.last; ++k) {
     const std::string key_path = posekit_examples::format_frame(s.color_pattern.empty() ? s.depth_pattern : s.color_pattern, k);
     if (s.last < 0 && k > s.first && !std::ifstream(key_path)) break;  // the end of an open-ended sequence
     if (!read_frame(s, dp.width, dp.height, k, grey, depth_image, error)) return fail(error);
+    if (s.blank.contains(k)) {
+      grey.fill(0);
+      depth_image.fill(0);
+    }
     posekit::track::RgbdFrame<Scalar> frame;
     if (!s.color_pattern.empty()) frame.grey = posekit::ImageView<const std::uint8_t>(grey.view());
     if (s.depth) frame.depth = posekit::ImageView<const Scalar>(depth_image.view());
     const auto t0 = std::chrono::steady_clock::now();
-    const posekit::Status st = tracker.track(frame, report);
+    const posekit::Status st = posekit_examples::track_with_redetection(tracker, frame, grey, s.redetect ? &redetector : nullptr,
+                                                                        report, found, outcome);
     const double t_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     if (!st) return fail(key_path + ": " + st.message());
     ms.push_back(t_ms);
+    if (outcome == posekit_examples::Redetect::reinitialised) ++redetections;
     ++counts[static_cast<int>(report.state)];
     ++frames;
     poses << posekit_examples::pose_line(k, report.T_camera_object.template cast<double>()) << "\n";
@@ -300,6 +317,7 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
       if (s.depth && s.projective)
         csv_modality(row, tracker.template modality<3>().m.model_points(), report.modalities[3], 1000.0);
       if (s.texture) csv_modality(row, tracker.template modality<2>().m.keyframe_points().size(), report.modalities[2], 1.0);
+      if (s.redetect) row << "," << redetector.keyframes() << "," << posekit_examples::to_string(outcome) << "," << found.inliers;
       csv << row.str() << "\n";
     }
     if (!s.overlay_dir.empty() && (k - s.first) % s.every == 0) {
@@ -317,6 +335,7 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
   std::sort(ms.begin(), ms.end());
   std::printf("%d frames: Tracking %d, Uncertain %d, Lost %d; median %.2f ms per frame (one thread)\n", frames, counts[0],
               counts[1], counts[2], ms[ms.size() / 2]);
+  if (s.redetect) std::printf("redetect: %d frame(s) re-initialised, %zu keyframe(s)\n", redetections, redetector.keyframes());
   std::printf("poses in %s\n", s.poses_path.c_str());
   return 0;
 }
@@ -404,6 +423,10 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 100.0));
   app.add_flag("--model-z-up", model_z_up, "poses refer to the Y-up mesh turned +90 deg about X (visp_rbt_rgbd_sequence)");
   app.add_flag("--no-velocity", s.no_velocity, "predict the last pose instead of constant velocity");
+  app.add_flag("--redetect", s.redetect,
+               "re-initialise a lost tracker from ORB features of the colour frame matched to keyframes (needs OpenCV, --color)");
+  std::string blank_text;
+  app.add_option("--blank-frames", blank_text, "frames to replace by black ones, e.g. \"21-30,40\" (tests re-initialisation)");
   if (const int code = posekit_examples::parse(app, argc, argv); code >= 0) return code;
 
   s.projective = depth_cue == "projective";
@@ -414,6 +437,10 @@ int main(int argc, char** argv) {
   if ((s.edges || s.texture) && s.color_pattern.empty()) return usage("--modalities " + modalities + " needs --color");
   if (s.depth && s.depth_pattern.empty()) return usage("--modalities " + modalities + " needs --depth");
   if (!s.overlay_dir.empty() && s.color_pattern.empty()) return usage("--overlay needs --color");
+  if (s.redetect && s.color_pattern.empty()) return usage("--redetect needs --color");
+  if (!blank_text.empty() && !posekit_examples::parse_frame_ranges(blank_text, s.blank))
+    return usage("--blank-frames \"" + blank_text + "\": expected frame ranges such as \"21-30,40\"");
+  if (s.redetect && !posekit_examples::OrbFeatures::available()) return fail(posekit_examples::no_orb_message());
   if (!s.color_pattern.empty() && !posekit_examples::valid_pattern(s.color_pattern))
     return usage("--color " + s.color_pattern + ": needs exactly one integer conversion such as %04d");
   if (!s.depth_pattern.empty() && !posekit_examples::valid_pattern(s.depth_pattern))

@@ -5,3 +5,6 @@ POSEKIT_TEST_PACKAGES=(catch2 libbenchmark-dev clang-format python3)
 # The sanitizer pass is built by Clang (with its OpenMP runtime, so the thread-count tests run
 # two threads there too).
 POSEKIT_SANITIZE_PACKAGES=(clang libclang-rt-14-dev libomp-14-dev)
+# OpenCV's ORB for the tracking tools' --redetect (optional for the build; the test command
+# installs it so the re-initialisation tests run).
+POSEKIT_DETECTOR_PACKAGES=(libopencv-features2d-dev)

@@ -11,7 +11,7 @@ set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 source "$root/scripts/packages.sh"
 packages=("${POSEKIT_BUILD_PACKAGES[@]}" "${POSEKIT_EXAMPLE_PACKAGES[@]}" "${POSEKIT_TEST_PACKAGES[@]}")
-[ "${1:-}" = "--sanitize" ] && packages+=("${POSEKIT_SANITIZE_PACKAGES[@]}")
+if [ "${1:-}" = "--sanitize" ]; then packages+=("${POSEKIT_SANITIZE_PACKAGES[@]}"); else packages+=("${POSEKIT_DETECTOR_PACKAGES[@]}"); fi
 bash "$root/scripts/install_deps.sh" "${packages[@]}"
 if [ "${1:-}" = "--sanitize" ]; then
   build="$root/build-sanitize"

@@ -45,6 +45,7 @@
 
 #include <posekit/filter/kalman_se3.hpp>
 #include <posekit/pose/epnp.hpp>
+#include <posekit/pose/keyframes.hpp>
 #include <posekit/pose/p3p.hpp>
 #include <posekit/pose/pnp.hpp>
 #include <posekit/pose/pnp_ransac.hpp>

@@ -127,6 +127,18 @@ class Camera {
   Distortion distortion_{};
 };
 
+/// The pinhole a camera model renders through (render/ rasterises through a pinhole; a
+/// distorted camera's images are rendered undistorted): a Pinhole itself, or a Camera<>'s
+/// projection.
+template <typename Scalar>
+const Pinhole<Scalar>& pinhole_of(const Pinhole<Scalar>& c) {
+  return c;
+}
+template <typename Projection, typename Distortion>
+const Projection& pinhole_of(const Camera<Projection, Distortion>& c) {
+  return c.projection();
+}
+
 template <typename Scalar>
 using PinholeCamera = Camera<Pinhole<Scalar>, NoDistortion<Scalar>>;
 template <typename Scalar>

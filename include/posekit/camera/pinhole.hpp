@@ -113,6 +113,9 @@ struct Pinhole {
     p_camera = Vector3<Scalar>(m.x() * depth, m.y() * depth, depth);
     return Status::ok();
   }
+
+  /// The unit-depth ray (m_x, m_y, 1) through a pixel; writes `ray` only on Ok.
+  Status ray(const Vector2<Scalar>& pixel, Vector3<Scalar>& ray_camera) const { return unproject(pixel, Scalar(1), ray_camera); }
 };
 
 }  // namespace camera

@@ -76,15 +76,7 @@ Status validate(const ControlPointOptions<Scalar>& o) {
 }
 
 namespace detail {
-/// The pinhole a camera renders through: the camera itself, or a Camera<>'s projection.
-template <typename Scalar>
-const camera::Pinhole<Scalar>& pinhole_of(const camera::Pinhole<Scalar>& c) {
-  return c;
-}
-template <typename Projection, typename Distortion>
-const Projection& pinhole_of(const camera::Camera<Projection, Distortion>& c) {
-  return c.projection();
-}
+using camera::pinhole_of;
 
 /// Rendered depth at the pixel nearest to `q`, NaN outside the image.
 template <typename Scalar>
