@@ -61,6 +61,54 @@ TEMPLATE_TEST_CASE("edge model: a box has 12 creases, 9 of them candidates with 
   }
 }
 
+TEMPLATE_TEST_CASE("edge model: a tessellated box's collinear crease segments are one edge each", "[edge]", float, double) {
+  // Each face a k x k grid of quads with its own vertices (as an OBJ with texture seams): 8 k
+  // segments on every box edge, each shorter than a control point step at 0.4 m. Merged, the
+  // model has the box's 12 creases at full length, and samples them as the plain box does.
+  using S = TestType;
+  const Vector3<S> size(S(0.1), S(0.07), S(0.05));
+  constexpr int k = 8;
+  render::Mesh<S> grid;
+  for (int axis = 0; axis < 3; ++axis)
+    for (const S side : {S(-0.5), S(0.5)}) {
+      const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+      const auto base = static_cast<std::int32_t>(grid.vertices.size());
+      for (int i = 0; i <= k; ++i)
+        for (int j = 0; j <= k; ++j) {
+          Vector3<S> p;
+          p[axis] = side;
+          p[u] = S(i) / k - S(0.5);
+          p[v] = S(j) / k - S(0.5);
+          grid.vertices.push_back(p.cwiseProduct(size));
+        }
+      const auto at = [&](int i, int j) { return base + std::int32_t(i * (k + 1) + j); };
+      for (int i = 0; i < k; ++i)
+        for (int j = 0; j < k; ++j) {
+          const bool outward = side > 0;  // (u, v, axis) is right-handed: counter-clockwise seen from outside at +side
+          if (outward) {
+            grid.triangles.emplace_back(at(i, j), at(i + 1, j), at(i + 1, j + 1));
+            grid.triangles.emplace_back(at(i, j), at(i + 1, j + 1), at(i, j + 1));
+          } else {
+            grid.triangles.emplace_back(at(i, j), at(i + 1, j + 1), at(i + 1, j));
+            grid.triangles.emplace_back(at(i, j), at(i, j + 1), at(i + 1, j + 1));
+          }
+        }
+    }
+  EdgeModel<S> model;
+  REQUIRE(model.build(grid.view()));
+  CHECK(model.crease_count() == 12);
+  std::vector<double> lengths;
+  for (const ModelEdge& e : model.edges())
+    if (e.crease) lengths.push_back(double((model.vertices()[std::size_t(e.a)] - model.vertices()[std::size_t(e.b)]).norm()));
+  std::sort(lengths.begin(), lengths.end());
+  REQUIRE(lengths.size() == 12);
+  CHECK(lengths.front() == Approx(0.05).margin(1e-6));
+  CHECK(lengths.back() == Approx(0.1).margin(1e-6));
+  EdgeModel<S> box;
+  REQUIRE(box.build(render::make_box<S>(size).view()));
+  CHECK(model.classify(box_pose<S>()) == box.classify(box_pose<S>()));  // the same 9 in view
+}
+
 TEMPLATE_TEST_CASE("edge model: a face near the grazing limit keeps its last facing (appear/disappear hysteresis)", "[edge]",
                    float, double) {
   using S = TestType;

@@ -31,6 +31,7 @@
 #include <posekit/render/mesh.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <utility>
@@ -94,6 +95,7 @@ class EdgeModel {
     std::vector<ModelEdge> edges;
     if (!collect_edges(mesh, weld, vertices, std::cos(options.crease_angle), normals, edges))
       return Status(StatusCode::Degenerate, "EdgeModel: every triangle of the mesh is degenerate");
+    merge_collinear_creases(vertices, normals, edges);
     for (const ModelLine<Scalar>& l : lines) {
       ModelEdge e;
       e.a = static_cast<std::int32_t>(vertices.size());
@@ -248,6 +250,57 @@ class EdgeModel {
       i = j;
     }
     return true;
+  }
+
+  /// A tessellated mesh splits one straight crease into many short ones (a subdivided cube:
+  /// 32 segments an edge, each shorter than the control points' step). Two crease segments
+  /// meeting at a vertex no other crease touches, collinear and between the same two face
+  /// planes, are one edge: merged, so sampling sees the crease's whole length.
+  static void merge_collinear_creases(const std::vector<Vector3<Scalar>>& vertices, const std::vector<Vector3<Scalar>>& normals,
+                                      std::vector<ModelEdge>& edges) {
+    constexpr std::int32_t kNone = -1, kMany = -2;
+    std::vector<std::array<std::int32_t, 2>> at(vertices.size(), {kNone, kNone});  // the creases at a vertex
+    const auto mergeable = [](const ModelEdge& e) { return e.crease && !e.always && e.face1 >= 0; };
+    for (std::size_t i = 0; i < edges.size(); ++i) {
+      if (!mergeable(edges[i])) continue;
+      for (const std::int32_t v : {edges[i].a, edges[i].b}) {
+        auto& slot = at[static_cast<std::size_t>(v)];
+        if (slot[0] == kNone)
+          slot[0] = static_cast<std::int32_t>(i);
+        else if (slot[1] == kNone)
+          slot[1] = static_cast<std::int32_t>(i);
+        else
+          slot[0] = slot[1] = kMany;
+      }
+    }
+    const auto same_planes = [&](const ModelEdge& x, const ModelEdge& y) {
+      const auto n = [&](std::int32_t f) -> const Vector3<Scalar>& { return normals[static_cast<std::size_t>(f)]; };
+      const Scalar tol = Scalar(1) - Scalar(1e-5);
+      return (n(x.face0).dot(n(y.face0)) > tol && n(x.face1).dot(n(y.face1)) > tol) ||
+             (n(x.face0).dot(n(y.face1)) > tol && n(x.face1).dot(n(y.face0)) > tol);
+    };
+    std::vector<char> dead(edges.size(), 0);
+    for (std::size_t v = 0; v < vertices.size(); ++v) {
+      const std::int32_t i = at[v][0], j = at[v][1];
+      if (i < 0 || j < 0 || i == j) continue;
+      ModelEdge& e = edges[static_cast<std::size_t>(i)];
+      ModelEdge& f = edges[static_cast<std::size_t>(j)];
+      const std::int32_t v_index = static_cast<std::int32_t>(v);
+      const std::int32_t e_far = e.a == v_index ? e.b : e.a, f_far = f.a == v_index ? f.b : f.a;
+      const Vector3<Scalar> de = (vertices[static_cast<std::size_t>(e_far)] - vertices[v]).normalized();
+      const Vector3<Scalar> df = (vertices[static_cast<std::size_t>(f_far)] - vertices[v]).normalized();
+      if (!(de.dot(df) < Scalar(-1) + Scalar(1e-6)) || !same_planes(e, f)) continue;  // not one straight crease
+      e.a = e_far;                                                                    // e now spans both; f's far end now ends e
+      e.b = f_far;
+      dead[static_cast<std::size_t>(j)] = 1;
+      for (auto& slot : at[static_cast<std::size_t>(f_far)])
+        if (slot == j) slot = i;
+      at[v] = {kNone, kNone};
+    }
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < edges.size(); ++i)
+      if (!dead[i]) edges[kept++] = edges[i];
+    edges.resize(kept);
   }
 
   bool is_convex(const render::MeshView<Scalar>& mesh) const {
