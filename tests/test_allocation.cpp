@@ -15,6 +15,7 @@
 #include <posekit/geometry/kdtree.hpp>
 #include <posekit/icp/icp.hpp>
 #include <posekit/pose/pnp.hpp>
+#include <posekit/pose/pnp_ransac.hpp>
 #include <posekit/solve/gauss_newton.hpp>
 #include <posekit/track/tracker.hpp>
 
@@ -108,6 +109,23 @@ TEMPLATE_TEST_CASE("solver iterations and PnP linearisation allocate nothing in 
   CHECK(summary.iterations > 1);
   CHECK(allocations_in([&] { gn.solve(problem, T3, summary); }) == 0);
   CHECK(summary.iterations > 1);
+}
+
+TEMPLATE_TEST_CASE("RANSAC PnP allocates nothing once its problem and buffers exist", "[alloc][ransac]", float, double) {
+  using S = TestType;
+  std::mt19937 rng(52);
+  const auto scene = make_pnp_scene<S>(rng, 200, 0.5);
+  pose::PnpRansacProblem<camera::PinholeCamera<S>> problem(scene.camera, scene.points.data(), scene.pixels.data(),
+                                                           scene.points.size());
+  REQUIRE(problem.validate());
+  solve::Ransac<pose::PnpRansacProblem<camera::PinholeCamera<S>>> ransac;
+  solve::RansacSummary<S> summary;
+  Isometry3<S> T = Isometry3<S>::Identity();
+  REQUIRE(ransac.estimate(problem, T, summary));  // the first call sizes the buffers
+  const long allocated = allocations_in([&] { ransac.estimate(problem, T, summary); });
+  CHECK(allocated == 0);
+  CHECK(summary.status);
+  CHECK(summary.local_optimizations >= 1);  // the refinement ran inside the counted call
 }
 
 TEST_CASE("kd-tree queries allocate nothing", "[alloc]") {

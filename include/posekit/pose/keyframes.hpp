@@ -2,7 +2,7 @@
 /// \file
 /// Re-detection from keyframes: the pose of a known object in a frame with no guess, from local
 /// image features matched to views of the object whose pose was known (keyframes, as in
-/// Vacchetti, Lepetit & Fua 2004), for starting a tracker and for restarting it once Lost.
+/// Vacchetti, Lepetit & Fua 2004 (PAMI)), for starting a tracker and for restarting it once Lost.
 ///
 /// **Learning** (`add_keyframe`): the object's mesh is rendered at the keyframe's pose
 /// T_camera_object (render/), and each feature whose pixel lies on the rendered surface, at

@@ -44,6 +44,19 @@ class ReprojectionProblem {
     scale_scratch_.resize(2 * n_);
   }
 
+  /// Views another `n` points and pixels instead (they must outlive the problem); allocates
+  /// only when n exceeds every earlier size. Validated again on the next call.
+  void set_points(const Vector3<Scalar>* points_object, const Vector2<Scalar>* pixels, std::size_t n) {
+    points_ = points_object;
+    pixels_ = pixels;
+    n_ = n;
+    if (residuals_.size() < 2 * n_) {
+      residuals_.resize(2 * n_);
+      scale_scratch_.resize(2 * n_);
+    }
+    validated_ = false;
+  }
+
   const Kernel& kernel() const { return kernel_; }
   Kernel& kernel() { return kernel_; }
   void set_scale(Scalar sigma) { kernel_.scale = sigma; }

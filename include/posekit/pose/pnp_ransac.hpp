@@ -19,7 +19,9 @@
 namespace posekit::pose {
 
 /// solve::Ransac's problem for PnP. Views the points and pixels (they must outlive it); holds
-/// their bearings and the refinement's scratch (allocated at construction).
+/// their bearings and the refinement's problem and scratch, allocated at construction, so
+/// estimate() on it allocates nothing after its first call (the refinement keeps no cost
+/// history).
 template <typename CameraModel>
 class PnpRansacProblem {
  public:
@@ -30,11 +32,18 @@ class PnpRansacProblem {
 
   PnpRansacProblem(const CameraModel& camera, const Vector3<Scalar>* points_object, const Vector2<Scalar>* pixels, std::size_t n,
                    const PnpOptions<Scalar>& refine_options = PnpOptions<Scalar>())
-      : camera_(camera), points_(points_object), pixels_(pixels), n_(n), refine_options_(refine_options) {
+      : camera_(camera),
+        points_(points_object),
+        pixels_(pixels),
+        n_(n),
+        refine_options_(refine_options),
+        refine_problem_(camera, nullptr, nullptr, 0) {
+    refine_options_.solver.record_cost_history = false;
     bearings_.resize(n_);
     usable_.resize(n_);
     scratch_points_.resize(n_);
     scratch_pixels_.resize(n_);
+    refine_problem_.set_points(scratch_points_.data(), scratch_pixels_.data(), n_);
     for (std::size_t i = 0; i < n_; ++i) {
       Vector3<Scalar> ray = Vector3<Scalar>::UnitZ();
       usable_[i] = points_[i].allFinite() && pixels_[i].allFinite() && camera_.ray(pixels_[i], ray).is_ok();
@@ -73,14 +82,18 @@ class PnpRansacProblem {
     return (pixel - pixels_[i]).squaredNorm();
   }
 
-  /// LO: refine_pnp (robust IRLS) on the listed inliers; false when it is not usable.
+  /// LO: refine_pnp's solve (Tukey, Levenberg-Marquardt, MAD-scaled IRLS) on the listed inliers;
+  /// false when it is not usable.
   bool refine(const std::size_t* inliers, std::size_t m, Hypothesis& T_camera_object) {
     for (std::size_t j = 0; j < m; ++j) {
       scratch_points_[j] = points_[inliers[j]];
       scratch_pixels_[j] = pixels_[inliers[j]];
     }
     Isometry3<Scalar> T = T_camera_object;
-    if (!refine_pnp(camera_, scratch_points_.data(), scratch_pixels_.data(), m, T, refine_options_).usable()) return false;
+    refine_problem_.set_points(scratch_points_.data(), scratch_pixels_.data(), m);
+    const solve::IrlsSummary<Scalar> refined =
+        solve::irls(solve::LevenbergMarquardt<Scalar>(refine_options_.solver), refine_problem_, T, refine_options_.irls);
+    if (!refined.usable()) return false;
     T_camera_object = T;
     return true;
   }
@@ -91,6 +104,7 @@ class PnpRansacProblem {
   const Vector2<Scalar>* pixels_;
   std::size_t n_;
   PnpOptions<Scalar> refine_options_;
+  ReprojectionProblem<CameraModel, robust::Tukey<Scalar>> refine_problem_;  ///< refine_pnp's, over the scratch
   std::vector<Vector3<Scalar>> bearings_;
   std::vector<bool> usable_;
   std::vector<Vector3<Scalar>> scratch_points_;
