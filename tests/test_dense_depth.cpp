@@ -178,11 +178,20 @@ TEMPLATE_TEST_CASE("Tracker<KalmanMotion, DenseDepth>: the Kalman filter on SE(3
   Matrix6<S> R = Matrix6<S>::Zero();  // the frame's pose: about 1 mm and 0.2 deg
   R.diagonal() << Vector3<S>::Constant(S(1e-6)), Vector3<S>::Constant(S(1.2e-5));
   REQUIRE(motion.set_measurement_covariance(R));
-  const SequenceRun run = track_sequence<S>(Isometry3<S>::Identity(), full_or_instrumented(72, 24), motion);
-  CAPTURE(run.p90_deg, run.p90_m, run.lost, run.uncertain);
-  CHECK(run.lost == 0);
-  CHECK(run.p90_deg < 0.5);
-  CHECK(run.p90_m < 0.002);
+  // With the fixed covariance (information scale 0), then with the solve's information
+  // (R = H^-1, the default): the same sequence, no frame lost, the information no worse.
+  motion.set_information_scale(S(0));
+  const SequenceRun fixed = track_sequence<S>(Isometry3<S>::Identity(), full_or_instrumented(72, 24), motion);
+  motion.set_information_scale(S(1));
+  const SequenceRun informed = track_sequence<S>(Isometry3<S>::Identity(), full_or_instrumented(72, 24), motion);
+  CAPTURE(fixed.p90_deg, fixed.p90_m, informed.p90_deg, informed.p90_m, fixed.lost, informed.lost);
+  for (const SequenceRun* run : {&fixed, &informed}) {
+    CHECK(run->lost == 0);
+    CHECK(run->p90_deg < 0.5);
+    CHECK(run->p90_m < 0.002);
+  }
+  CHECK(informed.p90_deg < 1.1 * fixed.p90_deg);
+  CHECK(informed.p90_m < 1.1 * fixed.p90_m);
 }
 
 TEST_CASE("Tracker and DenseDepth: bad input gives a named Status and leaves the pose unchanged", "[depth][dense][track]") {

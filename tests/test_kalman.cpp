@@ -149,3 +149,81 @@ TEMPLATE_TEST_CASE("Kalman on SE(3) bad input: a named Status and the state unch
   filter::KalmanMotion<S> motion;
   CHECK(motion.set_measurement_covariance(bad).code() == StatusCode::InvalidArgument);
 }
+
+TEMPLATE_TEST_CASE("Kalman on SE(3): consistent on the motion it models (NEES within its chi-square bounds)", "[kalman]", float,
+                   double) {
+  // The truth follows the filter's own model (white-noise acceleration per frame), so the
+  // normalised estimation error squared of the pose, e^T P^-1 e, is chi-square with 6 degrees
+  // of freedom: over 50 independent runs its mean lies in [4.39, 7.61] with probability 0.998
+  // (Bar-Shalom et al. 2001, sec. 5.4: 50 r ~ chi-square(300)).
+  using S = TestType;
+  Random random(23);
+  filter::KalmanOptions<S> options;
+  options.acceleration_sigma << Vector3<S>::Constant(S(5e-4)), Vector3<S>::Constant(S(1e-3));
+  Vector6<S> sigma;
+  sigma << Vector3<S>::Constant(S(0.002)), Vector3<S>::Constant(S(0.004));
+  const Matrix6<S> R = Matrix6<S>(sigma.array().square().matrix().asDiagonal());
+  double nees = 0;
+  constexpr int kRuns = 50;
+  for (int run = 0; run < kRuns; ++run) {
+    Isometry3<S> T_true = se3::exp(Vector6<S>((Vector6<S>() << S(0.05), S(-0.02), S(0.6), S(0.3), S(0.2), S(-0.1)).finished()));
+    Vector6<S> v_true = draw(random, options.initial_velocity_sigma);
+    filter::KalmanSE3<S> kf(options);
+    REQUIRE(kf.reset(se3::exp(draw(random, options.initial_pose_sigma)) * T_true));
+    for (int k = 1; k <= 100; ++k) {
+      const Vector6<S> a = draw(random, options.acceleration_sigma);
+      T_true = se3::exp(Vector6<S>(v_true + a / 2)) * T_true;
+      v_true += a;
+      kf.predict();
+      filter::KalmanUpdate<S> u;
+      REQUIRE(kf.update(se3::exp(draw(random, sigma)) * T_true, R, u));
+    }
+    const Vector6<S> e = se3::log(Isometry3<S>(kf.pose() * T_true.inverse()));
+    nees += double(e.dot(kf.covariance().template topLeftCorner<6, 6>().llt().solve(e)));
+  }
+  INFO("mean NEES over " << kRuns << " runs: " << nees / kRuns);
+  CHECK(nees / kRuns > 4.39);
+  CHECK(nees / kRuns < 7.61);
+}
+
+TEMPLATE_TEST_CASE("Kalman on SE(3): the prediction bridges 5 dropped measurements", "[kalman]", float, double) {
+  // Settled on a constant-velocity trajectory, then 5 frames without a measurement: the
+  // prediction stays within 3 sigma of its own covariance and 0.2x the error of holding the
+  // last pose, and the first measurement after the gap passes the gate.
+  using S = TestType;
+  Random random(31);
+  Vector6<S> v_true;
+  v_true << S(0.004), S(-0.002), S(0.003), S(0.01), S(-0.006), S(0.008);
+  Isometry3<S> T_true = se3::exp(Vector6<S>((Vector6<S>() << S(0.05), S(-0.02), S(0.6), S(0.3), S(0.2), S(-0.1)).finished()));
+  Vector6<S> sigma;
+  sigma << Vector3<S>::Constant(S(0.002)), Vector3<S>::Constant(S(0.004));
+  const Matrix6<S> R = Matrix6<S>(sigma.array().square().matrix().asDiagonal());
+  filter::KalmanOptions<S> options;
+  options.acceleration_sigma.setConstant(S(1e-4));
+  filter::KalmanSE3<S> kf(options);
+  REQUIRE(kf.reset(T_true));
+  filter::KalmanUpdate<S> u;
+  for (int k = 1; k <= 60; ++k) {
+    T_true = se3::exp(v_true) * T_true;
+    kf.predict();
+    REQUIRE(kf.update(se3::exp(draw(random, sigma)) * T_true, R, u));
+  }
+  const Isometry3<S> held = kf.pose();
+  const S trace_before = kf.covariance().template topLeftCorner<6, 6>().trace();
+  for (int k = 0; k < 5; ++k) {
+    T_true = se3::exp(v_true) * T_true;
+    kf.predict();
+  }
+  const Vector6<S> e = se3::log(Isometry3<S>(kf.pose() * T_true.inverse()));
+  const Vector6<S> e_held = se3::log(Isometry3<S>(held * T_true.inverse()));
+  const Matrix6<S> P = kf.covariance().template topLeftCorner<6, 6>();
+  INFO("after 5 predictions: error " << e.norm() << " (holding the last pose: " << e_held.norm() << "), NEES "
+                                     << e.dot(P.llt().solve(e)));
+  CHECK(e.norm() < S(0.2) * e_held.norm());
+  CHECK(double(e.dot(P.llt().solve(e))) < 22.458);  // chi-square, 6 degrees of freedom, p = 0.999
+  CHECK(P.trace() > trace_before);
+  T_true = se3::exp(v_true) * T_true;
+  kf.predict();
+  REQUIRE(kf.update(se3::exp(draw(random, sigma)) * T_true, R, u));
+  CHECK(u.accepted);
+}

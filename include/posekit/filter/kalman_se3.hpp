@@ -218,6 +218,29 @@ class KalmanMotion {
     started_ = true;
     rejections_ = 0;
   }
+  /// As accept(T), measured with the covariance the solve's information gives,
+  /// R = information_scale() H^-1 (left increments at the camera, translation first), when H
+  /// is positive definite; with the fixed covariance otherwise.
+  void accept(const Isometry3<Scalar>& T, const Matrix6<Scalar>& information) {
+    const Eigen::LLT<Matrix6<Scalar>> llt(information);
+    if (information_scale_ > 0 && information.allFinite() && llt.info() == Eigen::Success) {
+      const Matrix6<Scalar> R = information_scale_ * llt.solve(Matrix6<Scalar>::Identity());
+      if (detail::symmetric_positive_definite(Matrix6<Scalar>(Scalar(0.5) * (R + R.transpose())))) {
+        const Matrix6<Scalar> fixed = R_;
+        R_ = Scalar(0.5) * (R + R.transpose());
+        accept(T);
+        R_ = fixed;
+        return;
+      }
+    }
+    accept(T);
+  }
+
+  /// The factor on H^-1 of accept(T, information) (solver residuals are correlated and their
+  /// scale a robust estimate, so H^-1 is optimistic); <= 0 ignores the information.
+  void set_information_scale(Scalar k) { information_scale_ = k; }
+  Scalar information_scale() const { return information_scale_; }
+
   void lose() {
     filter_.predict();
     last_ = KalmanUpdate<Scalar>();
@@ -232,6 +255,7 @@ class KalmanMotion {
   KalmanSE3<Scalar> filter_;
   Matrix6<Scalar> R_;
   KalmanUpdate<Scalar> last_;
+  Scalar information_scale_ = Scalar(1);
   int max_rejections_;
   int rejections_ = 0;
   bool started_ = false;

@@ -13,8 +13,13 @@
 ///     void accept(const Isometry3<Scalar>& T);   // the frame's corrected pose (Tracking or Uncertain)
 ///     void lose();                               // the frame gave no pose: keep the last, forget the motion
 ///     const Isometry3<Scalar>& pose() const;     // the last good pose
+///     // optional: void accept(const Isometry3<Scalar>& T, const Matrix6<Scalar>& information);
+///     //   the pose with the solve's information about it (left increments at the camera's
+///     //   origin, translation first; its inverse approximates the pose's covariance), taken
+///     //   instead of accept(T) when present
 
 #include <posekit/core/se3.hpp>
+#include <posekit/core/traits.hpp>
 #include <posekit/core/types.hpp>
 
 #include <type_traits>
@@ -91,5 +96,16 @@ struct IsMotionModel<
 /// True when M meets the motion-model contract above.
 template <typename M>
 inline constexpr bool is_motion_model_v = detail::IsMotionModel<M>::value;
+
+namespace detail {
+template <typename M>
+using accept_information_op = decltype(std::declval<M&>().accept(std::declval<const Isometry3<typename M::Scalar>&>(),
+                                                                 std::declval<const Matrix6<typename M::Scalar>&>()));
+}  // namespace detail
+
+/// True when M also takes the frame's information with its pose (the optional
+/// `accept(T, information)` of the contract).
+template <typename M>
+inline constexpr bool accepts_information_v = traits::is_detected_v<detail::accept_information_op, M>;
 
 }  // namespace posekit::track

@@ -177,6 +177,10 @@ struct TrackReport {
   int irls_rounds = 0;                                                ///< IRLS rounds over the prepare-and-solve rounds
   int iterations = 0;                                                 ///< Gauss-Newton iterations over the rounds
   Scalar conditioning = 0;  ///< smallest Jacobi-scaled eigenvalue of the joint information, about the pivot
+  /// The joint information at the result, H = sum_k (lambda_k / sigma_k^2) J_k^T W_k J_k, for left
+  /// increments at the camera's origin (translation first): H^-1 approximates the pose's
+  /// covariance when each cue's residuals have the spread of its robust scale. Zero when unsolved.
+  Matrix6<Scalar> information = Matrix6<Scalar>::Zero();
   Scalar step_rotation = 0, step_translation = 0;  ///< the correction of the prediction (rad; at the origin)
   std::array<ModalityReport<Scalar>, N> modalities{};
 };
@@ -269,6 +273,8 @@ class Tracker {
     judge(solved.is_ok(), T, T_pred, report);
     if (report.state == TrackingState::Lost)
       motion_.lose();
+    else if constexpr (accepts_information_v<Motion>)
+      motion_.accept(se3::normalized(T), report.information);
     else
       motion_.accept(se3::normalized(T));
     report.T_camera_object = motion_.pose();
@@ -354,7 +360,8 @@ class Tracker {
   /// Step 3: IRLS rounds of the joint problem about the pivot; T written when Ok.
   Status solve(Isometry3<Scalar>& T, Report& report) {
     Joint joint{*this, report};
-    solve::PivotedProblem<Joint> about(joint, T * pivot_object_);
+    const Vector3<Scalar> pivot = T * pivot_object_;
+    solve::PivotedProblem<Joint> about(joint, pivot);
     Isometry3<Scalar> T_c = about.to_pivot(T);
     std::array<Scalar, kModalities> previous{};
     for (int round = 0; round < options_.irls.max_rounds; ++round) {
@@ -374,6 +381,11 @@ class Tracker {
     }
     T = about.from_pivot(T_c);
     report.conditioning = summary_.normalized_eigenvalues(0);
+    // About the camera's origin: delta = Ad_P delta_c, so H = Ad_P^-T H_c Ad_P^-1 (solve/pivot.hpp).
+    Isometry3<Scalar> P_inverse = Isometry3<Scalar>::Identity();
+    P_inverse.translation() = -pivot;
+    const Matrix6<Scalar> Ad = se3::adjoint(P_inverse);
+    report.information = Ad.transpose() * summary_.information * Ad;
     return Status::ok();
   }
 
