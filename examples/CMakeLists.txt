@@ -178,6 +178,21 @@ if(POSEKIT_BUILD_TESTS AND POSEKIT_HAVE_ORB AND EXISTS ${POSEKIT_TEABOX_RGBD}/mo
            --redetect --poses redetect_depth.txt)
 endif()
 
+# The Kalman filter as track_rgbd's motion model (--motion kalman): through frames 21-30 blanked
+# its prediction carries on, and from frame 31 every frame is within 1 deg / 5 mm of the truth
+# (with constant velocity, which stops at a loss, frame 31 is 12 deg and 9 mm off).
+if(POSEKIT_BUILD_TESTS AND EXISTS ${POSEKIT_TEABOX_RGBD}/model/teabox/teabox.cao)
+  find_package(Python3 REQUIRED COMPONENTS Interpreter)
+  add_test(NAME track_rgbd_kalman_bridges_blank_frames
+           COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/cli/check_poses.py kalman_rgbd.txt
+                   ${POSEKIT_TEABOX_RGBD}/ground-truth/Camera_L_%04d.txt 31 1 5 -- $<TARGET_FILE:track_rgbd>
+                   --model ${POSEKIT_TEABOX_RGBD}/model/teabox/teabox.cao --intrinsics "700 700 319.5 239.5"
+                   --init ${POSEKIT_TEABOX_RGBD}/ground-truth/Camera_L_0001.txt --first 1 --last 49 --blank-frames 21-30
+                   --color ${POSEKIT_TEABOX_RGBD}/color/%04d_L.jpg --depth ${POSEKIT_TEABOX_RGBD}/depth_png/depth_%04d.png
+                   --depth-scale 0.000116446 --depth-offset -0.072674 --depth-M-color ${POSEKIT_TEABOX_RGBD}/depth_M_color.txt
+                   --depth-intrinsics "600 600 319.5 239.5" --modalities edges,depth --motion kalman --poses kalman_rgbd.txt)
+endif()
+
 # The command-line contract of every tool (tests/cli/test_cli.py): each bounded flag out of
 # range exits 2 with one line naming the flag; each input file missing, empty, truncated or of
 # the wrong kind exits 1 naming the file; --help ends with the exit statuses.

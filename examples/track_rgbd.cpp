@@ -27,7 +27,9 @@
 // --redetect (OpenCV's ORB; io/redetect.hpp) learns keyframes of the colour frames at Tracking
 // poses and re-initialises the tracker on a frame it is not confident on from the frame's
 // features matched to them; the CSV then adds keyframes, redetect (none, failed, confirmed, rejected, reinitialised) and inliers.
-// --blank-frames replaces the listed frames (colour and depth) by empty ones.
+// --blank-frames replaces the listed frames (colour and depth) by empty ones. --motion kalman
+// predicts with the Kalman filter on SE(3) (filter/kalman_se3.hpp) measured with the solve's
+// covariance, a frame beyond its gate predicting; the CSV adds its d2 and whether it accepted.
 // POSE: a ViSP .pos (tx ty tz theta-u), a 4x4 JSON or 16-number text file, or
 // "tx ty tz qx qy qz qw". Exit 0 on success, 1 for a file or data error (the message names the
 // file), 2 for a usage error.
@@ -36,6 +38,7 @@
 #include <posekit/depth/projective.hpp>
 #include <posekit/edge/modality.hpp>
 #include <posekit/edge/texture_modality.hpp>
+#include <posekit/filter/kalman_se3.hpp>
 #include <posekit/track/tracker.hpp>
 
 #include "io/cli.hpp"
@@ -71,6 +74,25 @@ int usage(const std::string& message) {
   std::fprintf(stderr, "track_rgbd: %s (see --help)\n", message.c_str());
   return 2;
 }
+
+/// --motion: constant velocity or the Kalman filter on SE(3) (filter/kalman_se3.hpp, measured
+/// with the solve's own covariance), chosen at run time so the tracker is one type.
+struct SwitchedMotion {
+  using Scalar = ::Scalar;
+  bool kalman = false;
+  posekit::track::ConstantVelocity<Scalar> constant;
+  posekit::filter::KalmanMotion<Scalar> filter;
+
+  void reset(const Iso& T) { kalman ? filter.reset(T) : constant.reset(T); }
+  Iso motion() const { return kalman ? filter.motion() : constant.motion(); }
+  Iso predict() const { return kalman ? filter.predict() : constant.predict(); }
+  void accept(const Iso& T) { kalman ? filter.accept(T) : constant.accept(T); }
+  void accept(const Iso& T, const posekit::Matrix6<Scalar>& information) {
+    kalman ? filter.accept(T, information) : constant.accept(T);
+  }
+  void lose() { kalman ? filter.lose() : constant.lose(); }
+  const Iso& pose() const { return kalman ? filter.pose() : constant.pose(); }
+};
 
 template <typename M, typename Frame>
 auto learn_of(M& m, posekit::TrackingState s, const Frame& f, const Iso& T, int) -> decltype(m.learn(s, f, T), void()) {
@@ -120,6 +142,7 @@ struct Settings {
   int range = 8, visibility_scale = 2;
   int first = 0, last = -1, every = 10, step = 2, rounds = 2, depth_levels = 2;
   bool edges = false, depth = false, texture = false, no_velocity = false;
+  bool kalman = false;                    ///< --motion kalman
   bool redetect = false;                  ///< --redetect (needs --color)
   posekit_examples::FrameRanges blank;    ///< --blank-frames
   bool projective = false;                ///< --depth-cue projective (else dense)
@@ -209,8 +232,7 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
   using Depth = Switched<posekit::depth::DenseDepth<DepthCamera>>;
   using Texture = Switched<posekit::edge::TextureModality<ColorCamera>>;
   using Icp = Switched<posekit::depth::ProjectiveDepth<DepthCamera>>;
-  using Motion = posekit::track::ConstantVelocity<Scalar>;
-  using Tracker = posekit::track::Tracker<Motion, Edges, Depth, Texture, Icp>;
+  using Tracker = posekit::track::Tracker<SwitchedMotion, Edges, Depth, Texture, Icp>;
 
   const ColorCamera color(s.color);
   posekit::depth::DenseDepthOptions<Scalar> depth_options;
@@ -244,7 +266,10 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
 
   typename Tracker::Options options;
   options.rounds = s.rounds;
-  Tracker tracker(std::make_tuple(edges, depth, texture, icp), options, Motion(Motion::Options{!s.no_velocity}));
+  SwitchedMotion motion;
+  motion.kalman = s.kalman;
+  motion.constant = posekit::track::ConstantVelocity<Scalar>(posekit::track::ConstantVelocity<Scalar>::Options{!s.no_velocity});
+  Tracker tracker(std::make_tuple(edges, depth, texture, icp), options, motion);
   posekit::Vector3<Scalar> lo = s.mesh.vertices.front(), hi = lo;
   for (const auto& v : s.mesh.vertices) {
     lo = lo.cwiseMin(v);
@@ -266,7 +291,7 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
       if (on[i])
         csv << "," << names[i] << "_points," << names[i] << "_fitness," << names[i] << "_residual_" << units[i] << "," << names[i]
             << "_scale_" << units[i] << "," << names[i] << "_state," << names[i] << "_reason";
-    csv << (s.redetect ? ",keyframes,redetect,inliers\n" : "\n");
+    csv << (s.redetect ? ",keyframes,redetect,inliers" : "") << (s.kalman ? ",kalman_d2,kalman_accepted\n" : "\n");
   }
   posekit_examples::ModelOutline<Scalar> outline;
   posekit_examples::Canvas canvas;
@@ -318,6 +343,10 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
         csv_modality(row, tracker.template modality<3>().m.model_points(), report.modalities[3], 1000.0);
       if (s.texture) csv_modality(row, tracker.template modality<2>().m.keyframe_points().size(), report.modalities[2], 1.0);
       if (s.redetect) row << "," << redetector.keyframes() << "," << posekit_examples::to_string(outcome) << "," << found.inliers;
+      if (s.kalman) {
+        const auto& u = tracker.motion().filter.last_update();
+        row << "," << u.d2 << "," << (u.accepted ? 1 : 0);
+      }
       csv << row.str() << "\n";
     }
     if (!s.overlay_dir.empty() && (k - s.first) % s.every == 0) {
@@ -423,6 +452,11 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 100.0));
   app.add_flag("--model-z-up", model_z_up, "poses refer to the Y-up mesh turned +90 deg about X (visp_rbt_rgbd_sequence)");
   app.add_flag("--no-velocity", s.no_velocity, "predict the last pose instead of constant velocity");
+  std::string motion_name = "constant";
+  app.add_option("--motion", motion_name,
+                 "the motion model: constant (velocity) or kalman (the Kalman filter on SE(3), measured with the solve's "
+                 "covariance; a frame beyond its gate predicts)")
+      ->check(CLI::IsMember({"constant", "kalman"}));
   app.add_flag("--redetect", s.redetect,
                "re-initialise a lost tracker from ORB features of the colour frame matched to keyframes (needs OpenCV, --color)");
   std::string blank_text;
@@ -437,6 +471,8 @@ int main(int argc, char** argv) {
   if ((s.edges || s.texture) && s.color_pattern.empty()) return usage("--modalities " + modalities + " needs --color");
   if (s.depth && s.depth_pattern.empty()) return usage("--modalities " + modalities + " needs --depth");
   if (!s.overlay_dir.empty() && s.color_pattern.empty()) return usage("--overlay needs --color");
+  s.kalman = motion_name == "kalman";
+  if (s.kalman && s.no_velocity) return usage("--no-velocity is for --motion constant");
   if (s.redetect && s.color_pattern.empty()) return usage("--redetect needs --color");
   if (!blank_text.empty() && !posekit_examples::parse_frame_ranges(blank_text, s.blank))
     return usage("--blank-frames \"" + blank_text + "\": expected frame ranges such as \"21-30,40\"");
