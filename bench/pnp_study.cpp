@@ -15,6 +15,8 @@
 //    against cv::solvePnPRansac with SOLVEPNP_P3P and SOLVEPNP_EPNP at the same settings, and at
 //    OpenCV's default 100 iterations. Per method: success (within 1 deg and 1 cm of the truth),
 //    the median samples (posekit) and the median time per call.
+// 3. Between them, n >= 6 points with 1 px of noise and no outliers (10 x M trials per row):
+//    EPnP alone and EPnP + refine_pnp against OpenCV's EPnP, iterative and SQPnP solvers.
 // Run single-threaded: OMP_NUM_THREADS=1 (cv::setNumThreads(1) is called).
 #include "pnp_scene.hpp"
 
@@ -169,6 +171,69 @@ void minimal_solvers(int trials) {
   for (const SolverRow* r : {&lambda, &gao, &ap3p, &epnp, &cv_epnp}) print_row(*r);
 }
 
+/// n >= 6 with 1 px of noise (no outliers): is a solver beyond EPnP worth having? posekit's
+/// EPnP alone and EPnP + refine_pnp against OpenCV's EPnP, its iterative solver (DLT-initialised
+/// Levenberg-Marquardt) and SQPnP, at 6, 10 and 50 points; the median rotation and translation
+/// errors over the trials and the median time.
+void noisy_solvers(int trials) {
+  std::printf(
+      "\n%d trials per row, 1 px noise on a 640x480 camera (f = 600), points in a 0.5 m box 1.6 m away, one "
+      "thread\n\n",
+      trials);
+  std::printf("| points | solver | median rotation error | median translation error | median time |\n|---|---|---|---|---|\n");
+  const cv::Matx33d K(600, 0, 320, 0, 600, 240, 0, 0, 1);
+  for (const int n : {6, 10, 50}) {
+    struct Row {
+      const char* name;
+      std::vector<double> r, t, us;
+    };
+    std::vector<Row> rows = {{"posekit EPnP", {}, {}, {}},
+                             {"posekit EPnP + refine_pnp", {}, {}, {}},
+                             {"OpenCV SOLVEPNP_EPNP", {}, {}, {}},
+                             {"OpenCV SOLVEPNP_ITERATIVE", {}, {}, {}},
+                             {"OpenCV SOLVEPNP_SQPNP", {}, {}, {}}};
+    for (int trial = 0; trial < trials; ++trial) {
+      std::mt19937 rng(std::uint32_t(7000 + 131 * n + trial));
+      posekit_test::PnpScene<double> scene = posekit_test::make_pnp_scene<double>(rng, n, 0.0);
+      std::normal_distribution<double> noise(0, 1);
+      std::vector<cv::Point3d> object;
+      std::vector<cv::Point2d> image;
+      std::vector<Vector3<double>> bearings;
+      for (std::size_t i = 0; i < scene.pixels.size(); ++i) {
+        scene.pixels[i] += Vector2<double>(noise(rng), noise(rng));
+        object.emplace_back(scene.points[i].x(), scene.points[i].y(), scene.points[i].z());
+        image.emplace_back(scene.pixels[i].x(), scene.pixels[i].y());
+        Vector3<double> ray;
+        scene.camera.ray(scene.pixels[i], ray);
+        bearings.push_back(ray);
+      }
+      const auto add = [&](Row& row, bool ok, const Isometry3<double>& T, double us) {
+        row.us.push_back(us);
+        row.r.push_back(ok ? rotation_error(T.linear(), scene.T_camera_object.linear()) * 180 / kPi : 180);
+        row.t.push_back(ok ? (T.translation() - scene.T_camera_object.translation()).norm() * 1000 : 1e9);
+      };
+      Isometry3<double> T = Isometry3<double>::Identity();
+      auto t0 = Clock::now();
+      bool ok = bool(pose::epnp(bearings.data(), scene.points.data(), bearings.size(), T));
+      add(rows[0], ok, T, std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+      t0 = Clock::now();
+      ok = bool(pose::epnp(bearings.data(), scene.points.data(), bearings.size(), T)) &&
+           pose::refine_pnp(scene.camera, scene.points.data(), scene.pixels.data(), scene.points.size(), T).usable();
+      add(rows[1], ok, T, std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+      int r = 2;
+      for (const int method : {cv::SOLVEPNP_EPNP, cv::SOLVEPNP_ITERATIVE, cv::SOLVEPNP_SQPNP}) {
+        cv::Mat rvec, tvec;
+        t0 = Clock::now();
+        ok = cv::solvePnP(object, image, K, cv::noArray(), rvec, tvec, false, method);
+        const double us = std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
+        add(rows[std::size_t(r++)], ok, ok ? from_opencv(rvec, tvec) : T, us);
+      }
+    }
+    for (const Row& row : rows)
+      std::printf("| %d | %s | %.3f deg | %.2f mm | %.1f us |\n", n, row.name, median(row.r), median(row.t), median(row.us));
+  }
+}
+
 struct RansacRow {
   std::string name;
   int success = 0, trials = 0;
@@ -249,6 +314,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   minimal_solvers(trials);
+  noisy_solvers(std::max(1, ransac_trials * 10));
   ransac(ransac_trials);
   return 0;
 }

@@ -194,6 +194,42 @@ TEMPLATE_TEST_CASE("Tracker<KalmanMotion, DenseDepth>: the Kalman filter on SE(3
   CHECK(informed.p90_m < 1.1 * fixed.p90_m);
 }
 
+TEMPLATE_TEST_CASE("Tracker: the report's information is the joint H about the camera, whatever the pivot",
+                   "[depth][dense][track][kalman]", float, double) {
+  // The solve steps about a pivot; the report moves its H to the camera's origin. Two
+  // trackers with pivots 10 cm apart solve the same frame to the same pose, so their reported
+  // information must agree (H about the pivot differs between them by the pivot's adjoint).
+  using S = TestType;
+  depth::SyntheticSequence<S> seq;
+  Image<S> depth;
+  Isometry3<S> T_gt;
+  REQUIRE(seq.frame(5, depth, T_gt));
+  track::RgbdFrame<S> frame;
+  frame.depth = ImageView<const S>(depth.view());
+  const Isometry3<S> start = disturbed<S>(T_gt, S(1), Vector3<S>(1, -2, 1), Vector3<S>(S(0.003), S(-0.002), S(0.002)));
+  std::array<Matrix6<S>, 2> H;
+  std::array<Isometry3<S>, 2> T;
+  const std::array<Vector3<S>, 2> pivots = {Vector3<S>(0, 0, S(0.03)), Vector3<S>(S(0.08), S(-0.06), 0)};
+  for (int i = 0; i < 2; ++i) {
+    Dense<S> dense(seq.camera());
+    REQUIRE(dense.set_model(seq.model().view()));
+    DenseTracker<S> tracker(std::make_tuple(dense));
+    REQUIRE(tracker.set_pivot(pivots[std::size_t(i)]));
+    REQUIRE(tracker.reset(start));
+    typename DenseTracker<S>::Report report;
+    REQUIRE(tracker.track(frame, report));
+    REQUIRE(report.state != TrackingState::Lost);
+    H[std::size_t(i)] = report.information;
+    T[std::size_t(i)] = report.T_camera_object;
+  }
+  const double tol = std::is_same_v<S, float> ? 1e-2 : 1e-5;
+  CHECK(double((T[0].matrix() - T[1].matrix()).norm()) < tol);
+  CAPTURE(H[0], H[1]);
+  INFO("relative difference " << double((H[0] - H[1]).norm()) / double(H[0].norm()));
+  CHECK(double((H[0] - H[1]).norm()) < (std::is_same_v<S, float> ? 1e-3 : 1e-9) * double(H[0].norm()));  // 0.14 untransformed
+  CHECK(Eigen::LLT<Matrix6<S>>(H[0]).info() == Eigen::Success);  // the part's depth constrains every direction
+}
+
 TEST_CASE("Tracker and DenseDepth: bad input gives a named Status and leaves the pose unchanged", "[depth][dense][track]") {
   using S = float;
   depth::SyntheticSequence<S> seq;

@@ -205,39 +205,23 @@ class KalmanMotion {
   }
   Isometry3<Scalar> motion() const { return se3::exp(filter_.velocity()); }
   Isometry3<Scalar> predict() const { return filter_.predicted_pose(); }
-  void accept(const Isometry3<Scalar>& T) {
-    last_ = KalmanUpdate<Scalar>();
-    if (started_) {
-      filter_.predict();
-      filter_.update(T, R_, last_);
-      rejections_ = last_.accepted ? 0 : rejections_ + 1;
-      if (rejections_ <= max_rejections_) return;
-    }
-    filter_.reset(T);  // a start, or a motion the model could not follow
-    last_.accepted = true;
-    started_ = true;
-    rejections_ = 0;
-  }
+  void accept(const Isometry3<Scalar>& T) { accept_with(T, R_); }
+
   /// As accept(T), measured with the covariance the solve's information gives,
   /// R = information_scale() H^-1 (left increments at the camera, translation first), when H
   /// is positive definite; with the fixed covariance otherwise.
   void accept(const Isometry3<Scalar>& T, const Matrix6<Scalar>& information) {
     const Eigen::LLT<Matrix6<Scalar>> llt(information);
     if (information_scale_ > 0 && information.allFinite() && llt.info() == Eigen::Success) {
-      const Matrix6<Scalar> R = information_scale_ * llt.solve(Matrix6<Scalar>::Identity());
-      if (detail::symmetric_positive_definite(Matrix6<Scalar>(Scalar(0.5) * (R + R.transpose())))) {
-        const Matrix6<Scalar> fixed = R_;
-        R_ = Scalar(0.5) * (R + R.transpose());
-        accept(T);
-        R_ = fixed;
-        return;
-      }
+      const Matrix6<Scalar> inverse = llt.solve(Matrix6<Scalar>::Identity());
+      const Matrix6<Scalar> R = information_scale_ * Scalar(0.5) * (inverse + inverse.transpose());
+      if (detail::symmetric_positive_definite(R)) return accept_with(T, R);
     }
-    accept(T);
+    accept_with(T, R_);
   }
 
-  /// The factor on H^-1 of accept(T, information) (solver residuals are correlated and their
-  /// scale a robust estimate, so H^-1 is optimistic); <= 0 ignores the information.
+  /// k in R = k H^-1 of accept(T, information), dimensionless (default 1); k <= 0 measures with
+  /// the fixed covariance instead.
   void set_information_scale(Scalar k) { information_scale_ = k; }
   Scalar information_scale() const { return information_scale_; }
 
@@ -252,6 +236,22 @@ class KalmanMotion {
   const KalmanUpdate<Scalar>& last_update() const { return last_; }
 
  private:
+  /// Fuses T measured with covariance R; starts the filter at T after reset() or after
+  /// max_rejections_ gated-out frames in a row.
+  void accept_with(const Isometry3<Scalar>& T, const Matrix6<Scalar>& R) {
+    last_ = KalmanUpdate<Scalar>();
+    if (started_) {
+      filter_.predict();
+      filter_.update(T, R, last_);
+      rejections_ = last_.accepted ? 0 : rejections_ + 1;
+      if (rejections_ <= max_rejections_) return;
+    }
+    filter_.reset(T);  // a start, or a motion the model could not follow
+    last_.accepted = true;
+    started_ = true;
+    rejections_ = 0;
+  }
+
   KalmanSE3<Scalar> filter_;
   Matrix6<Scalar> R_;
   KalmanUpdate<Scalar> last_;
