@@ -168,6 +168,16 @@ if(POSEKIT_BUILD_TESTS AND POSEKIT_HAVE_ORB AND EXISTS ${POSEKIT_TEABOX_RGBD}/mo
   add_test(NAME track_edges_without_redetect_stays_lost COMMAND ${check} lost_edges.txt ${truth} 36 1 5 --
            $<TARGET_FILE:track_edges> ${colour} --frames ${POSEKIT_TEABOX_RGBD}/color/%04d_L.jpg --poses lost_edges.txt)
   set_tests_properties(track_edges_without_redetect_stays_lost PROPERTIES WILL_FAIL TRUE)
+  # Keyframes saved from frames 1-20 start a second run at frame 21 with no --init.
+  add_test(NAME track_edges_save_keyframes COMMAND track_edges --model ${POSEKIT_TEABOX_RGBD}/model/teabox/teabox.cao
+           --intrinsics "700 700 319.5 239.5" --init ${POSEKIT_TEABOX_RGBD}/ground-truth/Camera_L_0001.txt --first 1 --last 20
+           --frames ${POSEKIT_TEABOX_RGBD}/color/%04d_L.jpg --poses saved_keyframes_poses.txt --save-keyframes teabox_keyframes.txt)
+  set_tests_properties(track_edges_save_keyframes PROPERTIES FIXTURES_SETUP teabox_keyframes)
+  add_test(NAME track_edges_starts_from_keyframes COMMAND ${check} from_keyframes.txt ${truth} 21 1 5 --
+           $<TARGET_FILE:track_edges> --model ${POSEKIT_TEABOX_RGBD}/model/teabox/teabox.cao --intrinsics "700 700 319.5 239.5"
+           --frames ${POSEKIT_TEABOX_RGBD}/color/%04d_L.jpg --first 21 --last 49 --keyframes teabox_keyframes.txt
+           --poses from_keyframes.txt)
+  set_tests_properties(track_edges_starts_from_keyframes PROPERTIES FIXTURES_REQUIRED teabox_keyframes)
   add_test(NAME track_rgbd_redetect_teabox COMMAND ${check} redetect_rgbd.txt ${truth} 36 1 5 -- $<TARGET_FILE:track_rgbd>
            ${colour} --color ${POSEKIT_TEABOX_RGBD}/color/%04d_L.jpg ${depth} --depth-intrinsics "600 600 319.5 239.5"
            --modalities edges,depth --redetect --poses redetect_rgbd.txt)

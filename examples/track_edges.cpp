@@ -14,10 +14,13 @@
 // with the visible model edges at the tracked pose (green Tracking, yellow Uncertain, red Lost)
 // and the matched edge points (blue). POSE: a ViSP .pos file (tx ty tz theta-u), a 4x4 JSON cMo
 // or "tx ty tz qx qy qz qw". --redetect (OpenCV's ORB; io/redetect.hpp) learns keyframes from
-// Tracking frames and re-initialises the tracker on a Lost frame from the frame's features
-// matched to them; the CSV then adds keyframes, redetect (none, failed, confirmed, rejected, reinitialised) and inliers. --blank-frames
-// replaces the listed frames by black ones. Exit 0 on success, 1 for a file or data error (the message names
-// the file), 2 for a usage error.
+// Tracking frames and re-initialises the tracker on a frame it is not confident on from the
+// frame's features matched to them; the CSV then adds keyframes, redetect (none, failed,
+// confirmed, rejected, reinitialised, started) and inliers. --save-keyframes writes the
+// keyframes learnt; --keyframes reads them, and without --init the first frame they find the
+// object in starts the tracker (the frames before it: Lost, no pose line). --blank-frames
+// replaces the listed frames by black ones. Exit 0 on success, 1 for a file or data error (the
+// message names the file), 2 for a usage error.
 
 #include <posekit/edge/tracker.hpp>
 
@@ -25,6 +28,7 @@
 #include "io/cao_io.hpp"
 #include "io/mesh_io.hpp"
 #include "io/overlay.hpp"
+#include "io/keyframes_io.hpp"
 #include "io/redetect.hpp"
 #include "io/rgbd_io.hpp"
 
@@ -77,6 +81,8 @@ void draw_overlay(posekit_examples::Canvas& canvas, posekit_examples::ModelOutli
 struct Recovery {
   posekit_examples::Redetector<Camera>* redetector = nullptr;
   posekit_examples::FrameRanges blank;
+  bool started = true;         ///< false: no --init, the first detection starts the tracker
+  std::string save_keyframes;  ///< --save-keyframes
 };
 
 template <typename Tracker>
@@ -109,8 +115,23 @@ int run(Tracker& tracker, const posekit::render::Mesh<Scalar>& mesh, const Camer
     }
     if (recovery.blank.contains(k)) grey.fill(0);
     const auto t0 = std::chrono::steady_clock::now();
+    posekit::pose::Redetection<Scalar> start;
+    if (!recovery.started) {  // no pose yet: the keyframes must find the object first
+      start = recovery.redetector->detect(grey);
+      recovery.started = start.status && tracker.reset(start.T_camera_object);
+      if (!recovery.started) {
+        ++counts[static_cast<int>(posekit::TrackingState::Lost)];
+        ++frames;
+        if (csv.is_open()) csv << k << ",0,0,0,0,0,0,0,0,Lost," << recovery.redetector->keyframes() << ",failed,0\n";
+        continue;  // no pose line: nothing is known of this frame
+      }
+    }
     const posekit::Status s = posekit_examples::track_with_redetection(
         tracker, posekit::ImageView<const std::uint8_t>(grey.view()), grey, recovery.redetector, report, found, outcome);
+    if (start.status) {  // this frame's detection started the tracker
+      found = start;
+      outcome = posekit_examples::Redetect::started;
+    }
     const double t_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     if (!s) return fail(path + ": " + s.message());
     ms.push_back(t_ms);
@@ -138,6 +159,9 @@ int run(Tracker& tracker, const posekit::render::Mesh<Scalar>& mesh, const Camer
     if (frames % 50 == 0) std::fprintf(stderr, "track_edges: frame %d, %s, %.2f ms\n", k, posekit::to_string(report.state), t_ms);
   }
   if (frames == 0) return fail(posekit_examples::format_frame(pattern, first) + ": no frames");
+  if (!recovery.save_keyframes.empty() &&
+      !posekit_examples::write_keyframes(recovery.save_keyframes, recovery.redetector->detector(), error))
+    return fail(error);
   std::sort(ms.begin(), ms.end());
   std::printf("%d frames: Tracking %d, Uncertain %d, Lost %d; median %.2f ms per frame (one thread)\n", frames, counts[0],
               counts[1], counts[2], ms[ms.size() / 2]);
@@ -162,8 +186,13 @@ int main(int argc, char** argv) {
   app.add_option("--first", first, "first frame index")->check(posekit_examples::non_negative());
   app.add_option("--last", last, "last frame index (inclusive; default: until a frame is missing)");
   app.add_option("--intrinsics", intrinsics_text, "\"fx fy cx cy\" (pixels, no distortion)")->required();
-  app.add_option("--init", init_spec, "the first frame's cMo: ViSP .pos file, 4x4 JSON file, or \"tx ty tz qx qy qz qw\"")
-      ->required();
+  app.add_option("--init", init_spec,
+                 "the first frame's cMo: ViSP .pos file, 4x4 JSON file, or \"tx ty tz qx qy qz qw\" (or give --keyframes)");
+  std::string keyframes_path, save_keyframes_path;
+  app.add_option("--keyframes", keyframes_path,
+                 "keyframes saved by --save-keyframes: --redetect starts from them, and without --init they find the "
+                 "first pose");
+  app.add_option("--save-keyframes", save_keyframes_path, "write the keyframes --redetect learnt into this file");
   app.add_option("--poses", poses_path, "write one line per frame: frame tx ty tz qx qy qz qw (cMo)")->required();
   app.add_option("--csv", csv_path, "write per-frame figures (CSV)");
   app.add_option("--overlay", overlay_dir, "write overlay PNGs into this directory (must exist)");
@@ -210,6 +239,8 @@ int main(int argc, char** argv) {
   posekit_examples::FrameRanges blank;
   if (!blank_text.empty() && !posekit_examples::parse_frame_ranges(blank_text, blank))
     return usage("--blank-frames \"" + blank_text + "\": expected frame ranges such as \"21-30,40\"");
+  if (!keyframes_path.empty() || !save_keyframes_path.empty()) redetect = true;
+  if (init_spec.empty() && keyframes_path.empty()) return usage("give --init POSE or --keyframes FILE");
   if (redetect && !posekit_examples::OrbFeatures::available()) return fail(posekit_examples::no_orb_message());
   if (!posekit_examples::valid_pattern(pattern))
     return fail("--frames " + pattern + ": needs exactly one integer conversion such as %04d");
@@ -220,6 +251,8 @@ int main(int argc, char** argv) {
   posekit::render::Mesh<Scalar> mesh;
   std::vector<posekit::edge::ModelLine<Scalar>> free_lines;
   std::string error;
+  std::vector<posekit_examples::KeyframeRecord> keyframes;
+  if (!keyframes_path.empty() && !posekit_examples::read_keyframes(keyframes_path, keyframes, error)) return fail(error);
   if (ends_with(model_path, ".cao")) {
     posekit_examples::CaoInfo info;
     if (!posekit_examples::read_cao(model_path, mesh, error, &info, &free_lines)) return fail(error);
@@ -229,8 +262,8 @@ int main(int argc, char** argv) {
   } else if (!posekit_examples::read_mesh(model_path, mesh, error)) {
     return fail(error);
   }
-  posekit::Isometry3<double> T_init;
-  if (!posekit_examples::parse_pose(init_spec, T_init, error)) return fail("--init " + error);
+  posekit::Isometry3<double> T_init = posekit::Isometry3<double>::Identity();
+  if (!init_spec.empty() && !posekit_examples::parse_pose(init_spec, T_init, error)) return fail("--init " + error);
   posekit::Image<std::uint8_t> grey;
   if (!posekit_examples::read_grey(posekit_examples::format_frame(pattern, first), grey, error)) return fail(error);
   const Camera camera(fx, fy, cx, cy, grey.width(), grey.height());
@@ -261,12 +294,16 @@ int main(int argc, char** argv) {
   auto start = [&](auto& tracker) -> int {
     if (posekit::Status s = tracker.status(); !s) return fail(std::string("tracker: ") + s.message());
     if (posekit::Status s = tracker.set_model(mesh.view(), free_lines); !s) return fail(model_path + ": " + s.message());
-    if (posekit::Status s = tracker.reset(T_init.cast<Scalar>()); !s) return fail("--init: " + std::string(s.message()));
+    if (!init_spec.empty())
+      if (posekit::Status s = tracker.reset(T_init.cast<Scalar>()); !s) return fail("--init: " + std::string(s.message()));
     Recovery recovery;
     recovery.blank = blank;
+    recovery.started = !init_spec.empty();
+    recovery.save_keyframes = save_keyframes_path;
     posekit_examples::Redetector<Camera> redetector(camera, mesh.view());
     if (redetect) {
       if (posekit::Status s = redetector.status(); !s) return fail(model_path + ": " + s.message());
+      if (posekit::Status s = redetector.load(keyframes); !s) return fail(keyframes_path + ": " + s.message());
       recovery.redetector = &redetector;
     }
     return run(tracker, mesh, camera, grey, pattern, first, last, poses_path, csv_path, overlay_dir, every, recovery);

@@ -20,7 +20,7 @@ add_library(posekit_fuzz_third_party STATIC third_party.cpp)
 target_include_directories(posekit_fuzz_third_party SYSTEM PRIVATE ${TINYOBJ_INCLUDE_DIR})
 target_compile_options(posekit_fuzz_third_party PRIVATE ${POSEKIT_FUZZ_FLAGS} -fsanitize-recover=undefined -w)
 
-foreach(target fuzz_ply_cloud fuzz_pcd fuzz_ply_mesh fuzz_obj fuzz_pose fuzz_cao fuzz_image fuzz_tum)
+foreach(target fuzz_ply_cloud fuzz_pcd fuzz_ply_mesh fuzz_obj fuzz_pose fuzz_cao fuzz_image fuzz_tum fuzz_keyframes)
   add_executable(${target} ${target}.cpp)
   target_include_directories(${target} SYSTEM PRIVATE ${LZF_INCLUDE_DIR} ${TINYOBJ_INCLUDE_DIR})
   target_compile_options(${target} PRIVATE ${POSEKIT_FUZZ_FLAGS})

@@ -93,6 +93,12 @@ w("fuzz_image", "colour.jpg", b"\x01" + JPEG_4x4)
 w("fuzz_image", "grey.pgm", b"\x02P5\n3 2\n255\n" + bytes(range(6)))
 w("fuzz_image", "rgb.ppm", b"\x01P6\n1 2\n255\n" + bytes(range(6)))
 
+# fuzz_keyframes: keyframe files as --save-keyframes writes them.
+w("fuzz_keyframes", "two.txt", "posekit-keyframes 1\nkeyframes 2\n"
+  "keyframe 0.01 -0.02 0.5 0 0 0 1 2\n0.01 0.02 -0.03 " + "0f" * 32 + "\n-0.01 0 0.02 " + "a5" * 32 + "\n"
+  "keyframe 0 0 0.6 0.2 0.1 0 0.9746794 1\n0 0 0 " + "00" * 32 + "\n")
+w("fuzz_keyframes", "bad_hex.txt", "posekit-keyframes 1\nkeyframes 1\nkeyframe 0 0 1 0 0 0 1 1\n0 0 0 zz\n")
+
 # fuzz_tum: depth.txt, a NUL, rgb.txt; the first line is also tried as a frame pattern.
 w("fuzz_tum", "lists.txt", "# depth maps\n1305031102.160407 depth/1305031102.160407.png\n"
   "1305031102.194330 depth/1305031102.194330.png\n\0# color images\n1305031102.175304 rgb/1305031102.175304.png\n"

@@ -19,7 +19,7 @@ build="$root/build-fuzz"
 cmake -S "$root" -B "$build" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPOSEKIT_BUILD_FUZZERS=ON \
   -DPOSEKIT_BUILD_TESTS=OFF -DPOSEKIT_BUILD_EXAMPLES=OFF -DPOSEKIT_BUILD_BENCH=OFF -DPOSEKIT_WARNINGS_AS_ERRORS=ON >/dev/null
 targets=("$@")
-[ ${#targets[@]} -eq 0 ] && targets=(fuzz_ply_cloud fuzz_pcd fuzz_ply_mesh fuzz_obj fuzz_pose fuzz_cao fuzz_image fuzz_tum)
+[ ${#targets[@]} -eq 0 ] && targets=(fuzz_ply_cloud fuzz_pcd fuzz_ply_mesh fuzz_obj fuzz_pose fuzz_cao fuzz_image fuzz_tum fuzz_keyframes)
 cmake --build "$build" -j"$(nproc)" --target "${targets[@]}"
 mkdir -p "$build/artifacts"
 python3 "$root/fuzz/make_corpus.py" "$build/seeds"

@@ -3,6 +3,7 @@
 // output left unchanged; and the readers' ordinary inputs still read.
 #include "../examples/io/mesh_io.hpp"
 #include "../examples/io/point_cloud_io.hpp"
+#include "../examples/io/keyframes_io.hpp"
 #include "../examples/io/rgbd_io.hpp"
 
 #include <stb/stb_image_write.h>
@@ -248,4 +249,62 @@ TEST_CASE("Fuzz regressions: a PCD whose DATA line ends the file is not read as 
   }
   CHECK(posekit_examples::detail::bytes_left(in) == 0);
   std::remove(path.c_str());
+}
+
+TEST_CASE("keyframe files: written and read back the same, every malformed line refused naming the line", "[io][keyframes]") {
+  using posekit_examples::KeyframeRecord;
+  const std::string hex(64, 'a');
+  const std::string good = "posekit-keyframes 1\nkeyframes 1\nkeyframe 0.01 -0.02 0.5 0 0 0 1 2\n0.01 0.02 -0.03 " + hex +
+                           "\n-0.01 0 0.02 " + std::string(64, '0') + "\n";
+  std::vector<KeyframeRecord> records;
+  std::string error;
+  REQUIRE(posekit_examples::parse_keyframes(good, "good", records, error));
+  REQUIRE(records.size() == 1);
+  CHECK(records[0].points.size() == 2);
+  CHECK(records[0].descriptors[0].bits[5] == 0xaa);
+  CHECK(records[0].T_camera_object.translation().z() == Approx(0.5));
+
+  // Through a detector and a file: the same keyframe back.
+  posekit::camera::Pinhole<float> camera(600, 600, 320, 240, 640, 480);
+  posekit::pose::KeyframeOptions<float> options;
+  options.min_keyframe_points = 2;
+  posekit::pose::KeyframeDetector<posekit::camera::Pinhole<float>, posekit_examples::OrbDescriptor> detector(camera, options);
+  std::vector<posekit::Vector3<float>> points(records[0].points.begin(), records[0].points.end());
+  REQUIRE(
+      detector.add_keyframe_points(records[0].T_camera_object.cast<float>(), points.data(), records[0].descriptors.data(), 2));
+  const std::string path = "posekit_keyframes_roundtrip.txt";
+  REQUIRE(posekit_examples::write_keyframes(path, detector, error));
+  std::vector<KeyframeRecord> again;
+  REQUIRE(posekit_examples::read_keyframes(path, again, error));
+  REQUIRE(again.size() == 1);
+  CHECK((again[0].T_camera_object.matrix() - records[0].T_camera_object.matrix()).norm() < 1e-6);
+  CHECK((again[0].points[1] - records[0].points[1]).norm() < 1e-6f);
+  CHECK(again[0].descriptors[0].bits == records[0].descriptors[0].bits);
+  std::remove(path.c_str());
+
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"", ":1: not a posekit keyframe file"},
+      {"posekit-keyframes 2\n", ":1: not a posekit keyframe file"},
+      {"posekit-keyframes 1\nkeyframes 0\n", ":2: expected \"keyframes K\""},
+      {"posekit-keyframes 1\nkeyframes 65\n", ":2: expected \"keyframes K\""},
+      {"posekit-keyframes 1\nkeyframes 1e300\n", ":2: expected \"keyframes K\""},
+      {"posekit-keyframes 1\nkeyframes 1\nkeyframe 0 0 1 0 0 0 2 1\n", ":3: expected \"keyframe"},       // not unit
+      {"posekit-keyframes 1\nkeyframes 1\nkeyframe 0 0 nan 0 0 0 1 1\n", ":3: expected \"keyframe"},     // non-finite
+      {"posekit-keyframes 1\nkeyframes 1\nkeyframe 0 0 1 0 0 0 1 100001\n", ":3: expected \"keyframe"},  // too many
+      {"posekit-keyframes 1\nkeyframes 1\nkeyframe 0 0 1 0 0 0 1 1.5\n", ":3: expected \"keyframe"},
+      {"posekit-keyframes 1\nkeyframes 1\nkeyframe 0 0 1 0 0 0 1 2\n0 0 0 " + hex + "\n", ":5: expected \"x y z HEX\""},  // short
+      {"posekit-keyframes 1\nkeyframes 1\nkeyframe 0 0 1 0 0 0 1 1\n0 0 0 " + hex.substr(2) + "\n", ":4: expected"},
+      {"posekit-keyframes 1\nkeyframes 1\nkeyframe 0 0 1 0 0 0 1 1\n0 0 0 " + std::string(64, 'g') + "\n", ":4: expected"},
+      {"posekit-keyframes 1\nkeyframes 1\nkeyframe 0 0 1 0 0 0 1 1\n0 inf 0 " + hex + "\n", ":4: expected"},
+      {good + "keyframe 0 0 1 0 0 0 1 1\n", ":6: text after the last keyframe"},
+  };
+  for (const auto& [text, message] : bad) {
+    INFO(text);
+    std::vector<KeyframeRecord> out = records;
+    CHECK_FALSE(posekit_examples::parse_keyframes(text, "kf.txt", out, error));
+    CHECK(error.find("kf.txt" + message) == 0);
+    CHECK(out.size() == records.size());  // unchanged
+  }
+  CHECK_FALSE(posekit_examples::read_keyframes("no_such_keyframes.txt", records, error));
+  CHECK(error == "no_such_keyframes.txt: cannot open the keyframe file");
 }

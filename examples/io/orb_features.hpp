@@ -12,6 +12,9 @@
 #include <cstring>
 #include <vector>
 
+#ifndef POSEKIT_HAVE_ORB
+#define POSEKIT_HAVE_ORB 0  // set by the posekit_features target (examples/CMakeLists.txt)
+#endif
 #if POSEKIT_HAVE_ORB
 #include <opencv2/core.hpp>
 #include <opencv2/features2d.hpp>

@@ -37,6 +37,21 @@ class Redetector {
   posekit::Status status() const { return status_; }
   std::size_t keyframes() const { return detector_.size(); }
 
+  /// Adds keyframes read from a file (io/keyframes_io.hpp); the detector's Status of the first
+  /// it refuses.
+  template <typename Records>
+  posekit::Status load(const Records& records) {
+    if (!status_) return status_;
+    for (const auto& r : records) {
+      std::vector<posekit::Vector3<Scalar>> points(r.points.begin(), r.points.end());
+      const posekit::Status s = detector_.add_keyframe_points(r.T_camera_object.template cast<Scalar>(), points.data(),
+                                                              r.descriptors.data(), points.size());
+      if (!s) return s;
+    }
+    return posekit::Status::ok();
+  }
+  const posekit::pose::KeyframeDetector<CameraModel, OrbDescriptor>& detector() const { return detector_; }
+
   /// True from a Lost frame until a detection confirms the tracker (or `probation` frames
   /// pass without a loss): its poses are not learnt meanwhile, and each frame is checked.
   bool suspect() const { return suspect_ > 0; }
@@ -77,7 +92,7 @@ class Redetector {
 };
 
 /// What the detector did on a frame (the CSV's `redetect` column).
-enum class Redetect { off, none, failed, confirmed, rejected, reinitialised };
+enum class Redetect { off, none, failed, confirmed, rejected, reinitialised, started };
 
 inline const char* to_string(Redetect r) {
   switch (r) {
@@ -87,6 +102,7 @@ inline const char* to_string(Redetect r) {
     case Redetect::confirmed: return "confirmed";
     case Redetect::rejected: return "rejected";
     case Redetect::reinitialised: return "reinitialised";
+    case Redetect::started: return "started";
   }
   return "?";
 }

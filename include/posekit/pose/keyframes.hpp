@@ -41,6 +41,7 @@
 #include <posekit/pose/pnp_ransac.hpp>
 #include <posekit/render/renderer.hpp>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstddef>
@@ -232,10 +233,29 @@ class KeyframeDetector {
     if (k.points_object.size() < options_.min_keyframe_points)
       return Status(StatusCode::TooFewCorrespondences, "KeyframeDetector: too few features on the object to keep the view");
     k.T_camera_object = T_camera_object;
-    const std::size_t slot = next_slot();
-    std::swap(keyframes_[slot], scratch_);  // the vectors' storage is swapped, not reallocated
-    if (slot == count_) ++count_;
-    ++added_;
+    keep_scratch();
+    return Status::ok();
+  }
+
+  /// Keeps a view whose features are already in the object frame (a keyframe saved by an
+  /// earlier run, or made offline): its pose, n object points and their descriptors, the first
+  /// max_features kept. Ok; NonFinite for a non-finite pose or point; TooFewCorrespondences
+  /// for fewer than min_keyframe_points (the keyframes are unchanged on failure).
+  Status add_keyframe_points(const Isometry3<Scalar>& T_camera_object, const Vector3<Scalar>* points_object,
+                             const Descriptor* descriptors, std::size_t n) {
+    if (!status_) return status_;
+    if (!T_camera_object.matrix().allFinite()) return Status(StatusCode::NonFinite, "KeyframeDetector: the pose is not finite");
+    if (n > 0 && (points_object == nullptr || descriptors == nullptr))
+      return Status(StatusCode::EmptyInput, "KeyframeDetector: no points");
+    n = std::min(n, options_.max_features);
+    if (n < options_.min_keyframe_points)
+      return Status(StatusCode::TooFewCorrespondences, "KeyframeDetector: too few points to keep the view");
+    for (std::size_t i = 0; i < n; ++i)
+      if (!points_object[i].allFinite()) return Status(StatusCode::NonFinite, "KeyframeDetector: a point is not finite");
+    scratch_.points_object.assign(points_object, points_object + n);
+    scratch_.descriptors.assign(descriptors, descriptors + n);
+    scratch_.T_camera_object = T_camera_object;
+    keep_scratch();
     return Status::ok();
   }
 
@@ -276,6 +296,14 @@ class KeyframeDetector {
   static Redetection<Scalar>& fail(Redetection<Scalar>& out, Status s) {
     out.status = s;
     return out;
+  }
+
+  /// Moves the view in scratch_ into its slot (the vectors' storage is swapped, not reallocated).
+  void keep_scratch() {
+    const std::size_t slot = next_slot();
+    std::swap(keyframes_[slot], scratch_);
+    if (slot == count_) ++count_;
+    ++added_;
   }
 
   /// The slot the next keyframe goes to: the next free one, else (the first kept) the oldest.
