@@ -1,9 +1,9 @@
 #pragma once
 // --redetect of the tracking tools: keyframes learnt from the frames whose pose is trusted (the
 // first frame's, and later Tracking frames at views at least min_keyframe_angle from every
-// kept one), and, on a frame the tracker has lost, the object's pose from the frame's ORB
-// features matched to them (pose::KeyframeDetector: ratio test, P3P RANSAC, LO), from which the
-// tracker restarts. Also the frame-range flag that blanks frames, to test it.
+// kept one), and, on a frame the tracker is unsure of or has lost, the object's pose from the
+// frame's ORB features matched to them (pose::KeyframeDetector: ratio test, P3P RANSAC, LO),
+// from which the tracker restarts. Also the frame-range flag that blanks frames, to test it.
 
 #include "orb_features.hpp"
 
@@ -112,8 +112,8 @@ inline const char* to_string(Redetect r) {
 /// confirms the tracker (a tracker back from a loss can be confidently wrong). A detection
 /// within 2 deg / 1 cm of a Tracking pose confirms it; another is tried: the tracker restarts
 /// from it and keeps the result when it ends the frame no less confident (reinitialised), else
-/// it is put back as it was (rejected). `found`: the detector's answer. A Tracking frame that is not under
-/// suspicion is learnt when its view is new. The detector sees the grey image of its own
+/// it is put back as it was (rejected). `found`: the detector's answer. A Tracking frame that
+/// is not under suspicion is learnt when its view is new. The detector sees the grey image of its own
 /// camera: T_tracker_detector takes its poses into the tracker's camera (the identity when both
 /// are one camera). Any tracker with reset(T), track(frame, report) and a copy, whose report
 /// has `state` and `T_camera_object`.
