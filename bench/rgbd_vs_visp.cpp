@@ -104,13 +104,13 @@ struct Errors {
 template <typename Camera>
 bool read_frame(const Settings& s, const Camera& camera, int k, posekit::Image<Scalar>& depth, std::vector<vpColVector>& cloud,
                 std::string& error) {
-  if (!posekit_examples::read_depth(posekit_examples::format_frame(s.depth_pattern, k), Scalar(s.depth_scale), depth, error))
+  if (!posekit_examples::read_depth(posekit_examples::format_frame(s.depth_pattern, k), Scalar(s.depth_scale), depth, error,
+                                    Scalar(s.depth_offset)))
     return false;
   cloud.resize(depth.size());
   for (int y = 0; y < depth.height(); ++y)
     for (int x = 0; x < depth.width(); ++x) {
-      Scalar& z = depth(x, y);
-      if (z > 0) z += Scalar(s.depth_offset);
+      const Scalar z = depth(x, y);
       posekit::Vector3<Scalar> p = posekit::Vector3<Scalar>::Zero();
       if (z > 0 && !camera.unproject(posekit::Vector2<Scalar>(Scalar(x), Scalar(y)), z, p)) p.setZero();
       vpColVector& v = cloud[static_cast<std::size_t>(y) * static_cast<std::size_t>(depth.width()) + static_cast<std::size_t>(x)];

@@ -144,11 +144,8 @@ int run(const Camera& camera, const Run& r, const posekit::render::Mesh<Scalar>&
     if (k != r.first) {
       const std::string path = r.depth_path(k);
       if (r.last < 0 && !std::ifstream(path)) break;  // the end of an open-ended sequence
-      if (!posekit_examples::read_depth(path, r.depth_scale, depth, error)) return fail(error);
+      if (!posekit_examples::read_depth(path, r.depth_scale, depth, error, r.depth_offset)) return fail(error);
     }
-    if (r.depth_offset != 0)
-      for (std::size_t i = 0; i < depth.size(); ++i)
-        if (depth.data()[i] > 0) depth.data()[i] += r.depth_offset;
     if (r.redetect && !posekit_examples::read_grey(r.color_path(k), grey, error)) return fail(error);
     if (r.blank.contains(k)) {
       depth.fill(0);
@@ -311,7 +308,7 @@ int main(int argc, char** argv) {
   };
 
   posekit::Image<Scalar> depth;
-  if (!posekit_examples::read_depth(depth_path(r.first), r.depth_scale, depth, error)) return fail(error);
+  if (!posekit_examples::read_depth(depth_path(r.first), r.depth_scale, depth, error, r.depth_offset)) return fail(error);
   if (!color_intrinsics_text.empty()) {
     int w = depth.width(), h = depth.height();
     std::vector<unsigned char> rgb;

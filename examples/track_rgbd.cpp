@@ -168,15 +168,12 @@ bool read_frame(const Settings& s, int depth_width, int depth_height, int k, pos
   }
   if (!s.depth) return true;
   const std::string path = posekit_examples::format_frame(s.depth_pattern, k);
-  if (!posekit_examples::read_depth(path, s.depth_scale, depth, error)) return false;
+  if (!posekit_examples::read_depth(path, s.depth_scale, depth, error, s.depth_offset)) return false;
   if (depth.width() != depth_width || depth.height() != depth_height) {
     error = path + ": " + std::to_string(depth.width()) + "x" + std::to_string(depth.height()) + ", not the depth camera's " +
             std::to_string(depth_width) + "x" + std::to_string(depth_height);
     return false;
   }
-  if (s.depth_offset != 0)
-    for (std::size_t i = 0; i < depth.size(); ++i)
-      if (depth.data()[i] > 0) depth.data()[i] += s.depth_offset;
   return true;
 }
 

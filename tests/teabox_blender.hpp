@@ -63,9 +63,7 @@ struct TeaboxBlender {
   posekit::track::RgbdFrame<S> frame(int k) {
     std::string error;
     REQUIRE(posekit_examples::read_depth(posekit_examples::format_frame(dir + "/depth_png/depth_%04d.png", k), 0.000116446f,
-                                         depth, error));
-    for (std::size_t i = 0; i < depth.size(); ++i)
-      if (depth.data()[i] > 0) depth.data()[i] -= 0.072674f;
+                                         depth, error, -0.072674f));
     REQUIRE(posekit_examples::read_grey(posekit_examples::format_frame(dir + "/color/%04d_L.jpg", k), grey, error));
     posekit::track::RgbdFrame<S> f;
     f.grey = posekit::ImageView<const std::uint8_t>(grey.view());

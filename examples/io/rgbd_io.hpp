@@ -106,11 +106,18 @@ inline bool decode_grey(const unsigned char* data, std::size_t size, const std::
   return true;
 }
 
-/// The file readers: `path` read whole (at most kMaxImageBytes), then decoded as above.
-inline bool read_depth(const std::string& path, float scale, posekit::Image<float>& depth, std::string& error) {
+/// The file readers: `path` read whole (at most kMaxImageBytes), then decoded as above. Depth:
+/// metres = scale * raw + offset for each measured pixel (raw > 0; 0 stays "no measurement").
+inline bool read_depth(const std::string& path, float scale, posekit::Image<float>& depth, std::string& error,
+                       float offset = 0.0f) {
   std::string bytes;
-  return detail::read_image_bytes(path, "depth image", bytes, error) &&
-         decode_depth(detail::as_bytes(bytes), bytes.size(), path, scale, depth, error);
+  if (!detail::read_image_bytes(path, "depth image", bytes, error) ||
+      !decode_depth(detail::as_bytes(bytes), bytes.size(), path, scale, depth, error))
+    return false;
+  if (offset != 0)
+    for (std::size_t i = 0; i < depth.size(); ++i)
+      if (depth.data()[i] > 0) depth.data()[i] += offset;
+  return true;
 }
 inline bool read_rgb(const std::string& path, std::vector<unsigned char>& rgb, int& width, int& height, std::string& error) {
   std::string bytes;
