@@ -6,7 +6,7 @@
 // 1. Minimal and non-minimal solvers, noise-free, double (N trials, default 100 000): a random
 //    rotation, points uniform in [-1, 1]^2 x [2, 6] in the camera frame; posekit's P3P (Lambda
 //    Twist) against cv::solveP3P (SOLVEPNP_P3P, Gao et al.; SOLVEPNP_AP3P, Ke & Roumeliotis),
-//    and posekit's EPnP against cv::solvePnP(SOLVEPNP_EPNP) on 10 points. Per solver: the median
+//    and posekit's EPnP and SQPnP against cv::solvePnP (SOLVEPNP_EPNP, SOLVEPNP_SQPNP) on 10 points. Per solver: the median
 //    rotation error of the best returned solution, the fraction of trials with a solution within
 //    1e-6 rad and 1e-6 of the scene's size, and the time per call (one thread).
 // 2. RANSAC (M trials per outlier fraction, default 100): 200 correspondences
@@ -16,13 +16,15 @@
 //    OpenCV's default 100 iterations. Per method: success (within 1 deg and 1 cm of the truth),
 //    the median samples (posekit) and the median time per call.
 // 3. Between them, n >= 6 points with 1 px of noise and no outliers (10 x M trials per row):
-//    EPnP alone and EPnP + refine_pnp against OpenCV's EPnP, iterative and SQPnP solvers.
+//    EPnP and SQPnP, alone and followed by refine_pnp, against OpenCV's EPnP, iterative and SQPnP
+//    solvers.
 // Run single-threaded: OMP_NUM_THREADS=1 (cv::setNumThreads(1) is called).
 #include "pnp_scene.hpp"
 
 #include <posekit/pose/epnp.hpp>
 #include <posekit/pose/p3p.hpp>
 #include <posekit/pose/pnp_ransac.hpp>
+#include <posekit/pose/sqpnp.hpp>
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
@@ -114,7 +116,8 @@ void minimal_solvers(int trials) {
   std::mt19937 rng(1);
   SolverRow lambda{"posekit P3P (Lambda Twist)", {}, {}}, gao{"OpenCV solveP3P, SOLVEPNP_P3P", {}, {}},
       ap3p{"OpenCV solveP3P, SOLVEPNP_AP3P", {}, {}}, epnp{"posekit EPnP, 10 points", {}, {}},
-      cv_epnp{"OpenCV solvePnP, SOLVEPNP_EPNP, 10 points", {}, {}};
+      cv_epnp{"OpenCV solvePnP, SOLVEPNP_EPNP, 10 points", {}, {}}, sqpnp{"posekit SQPnP, 10 points", {}, {}},
+      cv_sqpnp{"OpenCV solvePnP, SOLVEPNP_SQPNP, 10 points", {}, {}};
   const cv::Matx33d K(1000, 0, 0, 0, 1000, 0, 0, 0, 1);
   std::vector<cv::Mat> rvecs, tvecs;
   for (int trial = 0; trial < trials; ++trial) {
@@ -162,17 +165,27 @@ void minimal_solvers(int trials) {
     ns = std::chrono::duration<double, std::nano>(Clock::now() - t0).count();
     const Isometry3<double> Tc = ok ? from_opencv(rvec, tvec) : Isometry3<double>::Identity();
     score(cv_epnp, s, &Tc, ok ? 1 : 0, ns);
+
+    t0 = Clock::now();
+    const Status sq = pose::sqpnp(bearings.data(), s.object_points.data(), bearings.size(), T);
+    ns = std::chrono::duration<double, std::nano>(Clock::now() - t0).count();
+    score(sqpnp, s, &T, sq ? 1 : 0, ns);
+    t0 = Clock::now();
+    const bool ok_sq = cv::solvePnP(object, image, K, cv::noArray(), rvec, tvec, false, cv::SOLVEPNP_SQPNP);
+    ns = std::chrono::duration<double, std::nano>(Clock::now() - t0).count();
+    const Isometry3<double> Ts = ok_sq ? from_opencv(rvec, tvec) : Isometry3<double>::Identity();
+    score(cv_sqpnp, s, &Ts, ok_sq ? 1 : 0, ns);
   }
   std::printf(
       "\n%d noise-free trials, double, one thread (a trial fails when no returned pose is within 1e-6 rad and "
       "4e-6 of the truth)\n\n",
       trials);
   std::printf("| solver | median rotation error | failed | failures | median time per call |\n|---|---|---|---|---|\n");
-  for (const SolverRow* r : {&lambda, &gao, &ap3p, &epnp, &cv_epnp}) print_row(*r);
+  for (const SolverRow* r : {&lambda, &gao, &ap3p, &epnp, &cv_epnp, &sqpnp, &cv_sqpnp}) print_row(*r);
 }
 
-/// n >= 6 with 1 px of noise (no outliers): is a solver beyond EPnP worth having? posekit's
-/// EPnP alone and EPnP + refine_pnp against OpenCV's EPnP, its iterative solver (DLT-initialised
+/// n >= 6 with 1 px of noise (no outliers): posekit's EPnP and SQPnP, alone and followed by
+/// refine_pnp, against OpenCV's EPnP, its iterative solver (DLT-initialised
 /// Levenberg-Marquardt) and SQPnP, at 6, 10 and 50 points; the median rotation and translation
 /// errors over the trials and the median time.
 void noisy_solvers(int trials) {
@@ -187,10 +200,9 @@ void noisy_solvers(int trials) {
       const char* name;
       std::vector<double> r, t, us;
     };
-    std::vector<Row> rows = {{"posekit EPnP", {}, {}, {}},
-                             {"posekit EPnP + refine_pnp", {}, {}, {}},
-                             {"OpenCV SOLVEPNP_EPNP", {}, {}, {}},
-                             {"OpenCV SOLVEPNP_ITERATIVE", {}, {}, {}},
+    std::vector<Row> rows = {{"posekit EPnP", {}, {}, {}},         {"posekit EPnP + refine_pnp", {}, {}, {}},
+                             {"posekit SQPnP", {}, {}, {}},        {"posekit SQPnP + refine_pnp", {}, {}, {}},
+                             {"OpenCV SOLVEPNP_EPNP", {}, {}, {}}, {"OpenCV SOLVEPNP_ITERATIVE", {}, {}, {}},
                              {"OpenCV SOLVEPNP_SQPNP", {}, {}, {}}};
     for (int trial = 0; trial < trials; ++trial) {
       std::mt19937 rng(std::uint32_t(7000 + 131 * n + trial));
@@ -220,7 +232,14 @@ void noisy_solvers(int trials) {
       ok = bool(pose::epnp(bearings.data(), scene.points.data(), bearings.size(), T)) &&
            pose::refine_pnp(scene.camera, scene.points.data(), scene.pixels.data(), scene.points.size(), T).usable();
       add(rows[1], ok, T, std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
-      int r = 2;
+      t0 = Clock::now();
+      ok = bool(pose::sqpnp(bearings.data(), scene.points.data(), bearings.size(), T));
+      add(rows[2], ok, T, std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+      t0 = Clock::now();
+      ok = bool(pose::sqpnp(bearings.data(), scene.points.data(), bearings.size(), T)) &&
+           pose::refine_pnp(scene.camera, scene.points.data(), scene.pixels.data(), scene.points.size(), T).usable();
+      add(rows[3], ok, T, std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+      int r = 4;
       for (const int method : {cv::SOLVEPNP_EPNP, cv::SOLVEPNP_ITERATIVE, cv::SOLVEPNP_SQPNP}) {
         cv::Mat rvec, tvec;
         t0 = Clock::now();

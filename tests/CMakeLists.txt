@@ -32,6 +32,7 @@ add_executable(posekit_tests
   test_pnp.cpp
   test_p3p.cpp
   test_epnp.cpp
+  test_sqpnp.cpp
   test_pnp_ransac.cpp
   test_kalman.cpp
   test_keyframes.cpp
@@ -51,7 +52,7 @@ target_link_libraries(posekit_tests PRIVATE posekit_register_instances Catch2::C
 posekit_test_target(posekit_tests)
 posekit_unity_group(core test_core.cpp test_camera.cpp test_robust.cpp test_track.cpp)
 posekit_unity_group(solve test_solve.cpp test_pnp.cpp test_geometry.cpp)
-posekit_unity_group(pose test_p3p.cpp test_epnp.cpp test_pnp_ransac.cpp test_kalman.cpp test_keyframes.cpp)
+posekit_unity_group(pose test_p3p.cpp test_epnp.cpp test_sqpnp.cpp test_pnp_ransac.cpp test_kalman.cpp test_keyframes.cpp)
 posekit_unity_group(icp test_icp_metrics.cpp test_icp_parts.cpp)
 posekit_unity_group(icp_driver test_icp_driver.cpp)
 posekit_unity_group(depth test_render.cpp test_depth.cpp)

@@ -1,5 +1,5 @@
 // Steady state allocates nothing: the solvers' iterations, the PnP problem's linearisation and
-// scale estimate, kd-tree queries, a second ICP align() of a same-sized source. Counts calls of the global operator new while a flag is set.
+// scale estimate, the PnP solvers with no guess, kd-tree queries, a second ICP align() of a same-sized source. Counts calls of the global operator new while a flag is set.
 #include "icp_scene.hpp"
 #include "pnp_scene.hpp"
 
@@ -14,8 +14,10 @@
 #include <posekit/edge/tracker.hpp>
 #include <posekit/geometry/kdtree.hpp>
 #include <posekit/icp/icp.hpp>
+#include <posekit/pose/epnp.hpp>
 #include <posekit/pose/pnp.hpp>
 #include <posekit/pose/pnp_ransac.hpp>
+#include <posekit/pose/sqpnp.hpp>
 #include <posekit/solve/gauss_newton.hpp>
 #include <posekit/track/tracker.hpp>
 
@@ -126,6 +128,23 @@ TEMPLATE_TEST_CASE("RANSAC PnP allocates nothing once its problem and buffers ex
   CHECK(allocated == 0);
   CHECK(summary.status);
   CHECK(summary.local_optimizations >= 1);  // the refinement ran inside the counted call
+}
+
+TEMPLATE_TEST_CASE("SQPnP and EPnP allocate nothing", "[alloc][sqpnp]", float, double) {
+  using S = TestType;
+  std::mt19937 rng(53);
+  const auto scene = make_pnp_scene<S>(rng, 50, 0.0);
+  std::vector<Vector3<S>> y;
+  for (const auto& px : scene.pixels) {
+    Vector3<S> ray;
+    REQUIRE(scene.camera.ray(px, ray));
+    y.push_back(ray);
+  }
+  Isometry3<S> T = Isometry3<S>::Identity();
+  pose::SqpnpSummary summary;
+  CHECK(allocations_in([&] { REQUIRE(pose::sqpnp(y.data(), scene.points.data(), y.size(), T, &summary)); }) == 0);
+  CHECK(summary.iterations >= 1);
+  CHECK(allocations_in([&] { REQUIRE(pose::epnp(y.data(), scene.points.data(), y.size(), T)); }) == 0);
 }
 
 TEST_CASE("kd-tree queries allocate nothing", "[alloc]") {

@@ -49,6 +49,7 @@
 #include <posekit/pose/p3p.hpp>
 #include <posekit/pose/pnp.hpp>
 #include <posekit/pose/pnp_ransac.hpp>
+#include <posekit/pose/sqpnp.hpp>
 
 #include <posekit/render/mesh.hpp>
 #include <posekit/render/renderer.hpp>
