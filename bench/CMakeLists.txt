@@ -73,6 +73,13 @@ if(OpenCV_FOUND)
     add_test(NAME kalman_vs_opencv_smoke COMMAND kalman_vs_opencv --frames 40)
   endif()
 endif()
+# CAMSHIFT beside OpenCV's demo on real frames (docs/track2d.md; imgproc and video modules).
+find_package(OpenCV QUIET COMPONENTS core imgproc video)
+if(OpenCV_FOUND AND CLI11_FOUND AND TARGET posekit_image_io)
+  add_executable(camshift_vs_opencv camshift_vs_opencv.cpp)
+  target_include_directories(camshift_vs_opencv SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+  target_link_libraries(camshift_vs_opencv PRIVATE posekit::posekit posekit_image_io CLI11::CLI11 ${OpenCV_LIBS} posekit_warnings)
+endif()
 
 # Side by side with PCL and Open3D (optional peers, never required: built only when both are
 # installed; -DPOSEKIT_BENCH_PEERS=OFF skips them). PCL is found by its headers and libraries

@@ -20,6 +20,7 @@
 #include <posekit/pose/sqpnp.hpp>
 #include <posekit/solve/gauss_newton.hpp>
 #include <posekit/track/tracker.hpp>
+#include <posekit/track2d/camshift.hpp>
 
 #include <catch2/catch.hpp>
 
@@ -145,6 +146,26 @@ TEMPLATE_TEST_CASE("SQPnP and EPnP allocate nothing", "[alloc][sqpnp]", float, d
   CHECK(allocations_in([&] { REQUIRE(pose::sqpnp(y.data(), scene.points.data(), y.size(), T, &summary)); }) == 0);
   CHECK(summary.iterations >= 1);
   CHECK(allocations_in([&] { REQUIRE(pose::epnp(y.data(), scene.points.data(), y.size(), T)); }) == 0);
+}
+
+TEST_CASE("colour tracking allocates nothing after start()", "[alloc][track2d]") {
+  using namespace posekit::track2d;
+  const auto frame = [](int k) {  // a red disc moving over grey
+    Image<Rgb8> im(160, 120, Rgb8{90, 90, 90});
+    for (int y = 0; y < 120; ++y)
+      for (int x = 0; x < 160; ++x)
+        if (std::hypot(x - (50.0 + 2 * k), y - 60.0) < 15) im(x, y) = Rgb8{210, 30, 40};
+    return im;
+  };
+  ColorTracker<ColorHistogram<16>> tracker;
+  const Image<Rgb8> first = frame(0), second = frame(1), blank(160, 120, Rgb8{0, 0, 0});
+  REQUIRE(tracker.start(first.view(), PixelBox{35, 45, 65, 75}));
+  ColorTrackReport<float> report;
+  CHECK(allocations_in([&] { report = tracker.track(second.view()); }) == 0);
+  CHECK(report.state == TrackingState::Tracking);
+  CHECK(allocations_in([&] { report = tracker.track(blank.view()); }) == 0);   // Lost
+  CHECK(allocations_in([&] { report = tracker.track(second.view()); }) == 0);  // the whole-frame search
+  CHECK(report.searched);
 }
 
 TEST_CASE("kd-tree queries allocate nothing", "[alloc]") {

@@ -74,3 +74,5 @@
 #include <posekit/track/gate.hpp>
 #include <posekit/track/motion.hpp>
 #include <posekit/track/tracker.hpp>
+#include <posekit/track2d/camshift.hpp>
+#include <posekit/track2d/histogram.hpp>

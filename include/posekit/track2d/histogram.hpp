@@ -1,0 +1,266 @@
+#pragma once
+/// \file
+/// Colour histograms for 2D tracking (Bradski 1998; Swain & Ballard 1991 for back-projection).
+///
+/// Pixels are 8-bit RGB (`Rgb8`, three bytes a pixel as decoders write them). Their hue,
+/// saturation and value follow Smith's hexcone (Smith 1978) in OpenCV's 8-bit units, so
+/// thresholds carry over from its CAMSHIFT demo:
+///
+///     V = max(R, G, B),  S = 255 (V - min) / V,
+///     H = 30 (G - B) / (V - min)         if V = R   (mod 180)
+///         60 + 30 (B - R) / (V - min)    if V = G
+///         120 + 30 (R - G) / (V - min)   if V = B,      H in [0, 180), two degrees a unit
+///
+/// HSV is kept (rather than a chroma space such as normalised rg) because hue alone is the
+/// cue that survives shading, and its known instability where S or V is low is handled by a
+/// mask: a pixel with S < s_min, V < v_min or V > v_max is neither counted nor back-projected
+/// (Bradski's pitfall; OpenCV's demo masks S < 30 and V < 10).
+///
+/// `ColorHistogram<HueBins, SatBins>` (SatBins = 1: a hue histogram) counts the unmasked pixels
+/// of a window or a mask into HueBins x SatBins bins, bin (h HueBins / 180, s SatBins / 256),
+/// normalised so that its largest bin is 1; the back-projection of a pixel is its bin's value,
+/// in [0, 1], and 0 for a masked pixel. Fixed size; nothing is allocated.
+
+#include <posekit/core/image.hpp>
+#include <posekit/core/status.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cstddef>
+#include <cstdint>
+
+namespace posekit::track2d {
+
+/// An 8-bit RGB pixel, three bytes (R, G, B) as interleaved RGB buffers hold them.
+struct Rgb8 {
+  std::uint8_t r = 0, g = 0, b = 0;
+};
+static_assert(sizeof(Rgb8) == 3, "posekit::track2d::Rgb8 must be three bytes so interleaved RGB buffers can be viewed as it");
+
+/// Hue in [0, 180) (two degrees a unit), saturation and value in [0, 255].
+struct Hsv8 {
+  std::uint8_t h = 0, s = 0, v = 0;
+};
+
+namespace detail {
+
+/// round(k 2^16 / d) for d in [1, 255] (index 0 unused): divisions as multiplications.
+template <int K>
+struct Reciprocals {
+  std::array<std::int32_t, 256> value{};
+  constexpr Reciprocals() {
+    for (int d = 1; d < 256; ++d) value[std::size_t(d)] = (K * 65536 + d / 2) / d;
+  }
+};
+inline constexpr Reciprocals<30> kInverse30{};
+inline constexpr Reciprocals<255> kInverse255{};
+
+/// round(n r / 2^16) for |n| <= 255 and the reciprocal r of a divisor, sign kept.
+constexpr int scaled(int n, std::int32_t r) noexcept {
+  const int m = (n < 0 ? -n : n) * r;
+  const int q = (m + 32768) >> 16;
+  return n < 0 ? -q : q;
+}
+
+}  // namespace detail
+
+/// The hexcone hue, saturation and value of an RGB pixel (formula in the file comment), rounded.
+constexpr Hsv8 to_hsv(Rgb8 p) noexcept {
+  const int r = p.r, g = p.g, b = p.b;
+  const int v = r > g ? (r > b ? r : b) : (g > b ? g : b);
+  const int lo = r < g ? (r < b ? r : b) : (g < b ? g : b);
+  const int diff = v - lo;
+  Hsv8 out;
+  out.v = std::uint8_t(v);
+  if (diff == 0) return out;  // grey: hue and saturation 0
+  out.s = std::uint8_t(detail::scaled(diff, detail::kInverse255.value[std::size_t(v)]));
+  const std::int32_t inv = detail::kInverse30.value[std::size_t(diff)];
+  int h = v == r ? detail::scaled(g - b, inv) : v == g ? 60 + detail::scaled(b - r, inv) : 120 + detail::scaled(r - g, inv);
+  if (h < 0) h += 180;
+  if (h >= 180) h -= 180;
+  out.h = std::uint8_t(h);
+  return out;
+}
+
+/// Which pixels a histogram ignores: those whose hue is unreliable.
+struct ColorMask {
+  int s_min = 30;   ///< saturation below this is masked (0-255)
+  int v_min = 10;   ///< value below this is masked (0-255)
+  int v_max = 255;  ///< value above this is masked (0-255)
+
+  constexpr bool masked(const Hsv8& c) const noexcept { return c.s < s_min || c.v < v_min || c.v > v_max; }
+  /// Ok, or InvalidArgument for a bound outside [0, 255] or v_min > v_max.
+  Status validate() const noexcept {
+    if (s_min < 0 || s_min > 255 || v_min < 0 || v_min > 255 || v_max < 0 || v_max > 255 || v_min > v_max)
+      return Status(StatusCode::InvalidArgument, "track2d::ColorMask: bounds must be in [0, 255] with v_min <= v_max");
+    return Status::ok();
+  }
+};
+
+template <int HueBins, int SatBins = 1>
+class ColorHistogram {
+  static_assert(HueBins >= 1 && HueBins <= 180, "posekit::track2d::ColorHistogram: HueBins must be in [1, 180]");
+  static_assert(SatBins >= 1 && SatBins <= 256, "posekit::track2d::ColorHistogram: SatBins must be in [1, 256]");
+
+ public:
+  static constexpr int kHueBins = HueBins;
+  static constexpr int kSatBins = SatBins;
+  static constexpr int kBins = HueBins * SatBins;
+
+  explicit ColorHistogram(const ColorMask& mask = ColorMask{}) : mask_(mask) {}
+
+  const ColorMask& mask() const noexcept { return mask_; }
+  /// True once a build succeeded.
+  bool ready() const noexcept { return ready_; }
+  /// Bin values, largest 1 (all 0 before a build).
+  const std::array<float, kBins>& bins() const noexcept { return bins_; }
+  /// Unmasked pixels counted by the last build (or by the update's fresh histogram).
+  std::size_t pixels() const noexcept { return pixels_; }
+
+  /// The bin of a pixel, or -1 when the mask ignores it.
+  int bin(Rgb8 p) const noexcept {
+    const Hsv8 c = to_hsv(p);
+    if (mask_.masked(c)) return -1;
+    return (int(c.h) * HueBins / 180) * SatBins + int(c.s) * SatBins / 256;
+  }
+  /// The back-projection of one pixel: its bin's value, 0 when masked.
+  float probability(Rgb8 p) const noexcept {
+    const int k = bin(p);
+    return k < 0 ? 0.0f : bins_[std::size_t(k)];
+  }
+
+  /// Counts the unmasked pixels of `window` (clipped to the image), only where `mask` (same
+  /// size as the image, optional) is non-zero. Ok; EmptyInput for an empty image or window,
+  /// InvalidArgument for a bad ColorMask or stride, SizeMismatch for a mask of another size,
+  /// OutOfImage for a window outside the image, Degenerate when every pixel is masked. The
+  /// histogram is unchanged unless Ok.
+  Status build(ImageView<const Rgb8> image, PixelBox window, ImageView<const std::uint8_t> mask = {}) {
+    std::array<float, kBins> counts{};
+    std::size_t n = 0;
+    const Status s = count(image, window, mask, counts, n);
+    if (!s) return s;
+    normalise(counts);
+    bins_ = counts;
+    pixels_ = n;
+    ready_ = true;
+    return Status::ok();
+  }
+
+  /// Comaniciu, Ramesh & Meer's background weighting (2003): the histogram b of the
+  /// unmasked pixels of `surround` outside `window` scales each bin by min(1, b* / b_u), b*
+  /// the least non-zero background bin, so colours common around the target count less; the
+  /// largest bin is set to 1 again; a surround with no unmasked pixel leaves the bins as they
+  /// are. Ok, or build()'s Statuses for the image and the surround (Degenerate when no target
+  /// bin survives); unchanged unless Ok.
+  Status weigh_background(ImageView<const Rgb8> image, PixelBox window, PixelBox surround) {
+    if (!ready_) return Status(StatusCode::InvalidArgument, "track2d::ColorHistogram::weigh_background: build() first");
+    std::array<float, kBins> background{};
+    std::size_t n = 0;
+    if (const Status s = count(image, surround, {}, background, n, &window); !s)
+      return s.code() == StatusCode::Degenerate ? Status::ok() : s;  // nothing around to weigh by
+    float least = 0;
+    for (float b : background)
+      if (b > 0 && (least == 0 || b < least)) least = b;
+    std::array<float, kBins> weighted = bins_;
+    for (int k = 0; k < kBins; ++k) {
+      const float b = background[std::size_t(k)];
+      if (b > least) weighted[std::size_t(k)] *= least / b;
+    }
+    float top = 0;
+    for (float v : weighted) top = std::max(top, v);
+    if (!(top > 0)) return Status(StatusCode::Degenerate, "track2d::ColorHistogram::weigh_background: no target colour survives");
+    normalise(weighted);
+    bins_ = weighted;
+    return Status::ok();
+  }
+
+  /// Blends in the histogram of `window`: bins = (1 - rate) bins + rate fresh, then the largest
+  /// set to 1 again. rate in [0, 1] (InvalidArgument otherwise; a histogram not yet built is
+  /// built). Statuses as build(); unchanged unless Ok.
+  Status update(ImageView<const Rgb8> image, PixelBox window, float rate, ImageView<const std::uint8_t> mask = {}) {
+    if (!(rate >= 0 && rate <= 1))
+      return Status(StatusCode::InvalidArgument, "track2d::ColorHistogram::update: rate outside [0, 1]");
+    if (!ready_) return build(image, window, mask);
+    std::array<float, kBins> fresh{};
+    std::size_t n = 0;
+    const Status s = count(image, window, mask, fresh, n);
+    if (!s) return s;
+    normalise(fresh);
+    for (int k = 0; k < kBins; ++k) fresh[std::size_t(k)] = (1 - rate) * bins_[std::size_t(k)] + rate * fresh[std::size_t(k)];
+    normalise(fresh);
+    bins_ = fresh;
+    pixels_ = n;
+    return Status::ok();
+  }
+
+ private:
+  /// Counts the unmasked pixels of `window` (clipped) where `mask` is non-zero and outside
+  /// `exclude` (if given).
+  Status count(ImageView<const Rgb8> image, PixelBox window, ImageView<const std::uint8_t> mask, std::array<float, kBins>& counts,
+               std::size_t& n, const PixelBox* exclude = nullptr) const {
+    if (const Status s = image.validate(); !s) return s;
+    if (const Status s = mask_.validate(); !s) return s;
+    if (!mask.empty() && (mask.width() != image.width() || mask.height() != image.height()))
+      return Status(StatusCode::SizeMismatch, "track2d::ColorHistogram: the mask's size differs from the image's");
+    if (window.empty()) return Status(StatusCode::EmptyInput, "track2d::ColorHistogram: the window is empty");
+    const PixelBox w{std::max(window.x0, 0), std::max(window.y0, 0), std::min(window.x1, image.width() - 1),
+                     std::min(window.y1, image.height() - 1)};
+    if (w.empty()) return Status(StatusCode::OutOfImage, "track2d::ColorHistogram: the window is outside the image");
+    for (int y = w.y0; y <= w.y1; ++y) {
+      const Rgb8* row = image.row(y);
+      const std::uint8_t* m = mask.empty() ? nullptr : mask.row(y);
+      for (int x = w.x0; x <= w.x1; ++x) {
+        if (m && m[x] == 0) continue;
+        if (exclude && exclude->contains(x, y)) continue;
+        const int k = bin(row[x]);
+        if (k < 0) continue;
+        counts[std::size_t(k)] += 1;
+        ++n;
+      }
+    }
+    if (n == 0)
+      return Status(StatusCode::Degenerate,
+                    "track2d::ColorHistogram: every pixel of the window is masked (low saturation or value)");
+    return Status::ok();
+  }
+
+  static void normalise(std::array<float, kBins>& h) {
+    float top = 0;
+    for (float v : h) top = std::max(top, v);
+    if (top > 0)
+      for (float& v : h) v /= top;
+  }
+
+  ColorMask mask_;
+  std::array<float, kBins> bins_{};
+  std::size_t pixels_ = 0;
+  bool ready_ = false;
+};
+
+/// Writes the back-projection of `image` through `histogram` into `probability` (the image's
+/// size) over `roi` clipped to the image; pixels outside the ROI are not touched. Ok, or the
+/// image's EmptyInput / InvalidArgument, SizeMismatch, OutOfImage (the ROI misses the image),
+/// InvalidArgument for a histogram never built.
+template <typename Histogram, typename Scalar>
+Status back_project(const Histogram& histogram, ImageView<const Rgb8> image, PixelBox roi, ImageView<Scalar> probability) {
+  if (const Status s = image.validate(); !s) return s;
+  if (!histogram.ready()) return Status(StatusCode::InvalidArgument, "track2d::back_project: the histogram was never built");
+  if (probability.width() != image.width() || probability.height() != image.height() ||
+      probability.stride() < probability.width())
+    return Status(StatusCode::SizeMismatch, "track2d::back_project: the probability image's size differs from the image's");
+  const PixelBox r{std::max(roi.x0, 0), std::max(roi.y0, 0), std::min(roi.x1, image.width() - 1),
+                   std::min(roi.y1, image.height() - 1)};
+  if (r.empty()) return Status(StatusCode::OutOfImage, "track2d::back_project: the region is outside the image");
+  const auto& bins = histogram.bins();
+  for (int y = r.y0; y <= r.y1; ++y) {
+    const Rgb8* in = image.row(y);
+    Scalar* out = probability.row(y);
+    for (int x = r.x0; x <= r.x1; ++x) {
+      const int k = histogram.bin(in[x]);
+      out[x] = k < 0 ? Scalar(0) : Scalar(bins[std::size_t(k)]);
+    }
+  }
+  return Status::ok();
+}
+
+}  // namespace posekit::track2d

@@ -1,0 +1,267 @@
+// track2d/: hue, saturation and value against the real-valued hexcone formula; the histogram
+// and the back-projection against direct counts; background weighting against its formula;
+// mean-shift onto a blob's centre from a window half off it; CAMSHIFT's orientation and axes on
+// a rotated uniform ellipse; ColorTracker on a moving target, Lost on blank frames and
+// re-acquired after them; bad input with its Status and the state unchanged; float and double
+// probability images.
+#include "support.hpp"
+
+#include <posekit/track2d/camshift.hpp>
+#include <posekit/track2d/histogram.hpp>
+
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+using namespace posekit;
+using namespace posekit::track2d;
+
+namespace {
+
+/// The hexcone in real numbers, H in [0, 180) (two degrees a unit).
+void hsv_reference(int r, int g, int b, double& h, double& s, double& v) {
+  v = std::max({r, g, b});
+  const double lo = std::min({r, g, b}), d = v - lo;
+  s = v > 0 ? 255 * d / v : 0;
+  if (d == 0) return void(h = 0);
+  if (v == r)
+    h = 30 * (g - b) / d;
+  else if (v == g)
+    h = 60 + 30 * (b - r) / d;
+  else
+    h = 120 + 30 * (r - g) / d;
+  if (h < 0) h += 180;
+}
+
+using Hist = ColorHistogram<16, 4>;
+
+/// A w x h image of grey noise with a saturated ellipse of colour `c` (semi-axes a, b, angle
+/// theta) centred at (cx, cy).
+Image<Rgb8> target_image(int w, int h, double cx, double cy, double a, double b, double theta, Rgb8 c, std::mt19937& rng) {
+  Image<Rgb8> im(w, h);
+  std::uniform_int_distribution<int> grey(20, 230);
+  const double ct = std::cos(theta), st = std::sin(theta);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const double dx = x - cx, dy = y - cy, u = (ct * dx + st * dy) / a, v = (-st * dx + ct * dy) / b;
+      const auto k = std::uint8_t(grey(rng));
+      im(x, y) = u * u + v * v <= 1 ? c : Rgb8{k, std::uint8_t(std::min(255, k + 5)), k};
+    }
+  return im;
+}
+
+}  // namespace
+
+TEST_CASE("to_hsv matches the real-valued hexcone to rounding", "[track2d]") {
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<int> c(0, 255);
+  int worst_h = 0, worst_s = 0;
+  for (int i = 0; i < 200000; ++i) {
+    const int r = c(rng), g = c(rng), b = i % 7 == 0 ? r : c(rng);
+    const Hsv8 out = to_hsv(Rgb8{std::uint8_t(r), std::uint8_t(g), std::uint8_t(b)});
+    double h, s, v;
+    hsv_reference(r, g, b, h, s, v);
+    const double dh = std::abs(out.h - h);
+    worst_h = std::max(worst_h, int(std::ceil(std::min(dh, 180 - dh) - 0.5)));
+    worst_s = std::max(worst_s, int(std::ceil(std::abs(out.s - s) - 0.5)));
+    REQUIRE(out.v == v);
+    REQUIRE(out.h < 180);
+  }
+  CHECK(worst_h == 0);  // within 0.5 unit: rounded
+  CHECK(worst_s == 0);
+}
+
+TEMPLATE_TEST_CASE("the histogram and the back-projection equal direct counts", "[track2d]", float, double) {
+  using S = TestType;
+  std::mt19937 rng(4);
+  std::uniform_int_distribution<int> c(0, 255);
+  Image<Rgb8> im(64, 48);
+  Image<std::uint8_t> mask(64, 48);
+  for (int y = 0; y < 48; ++y)
+    for (int x = 0; x < 64; ++x) {
+      im(x, y) = Rgb8{std::uint8_t(c(rng)), std::uint8_t(c(rng)), std::uint8_t(c(rng))};
+      mask(x, y) = std::uint8_t((x + y) % 3 != 0);
+    }
+  const PixelBox window{10, 5, 50, 40};
+  Hist hist;
+  REQUIRE(hist.build(im.view(), window, mask.view()));
+  std::vector<double> direct(Hist::kBins, 0.0);
+  for (int y = window.y0; y <= window.y1; ++y)
+    for (int x = window.x0; x <= window.x1; ++x) {
+      if (!mask(x, y)) continue;
+      double h, s, v;
+      const Rgb8 p = im(x, y);
+      hsv_reference(p.r, p.g, p.b, h, s, v);
+      const Hsv8 q = to_hsv(p);  // bins from the rounded values, as the histogram's
+      if (q.s < 30 || q.v < 10) {
+        CHECK(hist.bin(p) == -1);
+        continue;
+      }
+      direct[std::size_t((q.h * 16 / 180) * 4 + q.s * 4 / 256)] += 1;
+    }
+  const double top = *std::max_element(direct.begin(), direct.end());
+  for (int k = 0; k < Hist::kBins; ++k) CHECK(hist.bins()[std::size_t(k)] == Approx(direct[std::size_t(k)] / top).epsilon(1e-6));
+  Image<S> prob(64, 48, S(-1));
+  REQUIRE(back_project(hist, im.view(), PixelBox{5, 5, 20, 30}, prob.view()));
+  for (int y = 0; y < 48; ++y)
+    for (int x = 0; x < 64; ++x) {
+      const bool inside = x >= 5 && x <= 20 && y >= 5 && y <= 30;
+      const int k = hist.bin(im(x, y));
+      const S expected = !inside ? S(-1) : k < 0 ? S(0) : S(hist.bins()[std::size_t(k)]);
+      REQUIRE(prob(x, y) == expected);
+    }
+}
+
+TEST_CASE("background weighting scales a colour shared with the surround by min(1, b* / b)", "[track2d]") {
+  // A window half red, half green; around it green (300 px) and blue (100 px) on masked grey.
+  Image<Rgb8> im(60, 40, Rgb8{128, 128, 128});
+  const Rgb8 red{220, 30, 30}, green{30, 200, 40}, blue{30, 40, 220};
+  for (int y = 10; y < 30; ++y)
+    for (int x = 20; x < 40; ++x) im(x, y) = x < 30 ? red : green;
+  int placed = 0;
+  for (int y = 0; y < 40 && placed < 400; ++y)
+    for (int x = 0; x < 60 && placed < 400; ++x)
+      if (!(x >= 20 && x < 40 && y >= 10 && y < 30) && (x < 10 || x >= 50)) im(x, y) = placed++ < 300 ? green : blue;
+  Hist hist;
+  const PixelBox window{20, 10, 39, 29};
+  REQUIRE(hist.build(im.view(), window));
+  const int r = hist.bin(red), g = hist.bin(green);
+  CHECK(hist.bins()[std::size_t(r)] == Approx(1));
+  CHECK(hist.bins()[std::size_t(g)] == Approx(1));
+  REQUIRE(hist.weigh_background(im.view(), window, PixelBox::whole(60, 40)));
+  CHECK(hist.bins()[std::size_t(r)] == Approx(1));               // absent around: kept
+  CHECK(hist.bins()[std::size_t(g)] == Approx(100.0 / 300.0));   // b* / b = blue's / green's count
+  CHECK(hist.bins()[std::size_t(hist.bin(blue))] == Approx(0));  // not in the target
+  // A surround of masked pixels only weighs nothing.
+  Image<Rgb8> plain(60, 40, Rgb8{128, 128, 128});
+  for (int y = 10; y < 30; ++y)
+    for (int x = 20; x < 40; ++x) plain(x, y) = red;
+  Hist alone;
+  REQUIRE(alone.build(plain.view(), window));
+  REQUIRE(alone.weigh_background(plain.view(), window, PixelBox::whole(60, 40)));
+  CHECK(alone.bins()[std::size_t(alone.bin(red))] == Approx(1));
+}
+
+TEMPLATE_TEST_CASE("mean-shift reaches a blob's centre from a window half off it", "[track2d]", float, double) {
+  using S = TestType;
+  Image<S> prob(320, 240, S(0));
+  const double cx = 161.3, cy = 118.6, sigma = 12;
+  for (int y = 0; y < 240; ++y)
+    for (int x = 0; x < 320; ++x) prob(x, y) = S(std::exp(-((x - cx) * (x - cx) + (y - cy) * (y - cy)) / (2 * sigma * sigma)));
+  for (const auto& offset : {std::pair<double, double>{30, 0}, {-25, 20}, {0, -30}}) {
+    const Window<S> start{S(cx + offset.first), S(cy + offset.second), S(60), S(60)};
+    const MeanShiftResult<S> r = mean_shift(ImageView<const S>(prob.view()), start);
+    REQUIRE(r.status);
+    CHECK(r.converged);
+    INFO("from offset " << offset.first << ", " << offset.second << ": " << r.iterations << " moves");
+    CHECK(std::abs(double(r.window.cx) - cx) < 0.3);
+    CHECK(std::abs(double(r.window.cy) - cy) < 0.3);
+  }
+  // A window over no probability is a failure, not a result.
+  Image<S> empty(50, 50, S(0));
+  const MeanShiftResult<S> none = mean_shift(ImageView<const S>(empty.view()), Window<S>{S(25), S(25), S(10), S(10)});
+  CHECK(none.status.code() == StatusCode::EmptyInput);
+}
+
+TEMPLATE_TEST_CASE("CAMSHIFT recovers a rotated ellipse's orientation and axes", "[track2d]", float, double) {
+  using S = TestType;
+  for (const double degrees : {0.0, 30.0, -55.0, 90.0}) {
+    const double a = 60, b = 25, theta = degrees * kPi / 180, cx = 200.4, cy = 150.2;
+    Image<S> prob(400, 300, S(0));
+    const double ct = std::cos(theta), st = std::sin(theta);
+    for (int y = 0; y < 300; ++y)
+      for (int x = 0; x < 400; ++x) {
+        const double dx = x - cx, dy = y - cy, u = (ct * dx + st * dy) / a, v = (-st * dx + ct * dy) / b;
+        prob(x, y) = S(u * u + v * v <= 1 ? 1 : 0);
+      }
+    Window<S> w{S(cx + 10), S(cy - 5), S(30), S(30)};
+    CamShiftResult<S> r;
+    for (int it = 0; it < 12; ++it) {
+      r = camshift(ImageView<const S>(prob.view()), w);
+      REQUIRE(r.status);
+      w = r.window;
+    }
+    double angle_error = std::remainder(double(r.ellipse.angle) - theta, kPi) * 180 / kPi;
+    INFO(degrees << " deg: axes " << r.ellipse.major << " x " << r.ellipse.minor << ", angle " << r.ellipse.angle);
+    CHECK(std::abs(angle_error) < 1.0);
+    CHECK(double(r.ellipse.major) == Approx(2 * a).epsilon(0.02));
+    CHECK(double(r.ellipse.minor) == Approx(2 * b).epsilon(0.02));
+    CHECK(std::abs(double(r.ellipse.cx) - cx) < 0.2);
+    CHECK(std::abs(double(r.ellipse.cy) - cy) < 0.2);
+  }
+}
+
+TEMPLATE_TEST_CASE("ColorTracker follows a moving target, is Lost on blank frames and re-acquires it", "[track2d]", float,
+                   double) {
+  using S = TestType;
+  std::mt19937 rng(9);
+  const Rgb8 red{200, 40, 30};
+  const auto centre = [](int k) { return std::pair<double, double>{120 + 6.0 * k, 100 + 3.0 * k}; };
+  ColorTracker<Hist, S> tracker;
+  Image<Rgb8> first = target_image(320, 240, centre(0).first, centre(0).second, 30, 18, 0.4, red, rng);
+  REQUIRE(tracker.start(first.view(), PixelBox{95, 85, 145, 115}));
+  double worst = 0;
+  for (int k = 1; k <= 26; ++k) {  // the target stays inside the image
+    const bool blank = k >= 12 && k < 16;
+    Image<Rgb8> frame = blank ? Image<Rgb8>(320, 240, Rgb8{0, 0, 0})
+                              : target_image(320, 240, centre(k).first, centre(k).second, 30, 18, 0.4, red, rng);
+    const ColorTrackReport<S> r = tracker.track(frame.view());
+    REQUIRE(r.status);
+    INFO("frame " << k << ": " << to_string(r.state) << " " << r.reason << ", mass ratio " << r.mass_ratio);
+    if (blank) {
+      CHECK(r.state == TrackingState::Lost);
+      continue;
+    }
+    if (k == 16) CHECK(r.state == TrackingState::Uncertain);  // re-acquired, said so
+    if (k < 12 || k > 16) CHECK(r.state == TrackingState::Tracking);
+    const double e = std::hypot(double(r.ellipse.cx) - centre(k).first, double(r.ellipse.cy) - centre(k).second);
+    worst = std::max(worst, e);
+  }
+  CHECK(worst < 0.1);
+}
+
+TEMPLATE_TEST_CASE("track2d bad input: a named Status and the state unchanged", "[track2d][status]", float, double) {
+  using S = TestType;
+  std::mt19937 rng(2);
+  Image<Rgb8> im = target_image(100, 80, 50, 40, 15, 10, 0, Rgb8{30, 200, 40}, rng);
+  Hist hist;
+  CHECK(hist.build(im.view(), PixelBox{}).code() == StatusCode::EmptyInput);
+  CHECK(hist.build(im.view(), PixelBox{200, 200, 220, 220}).code() == StatusCode::OutOfImage);
+  CHECK(hist.build(ImageView<const Rgb8>(), PixelBox{0, 0, 5, 5}).code() == StatusCode::EmptyInput);
+  Image<Rgb8> grey(100, 80, Rgb8{128, 128, 128});
+  CHECK(hist.build(grey.view(), PixelBox{0, 0, 50, 50}).code() == StatusCode::Degenerate);  // all masked
+  Image<std::uint8_t> small_mask(10, 10, 1);
+  CHECK(hist.build(im.view(), PixelBox{0, 0, 50, 50}, small_mask.view()).code() == StatusCode::SizeMismatch);
+  CHECK(!hist.ready());
+  Hist bad_mask(ColorMask{30, 200, 100});
+  CHECK(bad_mask.build(im.view(), PixelBox{0, 0, 50, 50}).code() == StatusCode::InvalidArgument);
+  CHECK(hist.update(im.view(), PixelBox{30, 25, 70, 55}, 2.0f).code() == StatusCode::InvalidArgument);
+
+  Image<S> prob(100, 80, S(0));
+  CHECK(back_project(hist, im.view(), PixelBox{0, 0, 10, 10}, prob.view()).code() == StatusCode::InvalidArgument);
+  REQUIRE(hist.build(im.view(), PixelBox{35, 30, 65, 50}));
+  Image<S> wrong(50, 50);
+  CHECK(back_project(hist, im.view(), PixelBox{0, 0, 10, 10}, wrong.view()).code() == StatusCode::SizeMismatch);
+  CHECK(back_project(hist, im.view(), PixelBox{150, 0, 160, 10}, prob.view()).code() == StatusCode::OutOfImage);
+
+  const ImageView<const S> p(prob.view());
+  CHECK(mean_shift(p, Window<S>{S(500), S(500), S(10), S(10)}).status.code() == StatusCode::OutOfImage);
+  CHECK(mean_shift(p, Window<S>{S(50), S(40), S(0), S(10)}).status.code() == StatusCode::InvalidArgument);
+  CHECK(mean_shift(p, Window<S>{std::numeric_limits<S>::quiet_NaN(), S(40), S(10), S(10)}).status.code() ==
+        StatusCode::InvalidArgument);
+  CHECK(camshift(p, Window<S>{S(50), S(40), S(10), S(10)}).status.code() == StatusCode::EmptyInput);  // prob is all 0
+
+  ColorTracker<Hist, S> tracker;
+  CHECK(tracker.track(im.view()).status.code() == StatusCode::InvalidArgument);  // not started
+  CHECK(tracker.start(grey.view(), PixelBox{0, 0, 50, 50}).code() == StatusCode::Degenerate);
+  REQUIRE(tracker.start(im.view(), PixelBox{35, 30, 65, 50}));
+  const Window<S> before = tracker.window();
+  Image<Rgb8> other(60, 60);
+  CHECK(tracker.track(other.view()).status.code() == StatusCode::SizeMismatch);
+  CHECK(tracker.start(im.view(), PixelBox{300, 300, 310, 310}).code() == StatusCode::OutOfImage);
+  CHECK(tracker.window().cx == before.cx);
+  CHECK(tracker.window().width == before.width);
+  CHECK(tracker.state() == TrackingState::Tracking);
+}
