@@ -203,12 +203,30 @@ if(POSEKIT_BUILD_TESTS AND EXISTS ${POSEKIT_TEABOX_RGBD}/model/teabox/teabox.cao
                    --depth-intrinsics "600 600 319.5 239.5" --modalities edges,depth --motion kalman --poses kalman_rgbd.txt)
 endif()
 
+# track_color: CAMSHIFT on a colour histogram through a video, from a start window (docs/track2d.md).
+add_executable(track_color track_color.cpp)
+target_include_directories(track_color SYSTEM PRIVATE ${STB_INCLUDE_DIR})
+target_link_libraries(track_color PRIVATE posekit::posekit posekit_image_io CLI11::CLI11 ${STB_LIBRARY} posekit_warnings)
+if(POSEKIT_BUILD_TESTS)
+  # The rbt cube's colours, 10 frames blanked: Lost on them, found again by the whole-frame search.
+  set(POSEKIT_RBT_COLOR ${PROJECT_SOURCE_DIR}/../shared/data/visp_rbt_rgbd_sequence/color)
+  if(EXISTS ${POSEKIT_RBT_COLOR}/color_image_0000.jpg)
+    find_package(Python3 REQUIRED COMPONENTS Interpreter)
+    add_test(NAME track_color_rbt_cube_reacquired
+             COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/tests/cli/check_windows.py color_windows.txt 40 49 --
+                     $<TARGET_FILE:track_color> --frames ${POSEKIT_RBT_COLOR}/color_image_%04d.jpg --window "195 243 148 128"
+                     --blank-frames 40-49 --windows color_windows.txt)
+  else()
+    message(STATUS "posekit: ../shared/data/visp_rbt_rgbd_sequence is absent: track_color_rbt_cube_reacquired is not run")
+  endif()
+endif()
+
 # The command-line contract of every tool (tests/cli/test_cli.py): each bounded flag out of
 # range exits 2 with one line naming the flag; each input file missing, empty, truncated or of
 # the wrong kind exits 1 naming the file; --help ends with the exit statuses.
 if(POSEKIT_BUILD_TESTS)
   find_package(Python3 REQUIRED COMPONENTS Interpreter)
-  foreach(tool icp_register track_edges track_depth track_rgbd depth_demo pnp_demo)
+  foreach(tool icp_register track_edges track_depth track_rgbd track_color depth_demo pnp_demo)
     add_test(NAME cli_contract_${tool}
              COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/tests/cli/test_cli.py $<TARGET_FILE_DIR:${tool}> ${tool})
   endforeach()

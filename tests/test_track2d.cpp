@@ -36,6 +36,8 @@ void hsv_reference(int r, int g, int b, double& h, double& s, double& v) {
 }
 
 using Hist = ColorHistogram<16, 4>;
+static_assert(is_color_histogram_v<Hist> && is_color_histogram_v<ColorHistogram<16>>);
+static_assert(!is_color_histogram_v<int> && !is_color_histogram_v<Rgb8>);
 
 /// A w x h image of grey noise with a saturated ellipse of colour `c` (semi-axes a, b, angle
 /// theta) centred at (cx, cy).
@@ -253,6 +255,10 @@ TEMPLATE_TEST_CASE("track2d bad input: a named Status and the state unchanged", 
         StatusCode::InvalidArgument);
   CHECK(camshift(p, Window<S>{S(50), S(40), S(10), S(10)}).status.code() == StatusCode::EmptyInput);  // prob is all 0
 
+  typename ColorTracker<Hist, S>::Options bad_options;
+  bad_options.max_growth = 0.5;
+  ColorTracker<Hist, S> badly(Hist{}, bad_options);
+  CHECK(badly.start(im.view(), PixelBox{35, 30, 65, 50}).code() == StatusCode::InvalidArgument);
   ColorTracker<Hist, S> tracker;
   CHECK(tracker.track(im.view()).status.code() == StatusCode::InvalidArgument);  // not started
   CHECK(tracker.start(grey.view(), PixelBox{0, 0, 50, 50}).code() == StatusCode::Degenerate);

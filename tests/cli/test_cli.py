@@ -41,6 +41,9 @@ write("cube.obj", CUBE_OBJ)
 write("cloud.ply", "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
       "end_header\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n")
 write("frame_0000.pgm", b"P5\n64 48\n255\n" + bytes(100 + (i % 64) for i in range(64 * 48)))
+# A colour frame: a red block on grey (track_color's start window holds it).
+write("color_0000.ppm", b"P6\n64 48\n255\n" + b"".join(
+    bytes((200, 30, 30)) if 16 <= x < 40 and 12 <= y < 32 else bytes((120, 120, 120)) for y in range(48) for x in range(64)))
 write("pose.txt", "0 0 0.5 0 0 0 1\n")
 os.makedirs(path("tum"))
 write("tum/depth.txt", "1.0 ../frame_0000.pgm\n")
@@ -102,6 +105,8 @@ TOOLS = {
                        files={"--model": "model", "--color": "frames", "--depth": "frames", "--init": "pose",
                               "--depth-M-color": "pose"},
                        needs={"--depth-M-color": ["--depth-intrinsics", INTR]}),
+    "track_color": dict(base=["--frames", path("color_%04d.ppm"), "--window", "16 12 24 20", "--windows", POSES, "--last", "0"],
+                        files={"--frames": "frames"}),
     "depth_demo": dict(base=["--frames", "2", "--quiet"], files={}),
     "pnp_demo": dict(base=["--frames", "1", "--quiet"], files={}),
 }

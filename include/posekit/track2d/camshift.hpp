@@ -216,6 +216,10 @@ struct ColorTrackReport {
 /// CAMSHIFT on a colour histogram's back-projection, with confidence and re-acquisition.
 template <typename Histogram, typename Scalar = float>
 class ColorTracker {
+  static_assert(is_color_histogram_v<Histogram>,
+                "posekit::track2d::ColorTracker: Histogram must provide kBins, index(Rgb8), bins(), ready(), build(), "
+                "weigh_background() and update() (see is_color_histogram_v in track2d/histogram.hpp)");
+
  public:
   struct Options {
     CamShiftOptions camshift;
@@ -236,9 +240,16 @@ class ColorTracker {
       : histogram_(prototype), options_(options) {}
 
   /// Learns the histogram from `window` of `image` (where `mask` is non-zero, if given), then
-  /// runs CAMSHIFT on this frame for the reference mass. Allocates the frame buffers. Ok, or the
-  /// histogram's Status, or camshift's; the tracker is unchanged unless Ok.
+  /// runs CAMSHIFT on this frame for the reference mass. Allocates the frame buffers. Ok, or
+  /// InvalidArgument for options out of range, or the histogram's Status, or camshift's; the
+  /// tracker is unchanged unless Ok.
   Status start(ImageView<const Rgb8> image, PixelBox window, ImageView<const std::uint8_t> mask = {}) {
+    const Options& o = options_;
+    const auto unit = [](double v) { return v >= 0 && v <= 1; };
+    if (!(o.search_margin >= 0) || !unit(o.lost_mass) || !unit(o.uncertain_mass) || !unit(o.min_density) ||
+        !unit(o.reference_rate) || !unit(o.histogram_rate) || o.search_step < 1 || !(o.max_growth >= 1))
+      return Status(StatusCode::InvalidArgument,
+                    "track2d::ColorTracker: search_margin < 0, a fraction outside [0, 1], search_step < 1 or max_growth < 1");
     Histogram h = histogram_;
     if (const Status s = h.build(image, window, mask); !s) return s;
     if (options_.background_weighted) {

@@ -28,6 +28,8 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <type_traits>
+#include <utility>
 
 namespace posekit::track2d {
 
@@ -55,30 +57,27 @@ struct Reciprocals {
 inline constexpr Reciprocals<30> kInverse30{};
 inline constexpr Reciprocals<255> kInverse255{};
 
-/// round(n r / 2^16) for |n| <= 255 and the reciprocal r of a divisor, sign kept.
-constexpr int scaled(int n, std::int32_t r) noexcept {
-  const int m = (n < 0 ? -n : n) * r;
-  const int q = (m + 32768) >> 16;
-  return n < 0 ? -q : q;
-}
-
 }  // namespace detail
 
 /// The hexcone hue, saturation and value of an RGB pixel (formula in the file comment), rounded.
+/// Written with selects rather than branches (colours in a texture defeat branch prediction);
+/// the reciprocal tables hold 0 at index 0, so a grey pixel gets hue and saturation 0.
 constexpr Hsv8 to_hsv(Rgb8 p) noexcept {
   const int r = p.r, g = p.g, b = p.b;
   const int v = r > g ? (r > b ? r : b) : (g > b ? g : b);
   const int lo = r < g ? (r < b ? r : b) : (g < b ? g : b);
   const int diff = v - lo;
+  const bool is_r = v == r, is_g = !is_r && v == g;
+  const int num = is_r ? g - b : is_g ? b - r : r - g;
+  const int base = is_r ? 0 : is_g ? 60 : 120;
+  const int q = ((num < 0 ? -num : num) * detail::kInverse30.value[std::size_t(diff)] + 32768) >> 16;
+  int h = base + (num < 0 ? -q : q);
+  h += h < 0 ? 180 : 0;
+  h -= h >= 180 ? 180 : 0;
   Hsv8 out;
-  out.v = std::uint8_t(v);
-  if (diff == 0) return out;  // grey: hue and saturation 0
-  out.s = std::uint8_t(detail::scaled(diff, detail::kInverse255.value[std::size_t(v)]));
-  const std::int32_t inv = detail::kInverse30.value[std::size_t(diff)];
-  int h = v == r ? detail::scaled(g - b, inv) : v == g ? 60 + detail::scaled(b - r, inv) : 120 + detail::scaled(r - g, inv);
-  if (h < 0) h += 180;
-  if (h >= 180) h -= 180;
   out.h = std::uint8_t(h);
+  out.s = std::uint8_t((diff * detail::kInverse255.value[std::size_t(v)] + 32768) >> 16);
+  out.v = std::uint8_t(v);
   return out;
 }
 
@@ -88,7 +87,7 @@ struct ColorMask {
   int v_min = 10;   ///< value below this is masked (0-255)
   int v_max = 255;  ///< value above this is masked (0-255)
 
-  constexpr bool masked(const Hsv8& c) const noexcept { return c.s < s_min || c.v < v_min || c.v > v_max; }
+  constexpr bool masked(const Hsv8& c) const noexcept { return (c.s < s_min) | (c.v < v_min) | (c.v > v_max); }
   /// Ok, or InvalidArgument for a bound outside [0, 255] or v_min > v_max.
   Status validate() const noexcept {
     if (s_min < 0 || s_min > 255 || v_min < 0 || v_min > 255 || v_max < 0 || v_max > 255 || v_min > v_max)
@@ -117,11 +116,16 @@ class ColorHistogram {
   /// Unmasked pixels counted by the last build (or by the update's fresh histogram).
   std::size_t pixels() const noexcept { return pixels_; }
 
+  /// The bin of a pixel, or kBins when the mask ignores it (a select, not a branch).
+  int index(Rgb8 p) const noexcept {
+    const Hsv8 c = to_hsv(p);
+    const int k = (int(c.h) * HueBins / 180) * SatBins + int(c.s) * SatBins / 256;
+    return mask_.masked(c) ? kBins : k;
+  }
   /// The bin of a pixel, or -1 when the mask ignores it.
   int bin(Rgb8 p) const noexcept {
-    const Hsv8 c = to_hsv(p);
-    if (mask_.masked(c)) return -1;
-    return (int(c.h) * HueBins / 180) * SatBins + int(c.s) * SatBins / 256;
+    const int k = index(p);
+    return k == kBins ? -1 : k;
   }
   /// The back-projection of one pixel: its bin's value, 0 when masked.
   float probability(Rgb8 p) const noexcept {
@@ -237,12 +241,35 @@ class ColorHistogram {
   bool ready_ = false;
 };
 
+namespace detail {
+template <typename H, typename = void>
+struct is_color_histogram : std::false_type {};
+template <typename H>
+struct is_color_histogram<
+    H,
+    std::void_t<decltype(H::kBins), decltype(std::declval<const H&>().index(Rgb8{})), decltype(std::declval<const H&>().bins()),
+                decltype(std::declval<const H&>().ready()),
+                decltype(std::declval<H&>().build(ImageView<const Rgb8>{}, PixelBox{}, ImageView<const std::uint8_t>{})),
+                decltype(std::declval<H&>().weigh_background(ImageView<const Rgb8>{}, PixelBox{}, PixelBox{})),
+                decltype(std::declval<H&>().update(ImageView<const Rgb8>{}, PixelBox{}, 0.0f, ImageView<const std::uint8_t>{}))>>
+    : std::true_type {};
+}  // namespace detail
+
+/// The histogram contract of back_project and ColorTracker: kBins, index(Rgb8) (the bin, kBins
+/// when masked), bins() (kBins values), ready(), build(image, window, mask),
+/// weigh_background(image, window, surround), update(image, window, rate, mask).
+template <typename H>
+inline constexpr bool is_color_histogram_v = detail::is_color_histogram<H>::value;
+
 /// Writes the back-projection of `image` through `histogram` into `probability` (the image's
 /// size) over `roi` clipped to the image; pixels outside the ROI are not touched. Ok, or the
 /// image's EmptyInput / InvalidArgument, SizeMismatch, OutOfImage (the ROI misses the image),
 /// InvalidArgument for a histogram never built.
 template <typename Histogram, typename Scalar>
 Status back_project(const Histogram& histogram, ImageView<const Rgb8> image, PixelBox roi, ImageView<Scalar> probability) {
+  static_assert(is_color_histogram_v<Histogram>,
+                "posekit::track2d::back_project: Histogram must provide kBins, index(Rgb8), bins(), ready(), build(), "
+                "weigh_background() and update() (see is_color_histogram_v in track2d/histogram.hpp)");
   if (const Status s = image.validate(); !s) return s;
   if (!histogram.ready()) return Status(StatusCode::InvalidArgument, "track2d::back_project: the histogram was never built");
   if (probability.width() != image.width() || probability.height() != image.height() ||
@@ -251,14 +278,12 @@ Status back_project(const Histogram& histogram, ImageView<const Rgb8> image, Pix
   const PixelBox r{std::max(roi.x0, 0), std::max(roi.y0, 0), std::min(roi.x1, image.width() - 1),
                    std::min(roi.y1, image.height() - 1)};
   if (r.empty()) return Status(StatusCode::OutOfImage, "track2d::back_project: the region is outside the image");
-  const auto& bins = histogram.bins();
+  std::array<Scalar, Histogram::kBins + 1> table{};  // the bins, and 0 for a masked pixel
+  for (int k = 0; k < Histogram::kBins; ++k) table[std::size_t(k)] = Scalar(histogram.bins()[std::size_t(k)]);
   for (int y = r.y0; y <= r.y1; ++y) {
     const Rgb8* in = image.row(y);
     Scalar* out = probability.row(y);
-    for (int x = r.x0; x <= r.x1; ++x) {
-      const int k = histogram.bin(in[x]);
-      out[x] = k < 0 ? Scalar(0) : Scalar(bins[std::size_t(k)]);
-    }
+    for (int x = r.x0; x <= r.x1; ++x) out[x] = table[std::size_t(histogram.index(in[x]))];
   }
   return Status::ok();
 }
