@@ -28,7 +28,6 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -90,23 +89,11 @@ struct OpenCvCamShift {
   }
 };
 
-bool parse_window(const std::string& text, PixelBox& box) {
-  std::istringstream in(text);
-  int x, y, w, h;
-  std::string rest;
-  if (!(in >> x >> y >> w >> h) || (in >> rest) || w < 1 || h < 1) return false;
-  box = PixelBox{x, y, x + w - 1, y + h - 1};
-  return true;
-}
-
+/// The frame for posekit and the same bytes as a cv::Mat for OpenCV.
 bool load(const std::string& path, Image<Rgb8>& frame, cv::Mat& rgb, std::string& error) {
-  std::vector<unsigned char> bytes;
-  int w = 0, h = 0;
-  if (!posekit_examples::read_rgb(path, bytes, w, h, error)) return false;
-  frame.resize(w, h);
-  std::memcpy(static_cast<void*>(frame.data()), bytes.data(), bytes.size());
-  rgb = cv::Mat(h, w, CV_8UC3);
-  std::memcpy(rgb.data, bytes.data(), bytes.size());
+  if (!posekit_examples::read_rgb(path, frame, error)) return false;
+  rgb = cv::Mat(frame.height(), frame.width(), CV_8UC3);
+  std::memcpy(rgb.data, static_cast<const void*>(frame.data()), frame.size() * sizeof(Rgb8));
   return true;
 }
 
@@ -218,7 +205,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 100));
   if (const int rc = posekit_examples::parse(app, argc, argv); rc >= 0) return rc;
   PixelBox start;
-  if (!parse_window(window_text, start)) {
+  if (!posekit_examples::parse_pixel_window(window_text, start)) {
     std::fprintf(stderr, "--window: expected \"x y w h\" with w, h >= 1, got \"%s\"\n", window_text.c_str());
     return 2;
   }

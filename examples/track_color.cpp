@@ -33,7 +33,6 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -44,24 +43,6 @@ using posekit::track2d::Rgb8;
 int fail(const std::string& message) {
   std::fprintf(stderr, "%s\n", message.c_str());
   return 1;
-}
-
-bool parse_window(const std::string& text, posekit::PixelBox& box) {
-  std::istringstream in(text);
-  int x, y, w, h;
-  std::string rest;
-  if (!(in >> x >> y >> w >> h) || (in >> rest) || w < 1 || h < 1) return false;
-  box = posekit::PixelBox{x, y, x + w - 1, y + h - 1};
-  return true;
-}
-
-bool load(const std::string& path, posekit::Image<Rgb8>& frame, std::string& error) {
-  std::vector<unsigned char> bytes;
-  int w = 0, h = 0;
-  if (!posekit_examples::read_rgb(path, bytes, w, h, error)) return false;
-  frame.resize(w, h);
-  std::memcpy(static_cast<void*>(frame.data()), bytes.data(), bytes.size());
-  return true;
 }
 
 /// The frame with the ellipse (its outline) and the window (its box) in the state's colour.
@@ -100,7 +81,7 @@ int run(const Settings& s, const typename posekit::track2d::ColorTracker<Histogr
   posekit::Image<Rgb8> frame;
   std::string error;
   const std::string first_path = posekit_examples::format_frame(s.pattern, s.first);
-  if (!load(first_path, frame, error)) return fail(error);
+  if (!posekit_examples::read_rgb(first_path, frame, error)) return fail(error);
   posekit::track2d::ColorTracker<Histogram, float> tracker(Histogram{}, options);
   if (const posekit::Status st = tracker.start(frame.view(), s.start); !st)
     return fail(first_path + ": cannot start from --window: " + st.message());
@@ -121,7 +102,7 @@ int run(const Settings& s, const typename posekit::track2d::ColorTracker<Histogr
       r.mass_ratio = r.density_ratio = 1;
     } else {
       const std::string path = posekit_examples::format_frame(s.pattern, k);
-      if (!load(path, frame, error)) {
+      if (!posekit_examples::read_rgb(path, frame, error)) {
         if (s.last >= 0) return fail(error);
         break;
       }
@@ -181,7 +162,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 4.0));
   app.add_option("--blank-frames", blank_text, "frames to replace by black ones, e.g. \"21-30,40\" (tests re-acquisition)");
   if (const int code = posekit_examples::parse(app, argc, argv); code >= 0) return code;
-  if (!parse_window(window_text, s.start)) {
+  if (!posekit_examples::parse_pixel_window(window_text, s.start)) {
     std::fprintf(stderr, "--window: expected \"x y w h\" with w, h >= 1, got \"%s\"\n", window_text.c_str());
     return 2;
   }

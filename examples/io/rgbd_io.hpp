@@ -10,6 +10,7 @@
 
 #include <posekit/core/image.hpp>
 #include <posekit/core/types.hpp>
+#include <posekit/track2d/histogram.hpp>
 
 #include <nlohmann/json.hpp>
 
@@ -124,6 +125,27 @@ inline bool read_rgb(const std::string& path, std::vector<unsigned char>& rgb, i
   return detail::read_image_bytes(path, "colour image", bytes, error) &&
          decode_rgb(detail::as_bytes(bytes), bytes.size(), path, rgb, width, height, error);
 }
+/// An 8-bit RGB image as track2d's pixels (the same bytes, R G B).
+inline bool read_rgb(const std::string& path, posekit::Image<posekit::track2d::Rgb8>& image, std::string& error) {
+  std::vector<unsigned char> bytes;
+  int width = 0, height = 0;
+  if (!read_rgb(path, bytes, width, height, error)) return false;
+  image.resize(width, height);
+  std::memcpy(static_cast<void*>(image.data()), bytes.data(), bytes.size());
+  return true;
+}
+
+/// A window "x y w h" (top-left corner, width and height, pixels; w, h >= 1) as the PixelBox it
+/// covers; false for anything else.
+inline bool parse_pixel_window(const std::string& text, posekit::PixelBox& box) {
+  std::istringstream in(text);
+  int x, y, w, h;
+  std::string rest;
+  if (!(in >> x >> y >> w >> h) || (in >> rest) || w < 1 || h < 1) return false;
+  box = posekit::PixelBox{x, y, x + w - 1, y + h - 1};
+  return true;
+}
+
 inline bool read_grey(const std::string& path, posekit::Image<std::uint8_t>& grey, std::string& error) {
   std::string bytes;
   return detail::read_image_bytes(path, "frame", bytes, error) &&

@@ -19,6 +19,7 @@
 #include <Eigen/SVD>
 
 #include <cmath>
+#include <cstddef>
 
 namespace posekit {
 namespace geometry {
@@ -35,6 +36,21 @@ inline Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& Sigma, Eigen::Vec
   if (s) *s = d;
   if (singular_values) *singular_values = svd.singularValues();
   return svd.matrixU() * d.asDiagonal() * svd.matrixV().transpose();
+}
+
+/// The centroid c of n points (written to `centroid`) and their scatter
+/// sum_i (X_i - c)(X_i - c)^T, in double for either Scalar. Precondition: n > 0, points finite.
+template <typename Scalar>
+Eigen::Matrix3d centred_scatter(const Vector3<Scalar>* points, std::size_t n, Eigen::Vector3d& centroid) {
+  centroid.setZero();
+  for (std::size_t i = 0; i < n; ++i) centroid += points[i].template cast<double>();
+  centroid /= double(n);
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d d = points[i].template cast<double>() - centroid;
+    A += d * d.transpose();
+  }
+  return A;
 }
 
 template <typename Scalar>

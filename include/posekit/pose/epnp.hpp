@@ -229,20 +229,14 @@ Status epnp(const Vector3<Scalar>* bearings_camera, const Vector3<Scalar>* point
             Isometry3<Scalar>& T_camera_object) {
   if (n < 4 || bearings_camera == nullptr || points_object == nullptr)
     return Status(StatusCode::TooFewCorrespondences, "pose::epnp needs at least 4 points");
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   for (std::size_t i = 0; i < n; ++i) {
     if (!bearings_camera[i].allFinite() || !points_object[i].allFinite())
       return Status(StatusCode::NonFinite, "pose::epnp: a bearing or point is not finite");
     if (!(bearings_camera[i].z() > 0))
       return Status(StatusCode::InvalidArgument, "pose::epnp: a bearing is at or behind the image plane");
-    centroid += points_object[i].template cast<double>();
   }
-  centroid /= double(n);
-  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
-  for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::Vector3d d = points_object[i].template cast<double>() - centroid;
-    A += d * d.transpose();
-  }
+  Eigen::Vector3d centroid;
+  const Eigen::Matrix3d A = geometry::centred_scatter(points_object, n, centroid);
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> pca(A / double(n));
   const Eigen::Vector3d spread = pca.eigenvalues();  // ascending
   if (pca.info() != Eigen::Success || !(spread[1] > 1e-12 * spread[2]) || !(spread[2] > 0))

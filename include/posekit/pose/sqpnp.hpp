@@ -226,20 +226,14 @@ Status sqpnp(const Vector3<Scalar>* bearings_camera, const Vector3<Scalar>* poin
              Isometry3<Scalar>& T_camera_object, SqpnpSummary* summary = nullptr, const SqpnpOptions& options = SqpnpOptions{}) {
   if (n < 4 || bearings_camera == nullptr || points_object == nullptr)
     return Status(StatusCode::TooFewCorrespondences, "pose::sqpnp needs at least 4 points");
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   for (std::size_t i = 0; i < n; ++i) {
     if (!bearings_camera[i].allFinite() || !points_object[i].allFinite())
       return Status(StatusCode::NonFinite, "pose::sqpnp: a bearing or point is not finite");
     if (!(bearings_camera[i].template cast<double>().squaredNorm() > 0))
       return Status(StatusCode::InvalidArgument, "pose::sqpnp: a bearing is zero");
-    centroid += points_object[i].template cast<double>();
   }
-  centroid /= double(n);
-  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
-  for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::Vector3d d = points_object[i].template cast<double>() - centroid;
-    A += d * d.transpose();
-  }
+  Eigen::Vector3d centroid;
+  const Eigen::Matrix3d A = geometry::centred_scatter(points_object, n, centroid);
   const Eigen::Vector3d spread = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(A, Eigen::EigenvaluesOnly).eigenvalues();
   if (!(spread[1] > 1e-12 * spread[2]) || !(spread[2] > 0))
     return Status(StatusCode::Degenerate, "pose::sqpnp: the object points are coincident or collinear");
