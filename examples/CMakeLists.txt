@@ -102,7 +102,31 @@ if(POSEKIT_BUILD_TESTS)
              --depth ${POSEKIT_RBT}/depth/depth_image_%04d.png --depth-scale 0.001
              --intrinsics "607.178466796875 607.2342529296875 321.39129638671875 241.91822814941406"
              --first 0 --last 9 --init ${POSEKIT_RBT}/init/dragon.json --poses track_depth_dragon.txt)
+    # Started from a window alone (--init-window, depth/window_init.hpp), with depth frames 45-54
+    # blanked: they must be Lost, CAMSHIFT's window must re-seed the tracker within 3 frames of
+    # the data's return, and from then on the object must stay within 20 mm of a run from the
+    # given pose without blanks.
+    find_package(Python3 REQUIRED COMPONENTS Interpreter)
+    set(rbt_frames --depth ${POSEKIT_RBT}/depth/depth_image_%04d.png --color ${POSEKIT_RBT}/color/color_image_%04d.jpg
+        --depth-scale 0.001 --intrinsics "607.178466796875 607.2342529296875 321.39129638671875 241.91822814941406"
+        --first 0 --last 98 --model-z-up)
+    foreach(case "cube;195 243 148 128" "dragon;451 306 127 70")
+      list(GET case 0 object)
+      list(GET case 1 window)
+      set(model --model ${POSEKIT_RBT}/models/${object}/${object}.obj)
+      add_test(NAME track_depth_rbt_${object}_reference COMMAND track_depth ${model} ${rbt_frames}
+               --init ${POSEKIT_RBT}/init/${object}.json --poses rbt_${object}_reference.txt)
+      set_tests_properties(track_depth_rbt_${object}_reference PROPERTIES FIXTURES_SETUP rbt_${object}_reference)
+      add_test(NAME track_depth_rbt_${object}_reseeded
+               COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/tests/cli/check_reseed.py rbt_${object}_reseeded.csv
+                       rbt_${object}_reseeded.txt rbt_${object}_reference.txt 45 54 3 20 -- $<TARGET_FILE:track_depth> ${model}
+                       ${rbt_frames} --init-window ${window} --blank-frames 45-54 --poses rbt_${object}_reseeded.txt
+                       --csv rbt_${object}_reseeded.csv)
+      set_tests_properties(track_depth_rbt_${object}_reseeded PROPERTIES FIXTURES_REQUIRED rbt_${object}_reference)
+    endforeach()
   endif()
+  posekit_cli_error_test(track_depth_needs_a_start "give --init POSE or --init-window" track_depth --model m.obj
+                         --depth d_%04d.png --intrinsics "500 500 320 240" --poses /dev/null)
   # The castle: a .cao model, a separate depth camera with inverse Brown-Conrady distortion and
   # depth-to-colour extrinsics, overlays through the colour camera.
   set(POSEKIT_CASTLE ${PROJECT_SOURCE_DIR}/../shared/data/visp_castel_rgbd)

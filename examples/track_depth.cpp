@@ -23,10 +23,17 @@
 // string "tx ty tz qx qy qz qw". --redetect (OpenCV's ORB; io/redetect.hpp) learns keyframes of
 // the colour frames at Tracking poses and re-initialises the tracker on a frame it is not
 // confident on from the frame's features matched to them (the CSV adds keyframes, redetect and
-// redetect_inliers); --blank-frames empties the listed frames. Exit 0 on success, 1 for a file or data error (the message
+// redetect_inliers); --blank-frames empties the listed frames.
+// --init-window "x y w h" (depth-image pixels: top-left corner, width, height) replaces --init:
+// the model is found in the first depth frame inside that window (depth/window_init.hpp).
+// With --color as well (registered colour), CAMSHIFT follows the object's colours, learnt
+// under its silhouette at the found pose, and a frame the tracker calls Lost is searched
+// again from CAMSHIFT's window (the CSV adds reseed: tried, found or -). Exit 0 on success, 1 for a file or data error (the message
 // names the file), 2 for a usage error.
 
 #include <posekit/depth/tracker.hpp>
+#include <posekit/depth/window_init.hpp>
+#include <posekit/track2d/camshift.hpp>
 
 #include "io/cli.hpp"
 #include "io/cao_io.hpp"
@@ -86,6 +93,79 @@ void draw_model(std::vector<unsigned char>& rgb, int W, int H, const posekit::re
     }
 }
 
+/// CAMSHIFT beside the depth tracker (--init-window with --color): the object's colours are
+/// learnt under its silhouette at the found pose, and its window followed on every colour frame
+/// (--blank-frames empties the depth only), so a lost depth tracker can search it again.
+template <typename Camera>
+class ColorReseeder {
+ public:
+  bool active() const { return active_; }
+  /// The window a lost tracker is searched in (depth pixels = colour pixels: registered).
+  posekit::PixelBox box() const { return tracker_.window().box(); }
+
+  bool start(const std::string& path, const Camera& camera, const posekit::render::MeshView<Scalar>& mesh,
+             const posekit::Isometry3<Scalar>& T_camera_object, std::string& error) {
+    if (!posekit_examples::read_rgb(path, image_, error)) return false;
+    if (image_.width() != camera.width() || image_.height() != camera.height()) {
+      error = path + ": not the depth frames' size (CAMSHIFT's re-seeding needs colour registered to the depth)";
+      return false;
+    }
+    renderer_.render(mesh, camera.projection(), T_camera_object, maps_);
+    if (maps_.bounds.empty()) {
+      error = "--init-window: the model found shows nothing in " + path;
+      return false;
+    }
+    mask_ = posekit::Image<std::uint8_t>(image_.width(), image_.height(), 0);
+    for (int y = maps_.bounds.y0; y <= maps_.bounds.y1; ++y)
+      for (int x = maps_.bounds.x0; x <= maps_.bounds.x1; ++x) mask_(x, y) = maps_.face(x, y) >= 0 ? 255 : 0;
+    if (const posekit::Status s = tracker_.start(image_.view(), maps_.bounds, mask_.view()); !s) {
+      error = path + ": CAMSHIFT: " + s.message();
+      return false;
+    }
+    active_ = true;
+    return true;
+  }
+
+  /// CAMSHIFT on the frame at `path`; a frame the depth tracker calls Tracking first moves the
+  /// window onto the model's projected box at its pose, so the window does not drift.
+  bool follow(const std::string& path, const Camera& camera, const posekit::render::MeshView<Scalar>& mesh,
+              const posekit::depth::FrameReport<Scalar>& depth_report, std::string& error) {
+    if (!posekit_examples::read_rgb(path, image_, error)) return false;
+    if (depth_report.state == posekit::TrackingState::Tracking) {
+      posekit::PixelBox box;
+      for (std::size_t i = 0; i < mesh.vertex_count; ++i) {
+        posekit::Vector2<Scalar> pixel;
+        if (camera.project(depth_report.T_camera_object * mesh.vertices[i], pixel))
+          box.add(static_cast<int>(pixel.x()), static_cast<int>(pixel.y()));
+      }
+      box = box.dilated(0, camera.width(), camera.height());
+      if (!box.empty()) tracker_.relocate(posekit::track2d::Window<Scalar>::from_box(box));
+    }
+    const posekit::track2d::ColorTrackReport<Scalar> report = tracker_.track(image_.view());
+    if (!report.status) {
+      error = path + ": CAMSHIFT: " + report.status.message();
+      return false;
+    }
+    return true;
+  }
+
+ private:
+  using ColorTracker = posekit::track2d::ColorTracker<posekit::track2d::ColorHistogram<16>, Scalar>;
+  /// The window keeps the model's projected size (max_growth 1: mean-shift moves it, CAMSHIFT's
+  /// moments do not resize it), so similar colours beside the object cannot swell it.
+  static typename ColorTracker::Options options() {
+    typename ColorTracker::Options o;
+    o.max_growth = 1;
+    return o;
+  }
+  ColorTracker tracker_{posekit::track2d::ColorHistogram<16>{}, options()};
+  posekit::Image<posekit::track2d::Rgb8> image_;
+  posekit::Image<std::uint8_t> mask_;
+  posekit::render::Renderer<Scalar> renderer_;
+  posekit::render::RenderMaps<Scalar> maps_;
+  bool active_ = false;
+};
+
 }  // namespace
 
 /// Everything the tracking loop needs besides the camera (whose type carries the distortion).
@@ -95,6 +175,8 @@ struct Run {
   float depth_scale = 0.001f, depth_offset = 0.0f;
   int first = 0, last = -1, every = 10, threads = 1;
   bool no_velocity = false, redetect = false;
+  bool has_init_window = false;
+  posekit::PixelBox init_window;                                                      ///< --init-window (depth pixels)
   posekit_examples::FrameRanges blank;                                                ///< --blank-frames
   posekit::Isometry3<double> T_init_color = posekit::Isometry3<double>::Identity();   ///< --init (colour camera's cMo)
   posekit::Isometry3<double> T_depth_color = posekit::Isometry3<double>::Identity();  ///< --depth-M-color
@@ -112,8 +194,21 @@ int run(const Camera& camera, const Run& r, const posekit::render::Mesh<Scalar>&
   posekit::depth::DepthTracker<Camera> tracker(camera, options);
   if (posekit::Status s = tracker.status(); !s) return fail(std::string("tracker: ") + s.message());
   if (posekit::Status s = tracker.set_model(mesh.view()); !s) return fail(r.model_path + ": " + s.message());
-  if (posekit::Status s = tracker.reset(posekit::Isometry3<double>(r.T_depth_color * r.T_init_color).cast<Scalar>()); !s)
+  posekit::depth::WindowInitializer<posekit::depth::DepthTracker<Camera>> initializer;
+  posekit::depth::WindowInitReport<Scalar> found_window;
+  if (r.has_init_window) {
+    const auto t0 = std::chrono::steady_clock::now();
+    if (posekit::Status s = initializer.initialise(tracker, depth.view(), r.init_window, found_window); !s)
+      return fail("--init-window: " + r.depth_path(r.first) + ": " + s.message());
+    std::printf("--init-window: the model found in %.1f ms (%d hypotheses, fitness %.3f, residual %.2f mm)\n",
+                std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count(), found_window.hypotheses,
+                double(found_window.best.fitness), double(found_window.best.rmse) * 1000);
+  } else if (posekit::Status s = tracker.reset(posekit::Isometry3<double>(r.T_depth_color * r.T_init_color).cast<Scalar>()); !s) {
     return fail("--init: " + std::string(s.message()));
+  }
+  ColorReseeder<Camera> reseeder;
+  if (r.has_init_window && !r.color_path(r.first).empty())
+    if (!reseeder.start(r.color_path(r.first), camera, mesh.view(), tracker.pose(), error)) return fail(error);
 
   std::ofstream poses(r.poses_path);
   if (!poses) return fail(r.poses_path + ": cannot write");
@@ -122,7 +217,7 @@ int run(const Camera& camera, const Run& r, const posekit::render::Mesh<Scalar>&
     csv.open(r.csv_path);
     if (!csv) return fail(r.csv_path + ": cannot write");
     csv << "frame,ms,iterations,model_points,inliers,fitness,residual_mm,conditioning,step_deg,step_mm,state"
-        << (r.redetect ? ",keyframes,redetect,redetect_inliers\n" : "\n");
+        << (r.redetect ? ",keyframes,redetect,redetect_inliers" : "") << (reseeder.active() ? ",reseed\n" : "\n");
   }
   // --redetect: ORB on the colour frames, in the colour camera (at depth_M_color) when it is
   // separate, else in the depth camera (registered colour).
@@ -154,9 +249,19 @@ int run(const Camera& camera, const Run& r, const posekit::render::Mesh<Scalar>&
     const auto t0 = std::chrono::steady_clock::now();
     const posekit::Status s = posekit_examples::track_with_redetection(
         tracker, depth.view(), grey, r.redetect ? &redetector : nullptr, report, found, outcome, T_tracker_detector);
-    const double t_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     if (!s && s != posekit::StatusCode::EmptyInput) return fail(r.depth_path(k) + ": " + s.message());
     if (!s) report.state = posekit::TrackingState::Lost;  // no depth where the object can be: a Lost frame
+    const char* reseed = "-";
+    if (reseeder.active()) {
+      if (!reseeder.follow(r.color_path(k), camera, mesh.view(), report, error)) return fail(error);
+      if (report.state == posekit::TrackingState::Lost && k != r.first) {
+        reseed = "tried";
+        if (initializer.initialise(tracker, depth.view(), reseeder.box(), found_window) && tracker.track(depth.view(), report) &&
+            report.state != posekit::TrackingState::Lost)
+          reseed = "found";
+      }
+    }
+    const double t_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     ms.push_back(t_ms);
     if (outcome == posekit_examples::Redetect::reinitialised) ++redetections;
     ++counts[static_cast<int>(report.state)];
@@ -171,6 +276,7 @@ int run(const Camera& camera, const Run& r, const posekit::render::Mesh<Scalar>&
                     double(report.step_translation) * 1000, posekit::depth::to_string(report.state));
       csv << row;
       if (r.redetect) csv << "," << redetector.keyframes() << "," << posekit_examples::to_string(outcome) << "," << found.inliers;
+      if (reseeder.active()) csv << "," << reseed;
       csv << "\n";
     }
     if (!r.overlay_dir.empty() && (k - r.first) % r.every == 0) {
@@ -243,7 +349,13 @@ int main(int argc, char** argv) {
                  "\"fx fy cx cy\" of the colour camera, for overlays with --depth-M-color");
   app.add_option("--first", r.first, "first frame index")->check(posekit_examples::non_negative());
   app.add_option("--last", r.last, "last frame index (inclusive; default: until a frame is missing)");
-  app.add_option("--init", init_spec, "initial cMo: 4x4 JSON file, ViSP .pos file, or \"tx ty tz qx qy qz qw\"")->required();
+  auto* init_opt = app.add_option("--init", init_spec, "initial cMo: 4x4 JSON file, ViSP .pos file, or \"tx ty tz qx qy qz qw\"");
+  std::string window_text;
+  auto* window_opt = app.add_option("--init-window", window_text,
+                                    "\"x y w h\": find the model in the first depth frame inside this window (top-left "
+                                    "corner, width, height in depth pixels) instead of --init; with --color, CAMSHIFT's "
+                                    "window re-seeds a lost tracker");
+  init_opt->excludes(window_opt);
   app.add_option("--poses", r.poses_path, "write one line per frame: frame tx ty tz qx qy qz qw (cMo)")->required();
   app.add_option("--csv", r.csv_path, "write per-frame figures (CSV)");
   app.add_option("--overlay", r.overlay_dir, "write overlay PNGs into this directory (must exist)");
@@ -257,6 +369,13 @@ int main(int argc, char** argv) {
   app.add_option("--blank-frames", blank_text, "frames to replace by empty ones, e.g. \"21-30,40\" (tests re-initialisation)");
   if (const int code = posekit_examples::parse(app, argc, argv); code >= 0) return code;
   if (depth_pattern.empty() && tum_dir.empty()) return fail("give --depth PATTERN or --tum DIR");
+  if (init_spec.empty() && window_text.empty()) return usage("give --init POSE or --init-window \"x y w h\"");
+  if (!window_text.empty()) {
+    if (!posekit_examples::parse_pixel_window(window_text, r.init_window))
+      return usage("--init-window \"" + window_text + "\": expected \"x y w h\" with w, h > 0");
+    if (!extrinsics_spec.empty()) return usage("--init-window needs registered depth (no --depth-M-color)");
+    r.has_init_window = true;
+  }
   if (!blank_text.empty() && !posekit_examples::parse_frame_ranges(blank_text, r.blank))
     return usage("--blank-frames \"" + blank_text + "\": expected frame ranges such as \"21-30,40\"");
   if (r.redetect && color_pattern.empty() && tum_dir.empty()) return usage("--redetect needs --color or --tum");
@@ -287,7 +406,7 @@ int main(int argc, char** argv) {
   if (!(cao ? posekit_examples::read_cao(r.model_path, mesh, error) : posekit_examples::read_mesh(r.model_path, mesh, error)))
     return fail(error);
   if (model_z_up) posekit_examples::turn_y_up_to_z_up(mesh);
-  if (!posekit_examples::parse_pose(init_spec, r.T_init_color, error)) return fail("--init " + error);
+  if (!init_spec.empty() && !posekit_examples::parse_pose(init_spec, r.T_init_color, error)) return fail("--init " + error);
   if (!extrinsics_spec.empty() && !posekit_examples::parse_pose(extrinsics_spec, r.T_depth_color, error))
     return fail("--depth-M-color " + error);
   float cfx = 0, cfy = 0, ccx = 0, ccy = 0;

@@ -48,6 +48,7 @@ add_executable(posekit_tests
   test_edge.cpp
   test_edge_texture.cpp
   test_track2d.cpp
+  test_window_init.cpp
   $<TARGET_OBJECTS:posekit_catch_main>)
 target_link_libraries(posekit_tests PRIVATE posekit_register_instances Catch2::Catch2 posekit_warnings)
 posekit_test_target(posekit_tests)
@@ -60,6 +61,7 @@ posekit_unity_group(depth test_render.cpp test_depth.cpp)
 posekit_unity_group(track test_dense_depth.cpp test_projective_depth.cpp test_joint.cpp)
 posekit_unity_group(edge test_edge.cpp test_edge_texture.cpp)
 posekit_unity_group(track2d test_track2d.cpp)
+posekit_unity_group(window_init test_window_init.cpp)
 # OpenMP is optional for the library; the tests use it when present, so the thread-count
 # determinism test runs two real threads.
 find_package(OpenMP)

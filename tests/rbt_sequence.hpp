@@ -11,6 +11,7 @@
 #include "support.hpp"
 
 #include <posekit/depth/tracker.hpp>
+#include <posekit/depth/window_init.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -18,6 +19,18 @@
 #include <vector>
 
 namespace posekit_test {
+
+/// The model's projected bounding box at T (the rbt camera), grown by `margin` pixels: the
+/// window a 2D tracker would give.
+inline posekit::PixelBox rbt_window(const posekit::render::Mesh<float>& mesh, const posekit::Isometry3<double>& T, int margin) {
+  posekit::PixelBox box;
+  for (const auto& v : mesh.vertices) {
+    const Eigen::Vector3d p = T * v.cast<double>();
+    box.add(static_cast<int>(607.178466796875 * p.x() / p.z() + 321.39129638671875),
+            static_cast<int>(607.2342529296875 * p.y() / p.z() + 241.91822814941406));
+  }
+  return box.dilated(margin, 640, 480);
+}
 
 /// The AprilTag board in camera k (cMg: apriltag_data.json's "grid" entry k).
 inline posekit::Isometry3<double> board_pose(const nlohmann::json& grid, int k) {
@@ -42,6 +55,9 @@ struct RbtRun {
   std::vector<bool> tracked;                      ///< per frame: reported Tracking
   std::vector<posekit::Isometry3<double>> poses;  ///< per frame: the tracker's cMo
   std::vector<double> ms;
+  /// With a start window: the pose found in frame 0 (before tracking it) and the time taken.
+  posekit::Isometry3<double> T_found = posekit::Isometry3<double>::Identity();
+  double found_ms = 0;
   static double percentile(std::vector<double> v, double q) {
     if (v.empty()) return 0;
     std::sort(v.begin(), v.end());
@@ -51,7 +67,7 @@ struct RbtRun {
 
 template <template <typename> class Metric = posekit::icp::Symmetric>
 RbtRun run_rbt(const std::string& dir, const std::string& object, const posekit::depth::TrackerOptions<float>& options = {},
-               int frames = full_or_instrumented(99, 30)) {
+               int frames = full_or_instrumented(99, 30), const posekit::PixelBox* start_window = nullptr) {
   RbtRun run;
   posekit::render::Mesh<float> mesh;
   if (!posekit_examples::read_mesh(dir + "/models/" + object + "/" + object + ".obj", mesh, run.error)) return run;
@@ -72,8 +88,21 @@ RbtRun run_rbt(const std::string& dir, const std::string& object, const posekit:
       posekit::camera::Pinhole<float>(607.178466796875f, 607.2342529296875f, 321.39129638671875f, 241.91822814941406f, 640, 480));
   posekit::depth::DepthTracker<Camera, Metric> tracker(camera, options);
   tracker.set_model(mesh.view());
-  tracker.reset(cMo0.cast<float>());
   posekit::Image<float> depth;
+  if (start_window) {  // the pose from the window alone (depth/window_init.hpp)
+    if (!posekit_examples::read_depth(dir + "/depth/depth_image_0000.png", 0.001f, depth, run.error)) return run;
+    posekit::depth::WindowInitializer<decltype(tracker)> init;
+    posekit::depth::WindowInitReport<float> found;
+    const auto t0 = std::chrono::steady_clock::now();
+    if (const posekit::Status s = init.initialise(tracker, depth.view(), *start_window, found); !s) {
+      run.error = std::string("WindowInitializer: ") + s.message();
+      return run;
+    }
+    run.found_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    run.T_found = tracker.pose().template cast<double>();
+  } else {
+    tracker.reset(cMo0.cast<float>());
+  }
   posekit::depth::FrameReport<float> report;
   std::vector<posekit::Isometry3<double>>& estimates = run.poses;
   std::vector<bool> tracked;

@@ -8,6 +8,7 @@
 #include <posekit/depth/odometry.hpp>
 #include <posekit/depth/synthetic.hpp>
 #include <posekit/depth/tracker.hpp>
+#include <posekit/depth/window_init.hpp>
 #include <posekit/edge/modality.hpp>
 #include <posekit/edge/texture_modality.hpp>
 #include <posekit/edge/synthetic.hpp>
@@ -299,6 +300,24 @@ TEST_CASE("rendering and depth tracking allocate nothing after the first frame",
     CHECK(allocations_in([&] { skeleton.track(frame, skeleton_report); }) == 0);
     CHECK(skeleton_report.state == TrackingState::Tracking);
   }
+}
+
+TEST_CASE("a second start from a window allocates nothing", "[alloc][depth][init]") {
+  using S = float;
+  depth::SyntheticSequence<S> seq;
+  Image<S> depth_a, depth_b;
+  Isometry3<S> T_a, T_b;
+  REQUIRE(seq.frame(20, depth_a, T_a));
+  REQUIRE(seq.frame(21, depth_b, T_b));
+  using Tracker = depth::DepthTracker<camera::PinholeCamera<S>>;
+  Tracker tracker(seq.camera());
+  REQUIRE(tracker.set_model(seq.model().view()));
+  depth::WindowInitializer<Tracker> init;
+  depth::WindowInitReport<S> report;
+  const PixelBox window{220, 140, 420, 340};
+  REQUIRE(init.initialise(tracker, depth_a.view(), window, report));  // sizes every buffer
+  CHECK(allocations_in([&] { init.initialise(tracker, depth_b.view(), window, report); }) == 0);
+  CHECK(report.status);
 }
 
 TEST_CASE("edge tracking allocates nothing after the first frame", "[alloc][edge]") {

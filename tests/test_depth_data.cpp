@@ -101,6 +101,58 @@ TEST_CASE("Depth tracking of the real dragon: 99 frames, ViSP's 5.5 deg at the 9
   check_never_wrong_tracking(dragon, "dragon");
 }
 
+namespace {
+/// The smallest angle (degrees) between R and R_ref G over the cube's 24 rotations G (the
+/// signed permutation matrices of determinant +1): the cube's rotation error up to its symmetry.
+double cube_symmetric_deg(const posekit::Matrix3<double>& R, const posekit::Matrix3<double>& R_ref) {
+  double best = 180;
+  const int order[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
+  for (const auto& p : order)
+    for (int signs = 0; signs < 8; ++signs) {
+      Eigen::Matrix3d G = Eigen::Matrix3d::Zero();
+      for (int r = 0; r < 3; ++r) G(r, p[r]) = (signs >> r & 1) ? -1 : 1;
+      if (G.determinant() > 0)
+        best = std::min(best, posekit::so3::angular_distance(R, Eigen::Matrix3d(R_ref * G)) * 180 / posekit::kPi);
+    }
+  return best;
+}
+}  // namespace
+
+TEST_CASE("The rbt dragon and cube found from a window alone in frame 0, then tracked as well as from the given pose",
+          "[data][depth][init]") {
+  if (!have_rbt()) return;
+  for (const std::string object : {"dragon", "cube"}) {
+    posekit::render::Mesh<float> mesh;
+    posekit::Isometry3<double> cMo0;
+    std::string error;
+    REQUIRE(posekit_examples::read_mesh(kRbt + "/models/" + object + "/" + object + ".obj", mesh, error));
+    posekit_examples::turn_y_up_to_z_up(mesh);
+    REQUIRE(posekit_examples::parse_pose(kRbt + "/init/" + object + ".json", cMo0, error));
+    // The window a 2D tracker would give: the model's box at the given pose, 5 px loose.
+    const posekit::PixelBox window = posekit_test::rbt_window(mesh, cMo0, 5);
+    const posekit_test::RbtRun given = posekit_test::run_rbt(kRbt, object);
+    const posekit_test::RbtRun found = posekit_test::run_rbt(kRbt, object, {}, int(given.poses.size()), &window);
+    REQUIRE(given.error.empty());
+    REQUIRE(found.error.empty());
+    const double mm = (found.T_found.translation() - cMo0.translation()).norm() * 1000;
+    const double deg = object == "cube" ? cube_symmetric_deg(found.T_found.linear(), cMo0.linear())
+                                        : posekit::se3::rotation_distance(found.T_found, cMo0) * 180 / posekit::kPi;
+    const double p90_mm = posekit_test::RbtRun::percentile(found.trans_m, 0.9) * 1000;
+    const double p90_deg = posekit_test::RbtRun::percentile(found.rot_deg, 0.9);
+    const double given_mm = posekit_test::RbtRun::percentile(given.trans_m, 0.9) * 1000;
+    const double given_deg = posekit_test::RbtRun::percentile(given.rot_deg, 0.9);
+    WARN(object << " from its window: " << mm << " mm / " << deg << " deg from the given initial pose"
+                << (object == "cube" ? " (up to the cube's 24 rotations)" : "") << " in " << found.found_ms
+                << " ms; 90th percentile " << p90_mm << " mm / " << p90_deg << " deg against " << given_mm << " mm / "
+                << given_deg << " deg from the given pose; Tracking " << found.tracking << ", Lost " << found.lost);
+    CHECK(mm < 20);
+    CHECK(deg < 15);
+    CHECK(found.lost == 0);
+    CHECK(p90_mm <= 1.1 * given_mm);
+    CHECK(p90_deg <= 1.1 * given_deg);
+  }
+}
+
 // The castle's depth camera is separate from the colour one and distorted (inverse
 // Brown-Conrady); its model is a ViSP .cao.
 TEST_CASE("Depth tracking of the real castle: frames 0-20 Tracking, near ViSP's frame-20 pose", "[data][depth][castle]") {

@@ -283,3 +283,41 @@ TEST_CASE("render: bad input gives a Status and leaves the maps untouched", "[re
   CHECK(renderer.render(box.view(), K, Isometry3<S>::Identity(), maps, o).code() == StatusCode::InvalidArgument);
   CHECK(maps.covered == before);
 }
+
+TEMPLATE_TEST_CASE("cluster_vertices: a coarser mesh within a cell of the original, rendered alike", "[render]", float, double) {
+  using S = TestType;
+  const Mesh<S> fine = make_cylinder<S>(S(0.04), S(0.08), 256);  // 2 mm between rim vertices
+  const S cell = S(0.006);
+  Mesh<S> coarse;
+  REQUIRE(cluster_vertices(fine.view(), cell, coarse));
+  REQUIRE(coarse.view().validate());
+  CHECK(coarse.triangles.size() * 3 < fine.triangles.size());
+  // Every merged vertex is the mean of originals in one cube: within its diagonal of one.
+  for (const Vector3<S>& v : coarse.vertices) {
+    S nearest = S(1);
+    for (const Vector3<S>& u : fine.vertices) nearest = std::min(nearest, (u - v).norm());
+    CHECK(nearest <= std::sqrt(S(3)) * cell);
+  }
+  // Seen from 0.5 m by a 160 x 120 camera (3.3 mm pixels) the two silhouettes nearly agree.
+  const camera::Pinhole<S> camera(S(150), S(150), S(79.5), S(59.5), 160, 120);
+  Isometry3<S> T = Isometry3<S>::Identity();
+  T.linear() = Eigen::AngleAxis<S>(S(1.1), Vector3<S>(1, 0.3, 0).normalized()).toRotationMatrix();
+  T.translation() = Vector3<S>(0, 0, S(0.5));
+  Renderer<S> renderer;
+  RenderMaps<S> a, b;
+  REQUIRE(renderer.render(fine.view(), camera, T, a));
+  REQUIRE(renderer.render(coarse.view(), camera, T, b));
+  int both = 0, either = 0;
+  for (int y = 0; y < 120; ++y)
+    for (int x = 0; x < 160; ++x) {
+      both += a.face(x, y) >= 0 && b.face(x, y) >= 0;
+      either += a.face(x, y) >= 0 || b.face(x, y) >= 0;
+    }
+  CHECK(double(both) / double(either) > 0.9);
+  // Bad input: the output is left as it was.
+  const std::size_t before = coarse.triangles.size();
+  CHECK(cluster_vertices(fine.view(), S(0), coarse).code() == StatusCode::InvalidArgument);
+  CHECK(cluster_vertices(fine.view(), S(1), coarse).code() == StatusCode::InvalidArgument);  // one cube holds it all
+  CHECK(cluster_vertices(MeshView<S>{}, cell, coarse).code() == StatusCode::EmptyInput);
+  CHECK(coarse.triangles.size() == before);
+}

@@ -267,7 +267,26 @@ TEMPLATE_TEST_CASE("track2d bad input: a named Status and the state unchanged", 
   Image<Rgb8> other(60, 60);
   CHECK(tracker.track(other.view()).status.code() == StatusCode::SizeMismatch);
   CHECK(tracker.start(im.view(), PixelBox{300, 300, 310, 310}).code() == StatusCode::OutOfImage);
+  CHECK(tracker.relocate(Window<S>{S(50), S(40), S(0), S(10)}).code() == StatusCode::InvalidArgument);
+  CHECK(ColorTracker<Hist, S>().relocate(before).code() == StatusCode::InvalidArgument);  // not started
   CHECK(tracker.window().cx == before.cx);
   CHECK(tracker.window().width == before.width);
   CHECK(tracker.state() == TrackingState::Tracking);
+}
+
+TEST_CASE("ColorTracker::relocate moves the window the next frame starts from", "[track2d]") {
+  std::mt19937 rng(4);
+  // Two targets of one colour: relocated onto the second, the tracker follows it.
+  Image<Rgb8> im = target_image(200, 120, 50, 60, 12, 10, 0, Rgb8{30, 200, 40}, rng);
+  for (int y = 50; y <= 70; ++y)
+    for (int x = 138; x <= 162; ++x) im(x, y) = im(x - 100, y);
+  ColorTracker<Hist, float> tracker;
+  REQUIRE(tracker.start(im.view(), PixelBox{36, 48, 64, 72}));
+  REQUIRE(tracker.relocate(Window<float>{145.f, 58.f, 28.f, 24.f}));
+  CHECK(tracker.window().cx == 145.f);
+  CHECK(tracker.state() == TrackingState::Tracking);
+  const ColorTrackReport<float> r = tracker.track(im.view());
+  REQUIRE(r.status);
+  CHECK(std::abs(r.ellipse.cx - 150.f) < 1.f);
+  CHECK(std::abs(r.ellipse.cy - 60.f) < 1.f);
 }

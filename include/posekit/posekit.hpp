@@ -61,6 +61,7 @@
 #include <posekit/depth/dense.hpp>
 #include <posekit/depth/projective.hpp>
 #include <posekit/depth/tracker.hpp>
+#include <posekit/depth/window_init.hpp>
 #include <posekit/edge/control_points.hpp>
 #include <posekit/edge/model.hpp>
 #include <posekit/edge/primitives.hpp>

@@ -159,5 +159,23 @@ typename DerivedA::Scalar angular_distance(const Eigen::MatrixBase<DerivedA>& R_
   return log((R_a.transpose() * R_b).eval()).norm();
 }
 
+/// Sample i (0 <= i < n) of n rotations spread evenly over SO(3): Alexa's super-Fibonacci
+/// spiral (CVPR 2022, Algorithm 1), the unit quaternion
+///
+///     s = i + 1/2,  r = sqrt(s / n),  R = sqrt(1 - s / n),  a = 2 pi s / sqrt(2),  b = 2 pi s / psi,
+///     q = (x, y, z, w) = (r sin a, r cos a, R sin b, R cos b),     psi^4 = psi + 4 (psi = 1.5337...).
+///
+/// Deterministic and low-discrepancy for every n (no grid size to round to); the samples'
+/// covering radius shrinks as n^(-1/3). Precondition: n > 0.
+template <typename Scalar>
+Matrix3<Scalar> super_fibonacci(std::size_t i, std::size_t n) {
+  constexpr double kPsi = 1.533751168755204288118041;
+  const double s = double(i) + 0.5, t = s / double(n);
+  const double r = std::sqrt(t), R = std::sqrt(1 - t);
+  const double a = 2 * kPi * s / std::sqrt(2.0), b = 2 * kPi * s / kPsi;
+  const Eigen::Quaterniond q(R * std::cos(b), r * std::sin(a), r * std::cos(a), R * std::sin(b));
+  return q.normalized().toRotationMatrix().cast<Scalar>();
+}
+
 }  // namespace so3
 }  // namespace posekit

@@ -240,6 +240,19 @@ struct FrameReport {
   track::Reason reason = track::Reason::NotSolved;  ///< why the state (track/gate.hpp)
 };
 
+/// One pose hypothesis refined against a prepared frame (DepthTracker::refine_hypothesis).
+template <typename Scalar>
+struct HypothesisFit {
+  Status status = Status(StatusCode::EmptyInput, "no hypothesis refined");
+  Isometry3<Scalar> T_camera_object = Isometry3<Scalar>::Identity();  ///< the refined pose
+  int level = 0;                                                      ///< the finest level aligned (the figures below are its)
+  std::size_t model_points = 0;                                       ///< visible model points there
+  Scalar fitness = 0;                                                 ///< inliers / model_points
+  Scalar rmse = 0;                                                    ///< inlier RMSE, metres
+  Scalar see_through = 0;  ///< fraction of model points with the sensor's surface clearly behind them
+  int iterations = 0;      ///< ICP iterations over the levels
+};
+
 template <typename Camera_, template <typename> class Metric_ = icp::Symmetric>
 class DepthTracker {
  public:
@@ -282,6 +295,9 @@ class DepthTracker {
     return Status::ok();
   }
 
+  /// The model set_model gave (empty before).
+  const render::MeshView<Scalar>& model() const { return mesh_; }
+
   /// Starts (or restarts) tracking from T_camera_object; velocity is zeroed. NonFinite for a
   /// non-finite pose, BehindCamera when the model's origin is not in front of the camera.
   Status reset(const Isometry3<Scalar>& T_camera_object) {
@@ -308,6 +324,61 @@ class DepthTracker {
   /// tracker) instead of constant velocity.
   Status track(const ImageView<const Scalar>& depth, const Isometry3<Scalar>& prediction, FrameReport<Scalar>& report) {
     return track(depth, &prediction, report);
+  }
+
+  /// Pose hypotheses (start from a window, re-acquisition): computes the live pyramid of
+  /// `depth` (metres) within `region` (level-0 pixels; nullptr: the whole image) once, for
+  /// refine_hypothesis. Neither changes the pose, velocity or state; track() computes its own.
+  /// SizeMismatch / EmptyInput for a bad image, InvalidArgument without a model.
+  Status prepare_hypotheses(const ImageView<const Scalar>& depth, const PixelBox* region = nullptr) {
+    prepared_ = false;
+    if (Status s = construction_status(); !s) return s;
+    if (!has_model_) return Status(StatusCode::InvalidArgument, "DepthTracker: no model (call set_model)");
+    if (Status s = live_.compute(depth, region); !s) return s;
+    prepared_ = true;
+    return Status::ok();
+  }
+
+  /// Aligns the model from T_camera_object to the prepared frame by the levels' ICP, coarsest
+  /// to `finest_level` (a level with fewer than `min_points` visible model points is skipped),
+  /// and reports the finest level's fit. InvalidArgument before prepare_hypotheses or for a
+  /// level out of range, NonFinite / BehindCamera for such a pose, TooFewCorrespondences when
+  /// the finest level sees too little of the model. Allocates nothing once track() has run.
+  Status refine_hypothesis(const Isometry3<Scalar>& T_camera_object, int finest_level, HypothesisFit<Scalar>& fit,
+                           std::size_t min_points = 50) {
+    fit = HypothesisFit<Scalar>{};
+    fit.T_camera_object = T_camera_object;
+    min_points = std::max<std::size_t>(min_points, 6);
+    if (!prepared_) return fit.status = Status(StatusCode::InvalidArgument, "DepthTracker: no prepared frame");
+    if (finest_level < 0 || finest_level >= options_.pyramid.levels)
+      return fit.status = Status(StatusCode::InvalidArgument, "DepthTracker: the level is not in the pyramid");
+    if (!T_camera_object.matrix().allFinite())
+      return fit.status = Status(StatusCode::NonFinite, "DepthTracker: the hypothesis is not finite");
+    if (!(T_camera_object.translation().z() > Scalar(0)))
+      return fit.status = Status(StatusCode::BehindCamera, "DepthTracker: the hypothesis is behind the camera");
+    const Isometry3<Scalar> T = se3::normalized(T_camera_object);
+    Isometry3<Scalar> T_live_ref = Isometry3<Scalar>::Identity();
+    for (int l = options_.pyramid.levels - 1; l >= finest_level; --l) {
+      if (Status s = model_source(l, T); !s) return fit.status = s;
+      Level& L = levels_[static_cast<std::size_t>(l)];
+      if (L.source_points.size() < min_points) {
+        if (l > finest_level) continue;
+        return fit.status = Status(StatusCode::TooFewCorrespondences, "DepthTracker: too little of the hypothesis is visible");
+      }
+      Icp& icp = icps_[static_cast<std::size_t>(l)];
+      if (Status s = icp.set_target(live_.cloud(l)); !s) return fit.status = s;
+      const bool aligned =
+          detail::align_level(icp, L.source_points, L.source_normals, T_live_ref, icp_report_, fit.iterations, Scalar(0));
+      if (l == finest_level && !aligned) return fit.status = icp_report_.status;
+    }
+    const Level& fine = levels_[static_cast<std::size_t>(finest_level)];
+    fit.level = finest_level;
+    fit.model_points = fine.source_points.size();
+    fit.fitness = Scalar(icp_report_.inliers) / Scalar(fit.model_points);
+    fit.rmse = icp_report_.inlier_rmse;
+    fit.see_through = see_through_fraction(fine, T_live_ref);
+    fit.T_camera_object = se3::normalized(Isometry3<Scalar>(T_live_ref * T));
+    return fit.status = Status::ok();
   }
 
   /// The level-l maps of the last frame (for overlays and tests): live vertices / normals and
@@ -340,6 +411,7 @@ class DepthTracker {
     const int W = camera_.width(), H = camera_.height();
     const PixelBox roi =
         options_.roi_margin < 0 ? PixelBox::whole(W, H) : levels_[0].render.bounds.dilated(options_.roi_margin, W, H);
+    prepared_ = false;  // live_ now holds this frame's region only
     if (Status s = live_.compute(depth, &roi); !s) return refuse(s, report);
 
     // 3. ICP coarse to fine; 4. confidence and state.
@@ -492,6 +564,7 @@ class DepthTracker {
   render::MeshView<Scalar> mesh_{};
   bool has_model_ = false;
   bool has_pose_ = false;
+  bool prepared_ = false;                                    ///< live_ holds a frame prepared for hypotheses
   track::ConstantVelocity<Scalar> motion_{options_.motion};  ///< the pose and its velocity
   track::ConfidenceGate<Scalar> gate_{options_.gate};
   icp::Report<Scalar> icp_report_;

@@ -13,9 +13,11 @@
 #include <posekit/core/status.hpp>
 #include <posekit/core/types.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 namespace posekit {
@@ -65,6 +67,52 @@ struct Mesh {
 };
 
 /// An axis-aligned box of the given full extents, centred at the origin (12 triangles).
+/// A coarser copy of `mesh` for renders whose pixels are larger than its detail: vertex
+/// clustering (Rossignac & Borrel 1993) on a grid of `cell`-sized cubes (metres): the vertices in
+/// one cube merge into their mean, and triangles left with fewer than three distinct vertices
+/// are dropped. The shape moves by at most a cell's diagonal. InvalidArgument for cell <= 0,
+/// else the mesh's own Status; `out` is written only on success. Allocates (a one-off step).
+template <typename Scalar>
+Status cluster_vertices(const MeshView<Scalar>& mesh, Scalar cell, Mesh<Scalar>& out) {
+  if (!(cell > Scalar(0)) || !std::isfinite(double(cell)))
+    return Status(StatusCode::InvalidArgument, "cluster_vertices: the cell must be positive and finite");
+  if (Status s = mesh.validate(); !s) return s;
+  // Each vertex's cube as one sortable key (21 bits per axis around the mesh's minimum corner).
+  Vector3<Scalar> lo = mesh.vertices[0];
+  for (std::size_t i = 1; i < mesh.vertex_count; ++i) lo = lo.cwiseMin(mesh.vertices[i]);
+  std::vector<std::pair<std::uint64_t, std::int32_t>> keyed(mesh.vertex_count);
+  for (std::size_t i = 0; i < mesh.vertex_count; ++i) {
+    const Vector3<Scalar> q = (mesh.vertices[i] - lo) / cell;
+    std::uint64_t key = 0;
+    for (int a = 0; a < 3; ++a)
+      key = (key << 21) | std::min<std::uint64_t>(static_cast<std::uint64_t>(q[a]), (std::uint64_t(1) << 21) - 1);
+    keyed[i] = {key, static_cast<std::int32_t>(i)};
+  }
+  std::sort(keyed.begin(), keyed.end());
+  Mesh<Scalar> coarse;
+  std::vector<std::int32_t> cluster_of(mesh.vertex_count);
+  std::vector<int> members;
+  for (std::size_t k = 0; k < keyed.size(); ++k) {
+    if (k == 0 || keyed[k].first != keyed[k - 1].first) {
+      coarse.vertices.push_back(Vector3<Scalar>::Zero());
+      members.push_back(0);
+    }
+    coarse.vertices.back() += mesh.vertices[static_cast<std::size_t>(keyed[k].second)];
+    ++members.back();
+    cluster_of[static_cast<std::size_t>(keyed[k].second)] = static_cast<std::int32_t>(coarse.vertices.size() - 1);
+  }
+  for (std::size_t c = 0; c < coarse.vertices.size(); ++c) coarse.vertices[c] /= Scalar(members[c]);
+  for (std::size_t t = 0; t < mesh.triangle_count; ++t) {
+    const Triangle tri(cluster_of[static_cast<std::size_t>(mesh.triangles[t][0])],
+                       cluster_of[static_cast<std::size_t>(mesh.triangles[t][1])],
+                       cluster_of[static_cast<std::size_t>(mesh.triangles[t][2])]);
+    if (tri[0] != tri[1] && tri[1] != tri[2] && tri[0] != tri[2]) coarse.triangles.push_back(tri);
+  }
+  if (coarse.triangles.empty()) return Status(StatusCode::InvalidArgument, "cluster_vertices: the cell swallows the whole mesh");
+  out = std::move(coarse);
+  return Status::ok();
+}
+
 template <typename Scalar>
 Mesh<Scalar> make_box(const Vector3<Scalar>& size) {
   Mesh<Scalar> m;

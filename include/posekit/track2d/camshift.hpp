@@ -298,6 +298,16 @@ class ColorTracker {
     return report;
   }
 
+  /// Moves the window to a caller's better estimate of it (e.g. a 6-DoF tracker's projected
+  /// model) for the next frame to start from; the histogram, references and state are kept.
+  /// InvalidArgument for an invalid window or before start(), and the window is unchanged.
+  Status relocate(const Window<Scalar>& window) {
+    if (!started_) return Status(StatusCode::InvalidArgument, "track2d::ColorTracker: start() first");
+    if (!window.valid()) return Status(StatusCode::InvalidArgument, "track2d::ColorTracker: the window is not valid");
+    window_ = window;
+    return Status::ok();
+  }
+
   TrackingState state() const noexcept { return state_; }
   const Window<Scalar>& window() const noexcept { return window_; }
   const Ellipse<Scalar>& ellipse() const noexcept { return ellipse_; }
