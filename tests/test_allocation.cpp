@@ -10,6 +10,8 @@
 #include <posekit/depth/tracker.hpp>
 #include <posekit/depth/window_init.hpp>
 #include <posekit/edge/modality.hpp>
+#include <posekit/filter/depth_likelihood.hpp>
+#include <posekit/filter/particle_filter.hpp>
 #include <posekit/edge/texture_modality.hpp>
 #include <posekit/edge/synthetic.hpp>
 #include <posekit/edge/tracker.hpp>
@@ -318,6 +320,45 @@ TEST_CASE("a second start from a window allocates nothing", "[alloc][depth][init
   REQUIRE(init.initialise(tracker, depth_a.view(), window, report));  // sizes every buffer
   CHECK(allocations_in([&] { init.initialise(tracker, depth_b.view(), window, report); }) == 0);
   CHECK(report.status);
+}
+
+namespace {
+struct NearOrigin {  // log p(z | x) of a pose 1 cm / 0.01 rad about (0, 0, 0.5)
+  using State = filter::PoseParticle<float>;
+  float log_likelihood(const State& x) const {
+    return -0.5f * ((x.T.translation() - Vector3<float>(0, 0, 0.5f)).squaredNorm() / 1e-4f +
+                    std::pow(se3::rotation_distance(x.T, Isometry3<float>::Identity()), 2.0f) / 1e-4f);
+  }
+};
+}  // namespace
+
+TEST_CASE("a particle filter frame allocates nothing after construction", "[alloc][filter]") {
+  filter::PoseParticleFilter<float> pf;
+  filter::PoseParticle<float> start;
+  start.T.translation() = Vector3<float>(0.02f, 0, 0.5f);
+  REQUIRE(pf.reset(start));
+  filter::Se3Diffusion<float> motion;
+  motion.velocity_gain = 0.5f;
+  motion.zoom_sigma = 0.005f;
+  filter::AnnealOptions<float> options;
+  options.recursions = 3;
+  Isometry3<float> mean;
+  Matrix6<float> C;
+  CHECK(allocations_in([&] {
+          filter::anneal(pf, motion, NearOrigin{}, options);
+          filter::karcher_mean(pf.particles().data(), pf.weights().data(), pf.size(), mean, &C);
+          pf.resample();
+        }) == 0);
+  // With the depth likelihood on the synthetic part: prepared once, weighing allocates nothing.
+  depth::SyntheticSequence<float> seq;
+  Image<float> frame;
+  Isometry3<float> truth;
+  REQUIRE(seq.frame(4, frame, truth));
+  filter::DepthLikelihood<camera::PinholeCamera<float>> likelihood(seq.camera());
+  REQUIRE(likelihood.prepare(frame.view(), seq.model().view(), truth));
+  start.T = truth;
+  REQUIRE(pf.reset(start));
+  CHECK(allocations_in([&] { filter::anneal(pf, motion, likelihood, options); }) == 0);
 }
 
 TEST_CASE("edge tracking allocates nothing after the first frame", "[alloc][edge]") {

@@ -1,0 +1,122 @@
+#pragma once
+/// \file
+/// A depth likelihood for the pose particle filter (filter/particle_filter.hpp): the model's
+/// visible surface, sampled once per frame at a reference pose (the filter's mean), moved by
+/// each particle's pose and compared with the depth frame where it projects.
+///
+/// For the model points p_j (object frame, j < M) and a particle's T:
+///
+///     q_j = T p_j,   r_j = z(pi(q_j)) - q_j.z                        (measured minus predicted depth)
+///     c_j = 1                     when q_j leaves the image or r_j > gap (the sensor saw through
+///                                  where the model should be: the depth tracker's free-space test)
+///     c_j = min(r_j^2, tau^2) / tau^2   otherwise (truncated: an occluder in front costs at most 1)
+///     c_j = 1/2                   where the frame has no measurement
+///     l(T) = -sharpness * mean_j c_j
+///
+/// so l is in [-sharpness, 0] whatever M, and `sharpness` sets how peaked the weights are.
+/// Nothing is allocated by log_likelihood(); prepare() allocates only when the frame grows.
+
+#include <posekit/filter/particle_filter.hpp>
+#include <posekit/render/renderer.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+namespace posekit {
+namespace filter {
+
+template <typename Scalar>
+struct DepthLikelihoodOptions {
+  std::size_t points = 300;          ///< model points sampled (on a pixel grid of the render)
+  Scalar truncation = Scalar(0.01);  ///< tau, metres
+  Scalar gap = Scalar(0.02);         ///< metres: live depth this far behind the model is seen through
+  Scalar sharpness = Scalar(150);    ///< the log-likelihood's scale
+};
+
+template <typename Camera_>
+class DepthLikelihood {
+ public:
+  using Camera = Camera_;
+  using Scalar = typename Camera::Scalar;
+  using State = PoseParticle<Scalar>;
+  using Options = DepthLikelihoodOptions<Scalar>;
+
+  explicit DepthLikelihood(const Camera& camera, const Options& options = Options()) : camera_(camera), options_(options) {}
+  const Options& options() const { return options_; }
+
+  /// The frame (`depth` in metres, the camera's size; 0 or NaN = no measurement, kept by view:
+  /// it must outlive the calls to log_likelihood) and the model's points visible at
+  /// T_reference. SizeMismatch / EmptyInput for a bad image, InvalidArgument for bad options,
+  /// the renderer's Status for a bad mesh or pose, TooFewCorrespondences when fewer than 6
+  /// model points are visible.
+  Status prepare(const ImageView<const Scalar>& depth, const render::MeshView<Scalar>& mesh,
+                 const Isometry3<Scalar>& T_reference) {
+    ready_ = false;
+    if (options_.points < 6 || !(options_.truncation > 0) || !(options_.gap > 0) || !(options_.sharpness > 0))
+      return Status(StatusCode::InvalidArgument, "DepthLikelihoodOptions: points >= 6, truncation, gap and sharpness > 0");
+    if (Status s = depth.validate(); !s) return s;
+    if (depth.width() != camera_.width() || depth.height() != camera_.height())
+      return Status(StatusCode::SizeMismatch, "DepthLikelihood: the depth image is not the camera's size");
+    if (Status s = renderer_.render(mesh, camera_.projection(), T_reference, maps_); !s) return s;
+    const PixelBox& b = maps_.bounds;
+    const std::size_t visible = maps_.covered;
+    if (b.empty() || visible < 6) return Status(StatusCode::TooFewCorrespondences, "DepthLikelihood: the model is not in view");
+    int stride = 1;
+    while (visible > options_.points * std::size_t(stride * stride)) ++stride;
+    const Isometry3<Scalar> T_object_camera = T_reference.inverse();
+    points_.clear();
+    for (int y = b.y0; y <= b.y1; y += stride)
+      for (int x = b.x0; x <= b.x1; x += stride)
+        if (maps_.face(x, y) >= 0) points_.push_back(T_object_camera * maps_.vertex(x, y));
+    if (points_.size() < 6) return Status(StatusCode::TooFewCorrespondences, "DepthLikelihood: the model is not in view");
+    depth_ = depth;
+    ready_ = true;
+    return Status::ok();
+  }
+
+  /// l(T) above; -inf before a successful prepare().
+  Scalar log_likelihood(const State& x) const {
+    if (!ready_) return -std::numeric_limits<Scalar>::infinity();
+    const Scalar tau2 = options_.truncation * options_.truncation;
+    const Matrix3<Scalar> R = x.T.linear();
+    const Vector3<Scalar> t = x.T.translation();
+    double cost = 0;
+    for (const Vector3<Scalar>& p : points_) {
+      const Vector3<Scalar> q = R * p + t;
+      Vector2<Scalar> pixel;
+      if (!(q.z() > Scalar(0)) || !camera_.project(q, pixel)) {
+        cost += 1;
+        continue;
+      }
+      const int u = static_cast<int>(pixel.x() + Scalar(0.5)), v = static_cast<int>(pixel.y() + Scalar(0.5));
+      if (u < 0 || v < 0 || u >= depth_.width() || v >= depth_.height()) {
+        cost += 1;
+        continue;
+      }
+      const Scalar z = depth_(u, v);
+      if (!(z > Scalar(0)) || !std::isfinite(double(z))) {
+        cost += 0.5;
+        continue;
+      }
+      const Scalar r = z - q.z();
+      cost += r > options_.gap ? 1.0 : double(std::min(r * r, tau2) / tau2);
+    }
+    return -options_.sharpness * Scalar(cost / double(points_.size()));
+  }
+
+  /// The model points sampled by the last prepare() (object frame).
+  const std::vector<Vector3<Scalar>>& points() const { return points_; }
+
+ private:
+  Camera camera_;
+  Options options_;
+  render::Renderer<Scalar> renderer_;
+  render::RenderMaps<Scalar> maps_;
+  std::vector<Vector3<Scalar>> points_;
+  ImageView<const Scalar> depth_;
+  bool ready_ = false;
+};
+
+}  // namespace filter
+}  // namespace posekit
