@@ -124,6 +124,19 @@ if(POSEKIT_BUILD_TESTS)
                        --csv rbt_${object}_reseeded.csv)
       set_tests_properties(track_depth_rbt_${object}_reseeded PROPERTIES FIXTURES_REQUIRED rbt_${object}_reference)
     endforeach()
+    # The particle filter (--particles) from a start 4 cm / 35 deg off the dragon: every frame
+    # from 5 on within 5 mm / 2 deg of the given-pose run; the tracker alone stays Lost.
+    set(dragon_off --init "0.1752744218989572 0.05385892028935035 0.5147788347428148 -0.9032883686478808 0.09336711219780941 0.38286264389421365 0.16961397741821374")
+    set(check_reference Python3::Interpreter ${PROJECT_SOURCE_DIR}/tests/cli/check_reference.py)
+    add_test(NAME track_depth_particles_recover_dragon COMMAND ${check_reference} rbt_dragon_particles.txt
+             rbt_dragon_reference.txt 5 5 2 -- $<TARGET_FILE:track_depth> --model ${POSEKIT_RBT}/models/dragon/dragon.obj
+             ${rbt_frames} ${dragon_off} --particles 100 --poses rbt_dragon_particles.txt)
+    add_test(NAME track_depth_without_particles_stays_lost COMMAND ${check_reference} rbt_dragon_no_particles.txt
+             rbt_dragon_reference.txt 5 5 2 -- $<TARGET_FILE:track_depth> --model ${POSEKIT_RBT}/models/dragon/dragon.obj
+             ${rbt_frames} ${dragon_off} --poses rbt_dragon_no_particles.txt)
+    set_tests_properties(track_depth_particles_recover_dragon track_depth_without_particles_stays_lost PROPERTIES
+                         FIXTURES_REQUIRED rbt_dragon_reference)
+    set_tests_properties(track_depth_without_particles_stays_lost PROPERTIES WILL_FAIL TRUE)
   endif()
   posekit_cli_error_test(track_depth_needs_a_start "give --init POSE or --init-window" track_depth --model m.obj
                          --depth d_%04d.png --intrinsics "500 500 320 240" --poses /dev/null)

@@ -28,11 +28,16 @@
 // the model is found in the first depth frame inside that window (depth/window_init.hpp).
 // With --color as well (registered colour), CAMSHIFT follows the object's colours, learnt
 // under its silhouette at the found pose, and a frame the tracker calls Lost is searched
-// again from CAMSHIFT's window (the CSV adds reseed: tried, found or -). Exit 0 on success, 1 for a file or data error (the message
+// again from CAMSHIFT's window (the CSV adds reseed: tried, found or -).
+// --particles N (N > 0) runs the particle filter (filter/particle_filter.hpp) with the depth
+// likelihood: --recursions R annealed recursions per frame, the --refine K heaviest particles
+// refined by the tracker's ICP, and the tracker then tracks from the filter's Karcher mean;
+// the CSV adds ess and confidence (1 - the best particle's mean cost, low-pass filtered). Exit 0 on success, 1 for a file or data error (the message
 // names the file), 2 for a usage error.
 
 #include <posekit/depth/tracker.hpp>
 #include <posekit/depth/window_init.hpp>
+#include <posekit/filter/depth_likelihood.hpp>
 #include <posekit/track2d/camshift.hpp>
 
 #include "io/cli.hpp"
@@ -174,6 +179,7 @@ struct Run {
   std::function<std::string(int)> depth_path, color_path;
   float depth_scale = 0.001f, depth_offset = 0.0f;
   int first = 0, last = -1, every = 10, threads = 1;
+  int particles = 0, recursions = 3, refine = 5;  ///< --particles (0: no filter), --recursions, --refine
   bool no_velocity = false, redetect = false;
   bool has_init_window = false;
   posekit::PixelBox init_window;                                                      ///< --init-window (depth pixels)
@@ -182,6 +188,55 @@ struct Run {
   posekit::Isometry3<double> T_depth_color = posekit::Isometry3<double>::Identity();  ///< --depth-M-color
   bool has_color_camera = false;
   posekit::camera::Pinhole<Scalar> color_camera;  ///< for overlays with --depth-M-color
+};
+
+/// --particles: the filter's frame before the tracker's. The depth likelihood is prepared at
+/// the last mean; with --refine the tracker's ICP (levels 2-1, on the frame prepared for
+/// hypotheses) refines the heaviest particles; the tracker then starts from the new mean.
+template <typename Camera>
+class ParticleStage {
+ public:
+  using Tracker = posekit::depth::DepthTracker<Camera>;
+  ParticleStage(const Camera& camera, const Run& r, Tracker& tracker)
+      : tracker_(tracker), likelihood_(camera), filter_(options(r)), refiner_{&tracker, 1, Scalar(0.3)} {
+    anneal_.recursions = r.recursions;
+    anneal_.refine = std::size_t(r.refine);
+  }
+
+  void step(const posekit::ImageView<const Scalar>& depth, const posekit::render::MeshView<Scalar>& mesh, bool first) {
+    if (first) {
+      posekit::filter::PoseParticle<Scalar> start;
+      start.T = mean_ = tracker_.pose();
+      filter_.reset(start);
+    }
+    if (!likelihood_.prepare(depth, mesh, mean_)) return;  // the model out of view: the mean stands
+    const bool refine = anneal_.refine > 0 && tracker_.prepare_hypotheses(depth);
+    const auto report = posekit::filter::anneal(filter_, motion_, likelihood_, anneal_, refine ? &refiner_ : nullptr);
+    if (!report.status) return;
+    ess_ = double(report.effective_sample_size);
+    const auto& l = filter_.log_likelihoods();
+    const double best = double(*std::max_element(l.begin(), l.end()));
+    confidence_ = 0.5 * confidence_ + 0.5 * (1 + best / double(likelihood_.options().sharpness));
+    posekit::filter::karcher_mean(filter_.particles().data(), filter_.weights().data(), filter_.size(), mean_);
+    tracker_.reset(mean_);
+  }
+  double ess() const { return ess_; }
+  double confidence() const { return confidence_; }
+
+ private:
+  static posekit::filter::ParticleFilterOptions<Scalar> options(const Run& r) {
+    posekit::filter::ParticleFilterOptions<Scalar> o;
+    o.particles = std::size_t(std::max(1, r.particles));
+    return o;
+  }
+  Tracker& tracker_;
+  posekit::filter::DepthLikelihood<Camera> likelihood_;
+  posekit::filter::PoseParticleFilter<Scalar> filter_;
+  posekit::filter::TrackerRefiner<Tracker> refiner_;
+  posekit::filter::Se3Diffusion<Scalar> motion_;
+  posekit::filter::AnnealOptions<Scalar> anneal_;
+  posekit::Isometry3<Scalar> mean_ = posekit::Isometry3<Scalar>::Identity();
+  double ess_ = 0, confidence_ = 1;
 };
 
 template <typename Camera>
@@ -206,6 +261,7 @@ int run(const Camera& camera, const Run& r, const posekit::render::Mesh<Scalar>&
   } else if (posekit::Status s = tracker.reset(posekit::Isometry3<double>(r.T_depth_color * r.T_init_color).cast<Scalar>()); !s) {
     return fail("--init: " + std::string(s.message()));
   }
+  ParticleStage<Camera> filter_stage(camera, r, tracker);
   ColorReseeder<Camera> reseeder;
   if (r.has_init_window && !r.color_path(r.first).empty())
     if (!reseeder.start(r.color_path(r.first), camera, mesh.view(), tracker.pose(), error)) return fail(error);
@@ -217,7 +273,8 @@ int run(const Camera& camera, const Run& r, const posekit::render::Mesh<Scalar>&
     csv.open(r.csv_path);
     if (!csv) return fail(r.csv_path + ": cannot write");
     csv << "frame,ms,iterations,model_points,inliers,fitness,residual_mm,conditioning,step_deg,step_mm,state"
-        << (r.redetect ? ",keyframes,redetect,redetect_inliers" : "") << (reseeder.active() ? ",reseed\n" : "\n");
+        << (r.redetect ? ",keyframes,redetect,redetect_inliers" : "") << (reseeder.active() ? ",reseed" : "")
+        << (r.particles > 0 ? ",ess,confidence\n" : "\n");
   }
   // --redetect: ORB on the colour frames, in the colour camera (at depth_M_color) when it is
   // separate, else in the depth camera (registered colour).
@@ -247,6 +304,7 @@ int run(const Camera& camera, const Run& r, const posekit::render::Mesh<Scalar>&
       grey.fill(0);
     }
     const auto t0 = std::chrono::steady_clock::now();
+    if (r.particles > 0) filter_stage.step(depth.view(), mesh.view(), k == r.first);
     const posekit::Status s = posekit_examples::track_with_redetection(
         tracker, depth.view(), grey, r.redetect ? &redetector : nullptr, report, found, outcome, T_tracker_detector);
     if (!s && s != posekit::StatusCode::EmptyInput) return fail(r.depth_path(k) + ": " + s.message());
@@ -277,6 +335,7 @@ int run(const Camera& camera, const Run& r, const posekit::render::Mesh<Scalar>&
       csv << row;
       if (r.redetect) csv << "," << redetector.keyframes() << "," << posekit_examples::to_string(outcome) << "," << found.inliers;
       if (reseeder.active()) csv << "," << reseed;
+      if (r.particles > 0) csv << "," << filter_stage.ess() << "," << filter_stage.confidence();
       csv << "\n";
     }
     if (!r.overlay_dir.empty() && (k - r.first) % r.every == 0) {
@@ -362,6 +421,12 @@ int main(int argc, char** argv) {
   app.add_option("--every", r.every, "overlay every K frames")->check(posekit_examples::positive());
   app.add_option("--threads", r.threads, "ICP threads (OpenMP; 1 = serial)")->check(posekit_examples::non_negative());
   app.add_flag("--no-velocity", r.no_velocity, "predict the last pose instead of constant velocity");
+  app.add_option("--particles", r.particles, "N > 0: a particle filter of N particles predicts each frame's pose")
+      ->check(posekit_examples::non_negative());
+  app.add_option("--recursions", r.recursions, "with --particles: annealed recursions per frame")
+      ->check(posekit_examples::positive());
+  app.add_option("--refine", r.refine, "with --particles: the heaviest K particles refined by ICP per recursion")
+      ->check(posekit_examples::non_negative());
   app.add_flag("--redetect", r.redetect,
                "re-initialise a lost tracker from ORB features of the colour frames matched to keyframes (needs OpenCV, "
                "--color or --tum, and --color-intrinsics with --depth-M-color)");

@@ -246,7 +246,33 @@ TEMPLATE_TEST_CASE("DepthLikelihood peaks at the true pose, and the filter with 
   const double mm = double((mean.translation() - truth.translation()).norm()) * 1000, deg = rotation_deg(mean, truth);
   WARN("the depth likelihood's filter from 3 cm / 8 deg: " << mm << " mm / " << deg << " deg after 5 x 4 recursions");
   CHECK(mm < 5);
-  CHECK(deg < 3);  // a particle filter's resolution; refining the best particles by ICP is the next step
+  CHECK(deg < 3);  // a particle filter's resolution: the refinement below reaches ICP's
+  // The same with the 5 heaviest particles refined by the depth tracker's ICP per recursion.
+  depth::DepthTracker<camera::PinholeCamera<S>> tracker(seq.camera());
+  REQUIRE(tracker.set_model(seq.model().view()));
+  REQUIRE(tracker.prepare_hypotheses(frame.view()));
+  TrackerRefiner<decltype(tracker)> refiner{&tracker, 0, S(0.3)};
+  options.refine = 5;
+  REQUIRE(pf.reset(start));
+  mean = off;
+  std::size_t refined = 0;
+  for (int round = 0; round < 2; ++round) {
+    REQUIRE(likelihood.prepare(frame.view(), seq.model().view(), mean));
+    const AnnealReport<S> r = anneal(pf, motion, likelihood, options, &refiner);
+    REQUIRE(r.status);
+    refined += r.refined;
+    REQUIRE(karcher_mean(pf.particles().data(), pf.weights().data(), pf.size(), mean));
+  }
+  const double refined_mm = double((pf.best().T.translation() - truth.translation()).norm()) * 1000;
+  const double refined_deg = rotation_deg(pf.best().T, truth);
+  WARN("with 5 particles refined per recursion: the best " << refined_mm << " mm / " << refined_deg
+                                                           << " deg after 2 x 4 recursions (" << refined << " refinements)");
+  CHECK(refined > 20);
+  // In 2 rounds instead of 5, nearer than the filter without refinement; the likelihood's
+  // resolution, not ICP's, now bounds the weights' choice.
+  CHECK(refined_deg < deg);
+  CHECK(refined_mm < 2);
+  CHECK(refined_deg < 1.5);
   // Before prepare, and after a failed one, nothing is likely.
   DepthLikelihood<camera::PinholeCamera<S>> fresh(seq.camera());
   CHECK(fresh.log_likelihood(at_truth) == -std::numeric_limits<S>::infinity());

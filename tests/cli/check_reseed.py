@@ -11,6 +11,8 @@ import math
 import subprocess
 import sys
 
+from posefile import load
+
 sep = sys.argv.index("--")
 csv_path, poses_path, reference_path = sys.argv[1:4]
 blank_from, blank_to, within = (int(v) for v in sys.argv[4:7])
@@ -19,17 +21,8 @@ if subprocess.run(sys.argv[sep + 1:]).returncode != 0:
     sys.exit("the tool failed")
 
 
-def translations(path):
-    out = {}
-    for line in open(path):
-        v = line.split()
-        if len(v) == 8:
-            out[int(v[0])] = [float(x) for x in v[1:4]]
-    return out
-
-
 states = {int(r["frame"]): r["state"] for r in csv.DictReader(open(csv_path))}
-poses, reference = translations(poses_path), translations(reference_path)
+poses, reference = load(poses_path), load(reference_path)
 bad = [f"frame {k}: {states[k]}, expected Lost" for k in range(blank_from, blank_to + 1) if states.get(k) != "Lost"]
 back = next((k for k in sorted(states) if k > blank_to and states[k] == "Tracking"), None)
 if back is None or back > blank_to + within:
@@ -43,7 +36,7 @@ else:
         if states[k] == "Lost":
             bad.append(f"frame {k}: Lost after the tracker was found again")
         if k in poses and k in reference:
-            mm = 1000 * math.dist(poses[k], reference[k])
+            mm = 1000 * math.dist(poses[k][:3], reference[k][:3])
             worst = max(worst, mm)
             if mm > max_mm:
                 bad.append(f"frame {k}: {mm:.1f} mm from the reference run")

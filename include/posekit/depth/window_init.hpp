@@ -7,7 +7,7 @@
 ///    window grown by `surround` of its size on each side). Support planes (the desk the object
 ///    stands on, a wall behind it) are the planes RANSAC finds among the surround's points
 ///    *outside* the window, so an object's own flat faces, which lie inside it, are kept; their
-///    inliers are removed everywhere. The rest of the window is split into surfaces connected
+///    inliers are removed from the window. The rest of the window is split into surfaces connected
 ///    in the image (4-neighbours whose depths differ by less than `max_gap` z); the segment is the nearest of
 ///    those holding at least half as many points as the largest.
 /// 2. **Hypotheses**: R_k from a super-Fibonacci grid on SO(3) (so3::super_fibonacci); for
@@ -15,7 +15,8 @@
 ///    centroids weighted by their area projected onto the viewing ray to the segment, which is
 ///    what the sensor samples) at the segment's centroid.
 /// 3. **Refine and rank**: each hypothesis aligned by the tracker's own coarse-level ICP
-///    (DepthTracker::refine_hypothesis), scored by fitness x (1 - see-through fraction); the
+///    (DepthTracker::refine_hypothesis; the model's vertices clustered on `coarse_cell` cubes
+///    for these renders), scored by fitness x (1 - see-through fraction); the
 ///    best `finalists` (distinct poses) aligned again down to level 0, and the best of those
 ///    handed to DepthTracker::reset.
 ///

@@ -14,8 +14,10 @@
 ///     l(T) = -sharpness * mean_j c_j
 ///
 /// so l is in [-sharpness, 0] whatever M, and `sharpness` sets how peaked the weights are.
+/// `TrackerRefiner` refines particles by a DepthTracker's ICP (Choi & Christensen's refinement).
 /// Nothing is allocated by log_likelihood(); prepare() allocates only when the frame grows.
 
+#include <posekit/depth/tracker.hpp>
 #include <posekit/filter/particle_filter.hpp>
 #include <posekit/render/renderer.hpp>
 
@@ -116,6 +118,25 @@ class DepthLikelihood {
   std::vector<Vector3<Scalar>> points_;
   ImageView<const Scalar> depth_;
   bool ready_ = false;
+};
+
+/// A Refiner for ParticleFilter::refine_best / anneal: moves a particle's T by the tracker's
+/// own ICP (DepthTracker::refine_hypothesis, coarsest level down to `level`) against the frame
+/// its prepare_hypotheses() holds; a fit below min_fitness leaves the particle where it was.
+template <typename Tracker>
+struct TrackerRefiner {
+  using Scalar = typename Tracker::Scalar;
+  Tracker* tracker = nullptr;
+  int level = 1;
+  Scalar min_fitness = Scalar(0.3);
+
+  template <typename State>
+  bool refine(State& particle) const {
+    depth::HypothesisFit<Scalar> fit;
+    if (tracker == nullptr || !tracker->refine_hypothesis(particle.T, level, fit) || fit.fitness < min_fitness) return false;
+    particle.T = fit.T_camera_object;
+    return true;
+  }
 };
 
 }  // namespace filter

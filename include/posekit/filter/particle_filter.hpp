@@ -11,6 +11,7 @@
 ///
 ///     x_i <- propagate(x_i)              motion noise times shrink^r
 ///     w_i <- w_i exp(beta_r l(x_i))      l = log-likelihood, beta_r = beta_0^((R-1-r)/(R-1)), beta_{R-1} = 1
+///     (refine the K heaviest, re-weigh)  optional: Refiner::refine(State&) -> bool
 ///     resample                           always between recursions; after the last when
 ///                                        ESS = 1 / sum w_i^2 < resample_below * N
 ///
@@ -160,6 +161,7 @@ class ParticleFilter {
     scratch_.resize(n);
     weights_.assign(n, n ? Scalar(1) / Scalar(n) : Scalar(0));
     log_weights_.resize(n);
+    likelihoods_.assign(n, Scalar(0));
     indices_.resize(n);
   }
 
@@ -206,6 +208,7 @@ class ParticleFilter {
     Scalar top = -std::numeric_limits<Scalar>::infinity();
     for (std::size_t i = 0; i < size(); ++i) {
       const Scalar l = likelihood.log_likelihood(particles_[i]);
+      likelihoods_[i] = l;
       const Scalar lw = std::isfinite(double(l)) && weights_[i] > Scalar(0) ? std::log(weights_[i]) + beta * l
                                                                             : -std::numeric_limits<Scalar>::infinity();
       log_weights_[i] = lw;
@@ -213,11 +216,43 @@ class ParticleFilter {
     }
     if (!std::isfinite(double(top)))
       return Status(StatusCode::NumericalFailure, "ParticleFilter::weigh: no particle has a finite likelihood");
-    double sum = 0;
-    for (std::size_t i = 0; i < size(); ++i) sum += std::exp(double(log_weights_[i] - top));
-    for (std::size_t i = 0; i < size(); ++i) weights_[i] = Scalar(std::exp(double(log_weights_[i] - top)) / sum);
+    normalise(top);
     return Status::ok();
   }
+
+  /// Refinement (Choi & Christensen 2012): the `count` heaviest particles are moved by
+  /// `refiner.refine(State&)` (true when it moved one; e.g. a few IRLS steps of a posekit
+  /// problem from the particle) and re-weighed by `likelihood` at beta: w_i <- w_i exp(beta
+  /// (l(x_i') - l(x_i))). Call after weigh() with the same likelihood and beta. Returns how
+  /// many were refined.
+  template <typename Refiner, typename Likelihood>
+  std::size_t refine_best(Refiner& refiner, std::size_t count, const Likelihood& likelihood, Scalar beta = Scalar(1)) {
+    count = std::min(count, size());
+    if (count == 0 || !status_) return 0;
+    for (std::size_t i = 0; i < size(); ++i) indices_[i] = i;
+    std::partial_sort(indices_.begin(), indices_.begin() + std::ptrdiff_t(count), indices_.end(),
+                      [&](std::size_t a, std::size_t b) { return weights_[a] > weights_[b]; });
+    std::size_t refined = 0;
+    for (std::size_t i = 0; i < size(); ++i)
+      log_weights_[i] = weights_[i] > 0 ? std::log(weights_[i]) : -std::numeric_limits<Scalar>::infinity();
+    for (std::size_t k = 0; k < count; ++k) {
+      const std::size_t i = indices_[k];
+      if (!refiner.refine(particles_[i])) continue;
+      ++refined;
+      const Scalar l = likelihood.log_likelihood(particles_[i]);
+      log_weights_[i] = std::isfinite(double(l)) && std::isfinite(double(likelihoods_[i]))
+                            ? log_weights_[i] + beta * (l - likelihoods_[i])
+                            : (std::isfinite(double(l)) ? beta * l : -std::numeric_limits<Scalar>::infinity());
+      likelihoods_[i] = l;
+    }
+    Scalar top = -std::numeric_limits<Scalar>::infinity();
+    for (std::size_t i = 0; i < size(); ++i) top = std::max(top, log_weights_[i]);
+    if (std::isfinite(double(top))) normalise(top);
+    return refined;
+  }
+
+  /// The log-likelihoods of the last weigh() (or refine_best()), per particle.
+  const std::vector<Scalar>& log_likelihoods() const { return likelihoods_; }
 
   /// ESS = 1 / sum w_i^2, from 1 (one particle holds all) to N (equal weights).
   Scalar effective_sample_size() const {
@@ -248,11 +283,18 @@ class ParticleFilter {
   }
 
  private:
+  /// weights_ from log_weights_ (top: their maximum, finite).
+  void normalise(Scalar top) {
+    double sum = 0;
+    for (std::size_t i = 0; i < size(); ++i) sum += std::exp(double(log_weights_[i] - top));
+    for (std::size_t i = 0; i < size(); ++i) weights_[i] = Scalar(std::exp(double(log_weights_[i] - top)) / sum);
+  }
+
   Options options_;
   Status status_ = Status::ok();
   Random random_;
   std::vector<State> particles_, scratch_;
-  std::vector<Scalar> weights_, log_weights_;
+  std::vector<Scalar> weights_, log_weights_, likelihoods_;
   std::vector<std::size_t> indices_;
 };
 
@@ -261,6 +303,7 @@ struct AnnealOptions {
   int recursions = 1;                 ///< R, on the same frame
   Scalar noise_shrink = Scalar(0.5);  ///< the motion's sigmas times this per recursion (BLORT)
   Scalar first_beta = Scalar(0.25);   ///< beta_0; beta rises geometrically to 1 at the last recursion
+  std::size_t refine = 0;             ///< per recursion, the heaviest this many refined (with a refiner)
 };
 
 /// What anneal() did on a frame.
@@ -269,13 +312,23 @@ struct AnnealReport {
   Status status;
   Scalar effective_sample_size = 0;  ///< after the last weighing, before its resampling
   bool resampled = false;            ///< after the last recursion
+  std::size_t refined = 0;           ///< particles the refiner moved, over the recursions
 };
 
 /// One frame of the filter: R annealed recursions (see the file comment). The likelihood's
 /// State must be the filter's. A failed weighing stops the frame and is returned.
-template <typename Filter, typename Motion, typename Likelihood>
+/// No refinement (anneal's default).
+struct NoRefiner {
+  template <typename State>
+  bool refine(State&) const {
+    return false;
+  }
+};
+
+template <typename Filter, typename Motion, typename Likelihood, typename Refiner = NoRefiner>
 AnnealReport<typename Filter::Scalar> anneal(Filter& filter, const Motion& motion, const Likelihood& likelihood,
-                                             const AnnealOptions<typename Filter::Scalar>& options = {}) {
+                                             const AnnealOptions<typename Filter::Scalar>& options = {},
+                                             Refiner* refiner = nullptr) {
   using Scalar = typename Filter::Scalar;
   static_assert(
       std::is_same<decltype(std::declval<const Likelihood&>().log_likelihood(std::declval<const typename Filter::State&>())),
@@ -300,6 +353,7 @@ AnnealReport<typename Filter::Scalar> anneal(Filter& filter, const Motion& motio
       report.status = s;
       return report;
     }
+    if (refiner && options.refine > 0) report.refined += filter.refine_best(*refiner, options.refine, likelihood, beta);
     report.effective_sample_size = filter.effective_sample_size();
     if (r + 1 < R)
       filter.resample();
