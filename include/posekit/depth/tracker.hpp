@@ -343,7 +343,8 @@ class DepthTracker {
   /// to `finest_level` (a level with fewer than `min_points` visible model points is skipped),
   /// and reports the finest level's fit. InvalidArgument before prepare_hypotheses or for a
   /// level out of range, NonFinite / BehindCamera for such a pose, TooFewCorrespondences when
-  /// the finest level sees too little of the model. Allocates nothing once track() has run.
+  /// the finest level sees too little of the model. Allocates nothing once a frame has sized
+  /// the buffers (track() or an earlier hypothesis).
   Status refine_hypothesis(const Isometry3<Scalar>& T_camera_object, int finest_level, HypothesisFit<Scalar>& fit,
                            std::size_t min_points = 50) {
     fit = HypothesisFit<Scalar>{};
