@@ -97,7 +97,7 @@ class DepthLikelihood {
         continue;
       }
       const Scalar z = depth_(u, v);
-      if (!(z > Scalar(0)) || !std::isfinite(double(z))) {
+      if (!depth::valid_depth(z)) {
         cost += 0.5;
         continue;
       }
