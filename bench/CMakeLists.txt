@@ -39,6 +39,13 @@ if(POSEKIT_BUILD_TESTS)
   add_test(NAME bench_track_smoke COMMAND bench_track --benchmark_min_time=0.001)
 endif()
 
+# The particle filter's frame with the edge likelihood against the IRLS edge tracker's (docs/filter.md).
+add_executable(bench_filter bench_filter.cpp)
+target_link_libraries(bench_filter PRIVATE posekit::posekit benchmark::benchmark posekit_warnings)
+if(POSEKIT_BUILD_TESTS)
+  add_test(NAME bench_filter_smoke COMMAND bench_filter --benchmark_min_time=0.001 "--benchmark_filter=Tracker|/150/200/1")
+endif()
+
 add_executable(bench_icp bench_icp.cpp)
 target_link_libraries(bench_icp PRIVATE posekit::posekit benchmark::benchmark posekit_warnings)
 target_include_directories(bench_icp PRIVATE ${PROJECT_SOURCE_DIR}/tests)

@@ -240,6 +240,20 @@ if(POSEKIT_BUILD_TESTS AND EXISTS ${POSEKIT_TEABOX_RGBD}/model/teabox/teabox.cao
                    --depth-intrinsics "600 600 319.5 239.5" --modalities edges,depth --motion kalman --poses kalman_rgbd.txt)
 endif()
 
+# The particle filter with the edge likelihood (--particles 1000, filter/particle_tracker.hpp):
+# the same blanked frames 21-30 are Lost (the pose kept), and every frame from 36 on is within
+# 1 deg / 5 mm of the exact ground truth (docs/filter.md).
+if(POSEKIT_BUILD_TESTS AND EXISTS ${POSEKIT_TEABOX_RGBD}/model/teabox/teabox.cao)
+  find_package(Python3 REQUIRED COMPONENTS Interpreter)
+  add_test(NAME track_edges_particles_reacquire_teabox
+           COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/cli/check_poses.py particles_edges.txt
+                   ${POSEKIT_TEABOX_RGBD}/ground-truth/Camera_L_%04d.txt 36 1 5 particles_edges.csv 21 30 --
+                   $<TARGET_FILE:track_edges> --model ${POSEKIT_TEABOX_RGBD}/model/teabox/teabox.cao
+                   --intrinsics "700 700 319.5 239.5" --init ${POSEKIT_TEABOX_RGBD}/ground-truth/Camera_L_0001.txt
+                   --first 1 --last 49 --blank-frames 21-30 --frames ${POSEKIT_TEABOX_RGBD}/color/%04d_L.jpg
+                   --particles 1000 --poses particles_edges.txt --csv particles_edges.csv)
+endif()
+
 # track_color: CAMSHIFT on a colour histogram through a video, from a start window (docs/track2d.md).
 add_executable(track_color track_color.cpp)
 target_include_directories(track_color SYSTEM PRIVATE ${STB_INCLUDE_DIR})

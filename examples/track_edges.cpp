@@ -5,6 +5,7 @@
 //   track_edges --model teabox.cao --frames frames/frame_%04d.png --first 0 --last 38
 //       --intrinsics "839.2147 839.44555 325.66776 243.69727" --init teabox.0.pos --poses poses.txt
 //       [--csv frames.csv] [--overlay DIR] [--every K] [--rapid] [--redetect] [--blank-frames 21-30]
+//       [--particles N [--recursions R] [--refine K] [--rough-init]]
 //
 // --model: a ViSP .cao (faces, lines, cylinders, circles; load() includes), .obj or .ply, in
 // metres. --poses writes "frame tx ty tz qx qy qz qw" (cMo: object to camera, metres) for
@@ -19,10 +20,15 @@
 // confirmed, rejected, reinitialised, started) and inliers. --save-keyframes writes the
 // keyframes learnt; --keyframes reads them, and without --init the first frame they find the
 // object in starts the tracker (the frames before it: Lost, no pose line). --blank-frames
-// replaces the listed frames by black ones. Exit 0 on success, 1 for a file or data error (the
+// replaces the listed frames by black ones. --particles N runs a particle filter with the
+// edge likelihood before the tracker (filter/particle_tracker.hpp; ParticleStage below): the
+// CSV adds ess, evidence, confidence, the filter's state and reason and the particles refined,
+// and the overlays the particles' projected origins (orange). Exit 0 on success, 1 for a file or data error (the
 // message names the file), 2 for a usage error.
 
 #include <posekit/edge/tracker.hpp>
+#include <posekit/filter/edge_likelihood.hpp>
+#include <posekit/filter/particle_tracker.hpp>
 
 #include "io/cli.hpp"
 #include "io/cao_io.hpp"
@@ -40,6 +46,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 namespace {
@@ -69,12 +76,86 @@ bool ends_with(const std::string& s, const char* ext) {
 template <typename Tracker>
 void draw_overlay(posekit_examples::Canvas& canvas, posekit_examples::ModelOutline<Scalar>& outline,
                   const posekit::Image<std::uint8_t>& grey, const posekit::render::Mesh<Scalar>& mesh, const Camera& camera,
-                  const Tracker& tracker, posekit::TrackingState state) {
+                  const Tracker& tracker, const posekit::Isometry3<Scalar>& T, posekit::TrackingState state) {
   canvas.from_grey(grey);
-  const posekit::Isometry3<Scalar>& T = tracker.pose();
   outline.draw(canvas, mesh.view(), camera, T, posekit_examples::state_colour(state));
   posekit_examples::draw_edge_matches(canvas, camera, tracker.control_points(), tracker.measurements(), T,
                                       tracker.options().match_distance);
+}
+
+/// --particles: a particle filter with the edge likelihood (filter/particle_tracker.hpp) leads
+/// each frame from its own estimate, and the IRLS tracker refines from there (its prior). A
+/// frame the filter calls Lost keeps the filter's last pose and skips the tracker; a frame is
+/// Tracking when both call it so, else Uncertain with the tracker's pose when it is Tracking
+/// and the filter's estimate when not. --refine K: per
+/// recursion the K heaviest particles are moved by the tracker's own search and IRLS.
+template <typename Tracker>
+class ParticleStage {
+ public:
+  ParticleStage(const Camera& camera, int particles, int recursions, int refine)
+      : filter_(options(particles, recursions, refine)), likelihood_(camera), refine_(refine) {}
+
+  posekit::Status start(const posekit::render::Mesh<Scalar>& mesh, const posekit::Isometry3<Scalar>& T, bool rough) {
+    if (posekit::Status s = filter_.status(); !s) return s;
+    if (posekit::Status s = likelihood_.status(); !s) return s;
+    if (posekit::Status s = likelihood_.set_model(mesh.view()); !s) return s;
+    return filter_.reset(T, rough);
+  }
+
+  /// The filter's frame, then the tracker's from its estimate; `report` is the frame's outcome.
+  posekit::Status step(Tracker& tracker, const posekit::ImageView<const std::uint8_t>& grey,
+                       posekit::edge::EdgeFrameReport<Scalar>& report) {
+    last_ = posekit::filter::ParticleFrameReport<Scalar>();
+    report = posekit::edge::EdgeFrameReport<Scalar>();
+    const posekit::Status prepared = likelihood_.prepare(grey, filter_.reference_pose());
+    if (prepared.code() == posekit::StatusCode::SizeMismatch || prepared.code() == posekit::StatusCode::EmptyInput)
+      return prepared;
+    if (prepared) {
+      const bool refine = refine_ > 0 && tracker.prepare_hypotheses(grey);
+      posekit::filter::EdgeRefiner<Tracker> refiner{&tracker, grey, 2, Scalar(0.3)};
+      last_ = filter_.track(likelihood_, refine ? &refiner : nullptr);
+    }
+    report.status = posekit::Status::ok();
+    report.T_camera_object = filter_.reference_pose();
+    if (!prepared || !last_.status || last_.state == posekit::TrackingState::Lost) {
+      report.state = posekit::TrackingState::Lost;
+      report.reason = prepared ? last_.status : prepared;  // e.g. the model out of view
+      return posekit::Status::ok();
+    }
+    if (posekit::Status s = tracker.track(grey, report, &last_.T_camera_object); !s) return s;
+    if (report.state != posekit::TrackingState::Tracking) report.T_camera_object = last_.T_camera_object;
+    // Tracking only when both say so; a pose the IRLS could not confirm is the filter's, Uncertain.
+    report.state = last_.state == posekit::TrackingState::Tracking && report.state == posekit::TrackingState::Tracking
+                       ? posekit::TrackingState::Tracking
+                       : posekit::TrackingState::Uncertain;
+    return posekit::Status::ok();
+  }
+
+  const posekit::filter::ParticleFrameReport<Scalar>& last() const { return last_; }
+  const posekit::filter::PoseParticleFilter<Scalar>& filter() const { return filter_.filter(); }
+
+ private:
+  static posekit::filter::ParticleTrackerOptions<Scalar> options(int particles, int recursions, int refine) {
+    posekit::filter::ParticleTrackerOptions<Scalar> o;
+    o.filter.particles = std::size_t(std::max(1, particles));
+    o.anneal.recursions = recursions;
+    o.anneal.refine = std::size_t(std::max(0, refine));
+    o.motion.sigma << Scalar(0.005), Scalar(0.005), Scalar(0.005), Scalar(0.03), Scalar(0.03), Scalar(0.03);
+    return o;
+  }
+  posekit::filter::ParticleTracker<Scalar> filter_;
+  posekit::filter::EdgeLikelihood<Camera> likelihood_;
+  int refine_ = 0;
+  posekit::filter::ParticleFrameReport<Scalar> last_;
+};
+
+/// Each particle's model origin, projected, as a dot (the filter's spread).
+template <typename Filter>
+void draw_particles(posekit_examples::Canvas& canvas, const Camera& camera, const Filter& filter) {
+  for (const auto& p : filter.particles()) {
+    posekit::Vector2<Scalar> q;
+    if (camera.project(p.T.translation(), q)) canvas.put(q, posekit_examples::Rgb{255, 140, 0});
+  }
 }
 
 /// --redetect and --blank-frames: the detector (null when off) and the frames to blank.
@@ -88,7 +169,7 @@ struct Recovery {
 template <typename Tracker>
 int run(Tracker& tracker, const posekit::render::Mesh<Scalar>& mesh, const Camera& camera, posekit::Image<std::uint8_t>& grey,
         const std::string& pattern, int first, int last, const std::string& poses_path, const std::string& csv_path,
-        const std::string& overlay_dir, int every, Recovery& recovery) {
+        const std::string& overlay_dir, int every, Recovery& recovery, ParticleStage<Tracker>* particles) {
   std::ofstream poses(poses_path);
   if (!poses) return fail(poses_path + ": cannot write");
   std::ofstream csv;
@@ -96,7 +177,8 @@ int run(Tracker& tracker, const posekit::render::Mesh<Scalar>& mesh, const Camer
     csv.open(csv_path);
     if (!csv) return fail(csv_path + ": cannot write");
     csv << "frame,ms,points,matched,fitness,residual,scale,step_deg,step_mm,state"
-        << (recovery.redetector ? ",keyframes,redetect,inliers\n" : "\n");
+        << (recovery.redetector ? ",keyframes,redetect,inliers" : "")
+        << (particles ? ",ess,evidence,confidence,filter_state,filter_reason,refined\n" : "\n");
   }
   posekit_examples::ModelOutline<Scalar> outline;
   posekit_examples::Canvas canvas;
@@ -126,8 +208,10 @@ int run(Tracker& tracker, const posekit::render::Mesh<Scalar>& mesh, const Camer
         continue;  // no pose line: nothing is known of this frame
       }
     }
-    const posekit::Status s = posekit_examples::track_with_redetection(
-        tracker, posekit::ImageView<const std::uint8_t>(grey.view()), grey, recovery.redetector, report, found, outcome);
+    const posekit::Status s =
+        particles ? particles->step(tracker, posekit::ImageView<const std::uint8_t>(grey.view()), report)
+                  : posekit_examples::track_with_redetection(tracker, posekit::ImageView<const std::uint8_t>(grey.view()), grey,
+                                                             recovery.redetector, report, found, outcome);
     if (start.status) {  // this frame's detection started the tracker
       found = start;
       outcome = posekit_examples::Redetect::started;
@@ -148,10 +232,17 @@ int run(Tracker& tracker, const posekit::render::Mesh<Scalar>& mesh, const Camer
       csv << row;
       if (recovery.redetector)
         csv << "," << recovery.redetector->keyframes() << "," << posekit_examples::to_string(outcome) << "," << found.inliers;
+      if (particles) {
+        const auto& p = particles->last();
+        std::snprintf(row, sizeof row, ",%.1f,%.4f,%.4f,%s,%s,%zu", double(p.effective_sample_size), double(p.evidence),
+                      double(p.confidence), posekit::to_string(p.state), posekit::filter::to_string(p.reason), p.refined);
+        csv << row;
+      }
       csv << "\n";
     }
     if (!overlay_dir.empty() && (k - first) % every == 0) {
-      draw_overlay(canvas, outline, grey, mesh, camera, tracker, report.state);
+      draw_overlay(canvas, outline, grey, mesh, camera, tracker, report.T_camera_object, report.state);
+      if (particles) draw_particles(canvas, camera, particles->filter());  // the filter's spread
       char name[64];
       std::snprintf(name, sizeof name, "/edges_%04d.png", k);
       if (!canvas.write_png(overlay_dir + name)) return fail(overlay_dir + name + ": cannot write (does the directory exist?)");
@@ -235,6 +326,15 @@ int main(int argc, char** argv) {
   app.add_flag("--redetect", redetect,
                "re-initialise a lost tracker from ORB features matched to keyframes of its confident frames (needs OpenCV)");
   app.add_option("--blank-frames", blank_text, "frames to replace by black ones, e.g. \"21-30,40\" (tests re-initialisation)");
+  int particles = 0, recursions = 3, refine = 3;
+  bool rough_init = false;
+  app.add_option("--particles", particles,
+                 "particles of a particle filter with the edge likelihood that leads each frame (0: off)")
+      ->check(CLI::Range(0, 100000));
+  app.add_option("--recursions", recursions, "the filter's annealed recursions per frame")->check(CLI::Range(1, 20));
+  app.add_option("--refine", refine, "per recursion, the heaviest particles refined by the tracker's IRLS (0: none)")
+      ->check(CLI::Range(0, 1000));
+  app.add_flag("--rough-init", rough_init, "with --particles: the --init pose is a rough guess, searched about widely");
   if (const int code = posekit_examples::parse(app, argc, argv); code >= 0) return code;
   posekit_examples::FrameRanges blank;
   if (!blank_text.empty() && !posekit_examples::parse_frame_ranges(blank_text, blank))
@@ -242,6 +342,9 @@ int main(int argc, char** argv) {
   if (!keyframes_path.empty() || !save_keyframes_path.empty()) redetect = true;
   if (init_spec.empty() && keyframes_path.empty()) return usage("give --init POSE or --keyframes FILE");
   if (redetect && !posekit_examples::OrbFeatures::available()) return fail(posekit_examples::no_orb_message());
+  if (particles > 0 && (redetect || init_spec.empty()))
+    return usage("--particles needs --init and cannot be combined with --redetect or --keyframes");
+  if (rough_init && particles == 0) return usage("--rough-init needs --particles");
   if (!posekit_examples::valid_pattern(pattern))
     return fail("--frames " + pattern + ": needs exactly one integer conversion such as %04d");
 
@@ -306,7 +409,13 @@ int main(int argc, char** argv) {
       if (posekit::Status s = redetector.load(keyframes); !s) return fail(keyframes_path + ": " + s.message());
       recovery.redetector = &redetector;
     }
-    return run(tracker, mesh, camera, grey, pattern, first, last, poses_path, csv_path, overlay_dir, every, recovery);
+    using Tracker = std::decay_t<decltype(tracker)>;
+    ParticleStage<Tracker> stage(camera, particles, recursions, refine);
+    if (particles > 0)
+      if (posekit::Status s = stage.start(mesh, T_init.cast<Scalar>(), rough_init); !s)
+        return fail(std::string("--particles: ") + s.message());
+    return run(tracker, mesh, camera, grey, pattern, first, last, poses_path, csv_path, overlay_dir, every, recovery,
+               particles > 0 ? &stage : nullptr);
   };
   if (rapid) {
     posekit::edge::EdgeTracker<Camera, posekit::robust::L2<Scalar>> tracker(camera, options);

@@ -11,6 +11,9 @@
 #include <posekit/depth/window_init.hpp>
 #include <posekit/edge/modality.hpp>
 #include <posekit/filter/depth_likelihood.hpp>
+#include <posekit/filter/edge_likelihood.hpp>
+#include <posekit/filter/particle_tracker.hpp>
+#include <posekit/render/mesh.hpp>
 #include <posekit/filter/particle_filter.hpp>
 #include <posekit/edge/texture_modality.hpp>
 #include <posekit/edge/synthetic.hpp>
@@ -359,6 +362,41 @@ TEST_CASE("a particle filter frame allocates nothing after construction", "[allo
   start.T = truth;
   REQUIRE(pf.reset(start));
   CHECK(allocations_in([&] { filter::anneal(pf, motion, likelihood, options); }) == 0);
+}
+
+TEST_CASE("the particle tracker with the edge likelihood allocates nothing after its first frame", "[alloc][filter]") {
+  using S = float;
+  const render::Mesh<S> mesh = render::make_bracket<S>();
+  const camera::Pinhole<S> cam(S(600), S(600), S(320), S(240), 640, 480);
+  Isometry3<S> T = Isometry3<S>::Identity();
+  T.linear() = Matrix3<S>(Eigen::AngleAxis<S>(S(2.3), Vector3<S>::UnitX()) * Eigen::AngleAxis<S>(S(0.5), Vector3<S>::UnitZ()));
+  T.translation() = Vector3<S>(S(0.01), S(-0.01), S(0.45));
+  Image<std::uint8_t> frames[2];
+  for (int k = 0; k < 2; ++k) {
+    edge::SceneOptions<S> scene;
+    scene.seed = unsigned(k + 1);
+    REQUIRE(edge::render_scene(mesh.view(), cam, T, scene, frames[k]));
+  }
+  filter::ParticleTrackerOptions<S> o;
+  o.filter.particles = 200;
+  o.anneal.refine = 2;
+  filter::ParticleTracker<S> pf(o);
+  filter::EdgeLikelihood<camera::Pinhole<S>> likelihood(cam);
+  edge::EdgeTracker<camera::Pinhole<S>> refining(cam);
+  REQUIRE(likelihood.set_model(mesh.view()));
+  REQUIRE(refining.set_model(mesh.view()));
+  REQUIRE(refining.reset(T));
+  REQUIRE(pf.reset(T));
+  bool ok = true;
+  auto frame = [&](int k) {
+    const ImageView<const std::uint8_t> view(frames[k].view());
+    ok = ok && likelihood.prepare(view, pf.reference_pose()) && refining.prepare_hypotheses(view);
+    filter::EdgeRefiner<edge::EdgeTracker<camera::Pinhole<S>>> refiner{&refining, view, 2, S(0.3)};
+    ok = ok && pf.track(likelihood, &refiner).status && pf.track(likelihood, &refiner).refined > 0;
+  };
+  frame(0);
+  CHECK(allocations_in([&] { frame(1); }) == 0);
+  CHECK(ok);
 }
 
 TEST_CASE("edge tracking allocates nothing after the first frame", "[alloc][edge]") {

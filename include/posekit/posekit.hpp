@@ -44,8 +44,10 @@
 #include <posekit/icp/rejectors.hpp>
 
 #include <posekit/filter/depth_likelihood.hpp>
+#include <posekit/filter/edge_likelihood.hpp>
 #include <posekit/filter/kalman_se3.hpp>
 #include <posekit/filter/particle_filter.hpp>
+#include <posekit/filter/particle_tracker.hpp>
 #include <posekit/pose/epnp.hpp>
 #include <posekit/pose/keyframes.hpp>
 #include <posekit/pose/p3p.hpp>

@@ -257,6 +257,33 @@ class EdgeTracker {
   const std::vector<EdgeMeasurement<Scalar>>& measurements() const { return measurements_; }
   const Options& options() const { return options_; }
 
+  /// For a particle filter's refinement (filter/edge_likelihood.hpp, EdgeRefiner): readies
+  /// `image` (kept by view: it must outlive the refine_hypothesis() calls) as track() does its
+  /// frame. track()'s Statuses for a bad frame.
+  template <typename Pixel>
+  Status prepare_hypotheses(const ImageView<const Pixel>& image) {
+    if (Status s = check_frame(image); !s) return s;
+    if (Status s = levels_[0].gradient.reset(image); !s) return s;
+    for (Level& L : levels_) L.frame_ready = false;
+    prepare_texture(image);
+    return Status::ok();
+  }
+
+  /// Refines the hypothesis T on the frame given to prepare_hypotheses(): track()'s
+  /// coarse-to-fine search and IRLS over `levels` pyramid levels (1: full resolution only),
+  /// without the shift search; the tracker's pose, velocity and appearance are untouched.
+  /// True with T moved when the full-resolution solve succeeded (fitness, when asked: the
+  /// matched fraction there); false with T unchanged otherwise.
+  template <typename Pixel>
+  bool refine_hypothesis(const ImageView<const Pixel>& image, Isometry3<Scalar>& T, int levels, Scalar* fitness = nullptr) {
+    if (!check_frame(image) || !T.matrix().allFinite()) return false;
+    const Pass pass = run_pass(image, T, std::clamp(levels, 1, options_.levels), false);
+    if (!pass.solved) return false;
+    T = se3::normalized(pass.T);
+    if (fitness) *fitness = pass.fitness;
+    return true;
+  }
+
   /// Tracks one grey frame (the camera's size). Returns report.status: Ok when the frame was
   /// processed (whatever the state), else the reason it could not be (no model, no pose, an
   /// empty or wrongly sized image); the pose is then unchanged and report.state is Lost.
@@ -348,7 +375,7 @@ class EdgeTracker {
   /// Step 2 from T_start with `levels` pyramid levels: one round per coarser level, then
   /// options.searches at full resolution; the full-resolution confidence when solved.
   template <typename Pixel>
-  Pass run_pass(const ImageView<const Pixel>& image, const Isometry3<Scalar>& T_start, int levels) {
+  Pass run_pass(const ImageView<const Pixel>& image, const Isometry3<Scalar>& T_start, int levels, bool allow_shift = true) {
     Pass pass;
     pass.T = T_start;
     for (int l = 1; l < levels; ++l) {
@@ -369,7 +396,7 @@ class EdgeTracker {
       if (!model_.convex() && (round == 0 || (level == 0 && round == levels - 1))) pass.why = render(pass.T);
       if (!pass.why) break;
       Level& L = levels_[static_cast<std::size_t>(level)];
-      if (round == 0 && !motion_.tracked() && options_.shift_search_radius > 0) {
+      if (round == 0 && allow_shift && !motion_.tracked() && options_.shift_search_radius > 0) {
         if (level == 0)
           shift_search(L, image, pass.T);
         else

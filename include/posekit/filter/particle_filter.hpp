@@ -192,6 +192,18 @@ class ParticleFilter {
     return Status::ok();
   }
 
+  /// Every `every`-th particle (0, every, 2 every, ...) replaced by a draw of `motion` about
+  /// `centre`, all weights equal: a wider proposal mixed into the particles (exploration).
+  template <typename Motion>
+  void scatter(const State& centre, const Motion& motion, std::size_t every) {
+    if (!status_ || every == 0) return;
+    for (std::size_t i = 0; i < size(); i += every) {
+      particles_[i] = centre;
+      motion.propagate(particles_[i], random_);
+    }
+    std::fill(weights_.begin(), weights_.end(), Scalar(1) / Scalar(size()));
+  }
+
   /// x_i <- a draw from the motion model given x_i.
   template <typename Motion>
   void predict(const Motion& motion) {
@@ -325,11 +337,22 @@ struct NoRefiner {
   }
 };
 
-template <typename Filter, typename Motion, typename Likelihood, typename Refiner = NoRefiner>
-AnnealReport<typename Filter::Scalar> anneal(Filter& filter, const Motion& motion, const Likelihood& likelihood,
+namespace detail {
+template <typename Likelihood, typename = void>
+struct has_begin_recursion : std::false_type {};
+template <typename Likelihood>
+struct has_begin_recursion<Likelihood, std::void_t<decltype(std::declval<Likelihood&>().begin_recursion(0, 1))>>
+    : std::true_type {};
+}  // namespace detail
+
+/// A non-const Likelihood with `void begin_recursion(int r, int R)` is told each recursion
+/// before its weighing (e.g. EdgeLikelihood's shrinking spread).
+template <typename Filter, typename Motion, typename LikelihoodRef, typename Refiner = NoRefiner>
+AnnealReport<typename Filter::Scalar> anneal(Filter& filter, const Motion& motion, LikelihoodRef&& likelihood,
                                              const AnnealOptions<typename Filter::Scalar>& options = {},
                                              Refiner* refiner = nullptr) {
   using Scalar = typename Filter::Scalar;
+  using Likelihood = std::remove_reference_t<LikelihoodRef>;
   static_assert(
       std::is_same<decltype(std::declval<const Likelihood&>().log_likelihood(std::declval<const typename Filter::State&>())),
                    Scalar>::value,
@@ -348,6 +371,7 @@ AnnealReport<typename Filter::Scalar> anneal(Filter& filter, const Motion& motio
   Scalar shrink = Scalar(1);
   for (int r = 0; r < R; ++r, shrink *= options.noise_shrink) {
     filter.predict(motion.scaled(shrink));
+    if constexpr (detail::has_begin_recursion<Likelihood>::value) likelihood.begin_recursion(r, R);
     const Scalar beta = R == 1 ? Scalar(1) : std::pow(options.first_beta, Scalar(R - 1 - r) / Scalar(R - 1));
     if (Status s = filter.weigh(likelihood, beta); !s) {
       report.status = s;

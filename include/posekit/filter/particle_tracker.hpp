@@ -1,0 +1,258 @@
+#pragma once
+/// \file
+/// A pose tracker made of the particle filter (filter/particle_filter.hpp): per frame, annealed
+/// recursions, the estimate, a confidence mapped to Tracking / Uncertain / Lost with its reason,
+/// and re-acquisition while Lost.
+///
+/// **Estimate.** The weighted Karcher mean M of the particles, or the heaviest particle B when
+/// the likelihood's evidence (below) is higher at B: a posterior split over two modes has its
+/// mean between them, on neither.
+///
+/// **Confidence** (after BLORT, Mörwald et al. 2010). The likelihood's evidence at the
+/// estimate, x in [0, 1] (the fraction of the model's predicted measurements that the frame
+/// shows there; DepthLikelihood / EdgeLikelihood::evidence), low-pass filtered:
+///
+///     c_k = (1 - rate) c_{k-1} + rate x_k         (c restarts at x on the first frame and after a loss)
+///     Lost       when x < lost_below                                     (reason NoEvidence)
+///     Tracking   when x >= tracking_above, c >= tracking_above, x >= tracking_ratio x_ref
+///                and ESS >= min_effective_particles                      (Confident)
+///     Uncertain  otherwise (WeakEvidence, Degenerate for a collapsed ESS, Reacquired on the
+///                first frame found again after a loss)
+///
+/// x_ref is the object's own evidence: that of the first frame passing the absolute
+/// thresholds, then following Tracking frames at reference_rate (a wrong pose on a textured
+/// object can find half the edge contrast the right one finds; the ratio tells them apart).
+///
+/// A Lost frame reports the last pose that was not Lost, so nothing drifts while the object
+/// is gone. **Exploration:** after an Uncertain frame, every explore_every-th particle is
+/// redrawn about the estimate from the wide `search` diffusion, so a filter settled on a wrong
+/// mode can still find the right one. **Re-acquisition:** every Lost frame redraws all particles about that pose from
+/// the wide `search` diffusion (or about a prior the caller gives, such as a detection) and
+/// runs `search_recursions` recursions; the first frame whose evidence is back above
+/// lost_below is Uncertain ("reacquired"), and Tracking when the next ones confirm it.
+///
+/// The Likelihood is prepared by the caller, once per frame, at reference_pose() (the last
+/// estimate): the contract is anneal()'s plus `Scalar evidence(const State&) const` in [0, 1].
+/// Nothing is allocated after construction (the filter's fixed capacity).
+
+#include <posekit/core/se3.hpp>
+#include <posekit/core/status.hpp>
+#include <posekit/core/tracking_state.hpp>
+#include <posekit/filter/particle_filter.hpp>
+
+#include <type_traits>
+#include <utility>
+
+namespace posekit {
+namespace filter {
+
+/// Why a frame got its state (Confident for Tracking).
+enum class ParticleReason { Confident, WeakEvidence, Degenerate, Reacquired, NoEvidence, NotStarted };
+
+constexpr const char* to_string(ParticleReason r) noexcept {
+  switch (r) {
+    case ParticleReason::Confident: return "confident";
+    case ParticleReason::WeakEvidence: return "weak evidence";
+    case ParticleReason::Degenerate: return "particles collapsed";
+    case ParticleReason::Reacquired: return "reacquired";
+    case ParticleReason::NoEvidence: return "no evidence";
+    case ParticleReason::NotStarted: return "not started";
+  }
+  return "unknown";
+}
+
+template <typename Scalar>
+struct ParticleTrackerOptions {
+  ParticleFilterOptions<Scalar> filter;  ///< N, resampling, seed
+  Se3Diffusion<Scalar> motion;           ///< per frame while tracking
+  AnnealOptions<Scalar> anneal = [] {
+    AnnealOptions<Scalar> a;
+    a.recursions = 3;
+    return a;
+  }();
+  Scalar confidence_rate = Scalar(0.5);        ///< the low-pass filter's rate
+  Scalar tracking_above = Scalar(0.5);         ///< evidence and confidence for Tracking
+  Scalar lost_below = Scalar(0.15);            ///< evidence below this: Lost
+  Scalar tracking_ratio = Scalar(0.8);         ///< Tracking also needs x >= this times x_ref
+  Scalar reference_rate = Scalar(0.1);         ///< x_ref follows Tracking frames' evidence at this rate
+  std::size_t explore_every = 2;               ///< after an Uncertain frame, every this-th particle redrawn widely (0: never)
+  Scalar min_effective_particles = Scalar(2);  ///< ESS below this (one particle holds the weight): Uncertain (Degenerate)
+  /// While Lost: the spread the particles are redrawn with about the last pose (metres,
+  /// radians), and the recursions run.
+  Se3Diffusion<Scalar> search = [] {
+    Se3Diffusion<Scalar> d;
+    d.sigma << Scalar(0.02), Scalar(0.02), Scalar(0.02), Scalar(0.2), Scalar(0.2), Scalar(0.2);
+    return d;
+  }();
+  int search_recursions = 6;
+};
+
+template <typename Scalar>
+Status validate(const ParticleTrackerOptions<Scalar>& o) {
+  if (Status s = validate(o.filter); !s) return s;
+  if (!o.motion.sigma.allFinite() || !o.search.sigma.allFinite() || (o.motion.sigma.array() < 0).any() ||
+      (o.search.sigma.array() < 0).any() || !std::isfinite(double(o.motion.zoom_sigma)) || !(o.motion.zoom_sigma >= 0))
+    return Status(StatusCode::InvalidArgument, "ParticleTrackerOptions: motion and search sigmas must be finite and >= 0");
+  if (!(o.confidence_rate > 0 && o.confidence_rate <= 1) || !(o.lost_below >= 0) || !(o.tracking_above >= o.lost_below) ||
+      !(o.tracking_above <= 1) || !(o.tracking_ratio >= 0 && o.tracking_ratio <= 1) ||
+      !(o.reference_rate >= 0 && o.reference_rate <= 1) || !(o.min_effective_particles >= 0) || o.search_recursions < 1 ||
+      o.anneal.recursions < 1)
+    return Status(StatusCode::InvalidArgument,
+                  "ParticleTrackerOptions: confidence_rate in (0, 1], 0 <= lost_below <= tracking_above <= 1, tracking_ratio and "
+                  "reference_rate in [0, 1], min_effective_particles >= 0, recursions >= 1");
+  return Status::ok();
+}
+
+/// What a frame of the ParticleTracker gave.
+template <typename Scalar>
+struct ParticleFrameReport {
+  Status status = Status(StatusCode::EmptyInput, "no frame tracked");
+  TrackingState state = TrackingState::Lost;
+  ParticleReason reason = ParticleReason::NotStarted;
+  Isometry3<Scalar> T_camera_object = Isometry3<Scalar>::Identity();  ///< the estimate (Lost: the last pose kept)
+  Matrix6<Scalar> covariance = Matrix6<Scalar>::Zero();  ///< the particles' spread about the mean (tangent, translation first)
+  Scalar evidence = 0;                                   ///< x at the estimate, [0, 1]
+  Scalar confidence = 0;                                 ///< c, [0, 1]
+  Scalar reference_evidence = 0;                         ///< x_ref (0: not yet known)
+  Scalar effective_sample_size = 0;                      ///< after the last weighing
+  std::size_t refined = 0;                               ///< particles moved by the refiner
+  bool searched = false;                                 ///< the frame was a re-acquisition search
+};
+
+template <typename Scalar_>
+class ParticleTracker {
+ public:
+  using Scalar = Scalar_;
+  using Options = ParticleTrackerOptions<Scalar>;
+  using Filter = PoseParticleFilter<Scalar>;
+
+  explicit ParticleTracker(const Options& options = Options()) : options_(options), filter_(options.filter) {
+    status_ = validate(options_);
+  }
+
+  const Status& status() const { return status_; }
+  const Options& options() const { return options_; }
+  const Filter& filter() const { return filter_; }
+
+  /// Every particle at T (zero velocity), the confidence restarted. With `search`, T is a
+  /// rough guess: the first frame is a re-acquisition search about it. NonFinite /
+  /// BehindCamera for a bad pose (the state unchanged).
+  Status reset(const Isometry3<Scalar>& T_camera_object, bool search = false) {
+    if (!status_) return status_;
+    if (!T_camera_object.matrix().allFinite())
+      return Status(StatusCode::NonFinite, "ParticleTracker::reset: the pose is not finite");
+    if (!(T_camera_object.translation().z() > Scalar(0)))
+      return Status(StatusCode::BehindCamera, "ParticleTracker::reset: the model is behind the camera");
+    PoseParticle<Scalar> p;
+    p.T = T_camera_object;
+    filter_.reset(p);
+    estimate_ = T_camera_object;
+    lost_ = search;
+    fresh_ = true;
+    uncertain_ = false;
+    reference_ = 0;
+    started_ = true;
+    return Status::ok();
+  }
+
+  /// Where the caller prepares this frame's likelihood: the last estimate (Lost: the last pose kept).
+  const Isometry3<Scalar>& reference_pose() const { return estimate_; }
+  bool lost() const { return lost_; }
+
+  /// One frame. `prior` (optional), while Lost, centres the search instead of the last pose.
+  /// InvalidArgument before reset(); a failed weighing (no particle with a finite likelihood,
+  /// e.g. an unprepared likelihood) is returned with the state Lost and the estimate kept.
+  template <typename Likelihood, typename Refiner = NoRefiner>
+  ParticleFrameReport<Scalar> track(Likelihood& likelihood, Refiner* refiner = nullptr,
+                                    const Isometry3<Scalar>* prior = nullptr) {
+    static_assert(std::is_same<decltype(std::declval<const Likelihood&>().evidence(std::declval<const PoseParticle<Scalar>&>())),
+                               Scalar>::value,
+                  "posekit::filter::ParticleTracker: the Likelihood must provide `Scalar evidence(const State&) const` in "
+                  "[0, 1] besides anneal()'s log_likelihood (filter/particle_tracker.hpp)");
+    ParticleFrameReport<Scalar> report;
+    report.T_camera_object = estimate_;
+    if (!status_) return report.status = status_, report;
+    if (!started_) return report.status = Status(StatusCode::InvalidArgument, "ParticleTracker::track: call reset first"), report;
+    if (prior && !prior->matrix().allFinite())
+      return report.status = Status(StatusCode::NonFinite, "ParticleTracker::track: the prior is not finite"), report;
+    AnnealOptions<Scalar> anneal_options = options_.anneal;
+    const bool search = lost_;
+    if (search) {  // redraw every particle about the last pose (or the prior), widely
+      PoseParticle<Scalar> centre;
+      centre.T = prior ? *prior : estimate_;
+      filter_.reset(centre);
+      filter_.predict(options_.search);
+      anneal_options.recursions = options_.search_recursions;
+    } else if (uncertain_ && options_.explore_every > 0) {  // keep the mode, look about it widely too
+      PoseParticle<Scalar> centre;
+      centre.T = estimate_;
+      filter_.scatter(centre, options_.search, options_.explore_every);
+    }
+    const AnnealReport<Scalar> a =
+        anneal(filter_, search ? options_.search.scaled(Scalar(0.5)) : options_.motion, likelihood, anneal_options, refiner);
+    report.searched = search;
+    report.refined = a.refined;
+    report.effective_sample_size = a.effective_sample_size;
+    if (!a.status) {
+      report.status = a.status;
+      report.reason = ParticleReason::NoEvidence;
+      return report;
+    }
+    Isometry3<Scalar> mean = estimate_;
+    karcher_mean(filter_.particles().data(), filter_.weights().data(), filter_.size(), mean, &report.covariance);
+    const PoseParticle<Scalar>& best = filter_.best();
+    PoseParticle<Scalar> at_mean;
+    at_mean.T = mean;
+    const Scalar x_mean = likelihood.evidence(at_mean), x_best = likelihood.evidence(best);
+    const Isometry3<Scalar> T = x_best > x_mean ? best.T : mean;
+    const Scalar x = std::max(x_mean, x_best);
+    confidence_ = fresh_ || lost_ ? x : (Scalar(1) - options_.confidence_rate) * confidence_ + options_.confidence_rate * x;
+    report.evidence = x;
+    report.confidence = confidence_;
+    report.status = Status::ok();
+    if (x < options_.lost_below) {  // nothing supports the estimate: keep the last pose
+      report.state = TrackingState::Lost;
+      report.reason = ParticleReason::NoEvidence;
+      lost_ = true;
+      fresh_ = false;
+      uncertain_ = false;
+      return report;
+    }
+    if (reference_ <= 0 && x >= options_.tracking_above) reference_ = x;
+    const bool reacquired = lost_;
+    lost_ = false;
+    fresh_ = false;
+    estimate_ = se3::normalized(T);
+    report.T_camera_object = estimate_;
+    if (reacquired) {
+      report.state = TrackingState::Uncertain;
+      report.reason = ParticleReason::Reacquired;
+    } else if (a.effective_sample_size < options_.min_effective_particles) {
+      report.state = TrackingState::Uncertain;
+      report.reason = ParticleReason::Degenerate;
+    } else if (x >= options_.tracking_above && confidence_ >= options_.tracking_above &&
+               x >= options_.tracking_ratio * reference_) {
+      report.state = TrackingState::Tracking;
+      report.reason = ParticleReason::Confident;
+      reference_ += options_.reference_rate * (x - reference_);
+    } else {
+      report.state = TrackingState::Uncertain;
+      report.reason = ParticleReason::WeakEvidence;
+    }
+    uncertain_ = report.state != TrackingState::Tracking;
+    report.reference_evidence = reference_;
+    return report;
+  }
+
+ private:
+  Options options_;
+  Status status_ = Status::ok();
+  Filter filter_;
+  Isometry3<Scalar> estimate_ = Isometry3<Scalar>::Identity();
+  Scalar confidence_ = 0;
+  Scalar reference_ = 0;  ///< x_ref (0: not yet known)
+  bool lost_ = false, fresh_ = true, started_ = false, uncertain_ = false;
+};
+
+}  // namespace filter
+}  // namespace posekit
