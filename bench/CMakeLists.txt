@@ -112,6 +112,11 @@ if(POSEKIT_BENCH_PEERS)
     target_include_directories(edge_vs_visp SYSTEM PRIVATE ${VISP_INCLUDE_DIRS} ${STB_INCLUDE_DIR})
     target_link_libraries(edge_vs_visp PRIVATE posekit::posekit posekit_image_io CLI11::CLI11 nlohmann_json::nlohmann_json ${VISP_LIBRARIES}
                           ${STB_LIBRARY} posekit_warnings)
+    # The particle filter's basin and large-motion study beside ViSP's edges (docs/filter.md).
+    add_executable(filter_vs_visp filter_vs_visp.cpp)
+    target_include_directories(filter_vs_visp SYSTEM PRIVATE ${VISP_INCLUDE_DIRS} ${STB_INCLUDE_DIR})
+    target_link_libraries(filter_vs_visp PRIVATE posekit::posekit posekit_image_io CLI11::CLI11 nlohmann_json::nlohmann_json
+                          ${VISP_LIBRARIES} ${STB_LIBRARY} posekit_warnings)
     add_executable(rgbd_vs_visp rgbd_vs_visp.cpp)
     target_include_directories(rgbd_vs_visp SYSTEM PRIVATE ${VISP_INCLUDE_DIRS} ${STB_INCLUDE_DIR})
     target_link_libraries(rgbd_vs_visp PRIVATE posekit::posekit posekit_image_io CLI11::CLI11 nlohmann_json::nlohmann_json ${VISP_LIBRARIES}

@@ -20,6 +20,7 @@
 #include "../examples/io/cao_io.hpp"
 #include "../examples/io/pose_compare.hpp"
 #include "../examples/io/rgbd_io.hpp"
+#include "visp_bridge.hpp"
 
 #include <CLI/CLI.hpp>
 #include <stb/stb_image_write.h>
@@ -39,38 +40,14 @@
 
 namespace {
 using Scalar = float;
-
-vpHomogeneousMatrix to_visp(const posekit::Isometry3<double>& T) {
-  vpHomogeneousMatrix M;
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) M[r][c] = T.linear()(r, c);
-    M[r][3] = T.translation()(r);
-  }
-  return M;
-}
-
-posekit::Isometry3<double> from_visp(const vpHomogeneousMatrix& M) {
-  posekit::Isometry3<double> T = posekit::Isometry3<double>::Identity();
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) T.linear()(r, c) = M[r][c];
-    T.translation()(r) = M[r][3];
-  }
-  return T;
-}
+using posekit_bench::configure;
+using posekit_bench::from_visp;
+using posekit_bench::to_visp;
 
 double median(std::vector<double> v) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
-}
-
-/// ViSP's edge tracker as both runs use it: the data's .xml settings, the camera, the model.
-void configure(vpMbGenericTracker& tracker, const std::string& xml, const std::string& model, double fx, double fy, double cx,
-               double cy) {
-  tracker.loadConfigFile(xml);
-  tracker.setCameraParameters(vpCameraParameters(fx, fy, cx, cy));
-  tracker.loadModel(model);
-  tracker.setDisplayFeatures(false);
 }
 
 struct RecoveryStats {

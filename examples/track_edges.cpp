@@ -87,7 +87,8 @@ void draw_overlay(posekit_examples::Canvas& canvas, posekit_examples::ModelOutli
 /// each frame from its own estimate, and the IRLS tracker refines from there (its prior). A
 /// frame the filter calls Lost keeps the filter's last pose and skips the tracker; a frame is
 /// Tracking when both call it so, else Uncertain with the tracker's pose when it is Tracking
-/// and the filter's estimate when not. --refine K: per
+/// and the filter's estimate when not. A pose the tracker calls Tracking and the edges support
+/// better than the filter's estimate recentres the filter (ParticleTracker::recentre). --refine K: per
 /// recursion the K heaviest particles are moved by the tracker's own search and IRLS.
 template <typename Tracker>
 class ParticleStage {
@@ -123,7 +124,15 @@ class ParticleStage {
       return posekit::Status::ok();
     }
     if (posekit::Status s = tracker.track(grey, report, &last_.T_camera_object); !s) return s;
-    if (report.state != posekit::TrackingState::Tracking) report.T_camera_object = last_.T_camera_object;
+    if (report.state != posekit::TrackingState::Tracking) {
+      report.T_camera_object = last_.T_camera_object;
+    } else if (last_.state != posekit::TrackingState::Tracking) {
+      // The IRLS confirmed a pose the filter was unsure of: the filter goes on from there when
+      // the frame's edges agree better with it.
+      posekit::filter::PoseParticle<Scalar> at_tracker;
+      at_tracker.T = report.T_camera_object;
+      if (likelihood_.evidence(at_tracker) > last_.evidence) filter_.recentre(report.T_camera_object);
+    }
     // Tracking only when both say so; a pose the IRLS could not confirm is the filter's, Uncertain.
     report.state = last_.state == posekit::TrackingState::Tracking && report.state == posekit::TrackingState::Tracking
                        ? posekit::TrackingState::Tracking

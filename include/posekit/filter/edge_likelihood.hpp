@@ -49,7 +49,7 @@ template <typename Scalar>
 struct EdgeLikelihoodOptions {
   std::size_t samples = 200;      ///< edge samples kept (evenly among the visible control points)
   Scalar contrast = Scalar(30);   ///< grey levels: an edge this strong counts in full
-  Scalar sharpness = Scalar(25);  ///< the log-likelihood's scale
+  Scalar sharpness = Scalar(50);  ///< the log-likelihood's scale
   int first_spread = 4;           ///< s (pixels) at the first recursion
   int last_spread = 1;            ///< s at the last (and outside anneal())
   int visibility_level = 1;       ///< pyramid level of the z-buffer for hidden edges

@@ -76,7 +76,9 @@ struct ParticleTrackerOptions {
   Scalar tracking_ratio = Scalar(0.8);         ///< Tracking also needs x >= this times x_ref
   Scalar reference_rate = Scalar(0.1);         ///< x_ref follows Tracking frames' evidence at this rate
   std::size_t explore_every = 2;               ///< after an Uncertain frame, every this-th particle redrawn widely (0: never)
-  Scalar min_effective_particles = Scalar(2);  ///< ESS below this (one particle holds the weight): Uncertain (Degenerate)
+  /// ESS below this: Uncertain (Degenerate). 0 (off) by default: annealed recursions on a sharp
+  /// likelihood end near ESS = 1 on good frames too.
+  Scalar min_effective_particles = Scalar(0);
   /// While Lost: the spread the particles are redrawn with about the last pose (metres,
   /// radians), and the recursions run.
   Se3Diffusion<Scalar> search = [] {
@@ -152,6 +154,23 @@ class ParticleTracker {
     uncertain_ = false;
     reference_ = 0;
     started_ = true;
+    return Status::ok();
+  }
+
+  /// A better estimate of this frame's pose from elsewhere (e.g. an IRLS tracker that confirmed
+  /// it): every particle moved to T (velocity zeroed), the estimate set; the confidence, its
+  /// reference and the state's history kept. NonFinite / BehindCamera as reset().
+  Status recentre(const Isometry3<Scalar>& T_camera_object) {
+    if (!status_) return status_;
+    if (!T_camera_object.matrix().allFinite())
+      return Status(StatusCode::NonFinite, "ParticleTracker::recentre: the pose is not finite");
+    if (!(T_camera_object.translation().z() > Scalar(0)))
+      return Status(StatusCode::BehindCamera, "ParticleTracker::recentre: the model is behind the camera");
+    PoseParticle<Scalar> p;
+    p.T = T_camera_object;
+    filter_.reset(p);
+    estimate_ = T_camera_object;
+    lost_ = false;
     return Status::ok();
   }
 
