@@ -128,6 +128,23 @@ if(POSEKIT_BENCH_PEERS)
     find_library(POSEKIT_PCL_${component} pcl_${component})
     list(APPEND POSEKIT_PCL_LIBRARIES ${POSEKIT_PCL_${component}})
   endforeach()
+  # posekit's particle filter beside PCL's KLD particle-filter tracker (docs/filter.md).
+  find_path(POSEKIT_PCL_TRACKING_INCLUDE pcl/tracking/kld_adaptive_particle_filter_omp.h
+            PATH_SUFFIXES pcl-1.14 pcl-1.13 pcl-1.12 pcl-1.11)
+  find_library(POSEKIT_PCL_tracking pcl_tracking)
+  find_library(POSEKIT_PCL_filters pcl_filters)
+  find_library(POSEKIT_PCL_octree pcl_octree)
+  find_package(OpenMP QUIET)
+  find_package(tinyobjloader QUIET)
+  if(POSEKIT_PCL_TRACKING_INCLUDE AND POSEKIT_PCL_tracking AND POSEKIT_PCL_filters AND POSEKIT_PCL_octree AND OpenMP_CXX_FOUND
+     AND CLI11_FOUND AND STB_INCLUDE_DIR AND STB_LIBRARY AND nlohmann_json_FOUND AND tinyobjloader_FOUND)
+    add_executable(pf_vs_pcl pf_vs_pcl.cpp)
+    target_include_directories(pf_vs_pcl SYSTEM PRIVATE ${POSEKIT_PCL_TRACKING_INCLUDE} ${STB_INCLUDE_DIR})
+    target_link_libraries(pf_vs_pcl PRIVATE posekit::posekit posekit_image_io CLI11::CLI11 nlohmann_json::nlohmann_json
+                          ${POSEKIT_PCL_tracking} ${POSEKIT_PCL_filters} ${POSEKIT_PCL_octree} ${POSEKIT_PCL_search}
+                          ${POSEKIT_PCL_kdtree} ${POSEKIT_PCL_common} ${STB_LIBRARY} OpenMP::OpenMP_CXX
+                          tinyobjloader::tinyobjloader posekit_warnings)
+  endif()
   find_path(POSEKIT_FLANN_INCLUDE_DIR flann/flann.hpp)
   find_package(Open3D QUIET)
   find_package(OpenMP QUIET)

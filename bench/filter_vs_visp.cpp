@@ -148,7 +148,8 @@ class VispRunner : public Runner {
 };
 
 bool close_to(const Pose& A, const Pose& B) {
-  const double deg = posekit::so3::angle(posekit::so3::log(Eigen::Matrix3d(A.linear() * B.linear().transpose()))) * 180 / posekit::kPi;
+  const double deg =
+      posekit::so3::angle(posekit::so3::log(Eigen::Matrix3d(A.linear() * B.linear().transpose()))) * 180 / posekit::kPi;
   return deg <= 1.0 && (A.translation() - B.translation()).norm() <= 0.005;
 }
 
@@ -190,8 +191,8 @@ std::vector<std::unique_ptr<Runner>> make_runners(const Setup& s) {
 }
 
 /// The basin study for one perturbation (deg, mm): converged runs per tracker, and ms per frame.
-void basin(const Setup& s, const std::vector<posekit::Image<std::uint8_t>>& frames, const std::vector<Pose>& reference,
-           int first, int start_every, int run, double deg, double mm) {
+void basin(const Setup& s, const std::vector<posekit::Image<std::uint8_t>>& frames, const std::vector<Pose>& reference, int first,
+           int start_every, int run, double deg, double mm) {
   Eigen::Vector3d lo = s.mesh.vertices.front().cast<double>(), hi = lo;
   for (const auto& v : s.mesh.vertices) {
     lo = lo.cwiseMin(v.cast<double>());

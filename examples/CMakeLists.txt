@@ -252,6 +252,16 @@ if(POSEKIT_BUILD_TESTS AND EXISTS ${POSEKIT_TEABOX_RGBD}/model/teabox/teabox.cao
                    --intrinsics "700 700 319.5 239.5" --init ${POSEKIT_TEABOX_RGBD}/ground-truth/Camera_L_0001.txt
                    --first 1 --last 49 --blank-frames 21-30 --frames ${POSEKIT_TEABOX_RGBD}/color/%04d_L.jpg
                    --particles 1000 --poses particles_edges.txt --csv particles_edges.csv)
+  # The same with track_rgbd: edges and the depth camera's depth, both blanked.
+  add_test(NAME track_rgbd_particles_reacquire_teabox
+           COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/cli/check_poses.py particles_rgbd.txt
+                   ${POSEKIT_TEABOX_RGBD}/ground-truth/Camera_L_%04d.txt 36 1 5 particles_rgbd.csv 21 30 --
+                   $<TARGET_FILE:track_rgbd> --model ${POSEKIT_TEABOX_RGBD}/model/teabox/teabox.cao
+                   --intrinsics "700 700 319.5 239.5" --init ${POSEKIT_TEABOX_RGBD}/ground-truth/Camera_L_0001.txt
+                   --first 1 --last 49 --blank-frames 21-30 --color ${POSEKIT_TEABOX_RGBD}/color/%04d_L.jpg
+                   --depth ${POSEKIT_TEABOX_RGBD}/depth_png/depth_%04d.png --depth-scale 0.000116446 --depth-offset -0.072674
+                   --depth-M-color ${POSEKIT_TEABOX_RGBD}/depth_M_color.txt --depth-intrinsics "600 600 319.5 239.5"
+                   --modalities edges,depth --particles 1000 --poses particles_rgbd.txt --csv particles_rgbd.csv)
 endif()
 
 # track_color: CAMSHIFT on a colour histogram through a video, from a start window (docs/track2d.md).

@@ -88,7 +88,8 @@ void draw_overlay(posekit_examples::Canvas& canvas, posekit_examples::ModelOutli
 /// frame the filter calls Lost keeps the filter's last pose and skips the tracker; a frame is
 /// Tracking when both call it so, else Uncertain with the tracker's pose when it is Tracking
 /// and the filter's estimate when not. A pose the tracker calls Tracking and the edges support
-/// better than the filter's estimate recentres the filter (ParticleTracker::recentre). --refine K: per
+/// better than the filter's estimate recentres the filter (ParticleTracker::recentre); on a
+/// frame the filter is still searching, the tracker is tried from the search's candidate. --refine K: per
 /// recursion the K heaviest particles are moved by the tracker's own search and IRLS.
 template <typename Tracker>
 class ParticleStage {
@@ -118,7 +119,15 @@ class ParticleStage {
     }
     report.status = posekit::Status::ok();
     report.T_camera_object = filter_.reference_pose();
+    if (prepared && last_.status && last_.reason == posekit::filter::ParticleReason::NotReacquired &&
+        confirm(tracker, grey, report)) {  // the search's candidate, confirmed by the IRLS tracker
+      last_.state = posekit::TrackingState::Uncertain;
+      last_.reason = posekit::filter::ParticleReason::Reacquired;
+      report.state = posekit::TrackingState::Uncertain;
+      return posekit::Status::ok();
+    }
     if (!prepared || !last_.status || last_.state == posekit::TrackingState::Lost) {
+      report.T_camera_object = filter_.reference_pose();  // the pose kept
       report.state = posekit::TrackingState::Lost;
       report.reason = prepared ? last_.status : prepared;  // e.g. the model out of view
       return posekit::Status::ok();
@@ -144,6 +153,19 @@ class ParticleStage {
   const posekit::filter::PoseParticleFilter<Scalar>& filter() const { return filter_.filter(); }
 
  private:
+  /// A searching frame: the tracker run from the search's candidate; true (the filter
+  /// recentred there, `report` the tracker's) when it calls the result Tracking and the edges
+  /// there reach the filter's re-acquisition evidence.
+  bool confirm(Tracker& tracker, const posekit::ImageView<const std::uint8_t>& grey,
+               posekit::edge::EdgeFrameReport<Scalar>& report) {
+    if (!tracker.track(grey, report, &last_.T_candidate) || report.state != posekit::TrackingState::Tracking) return false;
+    posekit::filter::PoseParticle<Scalar> at;
+    at.T = report.T_camera_object;
+    if (likelihood_.evidence(at) < filter_.options().reacquire_ratio * last_.reference_evidence) return false;
+    filter_.recentre(report.T_camera_object);
+    return true;
+  }
+
   static posekit::filter::ParticleTrackerOptions<Scalar> options(int particles, int recursions, int refine) {
     posekit::filter::ParticleTrackerOptions<Scalar> o;
     o.filter.particles = std::size_t(std::max(1, particles));

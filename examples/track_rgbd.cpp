@@ -30,6 +30,9 @@
 // --blank-frames replaces the listed frames (colour and depth) by empty ones. --motion kalman
 // predicts with the Kalman filter on SE(3) (filter/kalman_se3.hpp) measured with the solve's
 // covariance, a frame beyond its gate predicting; the CSV adds its d2 and whether it accepted.
+// --particles N runs a particle filter with the cues' likelihoods before the tracker
+// (ParticleStage below; --recursions, --refine): the CSV adds ess, evidence, confidence, the
+// filter's state and reason and the particles refined, the overlays the particles' origins.
 // POSE: a ViSP .pos (tx ty tz theta-u), a 4x4 JSON or 16-number text file, or
 // "tx ty tz qx qy qz qw". Exit 0 on success, 1 for a file or data error (the message names the
 // file), 2 for a usage error.
@@ -38,7 +41,12 @@
 #include <posekit/depth/projective.hpp>
 #include <posekit/edge/modality.hpp>
 #include <posekit/edge/texture_modality.hpp>
+#include <posekit/edge/tracker.hpp>
+#include <posekit/filter/depth_likelihood.hpp>
+#include <posekit/filter/edge_likelihood.hpp>
+#include <posekit/filter/joint_likelihood.hpp>
 #include <posekit/filter/kalman_se3.hpp>
+#include <posekit/filter/particle_tracker.hpp>
 #include <posekit/track/tracker.hpp>
 
 #include "io/cli.hpp"
@@ -142,12 +150,13 @@ struct Settings {
   int range = 8, visibility_scale = 2;
   int first = 0, last = -1, every = 10, step = 2, rounds = 2, depth_levels = 2;
   bool edges = false, depth = false, texture = false, no_velocity = false;
-  bool kalman = false;                    ///< --motion kalman
-  bool redetect = false;                  ///< --redetect (needs --color)
-  posekit_examples::FrameRanges blank;    ///< --blank-frames
-  bool projective = false;                ///< --depth-cue projective (else dense)
-  Pose T_init = Pose::Identity();         ///< --init: the colour camera's cMo
-  Pose T_depth_color = Pose::Identity();  ///< --depth-M-color
+  bool kalman = false;                            ///< --motion kalman
+  bool redetect = false;                          ///< --redetect (needs --color)
+  posekit_examples::FrameRanges blank;            ///< --blank-frames
+  bool projective = false;                        ///< --depth-cue projective (else dense)
+  int particles = 0, recursions = 3, refine = 3;  ///< --particles (0: no filter), --recursions, --refine
+  Pose T_init = Pose::Identity();                 ///< --init: the colour camera's cMo
+  Pose T_depth_color = Pose::Identity();          ///< --depth-M-color
   posekit::camera::Pinhole<Scalar> color;
   posekit::render::Mesh<Scalar> mesh;
   std::vector<posekit::edge::ModelLine<Scalar>> free_lines;
@@ -193,9 +202,8 @@ void csv_modality(std::ostringstream& row, std::size_t points, const posekit::tr
 
 template <typename Tracker, typename EdgesM, typename DepthM, typename TextureM, typename IcpM>
 void draw_overlay(posekit_examples::Canvas& canvas, posekit_examples::ModelOutline<Scalar>& outline, const Settings& s,
-                  const Tracker& tracker, const EdgesM& edges, const DepthM& depth, const TextureM& texture, const IcpM& icp,
-                  posekit::TrackingState state) {
-  const Iso& T = tracker.pose();
+                  const Tracker&, const EdgesM& edges, const DepthM& depth, const TextureM& texture, const IcpM& icp,
+                  const Iso& T, posekit::TrackingState state) {
   outline.draw(canvas, s.mesh.view(), s.color, T, posekit_examples::state_colour(state));
   const ColorCamera camera(s.color);
   const posekit_examples::Rgb cyan{0, 220, 230};
@@ -222,6 +230,106 @@ void draw_overlay(posekit_examples::Canvas& canvas, posekit_examples::ModelOutli
     posekit_examples::draw_edge_matches(canvas, camera, edges.control_points(), edges.measurements(), T,
                                         edges.options().match_distance);
 }
+
+/// --particles: a particle filter (filter/particle_tracker.hpp) leads each frame with the
+/// product of the cues that are on: the edge likelihood of the colour frame and the depth
+/// likelihood of the depth frame (at depth_M_color); the joint tracker then starts from its
+/// estimate (its prior). --refine K moves the K heaviest particles per recursion by an
+/// EdgeTracker's search and IRLS on the colour frame (with the edges cue). A frame the filter
+/// calls Lost keeps the filter's last pose and skips the tracker; a frame is Tracking when both
+/// call it so, else Uncertain (the filter's pose unless the tracker's is Tracking); a pose the
+/// tracker calls Tracking and the cues support better recentres the filter, and on a frame the
+/// filter is still searching, the tracker is tried from the search's candidate.
+template <typename DepthCamera>
+class ParticleStage {
+ public:
+  using Edges = posekit::filter::EdgeLikelihood<ColorCamera>;
+  using Depth = posekit::filter::DepthLikelihood<DepthCamera>;
+
+  ParticleStage(const Settings& s, const ColorCamera& color, const DepthCamera& depth_camera)
+      : likelihood_(Edges(color), Depth(depth_camera)), filter_(options(s)), refining_(color), s_(s) {}
+
+  posekit::Status start() {
+    if (posekit::Status st = filter_.status(); !st) return st;
+    if (posekit::Status st = likelihood_.template part<0>().set_model(s_.mesh.view()); !st) return st;
+    if (posekit::Status st = likelihood_.template part<1>().set_sensor_pose(s_.T_depth_color.cast<Scalar>()); !st) return st;
+    if (posekit::Status st = refining_.set_model(s_.mesh.view(), s_.free_lines); !st) return st;
+    if (posekit::Status st = likelihood_.set_weights({Scalar(s_.edges ? 1 : 0), Scalar(s_.depth ? 1 : 0)}); !st) return st;
+    if (posekit::Status st = refining_.reset(s_.T_init.cast<Scalar>()); !st) return st;
+    return filter_.reset(s_.T_init.cast<Scalar>());
+  }
+
+  /// The filter's frame, then the joint tracker's from its estimate; `report` is the frame's outcome.
+  template <typename Tracker, typename Report>
+  posekit::Status step(Tracker& tracker, const posekit::track::RgbdFrame<Scalar>& frame, Report& report) {
+    last_ = posekit::filter::ParticleFrameReport<Scalar>();
+    const Iso T_ref = filter_.reference_pose();
+    bool prepared = true;
+    if (s_.edges) prepared = prepared && likelihood_.template part<0>().prepare(frame.grey, T_ref);
+    if (s_.depth) prepared = prepared && likelihood_.template part<1>().prepare(frame.depth, s_.mesh.view(), T_ref);
+    if (prepared) {
+      const bool refine = s_.refine > 0 && s_.edges && refining_.prepare_hypotheses(frame.grey);
+      posekit::filter::EdgeRefiner<posekit::edge::EdgeTracker<ColorCamera>> refiner{&refining_, frame.grey, 2, Scalar(0.3)};
+      last_ = filter_.track(likelihood_, refine ? &refiner : nullptr);
+    }
+    if (prepared && last_.status && last_.reason == posekit::filter::ParticleReason::NotReacquired &&
+        confirm(tracker, frame, report)) {  // the search's candidate, confirmed by the joint tracker
+      last_.state = posekit::TrackingState::Uncertain;
+      last_.reason = posekit::filter::ParticleReason::Reacquired;
+      report.state = posekit::TrackingState::Uncertain;
+      return posekit::Status::ok();
+    }
+    if (!prepared || !last_.status || last_.state == posekit::TrackingState::Lost) {
+      report = Report();
+      report.status = posekit::Status::ok();
+      report.T_camera_object = filter_.reference_pose();
+      return posekit::Status::ok();
+    }
+    if (posekit::Status st = tracker.track(frame, report, &last_.T_camera_object); !st) return st;
+    if (report.state != posekit::TrackingState::Tracking) {
+      report.T_camera_object = last_.T_camera_object;
+    } else if (last_.state != posekit::TrackingState::Tracking) {
+      posekit::filter::PoseParticle<Scalar> at_tracker;
+      at_tracker.T = report.T_camera_object;
+      if (likelihood_.evidence(at_tracker) > last_.evidence) filter_.recentre(report.T_camera_object);
+    }
+    report.state = last_.state == posekit::TrackingState::Tracking && report.state == posekit::TrackingState::Tracking
+                       ? posekit::TrackingState::Tracking
+                       : posekit::TrackingState::Uncertain;
+    return posekit::Status::ok();
+  }
+
+  const posekit::filter::ParticleFrameReport<Scalar>& last() const { return last_; }
+  const posekit::filter::PoseParticleFilter<Scalar>& filter() const { return filter_.filter(); }
+
+ private:
+  /// A searching frame: the joint tracker run from the search's candidate; true (the filter
+  /// recentred there, `report` the tracker's) when it calls the result Tracking and the cues
+  /// there reach the filter's re-acquisition evidence.
+  template <typename Tracker, typename Report>
+  bool confirm(Tracker& tracker, const posekit::track::RgbdFrame<Scalar>& frame, Report& report) {
+    if (!tracker.track(frame, report, &last_.T_candidate) || report.state != posekit::TrackingState::Tracking) return false;
+    posekit::filter::PoseParticle<Scalar> at;
+    at.T = report.T_camera_object;
+    if (likelihood_.evidence(at) < filter_.options().reacquire_ratio * last_.reference_evidence) return false;
+    filter_.recentre(report.T_camera_object);
+    return true;
+  }
+
+  static posekit::filter::ParticleTrackerOptions<Scalar> options(const Settings& s) {
+    posekit::filter::ParticleTrackerOptions<Scalar> o;
+    o.filter.particles = std::size_t(std::max(1, s.particles));
+    o.anneal.recursions = s.recursions;
+    o.anneal.refine = std::size_t(std::max(0, s.refine));
+    o.motion.sigma << Scalar(0.005), Scalar(0.005), Scalar(0.005), Scalar(0.03), Scalar(0.03), Scalar(0.03);
+    return o;
+  }
+  posekit::filter::JointLikelihood<Edges, Depth> likelihood_;
+  posekit::filter::ParticleTracker<Scalar> filter_;
+  posekit::edge::EdgeTracker<ColorCamera> refining_;
+  const Settings& s_;
+  posekit::filter::ParticleFrameReport<Scalar> last_;
+};
 
 template <typename DepthCamera>
 int run(const Settings& s, const DepthCamera& depth_camera) {
@@ -274,6 +382,9 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
   }
   tracker.set_pivot((lo + hi) / 2);
   if (posekit::Status st = tracker.reset(s.T_init.cast<Scalar>()); !st) return fail("--init: " + std::string(st.message()));
+  ParticleStage<DepthCamera> particles(s, color, depth_camera);
+  if (s.particles > 0)
+    if (posekit::Status st = particles.start(); !st) return fail("--particles: " + std::string(st.message()));
 
   std::ofstream poses(s.poses_path);
   if (!poses) return fail(s.poses_path + ": cannot write");
@@ -288,7 +399,8 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
       if (on[i])
         csv << "," << names[i] << "_points," << names[i] << "_fitness," << names[i] << "_residual_" << units[i] << "," << names[i]
             << "_scale_" << units[i] << "," << names[i] << "_state," << names[i] << "_reason";
-    csv << (s.redetect ? ",keyframes,redetect,inliers" : "") << (s.kalman ? ",kalman_d2,kalman_accepted\n" : "\n");
+    csv << (s.redetect ? ",keyframes,redetect,inliers" : "") << (s.kalman ? ",kalman_d2,kalman_accepted" : "")
+        << (s.particles > 0 ? ",ess,evidence,confidence,filter_state,filter_reason,refined\n" : "\n");
   }
   posekit_examples::ModelOutline<Scalar> outline;
   posekit_examples::Canvas canvas;
@@ -318,8 +430,10 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
     if (!s.color_pattern.empty()) frame.grey = posekit::ImageView<const std::uint8_t>(grey.view());
     if (s.depth) frame.depth = posekit::ImageView<const Scalar>(depth_image.view());
     const auto t0 = std::chrono::steady_clock::now();
-    const posekit::Status st = posekit_examples::track_with_redetection(tracker, frame, grey, s.redetect ? &redetector : nullptr,
-                                                                        report, found, outcome);
+    const posekit::Status st = s.particles > 0
+                                   ? particles.step(tracker, frame, report)
+                                   : posekit_examples::track_with_redetection(
+                                         tracker, frame, grey, s.redetect ? &redetector : nullptr, report, found, outcome);
     const double t_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     if (!st) return fail(key_path + ": " + st.message());
     ms.push_back(t_ms);
@@ -344,12 +458,24 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
         const auto& u = tracker.motion().filter.last_update();
         row << "," << u.d2 << "," << (u.accepted ? 1 : 0);
       }
+      if (s.particles > 0) {
+        const auto& p = particles.last();
+        char cell[160];
+        std::snprintf(cell, sizeof cell, ",%.1f,%.4f,%.4f,%s,%s,%zu", double(p.effective_sample_size), double(p.evidence),
+                      double(p.confidence), posekit::to_string(p.state), posekit::filter::to_string(p.reason), p.refined);
+        row << cell;
+      }
       csv << row.str() << "\n";
     }
     if (!s.overlay_dir.empty() && (k - s.first) % s.every == 0) {
       canvas.from_grey(grey);
       draw_overlay(canvas, outline, s, tracker, tracker.template modality<0>().m, tracker.template modality<1>().m,
-                   tracker.template modality<2>().m, tracker.template modality<3>().m, report.state);
+                   tracker.template modality<2>().m, tracker.template modality<3>().m, report.T_camera_object, report.state);
+      if (s.particles > 0)  // the filter's spread: each particle's projected model origin
+        for (const auto& p : particles.filter().particles()) {
+          posekit::Vector2<Scalar> q;
+          if (ColorCamera(s.color).project(p.T.translation(), q)) canvas.put(q, posekit_examples::Rgb{255, 140, 0});
+        }
       char name[64];
       std::snprintf(name, sizeof name, "/rgbd_%04d.png", k);
       if (!canvas.write_png(s.overlay_dir + name))
@@ -458,6 +584,13 @@ int main(int argc, char** argv) {
                "re-initialise a lost tracker from ORB features of the colour frame matched to keyframes (needs OpenCV, --color)");
   std::string blank_text;
   app.add_option("--blank-frames", blank_text, "frames to replace by black ones, e.g. \"21-30,40\" (tests re-initialisation)");
+  app.add_option("--particles", s.particles,
+                 "particles of a particle filter (edge and depth likelihoods of the cues on) that leads each frame (0: off)")
+      ->check(CLI::Range(0, 100000));
+  app.add_option("--recursions", s.recursions, "the filter's annealed recursions per frame")->check(CLI::Range(1, 20));
+  app.add_option("--refine", s.refine,
+                 "per recursion, the heaviest particles refined by an edge tracker's IRLS on the colour frame (0: none)")
+      ->check(CLI::Range(0, 1000));
   if (const int code = posekit_examples::parse(app, argc, argv); code >= 0) return code;
 
   s.projective = depth_cue == "projective";
@@ -471,6 +604,9 @@ int main(int argc, char** argv) {
   s.kalman = motion_name == "kalman";
   if (s.kalman && s.no_velocity) return usage("--no-velocity is for --motion constant");
   if (s.redetect && s.color_pattern.empty()) return usage("--redetect needs --color");
+  if (s.particles > 0 && (s.redetect || s.kalman))
+    return usage("--particles cannot be combined with --redetect or --motion kalman");
+  if (s.particles > 0 && !s.edges && !s.depth) return usage("--particles needs the edges or the depth modality");
   if (!blank_text.empty() && !posekit_examples::parse_frame_ranges(blank_text, s.blank))
     return usage("--blank-frames \"" + blank_text + "\": expected frame ranges such as \"21-30,40\"");
   if (s.redetect && !posekit_examples::OrbFeatures::available()) return fail(posekit_examples::no_orb_message());

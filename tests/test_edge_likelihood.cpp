@@ -6,7 +6,9 @@
 
 #include <posekit/edge/synthetic.hpp>
 #include <posekit/edge/tracker.hpp>
+#include <posekit/filter/depth_likelihood.hpp>
 #include <posekit/filter/edge_likelihood.hpp>
+#include <posekit/filter/joint_likelihood.hpp>
 #include <posekit/filter/particle_tracker.hpp>
 #include <posekit/render/mesh.hpp>
 
@@ -224,10 +226,14 @@ TEST_CASE("ParticleTracker: Lost on black frames with the pose kept, re-acquired
   ParticleTrackerOptions<S> o;
   o.filter.particles = 500;
   o.motion.sigma << S(0.004), S(0.004), S(0.004), S(0.02), S(0.02), S(0.02);
+  o.anneal.refine = 3;  // as track_edges does: the heaviest particles refined by the IRLS tracker
   ParticleTracker<S> pf(o);
   EdgeLikelihood<camera::Pinhole<S>> likelihood(cam);
   REQUIRE(likelihood.set_model(mesh.view()));
   REQUIRE(pf.reset(bracket_pose<S>()));
+  edge::EdgeTracker<camera::Pinhole<S>> refining(cam);
+  REQUIRE(refining.set_model(mesh.view()));
+  REQUIRE(refining.reset(bracket_pose<S>()));
   Image<std::uint8_t> black(640, 480, 0);
   std::vector<TrackingState> states;
   Isometry3<S> kept = Isometry3<S>::Identity(), T_k = Isometry3<S>::Identity();
@@ -238,8 +244,11 @@ TEST_CASE("ParticleTracker: Lost on black frames with the pose kept, re-acquired
     T_k.translation().x() += S(0.002) * S(k);
     const bool blank = k >= 4 && k <= 7;
     const Image<std::uint8_t> frame = blank ? black : scene_at(mesh, T_k, unsigned(k + 1));
-    REQUIRE(likelihood.prepare(ImageView<const std::uint8_t>(frame.view()), pf.reference_pose()));
-    r = pf.track(likelihood);
+    const ImageView<const std::uint8_t> view(frame.view());
+    REQUIRE(likelihood.prepare(view, pf.reference_pose()));
+    REQUIRE(refining.prepare_hypotheses(view));
+    EdgeRefiner<edge::EdgeTracker<camera::Pinhole<S>>> refiner{&refining, view, 2, S(0.3)};
+    r = pf.track(likelihood, &refiner);
     REQUIRE(r.status);
     states.push_back(r.state);
     if (k == 3) kept = r.T_camera_object;
@@ -256,4 +265,55 @@ TEST_CASE("ParticleTracker: Lost on black frames with the pose kept, re-acquired
   INFO("last frame: " << rotation_deg(r.T_camera_object, T_k) << " deg, " << translation_mm(r.T_camera_object, T_k) << " mm");
   CHECK(rotation_deg(r.T_camera_object, T_k) < 1.0);
   CHECK(translation_mm(r.T_camera_object, T_k) < 5.0);
+}
+
+TEST_CASE("JointLikelihood: edges of one camera and depth of another add, and a blank depth frame has no evidence",
+          "[filter][joint_likelihood]") {
+  using S = float;
+  const render::Mesh<S> mesh = render::make_bracket<S>();
+  const camera::Pinhole<S> colour = test_camera<S>();
+  const camera::PinholeCamera<S> depth_camera(camera::Pinhole<S>(S(500), S(500), S(320), S(240), 640, 480));
+  Isometry3<S> T_depth_colour = Isometry3<S>::Identity();
+  T_depth_colour.translation() = Vector3<S>(S(-0.1), S(0), S(0));  // the depth camera 10 cm to the colour camera's side
+  const Isometry3<S> T_true = bracket_pose<S>();
+  const Image<std::uint8_t> grey = scene_at(mesh, T_true);
+  render::Renderer<S> renderer;
+  render::RenderMaps<S> maps;
+  REQUIRE(renderer.render(mesh.view(), depth_camera.projection(), T_depth_colour * T_true, maps));
+  Image<S> depth(640, 480, S(0)), blank(640, 480, S(0));
+  for (int y = 0; y < 480; ++y)
+    for (int x = 0; x < 640; ++x) depth(x, y) = std::isfinite(maps.depth(x, y)) ? maps.depth(x, y) : S(0.8);  // a wall behind
+
+  using Edges = EdgeLikelihood<camera::Pinhole<S>>;
+  using Depth = DepthLikelihood<camera::PinholeCamera<S>>;
+  JointLikelihood<Edges, Depth> joint{Edges(colour), Depth(depth_camera)};
+  REQUIRE(joint.part<0>().set_model(mesh.view()));
+  REQUIRE(joint.part<1>().set_sensor_pose(T_depth_colour));
+  REQUIRE(joint.part<0>().prepare(ImageView<const std::uint8_t>(grey.view()), T_true));
+  REQUIRE(joint.part<1>().prepare(ImageView<const S>(depth.view()), mesh.view(), T_true));
+  PoseParticle<S> truth, off;
+  truth.T = T_true;
+  off.T = T_true * se3::exp(twist<S>(0.01, 0, 0, 0, 0.05, 0));
+  CHECK(joint.log_likelihood(truth) ==
+        Approx(joint.part<0>().log_likelihood(truth) + joint.part<1>().log_likelihood(truth)).epsilon(1e-5));
+  CHECK(joint.evidence(truth) == Approx((joint.part<0>().evidence(truth) + joint.part<1>().evidence(truth)) / 2).epsilon(1e-5));
+  CHECK(joint.part<1>().evidence(truth) > S(0.95));  // the depth camera's view, through T_depth_colour
+  CHECK(joint.part<1>().log_likelihood(off) < joint.part<1>().log_likelihood(truth));
+  CHECK(joint.log_likelihood(off) < joint.log_likelihood(truth));
+  // Weights: {1, 0} is the edges alone; bad weights are refused and leave them as they were.
+  REQUIRE(joint.set_weights({S(1), S(0)}));
+  CHECK(joint.log_likelihood(truth) == Approx(joint.part<0>().log_likelihood(truth)));
+  CHECK(joint.set_weights({S(0), S(0)}).code() == StatusCode::InvalidArgument);
+  CHECK(joint.set_weights({S(-1), S(1)}).code() == StatusCode::InvalidArgument);
+  CHECK(joint.weights()[1] == S(0));
+  // begin_recursion reaches the edge part (the depth part has none).
+  joint.begin_recursion(0, 3);
+  CHECK(joint.part<0>().spread() == joint.part<0>().options().first_spread);
+  // A frame without depth: no depth evidence (not the likelihood's neutral 1/2).
+  REQUIRE(joint.part<1>().prepare(ImageView<const S>(blank.view()), mesh.view(), T_true));
+  CHECK(joint.part<1>().evidence(truth) == S(0));
+  CHECK(joint.part<1>().log_likelihood(truth) == Approx(-joint.part<1>().options().sharpness / 2));
+  Isometry3<S> nan = T_depth_colour;
+  nan(1, 3) = std::numeric_limits<S>::quiet_NaN();
+  CHECK(joint.part<1>().set_sensor_pose(nan).code() == StatusCode::NonFinite);
 }

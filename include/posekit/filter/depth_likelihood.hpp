@@ -13,7 +13,11 @@
 ///     c_j = 1/2                   where the frame has no measurement
 ///     l(T) = -sharpness * mean_j c_j
 ///
-/// so l is in [-sharpness, 0] whatever M, and `sharpness` sets how peaked the weights are.
+/// so l is in [-sharpness, 0] whatever M, and `sharpness` sets how peaked the weights are;
+/// evidence(x) = mean_j (1 - c_j) with the unmeasured points counting 0 (no depth, no
+/// evidence). The particles' poses may be in another camera's frame
+/// (a colour camera's, for RGB-D): `set_sensor_pose(T_depth_particle)` and every pose is
+/// taken to the depth camera first, T_depth_object = T_depth_particle T.
 /// `TrackerRefiner` refines particles by a DepthTracker's ICP (Choi & Christensen's refinement).
 /// Nothing is allocated by log_likelihood(); prepare() allocates only when the frame grows.
 
@@ -60,13 +64,14 @@ class DepthLikelihood {
     if (Status s = depth.validate(); !s) return s;
     if (depth.width() != camera_.width() || depth.height() != camera_.height())
       return Status(StatusCode::SizeMismatch, "DepthLikelihood: the depth image is not the camera's size");
-    if (Status s = renderer_.render(mesh, camera_.projection(), T_reference, maps_); !s) return s;
+    const Isometry3<Scalar> T_depth_reference = T_depth_particle_ * T_reference;
+    if (Status s = renderer_.render(mesh, camera_.projection(), T_depth_reference, maps_); !s) return s;
     const PixelBox& b = maps_.bounds;
     const std::size_t visible = maps_.covered;
     if (b.empty() || visible < 6) return Status(StatusCode::TooFewCorrespondences, "DepthLikelihood: the model is not in view");
     int stride = 1;
     while (visible > options_.points * std::size_t(stride * stride)) ++stride;
-    const Isometry3<Scalar> T_object_camera = T_reference.inverse();
+    const Isometry3<Scalar> T_object_camera = T_depth_reference.inverse();
     points_.clear();
     for (int y = b.y0; y <= b.y1; y += stride)
       for (int x = b.x0; x <= b.x1; x += stride)
@@ -77,12 +82,41 @@ class DepthLikelihood {
     return Status::ok();
   }
 
+  /// The depth camera from the particles' camera (identity by default). NonFinite (unchanged)
+  /// for a non-finite pose. Call before prepare().
+  Status set_sensor_pose(const Isometry3<Scalar>& T_depth_particle) {
+    if (!T_depth_particle.matrix().allFinite())
+      return Status(StatusCode::NonFinite, "DepthLikelihood::set_sensor_pose: the pose is not finite");
+    T_depth_particle_ = T_depth_particle;
+    return Status::ok();
+  }
+
   /// l(T) above; -inf before a successful prepare().
   Scalar log_likelihood(const State& x) const {
     if (!ready_) return -std::numeric_limits<Scalar>::infinity();
+    return -options_.sharpness * Scalar(cost(x.T) / double(points_.size()));
+  }
+
+  /// The mean of 1 - c_j over the points with a measurement (0 for the others), in [0, 1]:
+  /// 1 when every point lands on its measured depth, 0 on a frame with no depth there.
+  Scalar evidence(const State& x) const {
+    if (!ready_) return Scalar(0);
+    double missing = 0;
+    const double c = cost(x.T, &missing);
+    return Scalar(std::max(0.0, 1 - (c + missing) / double(points_.size())));
+  }
+
+  /// The model points sampled by the last prepare() (object frame).
+  const std::vector<Vector3<Scalar>>& points() const { return points_; }
+
+ private:
+  /// sum_j c_j at T (particle frame).
+  /// `missing`, when given, gets the cost of the points without a measurement (1/2 each).
+  double cost(const Isometry3<Scalar>& T_particle, double* missing = nullptr) const {
+    const Isometry3<Scalar> T = T_depth_particle_ * T_particle;
     const Scalar tau2 = options_.truncation * options_.truncation;
-    const Matrix3<Scalar> R = x.T.linear();
-    const Vector3<Scalar> t = x.T.translation();
+    const Matrix3<Scalar> R = T.linear();
+    const Vector3<Scalar> t = T.translation();
     double cost = 0;
     for (const Vector3<Scalar>& p : points_) {
       const Vector3<Scalar> q = R * p + t;
@@ -99,24 +133,22 @@ class DepthLikelihood {
       const Scalar z = depth_(u, v);
       if (!depth::valid_depth(z)) {
         cost += 0.5;
+        if (missing) *missing += 0.5;
         continue;
       }
       const Scalar r = z - q.z();
       cost += r > options_.gap ? 1.0 : double(std::min(r * r, tau2) / tau2);
     }
-    return -options_.sharpness * Scalar(cost / double(points_.size()));
+    return cost;
   }
 
-  /// The model points sampled by the last prepare() (object frame).
-  const std::vector<Vector3<Scalar>>& points() const { return points_; }
-
- private:
   Camera camera_;
   Options options_;
   render::Renderer<Scalar> renderer_;
   render::RenderMaps<Scalar> maps_;
   std::vector<Vector3<Scalar>> points_;
   ImageView<const Scalar> depth_;
+  Isometry3<Scalar> T_depth_particle_ = Isometry3<Scalar>::Identity();
   bool ready_ = false;
 };
 

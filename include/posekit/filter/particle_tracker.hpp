@@ -13,7 +13,8 @@
 /// shows there; DepthLikelihood / EdgeLikelihood::evidence), low-pass filtered:
 ///
 ///     c_k = (1 - rate) c_{k-1} + rate x_k         (c restarts at x on the first frame and after a loss)
-///     Lost       when x < lost_below                                     (reason NoEvidence)
+///     Lost       when x < lost_below                                     (reason NoEvidence), and
+///                while searching, until x >= reacquire_ratio x_ref        (NotReacquired)
 ///     Tracking   when x >= tracking_above, c >= tracking_above, x >= tracking_ratio x_ref
 ///                and ESS >= min_effective_particles                      (Confident)
 ///     Uncertain  otherwise (WeakEvidence, Degenerate for a collapsed ESS, Reacquired on the
@@ -24,12 +25,14 @@
 /// object can find half the edge contrast the right one finds; the ratio tells them apart).
 ///
 /// A Lost frame reports the last pose that was not Lost, so nothing drifts while the object
-/// is gone. **Exploration:** after an Uncertain frame, every explore_every-th particle is
-/// redrawn about the estimate from the wide `search` diffusion, so a filter settled on a wrong
-/// mode can still find the right one. **Re-acquisition:** every Lost frame redraws all particles about that pose from
-/// the wide `search` diffusion (or about a prior the caller gives, such as a detection) and
-/// runs `search_recursions` recursions; the first frame whose evidence is back above
-/// lost_below is Uncertain ("reacquired"), and Tracking when the next ones confirm it.
+/// is gone; each Lost frame's search looks about the kept pose carried on by the last
+/// frame-to-frame motion (as a constant-velocity prediction would). **Exploration:** after an
+/// Uncertain frame, every explore_every-th particle is redrawn about the estimate from the
+/// wide `search` diffusion, so a filter settled on a wrong mode can still find the right one. **Re-acquisition:** every Lost frame redraws all
+/// particles about the search centre (or about a prior the caller gives, such as a
+/// detection) from the wide `search` diffusion and runs `search_recursions` recursions; the
+/// first frame whose evidence reaches reacquire_ratio x_ref (and lost_below) is Uncertain
+/// ("reacquired"), and Tracking when the next ones confirm it.
 ///
 /// The Likelihood is prepared by the caller, once per frame, at reference_pose() (the last
 /// estimate): the contract is anneal()'s plus `Scalar evidence(const State&) const` in [0, 1].
@@ -47,7 +50,7 @@ namespace posekit {
 namespace filter {
 
 /// Why a frame got its state (Confident for Tracking).
-enum class ParticleReason { Confident, WeakEvidence, Degenerate, Reacquired, NoEvidence, NotStarted };
+enum class ParticleReason { Confident, WeakEvidence, Degenerate, Reacquired, NoEvidence, NotReacquired, NotStarted };
 
 constexpr const char* to_string(ParticleReason r) noexcept {
   switch (r) {
@@ -56,6 +59,7 @@ constexpr const char* to_string(ParticleReason r) noexcept {
     case ParticleReason::Degenerate: return "particles collapsed";
     case ParticleReason::Reacquired: return "reacquired";
     case ParticleReason::NoEvidence: return "no evidence";
+    case ParticleReason::NotReacquired: return "searching";
     case ParticleReason::NotStarted: return "not started";
   }
   return "unknown";
@@ -70,12 +74,13 @@ struct ParticleTrackerOptions {
     a.recursions = 3;
     return a;
   }();
-  Scalar confidence_rate = Scalar(0.5);        ///< the low-pass filter's rate
-  Scalar tracking_above = Scalar(0.5);         ///< evidence and confidence for Tracking
-  Scalar lost_below = Scalar(0.15);            ///< evidence below this: Lost
-  Scalar tracking_ratio = Scalar(0.8);         ///< Tracking also needs x >= this times x_ref
-  Scalar reference_rate = Scalar(0.1);         ///< x_ref follows Tracking frames' evidence at this rate
-  std::size_t explore_every = 2;               ///< after an Uncertain frame, every this-th particle redrawn widely (0: never)
+  Scalar confidence_rate = Scalar(0.5);  ///< the low-pass filter's rate
+  Scalar tracking_above = Scalar(0.5);   ///< evidence and confidence for Tracking
+  Scalar lost_below = Scalar(0.15);      ///< evidence below this: Lost
+  Scalar tracking_ratio = Scalar(0.8);   ///< Tracking also needs x >= this times x_ref
+  Scalar reference_rate = Scalar(0.1);   ///< x_ref follows Tracking frames' evidence at this rate
+  Scalar reacquire_ratio = Scalar(0.7);  ///< a search finds the object when x >= this times x_ref
+  std::size_t explore_every = 2;         ///< after an Uncertain frame, every this-th particle redrawn widely (0: never)
   /// ESS below this: Uncertain (Degenerate). 0 (off) by default: annealed recursions on a sharp
   /// likelihood end near ESS = 1 on good frames too.
   Scalar min_effective_particles = Scalar(0);
@@ -97,11 +102,11 @@ Status validate(const ParticleTrackerOptions<Scalar>& o) {
     return Status(StatusCode::InvalidArgument, "ParticleTrackerOptions: motion and search sigmas must be finite and >= 0");
   if (!(o.confidence_rate > 0 && o.confidence_rate <= 1) || !(o.lost_below >= 0) || !(o.tracking_above >= o.lost_below) ||
       !(o.tracking_above <= 1) || !(o.tracking_ratio >= 0 && o.tracking_ratio <= 1) ||
-      !(o.reference_rate >= 0 && o.reference_rate <= 1) || !(o.min_effective_particles >= 0) || o.search_recursions < 1 ||
-      o.anneal.recursions < 1)
+      !(o.reference_rate >= 0 && o.reference_rate <= 1) || !(o.reacquire_ratio >= 0 && o.reacquire_ratio <= 1) ||
+      !(o.min_effective_particles >= 0) || o.search_recursions < 1 || o.anneal.recursions < 1)
     return Status(StatusCode::InvalidArgument,
-                  "ParticleTrackerOptions: confidence_rate in (0, 1], 0 <= lost_below <= tracking_above <= 1, tracking_ratio and "
-                  "reference_rate in [0, 1], min_effective_particles >= 0, recursions >= 1");
+                  "ParticleTrackerOptions: confidence_rate in (0, 1], 0 <= lost_below <= tracking_above <= 1, tracking_ratio, "
+                  "reference_rate and reacquire_ratio in [0, 1], min_effective_particles >= 0, recursions >= 1");
   return Status::ok();
 }
 
@@ -112,6 +117,9 @@ struct ParticleFrameReport {
   TrackingState state = TrackingState::Lost;
   ParticleReason reason = ParticleReason::NotStarted;
   Isometry3<Scalar> T_camera_object = Isometry3<Scalar>::Identity();  ///< the estimate (Lost: the last pose kept)
+  /// The frame's own estimate whatever the state: on a Lost frame, where its search found the
+  /// most evidence (for a caller that can confirm it, e.g. by IRLS, then recentre()).
+  Isometry3<Scalar> T_candidate = Isometry3<Scalar>::Identity();
   Matrix6<Scalar> covariance = Matrix6<Scalar>::Zero();  ///< the particles' spread about the mean (tangent, translation first)
   Scalar evidence = 0;                                   ///< x at the estimate, [0, 1]
   Scalar confidence = 0;                                 ///< c, [0, 1]
@@ -148,7 +156,8 @@ class ParticleTracker {
     PoseParticle<Scalar> p;
     p.T = T_camera_object;
     filter_.reset(p);
-    estimate_ = T_camera_object;
+    estimate_ = search_centre_ = T_camera_object;
+    velocity_.setZero();
     lost_ = search;
     fresh_ = true;
     uncertain_ = false;
@@ -169,7 +178,7 @@ class ParticleTracker {
     PoseParticle<Scalar> p;
     p.T = T_camera_object;
     filter_.reset(p);
-    estimate_ = T_camera_object;
+    estimate_ = search_centre_ = T_camera_object;
     lost_ = false;
     return Status::ok();
   }
@@ -194,19 +203,9 @@ class ParticleTracker {
     if (!started_) return report.status = Status(StatusCode::InvalidArgument, "ParticleTracker::track: call reset first"), report;
     if (prior && !prior->matrix().allFinite())
       return report.status = Status(StatusCode::NonFinite, "ParticleTracker::track: the prior is not finite"), report;
-    AnnealOptions<Scalar> anneal_options = options_.anneal;
     const bool search = lost_;
-    if (search) {  // redraw every particle about the last pose (or the prior), widely
-      PoseParticle<Scalar> centre;
-      centre.T = prior ? *prior : estimate_;
-      filter_.reset(centre);
-      filter_.predict(options_.search);
-      anneal_options.recursions = options_.search_recursions;
-    } else if (uncertain_ && options_.explore_every > 0) {  // keep the mode, look about it widely too
-      PoseParticle<Scalar> centre;
-      centre.T = estimate_;
-      filter_.scatter(centre, options_.search, options_.explore_every);
-    }
+    AnnealOptions<Scalar> anneal_options = options_.anneal;
+    redraw(search, prior, anneal_options);
     const AnnealReport<Scalar> a =
         anneal(filter_, search ? options_.search.scaled(Scalar(0.5)) : options_.motion, likelihood, anneal_options, refiner);
     report.searched = search;
@@ -224,14 +223,17 @@ class ParticleTracker {
     at_mean.T = mean;
     const Scalar x_mean = likelihood.evidence(at_mean), x_best = likelihood.evidence(best);
     const Isometry3<Scalar> T = x_best > x_mean ? best.T : mean;
+    report.T_candidate = se3::normalized(T);
     const Scalar x = std::max(x_mean, x_best);
     confidence_ = fresh_ || lost_ ? x : (Scalar(1) - options_.confidence_rate) * confidence_ + options_.confidence_rate * x;
     report.evidence = x;
     report.confidence = confidence_;
+    report.reference_evidence = reference_;
     report.status = Status::ok();
-    if (x < options_.lost_below) {  // nothing supports the estimate: keep the last pose
+    const bool not_found = search && x < options_.reacquire_ratio * reference_;
+    if (x < options_.lost_below || not_found) {  // nothing supports the estimate: keep the last pose
       report.state = TrackingState::Lost;
-      report.reason = ParticleReason::NoEvidence;
+      report.reason = x < options_.lost_below ? ParticleReason::NoEvidence : ParticleReason::NotReacquired;
       lost_ = true;
       fresh_ = false;
       uncertain_ = false;
@@ -240,13 +242,43 @@ class ParticleTracker {
     if (reference_ <= 0 && x >= options_.tracking_above) reference_ = x;
     const bool reacquired = lost_;
     lost_ = false;
+    const Isometry3<Scalar> T_new = se3::normalized(T);
+    velocity_ = fresh_ || reacquired ? Vector6<Scalar>::Zero() : se3::log(Isometry3<Scalar>(estimate_.inverse() * T_new));
     fresh_ = false;
-    estimate_ = se3::normalized(T);
+    estimate_ = T_new;
+    search_centre_ = estimate_;
     report.T_camera_object = estimate_;
+    judge(reacquired, x, a.effective_sample_size, report);
+    uncertain_ = report.state != TrackingState::Tracking;
+    report.reference_evidence = reference_;  // after this frame's update
+    return report;
+  }
+
+ private:
+  /// Before a frame's recursions: a search redraws every particle about where the object
+  /// would be now (or the prior), widely, with search_recursions; after an Uncertain frame,
+  /// exploration redraws every explore_every-th one about the estimate.
+  void redraw(bool search, const Isometry3<Scalar>* prior, AnnealOptions<Scalar>& anneal_options) {
+    if (search) {
+      search_centre_ = se3::normalized(Isometry3<Scalar>(search_centre_ * se3::exp(velocity_)));
+      PoseParticle<Scalar> centre;
+      centre.T = prior ? *prior : search_centre_;
+      filter_.reset(centre);
+      filter_.predict(options_.search);
+      anneal_options.recursions = options_.search_recursions;
+    } else if (uncertain_ && options_.explore_every > 0) {
+      PoseParticle<Scalar> centre;
+      centre.T = estimate_;
+      filter_.scatter(centre, options_.search, options_.explore_every);
+    }
+  }
+
+  /// The state of a frame that is not Lost (see the file comment), x_ref updated on Tracking.
+  void judge(bool reacquired, Scalar x, Scalar ess, ParticleFrameReport<Scalar>& report) {
     if (reacquired) {
       report.state = TrackingState::Uncertain;
       report.reason = ParticleReason::Reacquired;
-    } else if (a.effective_sample_size < options_.min_effective_particles) {
+    } else if (ess < options_.min_effective_particles) {
       report.state = TrackingState::Uncertain;
       report.reason = ParticleReason::Degenerate;
     } else if (x >= options_.tracking_above && confidence_ >= options_.tracking_above &&
@@ -258,18 +290,18 @@ class ParticleTracker {
       report.state = TrackingState::Uncertain;
       report.reason = ParticleReason::WeakEvidence;
     }
-    uncertain_ = report.state != TrackingState::Tracking;
-    report.reference_evidence = reference_;
-    return report;
   }
 
- private:
   Options options_;
   Status status_ = Status::ok();
   Filter filter_;
   Isometry3<Scalar> estimate_ = Isometry3<Scalar>::Identity();
   Scalar confidence_ = 0;
   Scalar reference_ = 0;  ///< x_ref (0: not yet known)
+  /// The last frame-to-frame motion (right increment, estimate_k = estimate_{k-1} exp(v)) and
+  /// where a search looks: the kept pose carried on by it, a frame per Lost frame.
+  Vector6<Scalar> velocity_ = Vector6<Scalar>::Zero();
+  Isometry3<Scalar> search_centre_ = Isometry3<Scalar>::Identity();
   bool lost_ = false, fresh_ = true, started_ = false, uncertain_ = false;
 };
 
