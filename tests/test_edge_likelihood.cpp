@@ -114,6 +114,8 @@ TEMPLATE_TEST_CASE("EdgeLikelihood: a black frame has no evidence, and bad input
   CHECK(likelihood.prepare(ImageView<const std::uint8_t>(black.view()), T_true).code() == StatusCode::InvalidArgument);
   REQUIRE(likelihood.set_model(mesh.view()));
   CHECK(likelihood.prepare(ImageView<const std::uint8_t>(small.view()), T_true).code() == StatusCode::SizeMismatch);
+  const Image<std::uint8_t> empty;
+  CHECK(likelihood.prepare(ImageView<const std::uint8_t>(empty.view()), T_true).code() == StatusCode::EmptyInput);
   CHECK(likelihood.log_likelihood(truth) == -std::numeric_limits<S>::infinity());
   Isometry3<S> behind = T_true;
   behind.translation().z() = S(-0.4);
