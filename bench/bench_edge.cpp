@@ -12,6 +12,8 @@
 
 #include <benchmark/benchmark.h>
 
+#include "bracket_scene.hpp"
+
 #include <vector>
 
 namespace {
@@ -22,31 +24,8 @@ using posekit::Image;
 using posekit::ImageView;
 using posekit::Isometry3;
 
-struct Scene {
-  Camera camera{S(600), S(600), S(319.5), S(239.5), 640, 480};
-  posekit::render::Mesh<S> mesh = posekit::render::make_bracket<S>();
-  std::vector<Image<std::uint8_t>> frames;
-  std::vector<Isometry3<S>> poses;
-  Scene() {
-    Isometry3<S> T = Isometry3<S>::Identity();
-    T.linear() = posekit::so3::exp(posekit::Vector3<S>(S(-2.2), S(0.5), S(0.3)));
-    T.translation() = posekit::Vector3<S>(S(-0.01), S(0.01), S(0.45));
-    posekit::edge::SceneOptions<S> options;
-    for (int k = 0; k < 16; ++k) {
-      Isometry3<S> Tk = T;
-      Tk.translation().x() += S(0.002) * S(k);
-      options.seed = unsigned(k + 1);
-      frames.emplace_back();
-      posekit::edge::render_scene(mesh.view(), camera, Tk, options, frames.back());
-      poses.push_back(Tk);
-    }
-  }
-};
-
-const Scene& scene() {
-  static const Scene s;
-  return s;
-}
+using Scene = posekit_bench::BracketScene;
+const Scene& scene() { return posekit_bench::bracket_scene(); }
 
 template <typename Tracker>
 void run_tracker(benchmark::State& state, const posekit::edge::EdgeTrackerOptions<S>& options) {

@@ -14,6 +14,8 @@
 
 #include <benchmark/benchmark.h>
 
+#include "bracket_scene.hpp"
+
 #include <cstdio>
 #include <map>
 #include <string>
@@ -27,31 +29,8 @@ using posekit::Image;
 using posekit::ImageView;
 using posekit::Isometry3;
 
-struct Scene {
-  Camera camera{S(600), S(600), S(319.5), S(239.5), 640, 480};
-  posekit::render::Mesh<S> mesh = posekit::render::make_bracket<S>();
-  std::vector<Image<std::uint8_t>> grey;
-  std::vector<Isometry3<S>> poses;
-  Scene() {
-    Isometry3<S> T = Isometry3<S>::Identity();
-    T.linear() = posekit::so3::exp(posekit::Vector3<S>(S(-2.2), S(0.5), S(0.3)));
-    T.translation() = posekit::Vector3<S>(S(-0.01), S(0.01), S(0.45));
-    posekit::edge::SceneOptions<S> options;
-    for (int k = 0; k < 16; ++k) {
-      Isometry3<S> Tk = T;
-      Tk.translation().x() += S(0.002) * S(k);
-      options.seed = unsigned(k + 1);
-      grey.emplace_back();
-      posekit::edge::render_scene(mesh.view(), camera, Tk, options, grey.back());
-      poses.push_back(Tk);
-    }
-  }
-};
-
-const Scene& scene() {
-  static const Scene s;
-  return s;
-}
+using Scene = posekit_bench::BracketScene;
+const Scene& scene() { return posekit_bench::bracket_scene(); }
 
 void BM_EdgeTracker(benchmark::State& state) {
   const Scene& sc = scene();
@@ -61,7 +40,7 @@ void BM_EdgeTracker(benchmark::State& state) {
   posekit::edge::EdgeFrameReport<S> report;
   std::size_t k = 0;
   for (auto _ : state) {
-    tracker.track(ImageView<const std::uint8_t>(sc.grey[k].view()), report);
+    tracker.track(ImageView<const std::uint8_t>(sc.frames[k].view()), report);
     if (++k == sc.poses.size()) {
       k = 0;
       tracker.reset(sc.poses[0]);
@@ -85,7 +64,7 @@ void BM_EdgeParticles(benchmark::State& state) {
   tracker.reset(sc.poses[0]);
   std::size_t k = 0, frames = 0, tracked = 0, samples = 0;
   for (auto _ : state) {
-    likelihood.prepare(ImageView<const std::uint8_t>(sc.grey[k].view()), tracker.reference_pose());
+    likelihood.prepare(ImageView<const std::uint8_t>(sc.frames[k].view()), tracker.reference_pose());
     samples += likelihood.samples().size();
     const auto r = tracker.track(likelihood);
     tracked += r.state == posekit::TrackingState::Tracking ? 1 : 0;
@@ -106,7 +85,7 @@ void BM_EdgeLikelihoodPrepare(benchmark::State& state) {
   likelihood.set_model(sc.mesh.view());
   std::size_t k = 0;
   for (auto _ : state) {
-    likelihood.prepare(ImageView<const std::uint8_t>(sc.grey[k].view()), sc.poses[k]);
+    likelihood.prepare(ImageView<const std::uint8_t>(sc.frames[k].view()), sc.poses[k]);
     k = (k + 1) % sc.poses.size();
   }
 }

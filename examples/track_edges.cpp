@@ -133,19 +133,7 @@ class ParticleStage {
       return posekit::Status::ok();
     }
     if (posekit::Status s = tracker.track(grey, report, &last_.T_camera_object); !s) return s;
-    if (report.state != posekit::TrackingState::Tracking) {
-      report.T_camera_object = last_.T_camera_object;
-    } else if (last_.state != posekit::TrackingState::Tracking) {
-      // The IRLS confirmed a pose the filter was unsure of: the filter goes on from there when
-      // the frame's edges agree better with it.
-      posekit::filter::PoseParticle<Scalar> at_tracker;
-      at_tracker.T = report.T_camera_object;
-      if (likelihood_.evidence(at_tracker) > last_.evidence) filter_.recentre(report.T_camera_object);
-    }
-    // Tracking only when both say so; a pose the IRLS could not confirm is the filter's, Uncertain.
-    report.state = last_.state == posekit::TrackingState::Tracking && report.state == posekit::TrackingState::Tracking
-                       ? posekit::TrackingState::Tracking
-                       : posekit::TrackingState::Uncertain;
+    report.state = posekit::filter::merge_refined(filter_, likelihood_, last_, report.state, report.T_camera_object);
     return posekit::Status::ok();
   }
 
@@ -158,12 +146,8 @@ class ParticleStage {
   /// there reach the filter's re-acquisition evidence.
   bool confirm(Tracker& tracker, const posekit::ImageView<const std::uint8_t>& grey,
                posekit::edge::EdgeFrameReport<Scalar>& report) {
-    if (!tracker.track(grey, report, &last_.T_candidate) || report.state != posekit::TrackingState::Tracking) return false;
-    posekit::filter::PoseParticle<Scalar> at;
-    at.T = report.T_camera_object;
-    if (likelihood_.evidence(at) < filter_.options().reacquire_ratio * last_.reference_evidence) return false;
-    filter_.recentre(report.T_camera_object);
-    return true;
+    return tracker.track(grey, report, &last_.T_candidate) &&
+           posekit::filter::confirm_candidate(filter_, likelihood_, last_, report.state, report.T_camera_object);
   }
 
   static posekit::filter::ParticleTrackerOptions<Scalar> options(int particles, int recursions, int refine) {

@@ -286,16 +286,7 @@ class ParticleStage {
       return posekit::Status::ok();
     }
     if (posekit::Status st = tracker.track(frame, report, &last_.T_camera_object); !st) return st;
-    if (report.state != posekit::TrackingState::Tracking) {
-      report.T_camera_object = last_.T_camera_object;
-    } else if (last_.state != posekit::TrackingState::Tracking) {
-      posekit::filter::PoseParticle<Scalar> at_tracker;
-      at_tracker.T = report.T_camera_object;
-      if (likelihood_.evidence(at_tracker) > last_.evidence) filter_.recentre(report.T_camera_object);
-    }
-    report.state = last_.state == posekit::TrackingState::Tracking && report.state == posekit::TrackingState::Tracking
-                       ? posekit::TrackingState::Tracking
-                       : posekit::TrackingState::Uncertain;
+    report.state = posekit::filter::merge_refined(filter_, likelihood_, last_, report.state, report.T_camera_object);
     return posekit::Status::ok();
   }
 
@@ -308,12 +299,8 @@ class ParticleStage {
   /// there reach the filter's re-acquisition evidence.
   template <typename Tracker, typename Report>
   bool confirm(Tracker& tracker, const posekit::track::RgbdFrame<Scalar>& frame, Report& report) {
-    if (!tracker.track(frame, report, &last_.T_candidate) || report.state != posekit::TrackingState::Tracking) return false;
-    posekit::filter::PoseParticle<Scalar> at;
-    at.T = report.T_camera_object;
-    if (likelihood_.evidence(at) < filter_.options().reacquire_ratio * last_.reference_evidence) return false;
-    filter_.recentre(report.T_camera_object);
-    return true;
+    return tracker.track(frame, report, &last_.T_candidate) &&
+           posekit::filter::confirm_candidate(filter_, likelihood_, last_, report.state, report.T_camera_object);
   }
 
   static posekit::filter::ParticleTrackerOptions<Scalar> options(const Settings& s) {

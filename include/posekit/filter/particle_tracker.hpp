@@ -305,5 +305,40 @@ class ParticleTracker {
   bool lost_ = false, fresh_ = true, started_ = false, uncertain_ = false;
 };
 
+/// A frame the filter led and a local tracker (IRLS, ICP) refined from its estimate, merged:
+/// Tracking when both call it so, else Uncertain; the pose is the tracker's when it calls it
+/// Tracking (and the filter is recentred there when the likelihood's evidence is higher than at
+/// the filter's own estimate), the filter's when not. `T` holds the tracker's pose on entry and
+/// the frame's on return. For a frame the filter called Lost see confirm_candidate().
+template <typename Scalar, typename Likelihood>
+TrackingState merge_refined(ParticleTracker<Scalar>& filter, const Likelihood& likelihood,
+                            const ParticleFrameReport<Scalar>& filtered, TrackingState tracker_state, Isometry3<Scalar>& T) {
+  if (tracker_state != TrackingState::Tracking) {
+    T = filtered.T_camera_object;
+    return TrackingState::Uncertain;
+  }
+  if (filtered.state != TrackingState::Tracking) {
+    PoseParticle<Scalar> at;
+    at.T = T;
+    if (likelihood.evidence(at) > filtered.evidence) filter.recentre(T);
+    return TrackingState::Uncertain;
+  }
+  return TrackingState::Tracking;
+}
+
+/// A searching frame (reason NotReacquired) whose candidate a local tracker refined to T with
+/// `tracker_state`: true, and the filter recentred at T, when the tracker calls it Tracking and
+/// the likelihood's evidence there reaches the filter's re-acquisition threshold
+/// (reacquire_ratio x_ref).
+template <typename Scalar, typename Likelihood>
+bool confirm_candidate(ParticleTracker<Scalar>& filter, const Likelihood& likelihood, const ParticleFrameReport<Scalar>& filtered,
+                       TrackingState tracker_state, const Isometry3<Scalar>& T) {
+  if (tracker_state != TrackingState::Tracking) return false;
+  PoseParticle<Scalar> at;
+  at.T = T;
+  if (likelihood.evidence(at) < filter.options().reacquire_ratio * filtered.reference_evidence) return false;
+  return filter.recentre(T).is_ok();
+}
+
 }  // namespace filter
 }  // namespace posekit
