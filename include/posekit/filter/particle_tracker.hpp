@@ -216,6 +216,8 @@ class ParticleTracker {
       report.reason = ParticleReason::NoEvidence;
       return report;
     }
+    // NotConverged leaves the last iterate, which the comparison with the heaviest particle's
+    // evidence below then judges like any mean.
     Isometry3<Scalar> mean = estimate_;
     karcher_mean(filter_.particles().data(), filter_.weights().data(), filter_.size(), mean, &report.covariance);
     const PoseParticle<Scalar>& best = filter_.best();
