@@ -5,6 +5,7 @@
 //
 //   pf_vs_pcl --data ../shared/data/visp_rbt_rgbd_sequence --object dragon [--first 0 --last 98]
 //       [--particles 600] [--refine 0] [--pcl-particles 600] [--voxel 0.005]
+//   pf_vs_pcl --data ... --two-objects [--refine 5]     (posekit only: one object, then both at once)
 //
 // PCL runs its tracking tutorial's settings (step noise 0.015 m and 0.015 * sqrt(40) rad per
 // axis, KLD delta 0.99 / epsilon 0.2 / bins 0.1, at most 1000 particles, 600 to start, the
@@ -39,6 +40,7 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -122,6 +124,87 @@ pcl::tracking::KLDAdaptiveParticleFilterOMPTracker<pcl::PointXYZ, pcl::tracking:
   tracker->setTrans(Eigen::Affine3f(T0.cast<float>().matrix()));
   return tracker;
 }
+/// One object of the --two-objects runs: its model, first pose, filter and likelihood.
+struct ObjectRun {
+  std::string name;
+  posekit::render::Mesh<Scalar> mesh;
+  Pose T0 = Pose::Identity();
+  std::unique_ptr<posekit::filter::ParticleTracker<Scalar>> filter;
+  std::unique_ptr<posekit::filter::DepthLikelihood<Camera>> likelihood;
+  Errors errors;
+};
+
+bool load_object(const std::string& data, const std::string& name, ObjectRun& o, std::string& error) {
+  o.name = name;
+  if (!posekit_examples::read_mesh(data + "/models/" + name + "/" + name + ".obj", o.mesh, error)) return false;
+  posekit_examples::turn_y_up_to_z_up(o.mesh);
+  std::ifstream init(data + "/init/" + name + ".json");
+  if (!init) return error = data + "/init/" + name + ".json: cannot read", false;
+  o.T0 = from_json(nlohmann::json::parse(init));
+  return true;
+}
+
+/// --two-objects: posekit's filters for the cube alone, the dragon alone and both at once,
+/// sharing one DepthTracker's preparation of each frame (its filtered pyramid) for the ICP
+/// refinement; ms per frame of the whole frame (all objects) and each object's errors.
+int two_objects(const std::string& data, const Camera& camera, int first, int last, int particles, int refine) {
+  std::ifstream tags_file(data + "/apriltag_data.json");
+  if (!tags_file) return std::fprintf(stderr, "pf_vs_pcl: %s/apriltag_data.json: cannot read\n", data.c_str()), 1;
+  const nlohmann::json grid = nlohmann::json::parse(tags_file)["grid"];
+  const Pose g0_inv = from_json(grid[std::size_t(0)]).inverse();
+  std::vector<posekit::Image<Scalar>> frames;
+  std::string error;
+  for (int k = first; k <= last; ++k) {
+    frames.emplace_back();
+    char path[64];
+    std::snprintf(path, sizeof path, "/depth/depth_image_%04d.png", k);
+    if (!posekit_examples::read_depth(data + path, 0.001f, frames.back(), error))
+      return std::fprintf(stderr, "pf_vs_pcl: %s\n", error.c_str()), 1;
+  }
+  const char* const sets[3][2] = {{"cube", nullptr}, {"dragon", nullptr}, {"cube", "dragon"}};
+  double ms_alone[2] = {0, 0};
+  for (int set = 0; set < 3; ++set) {
+    std::vector<std::unique_ptr<ObjectRun>> objects;
+    for (const char* name : sets[set]) {
+      if (!name) continue;
+      objects.push_back(std::make_unique<ObjectRun>());
+      if (!load_object(data, name, *objects.back(), error)) return std::fprintf(stderr, "pf_vs_pcl: %s\n", error.c_str()), 1;
+      posekit::filter::ParticleTrackerOptions<Scalar> o;
+      o.filter.particles = std::size_t(particles);
+      o.anneal.refine = std::size_t(refine);
+      objects.back()->filter = std::make_unique<posekit::filter::ParticleTracker<Scalar>>(o);
+      objects.back()->filter->reset(objects.back()->T0.cast<Scalar>());
+      objects.back()->likelihood = std::make_unique<posekit::filter::DepthLikelihood<Camera>>(camera);
+    }
+    posekit::depth::DepthTracker<Camera> icp(camera);  // one for all objects: one frame preparation
+    icp.set_model(objects.front()->mesh.view());
+    std::vector<double> ms;
+    for (std::size_t f = 0; f < frames.size(); ++f) {
+      const posekit::ImageView<const Scalar> view(frames[f].view());
+      const auto t0 = std::chrono::steady_clock::now();
+      const bool prepared = refine == 0 || icp.prepare_hypotheses(view);
+      for (auto& ob : objects) {
+        const posekit::render::MeshView<Scalar> mesh = ob->mesh.view();
+        posekit::filter::TrackerRefiner<posekit::depth::DepthTracker<Camera>> refiner{&icp, 1, Scalar(0.3), &mesh};
+        if (ob->likelihood->prepare(view, mesh, ob->filter->reference_pose()))
+          ob->filter->track(*ob->likelihood, prepared && refine > 0 ? &refiner : nullptr);
+      }
+      ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+      const Pose g = from_json(grid[std::size_t(first) + f]) * g0_inv;
+      for (auto& ob : objects) ob->errors.add(ob->filter->reference_pose().cast<double>(), g * ob->T0, ms.back());
+    }
+    const double m = median(ms);
+    if (set < 2) ms_alone[set] = m;
+    std::printf("%-14s %7.2f ms per frame%s", set < 2 ? sets[set][0] : "both at once", m, set == 2 ? "" : "\n");
+    if (set == 2)
+      std::printf("  (%.2fx the cube's, %.2fx the dragon's, %.2fx their sum)\n", m / ms_alone[0], m / ms_alone[1],
+                  m / (ms_alone[0] + ms_alone[1]));
+    for (auto& ob : objects)
+      std::printf("    %-8s error median %5.1f mm / %4.2f deg, p90 %5.1f mm / %4.2f deg\n", ob->name.c_str(),
+                  median(ob->errors.mm), median(ob->errors.deg), median(ob->errors.mm, 0.9), median(ob->errors.deg, 0.9));
+  }
+  return 0;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -137,6 +220,8 @@ int main(int argc, char** argv) {
   app.add_option("--refine", refine, "posekit: particles refined by ICP per recursion")->check(CLI::Range(0, 1000));
   app.add_option("--pcl-particles", pcl_particles, "PCL's starting particles")->check(CLI::Range(1, 1000));
   app.add_option("--voxel", voxel, "PCL's voxel, metres")->check(CLI::Range(0.001, 0.05));
+  bool two = false;
+  app.add_flag("--two-objects", two, "posekit only: the cube, the dragon, and both at once sharing the frame's preparation");
   if (const int code = posekit_examples::parse(app, argc, argv); code >= 0) return code;
 
   std::string error;
@@ -157,6 +242,7 @@ int main(int argc, char** argv) {
   const posekit::camera::Pinhole<Scalar> pinhole(Scalar(607.178466796875), Scalar(607.2342529296875), Scalar(321.39129638671875),
                                                  Scalar(241.91822814941406), 640, 480);
   const Camera camera(pinhole);
+  if (two) return two_objects(data, camera, first, last, particles, refine);
 
   // PCL's reference: the model's surface seen at the first pose, object frame, down-sampled.
   posekit::render::Renderer<Scalar> renderer;

@@ -282,4 +282,16 @@ TEMPLATE_TEST_CASE("DepthLikelihood peaks at the true pose, and the filter with 
   behind.translation().z() = S(-1);
   CHECK(fresh.prepare(frame.view(), seq.model().view(), behind).code() == StatusCode::TooFewCorrespondences);
   CHECK(fresh.log_likelihood(at_truth) == -std::numeric_limits<S>::infinity());
+  // A refiner with its own model switches the shared tracker to it and refines against the
+  // same prepared frame: from the truth moved 1 cm, the part is found again.
+  const render::Mesh<S> other = render::make_box<S>(Vector3<S>(S(0.05), S(0.05), S(0.05)));
+  REQUIRE(tracker.set_model(other.view()));
+  const render::MeshView<S> part = seq.model().view();
+  TrackerRefiner<decltype(tracker)> switching{&tracker, 0, S(0.3), &part};
+  PoseParticle<S> moved;
+  moved.T = truth;
+  moved.T.translation().x() += S(0.01);
+  REQUIRE(switching.refine(moved));
+  CHECK(tracker.model().vertices == part.vertices);
+  CHECK(double((moved.T.translation() - truth.translation()).norm()) * 1000 < 3);
 }

@@ -155,17 +155,23 @@ class DepthLikelihood {
 /// A Refiner for ParticleFilter::refine_best / anneal: moves a particle's T by the tracker's
 /// own ICP (DepthTracker::refine_hypothesis, coarsest level down to `level`) against the frame
 /// its prepare_hypotheses() holds; a fit below min_fitness leaves the particle where it was.
+/// With `model` set, the tracker is switched to that mesh first (DepthTracker::set_model keeps
+/// a view, and the prepared frame stays): several objects' filters then share one tracker and
+/// one preparation of the frame (its filtered pyramid), each refining against its own model.
 template <typename Tracker>
 struct TrackerRefiner {
   using Scalar = typename Tracker::Scalar;
   Tracker* tracker = nullptr;
   int level = 1;
   Scalar min_fitness = Scalar(0.3);
+  const render::MeshView<Scalar>* model = nullptr;  ///< this object's mesh (nullptr: the tracker's own)
 
   template <typename State>
   bool refine(State& particle) const {
     depth::HypothesisFit<Scalar> fit;
-    if (tracker == nullptr || !tracker->refine_hypothesis(particle.T, level, fit) || fit.fitness < min_fitness) return false;
+    if (tracker == nullptr) return false;
+    if (model != nullptr && tracker->model().vertices != model->vertices && !tracker->set_model(*model)) return false;
+    if (!tracker->refine_hypothesis(particle.T, level, fit) || fit.fitness < min_fitness) return false;
     particle.T = fit.T_camera_object;
     return true;
   }
