@@ -99,12 +99,7 @@ class FilterRunner : public Runner {
 
  private:
   static posekit::filter::ParticleTrackerOptions<Scalar> options(const Setup& s, bool refine) {
-    posekit::filter::ParticleTrackerOptions<Scalar> o;
-    o.filter.particles = std::size_t(s.particles);
-    o.anneal.recursions = s.recursions;
-    o.anneal.refine = refine ? std::size_t(s.refine) : 0;
-    o.motion.sigma << Scalar(0.005), Scalar(0.005), Scalar(0.005), Scalar(0.03), Scalar(0.03), Scalar(0.03);
-    return o;
+    return posekit::filter::video_options<Scalar>(std::size_t(s.particles), s.recursions, refine ? std::size_t(s.refine) : 0);
   }
   posekit::filter::ParticleTracker<Scalar> filter_;
   posekit::filter::EdgeLikelihood<Camera> likelihood_;

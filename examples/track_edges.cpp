@@ -151,12 +151,8 @@ class ParticleStage {
   }
 
   static posekit::filter::ParticleTrackerOptions<Scalar> options(int particles, int recursions, int refine) {
-    posekit::filter::ParticleTrackerOptions<Scalar> o;
-    o.filter.particles = std::size_t(std::max(1, particles));
-    o.anneal.recursions = recursions;
-    o.anneal.refine = std::size_t(std::max(0, refine));
-    o.motion.sigma << Scalar(0.005), Scalar(0.005), Scalar(0.005), Scalar(0.03), Scalar(0.03), Scalar(0.03);
-    return o;
+    return posekit::filter::video_options<Scalar>(std::size_t(std::max(1, particles)), recursions,
+                                                  std::size_t(std::max(0, refine)));
   }
   posekit::filter::ParticleTracker<Scalar> filter_;
   posekit::filter::EdgeLikelihood<Camera> likelihood_;

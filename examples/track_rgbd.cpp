@@ -304,12 +304,8 @@ class ParticleStage {
   }
 
   static posekit::filter::ParticleTrackerOptions<Scalar> options(const Settings& s) {
-    posekit::filter::ParticleTrackerOptions<Scalar> o;
-    o.filter.particles = std::size_t(std::max(1, s.particles));
-    o.anneal.recursions = s.recursions;
-    o.anneal.refine = std::size_t(std::max(0, s.refine));
-    o.motion.sigma << Scalar(0.005), Scalar(0.005), Scalar(0.005), Scalar(0.03), Scalar(0.03), Scalar(0.03);
-    return o;
+    return posekit::filter::video_options<Scalar>(std::size_t(std::max(1, s.particles)), s.recursions,
+                                                  std::size_t(std::max(0, s.refine)));
   }
   posekit::filter::JointLikelihood<Edges, Depth> likelihood_;
   posekit::filter::ParticleTracker<Scalar> filter_;

@@ -10,6 +10,7 @@
 /// prepared by the caller; `begin_recursion(r, R)` is passed to the parts that have it.
 
 #include <posekit/core/status.hpp>
+#include <posekit/filter/particle_filter.hpp>
 
 #include <array>
 #include <cstddef>
@@ -21,13 +22,6 @@
 
 namespace posekit {
 namespace filter {
-
-namespace detail {
-template <typename L, typename = void>
-struct has_begin_recursion_member : std::false_type {};
-template <typename L>
-struct has_begin_recursion_member<L, std::void_t<decltype(std::declval<L&>().begin_recursion(0, 1))>> : std::true_type {};
-}  // namespace detail
 
 template <typename... Likelihoods>
 class JointLikelihood {
@@ -82,7 +76,7 @@ class JointLikelihood {
  private:
   template <typename L>
   static void recursion(L& l, int r, int R) {
-    if constexpr (detail::has_begin_recursion_member<L>::value) l.begin_recursion(r, R);
+    if constexpr (detail::has_begin_recursion<L>::value) l.begin_recursion(r, R);
   }
 
   /// sum_k w_k f(part_k) over the parts with w_k > 0.

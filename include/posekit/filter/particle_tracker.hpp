@@ -94,6 +94,20 @@ struct ParticleTrackerOptions {
   int search_recursions = 6;
 };
 
+/// The options the tools run (track_edges, track_rgbd --particles, bench/filter_vs_visp): N
+/// particles, R recursions, the K heaviest refined per recursion, and motion noise per frame of
+/// 5 mm (each translation axis) and 0.03 rad (each rotation axis), for an object followed
+/// through a video at its frame rate.
+template <typename Scalar>
+ParticleTrackerOptions<Scalar> video_options(std::size_t particles, int recursions, std::size_t refine) {
+  ParticleTrackerOptions<Scalar> o;
+  o.filter.particles = particles;
+  o.anneal.recursions = recursions;
+  o.anneal.refine = refine;
+  o.motion.sigma << Scalar(0.005), Scalar(0.005), Scalar(0.005), Scalar(0.03), Scalar(0.03), Scalar(0.03);
+  return o;
+}
+
 template <typename Scalar>
 Status validate(const ParticleTrackerOptions<Scalar>& o) {
   if (Status s = validate(o.filter); !s) return s;
