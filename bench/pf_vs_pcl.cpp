@@ -20,6 +20,7 @@
 
 #include <posekit/depth/tracker.hpp>
 #include <posekit/filter/depth_likelihood.hpp>
+#include <posekit/filter/multi_object.hpp>
 #include <posekit/filter/particle_tracker.hpp>
 
 #include "../examples/io/cli.hpp"
@@ -40,7 +41,6 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
-#include <memory>
 #include <string>
 #include <vector>
 
@@ -124,29 +124,9 @@ pcl::tracking::KLDAdaptiveParticleFilterOMPTracker<pcl::PointXYZ, pcl::tracking:
   tracker->setTrans(Eigen::Affine3f(T0.cast<float>().matrix()));
   return tracker;
 }
-/// One object of the --two-objects runs: its model, first pose, filter and likelihood.
-struct ObjectRun {
-  std::string name;
-  posekit::render::Mesh<Scalar> mesh;
-  Pose T0 = Pose::Identity();
-  std::unique_ptr<posekit::filter::ParticleTracker<Scalar>> filter;
-  std::unique_ptr<posekit::filter::DepthLikelihood<Camera>> likelihood;
-  Errors errors;
-};
-
-bool load_object(const std::string& data, const std::string& name, ObjectRun& o, std::string& error) {
-  o.name = name;
-  if (!posekit_examples::read_mesh(data + "/models/" + name + "/" + name + ".obj", o.mesh, error)) return false;
-  posekit_examples::turn_y_up_to_z_up(o.mesh);
-  std::ifstream init(data + "/init/" + name + ".json");
-  if (!init) return error = data + "/init/" + name + ".json: cannot read", false;
-  o.T0 = from_json(nlohmann::json::parse(init));
-  return true;
-}
-
-/// --two-objects: posekit's filters for the cube alone, the dragon alone and both at once,
-/// sharing one DepthTracker's preparation of each frame (its filtered pyramid) for the ICP
-/// refinement; ms per frame of the whole frame (all objects) and each object's errors.
+/// --two-objects: posekit's filters for the cube alone, the dragon alone and both at once
+/// (filter::MultiObjectTracker: one frame preparation shared by the objects' ICP refinement);
+/// ms per frame of the whole frame (all objects) and each object's errors.
 int two_objects(const std::string& data, const Camera& camera, int first, int last, int particles, int refine) {
   std::ifstream tags_file(data + "/apriltag_data.json");
   if (!tags_file) return std::fprintf(stderr, "pf_vs_pcl: %s/apriltag_data.json: cannot read\n", data.c_str()), 1;
@@ -161,47 +141,47 @@ int two_objects(const std::string& data, const Camera& camera, int first, int la
     if (!posekit_examples::read_depth(data + path, 0.001f, frames.back(), error))
       return std::fprintf(stderr, "pf_vs_pcl: %s\n", error.c_str()), 1;
   }
-  const char* const sets[3][2] = {{"cube", nullptr}, {"dragon", nullptr}, {"cube", "dragon"}};
+  const char* const names[2] = {"cube", "dragon"};
+  posekit::render::Mesh<Scalar> meshes[2];
+  Pose starts[2];
+  for (int i = 0; i < 2; ++i) {
+    const std::string object = data + "/models/" + names[i] + "/" + names[i] + ".obj",
+                      init = data + "/init/" + names[i] + ".json";
+    if (!posekit_examples::read_mesh(object, meshes[i], error)) return std::fprintf(stderr, "pf_vs_pcl: %s\n", error.c_str()), 1;
+    posekit_examples::turn_y_up_to_z_up(meshes[i]);
+    std::ifstream in(init);
+    if (!in) return std::fprintf(stderr, "pf_vs_pcl: %s: cannot read\n", init.c_str()), 1;
+    starts[i] = from_json(nlohmann::json::parse(in));
+  }
+  const std::vector<int> sets[3] = {{0}, {1}, {0, 1}};
   double ms_alone[2] = {0, 0};
   for (int set = 0; set < 3; ++set) {
-    std::vector<std::unique_ptr<ObjectRun>> objects;
-    for (const char* name : sets[set]) {
-      if (!name) continue;
-      objects.push_back(std::make_unique<ObjectRun>());
-      if (!load_object(data, name, *objects.back(), error)) return std::fprintf(stderr, "pf_vs_pcl: %s\n", error.c_str()), 1;
-      posekit::filter::ParticleTrackerOptions<Scalar> o;
-      o.filter.particles = std::size_t(particles);
-      o.anneal.refine = std::size_t(refine);
-      objects.back()->filter = std::make_unique<posekit::filter::ParticleTracker<Scalar>>(o);
-      objects.back()->filter->reset(objects.back()->T0.cast<Scalar>());
-      objects.back()->likelihood = std::make_unique<posekit::filter::DepthLikelihood<Camera>>(camera);
-    }
-    posekit::depth::DepthTracker<Camera> icp(camera);  // one for all objects: one frame preparation
-    icp.set_model(objects.front()->mesh.view());
+    posekit::filter::MultiObjectOptions<Scalar> o;
+    o.tracker.filter.particles = std::size_t(particles);
+    o.tracker.anneal.refine = std::size_t(refine);
+    posekit::filter::MultiObjectTracker<Camera> tracker(camera, o);
+    for (int i : sets[set])
+      if (!tracker.add(meshes[i].view(), starts[i].cast<Scalar>())) return std::fprintf(stderr, "pf_vs_pcl: bad start\n"), 1;
+    std::vector<Errors> errors(sets[set].size());
     std::vector<double> ms;
     for (std::size_t f = 0; f < frames.size(); ++f) {
-      const posekit::ImageView<const Scalar> view(frames[f].view());
       const auto t0 = std::chrono::steady_clock::now();
-      const bool prepared = refine == 0 || icp.prepare_hypotheses(view);
-      for (auto& ob : objects) {
-        const posekit::render::MeshView<Scalar> mesh = ob->mesh.view();
-        posekit::filter::TrackerRefiner<posekit::depth::DepthTracker<Camera>> refiner{&icp, 1, Scalar(0.3), &mesh};
-        if (ob->likelihood->prepare(view, mesh, ob->filter->reference_pose()))
-          ob->filter->track(*ob->likelihood, prepared && refine > 0 ? &refiner : nullptr);
-      }
+      if (!tracker.track(posekit::ImageView<const Scalar>(frames[f].view())))
+        return std::fprintf(stderr, "pf_vs_pcl: frame %zu: not tracked\n", f), 1;
       ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
       const Pose g = from_json(grid[std::size_t(first) + f]) * g0_inv;
-      for (auto& ob : objects) ob->errors.add(ob->filter->reference_pose().cast<double>(), g * ob->T0, ms.back());
+      for (std::size_t j = 0; j < errors.size(); ++j)
+        errors[j].add(tracker.report(j).T_camera_object.cast<double>(), g * starts[sets[set][j]], ms.back());
     }
     const double m = median(ms);
     if (set < 2) ms_alone[set] = m;
-    std::printf("%-14s %7.2f ms per frame%s", set < 2 ? sets[set][0] : "both at once", m, set == 2 ? "" : "\n");
+    std::printf("%-14s %7.2f ms per frame%s", set < 2 ? names[set] : "both at once", m, set == 2 ? "" : "\n");
     if (set == 2)
       std::printf("  (%.2fx the cube's, %.2fx the dragon's, %.2fx their sum)\n", m / ms_alone[0], m / ms_alone[1],
                   m / (ms_alone[0] + ms_alone[1]));
-    for (auto& ob : objects)
-      std::printf("    %-8s error median %5.1f mm / %4.2f deg, p90 %5.1f mm / %4.2f deg\n", ob->name.c_str(),
-                  median(ob->errors.mm), median(ob->errors.deg), median(ob->errors.mm, 0.9), median(ob->errors.deg, 0.9));
+    for (std::size_t j = 0; j < errors.size(); ++j)
+      std::printf("    %-8s error median %5.1f mm / %4.2f deg, p90 %5.1f mm / %4.2f deg\n", names[sets[set][j]],
+                  median(errors[j].mm), median(errors[j].deg), median(errors[j].mm, 0.9), median(errors[j].deg, 0.9));
   }
   return 0;
 }

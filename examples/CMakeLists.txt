@@ -137,6 +137,25 @@ if(POSEKIT_BUILD_TESTS)
     set_tests_properties(track_depth_particles_recover_dragon track_depth_without_particles_stays_lost PROPERTIES
                          FIXTURES_REQUIRED rbt_dragon_reference)
     set_tests_properties(track_depth_without_particles_stays_lost PROPERTIES WILL_FAIL TRUE)
+    # The cube and the dragon at once (track_objects, filter/multi_object.hpp): every frame
+    # within 8 mm / 3 deg of each object's given-pose track_depth run; with depth frames 45-54
+    # blanked, both Lost there, Tracking again within 3 frames of the return, and within the
+    # same bounds from frame 58 on.
+    set(rbt_objects ${rbt_frames} --model ${POSEKIT_RBT}/models/cube/cube.obj --init ${POSEKIT_RBT}/init/cube.json
+        --model ${POSEKIT_RBT}/models/dragon/dragon.obj --init ${POSEKIT_RBT}/init/dragon.json)
+    set(check_objects Python3::Interpreter ${PROJECT_SOURCE_DIR}/tests/cli/check_objects.py --from 0 --max-mm 8 --max-deg 3)
+    add_test(NAME track_objects_rbt_cube_and_dragon
+             COMMAND ${check_objects} --csv rbt_objects.csv --object rbt_objects_cube.txt rbt_cube_reference.txt
+                     --object rbt_objects_dragon.txt rbt_dragon_reference.txt -- $<TARGET_FILE:track_objects> ${rbt_objects}
+                     --poses rbt_objects_cube.txt --poses rbt_objects_dragon.txt --csv rbt_objects.csv)
+    add_test(NAME track_objects_rbt_reacquire
+             COMMAND ${check_objects} --blank 45 54 --within 3 --csv rbt_objects_blank.csv
+                     --object rbt_objects_blank_cube.txt rbt_cube_reference.txt
+                     --object rbt_objects_blank_dragon.txt rbt_dragon_reference.txt -- $<TARGET_FILE:track_objects>
+                     ${rbt_objects} --blank-frames 45-54 --poses rbt_objects_blank_cube.txt --poses rbt_objects_blank_dragon.txt
+                     --csv rbt_objects_blank.csv)
+    set_tests_properties(track_objects_rbt_cube_and_dragon track_objects_rbt_reacquire PROPERTIES
+                         FIXTURES_REQUIRED "rbt_cube_reference;rbt_dragon_reference")
   endif()
   posekit_cli_error_test(track_depth_needs_a_start "give --init POSE or --init-window" track_depth --model m.obj
                          --depth d_%04d.png --intrinsics "500 500 320 240" --poses /dev/null)
@@ -156,6 +175,19 @@ if(POSEKIT_BUILD_TESTS)
                            --model ${POSEKIT_CASTLE}/chateau.cao --depth ${POSEKIT_CASTLE}/depth/depth_image_%04d.png
                            --intrinsics "476 476 311 246" --inverse-distortion --init ${POSEKIT_CASTLE}/chateau.0.pos --poses /dev/null)
   endif()
+endif()
+
+# track_objects: several models at once by particle filters sharing each frame's preparation
+# (filter/multi_object.hpp).
+add_executable(track_objects track_objects.cpp)
+target_include_directories(track_objects SYSTEM PRIVATE ${STB_INCLUDE_DIR})
+target_link_libraries(track_objects PRIVATE posekit::posekit posekit_image_io CLI11::CLI11 nlohmann_json::nlohmann_json
+                      tinyobjloader::tinyobjloader ${STB_LIBRARY} posekit_warnings)
+if(POSEKIT_BUILD_TESTS)
+  posekit_cli_error_test(track_objects_missing_model "no_such_model.obj" track_objects --model no_such_model.obj
+                         --init "0 0 0.5 0 0 0 1" --poses /dev/null --depth d_%04d.png --intrinsics "500 500 320 240")
+  posekit_cli_error_test(track_objects_one_init_per_model "once per --model" track_objects --model a.obj --model b.obj
+                         --init "0 0 0.5 0 0 0 1" --poses a.txt --poses b.txt --depth d_%04d.png --intrinsics "500 500 320 240")
 endif()
 
 # track_rgbd: edges, dense depth and texture in one robust solve (track/tracker.hpp).

@@ -22,7 +22,6 @@
 
 #include "io/cli.hpp"
 #include "io/overlay.hpp"
-#include "io/redetect.hpp"
 #include "io/rgbd_io.hpp"
 
 #include <CLI/CLI.hpp>

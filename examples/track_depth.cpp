@@ -29,20 +29,24 @@
 // With --color as well (registered colour), CAMSHIFT follows the object's colours, learnt
 // under its silhouette at the found pose, and a frame the tracker calls Lost is searched
 // again from CAMSHIFT's window (the CSV adds reseed: tried, found or -).
-// --particles N (N > 0) runs the particle filter (filter/particle_filter.hpp) with the depth
+// --particles N (N > 0) runs the particle tracker (filter/particle_tracker.hpp) with the depth
 // likelihood: --recursions R annealed recursions per frame, the --refine K heaviest particles
-// refined by the tracker's ICP, and the tracker then tracks from the filter's Karcher mean;
-// the CSV adds ess and confidence (1 - the best particle's mean cost, low-pass filtered). Exit 0 on success, 1 for a file or data error (the message
-// names the file), 2 for a usage error.
+// refined by the tracker's ICP, and the tracker then tracks from the filter's estimate; the CSV
+// adds the filter's columns (ess, evidence, confidence, filter_state, filter_reason, refined)
+// and overlays its particles' origins (orange). Exit 0 on success, 1 for a file or data error
+// (the message names the file), 2 for a usage error.
 
 #include <posekit/depth/tracker.hpp>
 #include <posekit/depth/window_init.hpp>
 #include <posekit/filter/depth_likelihood.hpp>
+#include <posekit/filter/particle_tracker.hpp>
 #include <posekit/track2d/camshift.hpp>
 
 #include "io/cli.hpp"
 #include "io/cao_io.hpp"
 #include "io/mesh_io.hpp"
+#include "io/overlay.hpp"
+#include "io/particle_csv.hpp"
 #include "io/redetect.hpp"
 #include "io/rgbd_io.hpp"
 
@@ -190,53 +194,43 @@ struct Run {
   posekit::camera::Pinhole<Scalar> color_camera;  ///< for overlays with --depth-M-color
 };
 
-/// --particles: the filter's frame before the tracker's. The depth likelihood is prepared at
-/// the last mean; with --refine the tracker's ICP (levels 2-1, on the frame prepared for
-/// hypotheses) refines the heaviest particles; the tracker then starts from the new mean.
+/// --particles: the filter's frame before the tracker's (filter/particle_tracker.hpp). The
+/// depth likelihood is prepared at the filter's last estimate; with --refine the tracker's ICP
+/// (levels 2-1, on the frame prepared for hypotheses) refines the heaviest particles; the
+/// tracker then starts from the filter's estimate unless the filter is Lost (then from its own
+/// prediction).
 template <typename Camera>
 class ParticleStage {
  public:
   using Tracker = posekit::depth::DepthTracker<Camera>;
   ParticleStage(const Camera& camera, const Run& r, Tracker& tracker)
-      : tracker_(tracker), likelihood_(camera), filter_(options(r)), refiner_{&tracker, 1, Scalar(0.3)} {
-    anneal_.recursions = r.recursions;
-    anneal_.refine = std::size_t(r.refine);
-  }
+      : tracker_(tracker), likelihood_(camera), filter_(options(r)), refiner_{&tracker, 1, Scalar(0.3)} {}
 
   void step(const posekit::ImageView<const Scalar>& depth, const posekit::render::MeshView<Scalar>& mesh, bool first) {
-    if (first) {
-      posekit::filter::PoseParticle<Scalar> start;
-      start.T = mean_ = tracker_.pose();
-      filter_.reset(start);
-    }
-    if (!likelihood_.prepare(depth, mesh, mean_)) return;  // the model out of view: the mean stands
-    const bool refine = anneal_.refine > 0 && tracker_.prepare_hypotheses(depth);
-    const auto report = posekit::filter::anneal(filter_, motion_, likelihood_, anneal_, refine ? &refiner_ : nullptr);
-    if (!report.status) return;
-    ess_ = double(report.effective_sample_size);
-    const auto& l = filter_.log_likelihoods();
-    const double best = double(*std::max_element(l.begin(), l.end()));
-    confidence_ = 0.5 * confidence_ + 0.5 * (1 + best / double(likelihood_.options().sharpness));
-    posekit::filter::karcher_mean(filter_.particles().data(), filter_.weights().data(), filter_.size(), mean_);
-    tracker_.reset(mean_);
+    if (first) filter_.reset(tracker_.pose());
+    last_ = posekit::filter::ParticleFrameReport<Scalar>{};
+    last_.T_camera_object = filter_.reference_pose();
+    if (!likelihood_.prepare(depth, mesh, filter_.reference_pose())) return;  // out of view: the tracker predicts
+    const bool refine = filter_.options().anneal.refine > 0 && tracker_.prepare_hypotheses(depth);
+    last_ = filter_.track(likelihood_, refine ? &refiner_ : nullptr);
+    if (last_.status && last_.state != posekit::TrackingState::Lost) tracker_.reset(last_.T_camera_object);
   }
-  double ess() const { return ess_; }
-  double confidence() const { return confidence_; }
+  const posekit::filter::ParticleFrameReport<Scalar>& last() const { return last_; }
+  const posekit::filter::PoseParticleFilter<Scalar>& filter() const { return filter_.filter(); }
 
  private:
-  static posekit::filter::ParticleFilterOptions<Scalar> options(const Run& r) {
-    posekit::filter::ParticleFilterOptions<Scalar> o;
-    o.particles = std::size_t(std::max(1, r.particles));
+  static posekit::filter::ParticleTrackerOptions<Scalar> options(const Run& r) {
+    posekit::filter::ParticleTrackerOptions<Scalar> o;
+    o.filter.particles = std::size_t(std::max(1, r.particles));
+    o.anneal.recursions = r.recursions;
+    o.anneal.refine = std::size_t(r.refine);
     return o;
   }
   Tracker& tracker_;
   posekit::filter::DepthLikelihood<Camera> likelihood_;
-  posekit::filter::PoseParticleFilter<Scalar> filter_;
+  posekit::filter::ParticleTracker<Scalar> filter_;
   posekit::filter::TrackerRefiner<Tracker> refiner_;
-  posekit::filter::Se3Diffusion<Scalar> motion_;
-  posekit::filter::AnnealOptions<Scalar> anneal_;
-  posekit::Isometry3<Scalar> mean_ = posekit::Isometry3<Scalar>::Identity();
-  double ess_ = 0, confidence_ = 1;
+  posekit::filter::ParticleFrameReport<Scalar> last_;
 };
 
 template <typename Camera>
@@ -274,7 +268,7 @@ int run(const Camera& camera, const Run& r, const posekit::render::Mesh<Scalar>&
     if (!csv) return fail(r.csv_path + ": cannot write");
     csv << "frame,ms,iterations,model_points,inliers,fitness,residual_mm,conditioning,step_deg,step_mm,state"
         << (r.redetect ? ",keyframes,redetect,redetect_inliers" : "") << (reseeder.active() ? ",reseed" : "")
-        << (r.particles > 0 ? ",ess,confidence\n" : "\n");
+        << (r.particles > 0 ? posekit_examples::kParticleColumns : "") << "\n";
   }
   // --redetect: ORB on the colour frames, in the colour camera (at depth_M_color) when it is
   // separate, else in the depth camera (registered colour).
@@ -335,7 +329,7 @@ int run(const Camera& camera, const Run& r, const posekit::render::Mesh<Scalar>&
       csv << row;
       if (r.redetect) csv << "," << redetector.keyframes() << "," << posekit_examples::to_string(outcome) << "," << found.inliers;
       if (reseeder.active()) csv << "," << reseed;
-      if (r.particles > 0) csv << "," << filter_stage.ess() << "," << filter_stage.confidence();
+      if (r.particles > 0) csv << posekit_examples::particle_cells(filter_stage.last());
       csv << "\n";
     }
     if (!r.overlay_dir.empty() && (k - r.first) % r.every == 0) {
@@ -361,6 +355,14 @@ int run(const Camera& camera, const Run& r, const posekit::render::Mesh<Scalar>&
       else
         renderer.render(mesh.view(), camera.projection(), report.T_camera_object, maps);
       draw_model(rgb, w, h, maps, report.state);
+      if (r.particles > 0) {  // the filter's spread, in the camera drawn in
+        posekit_examples::Canvas canvas{std::move(rgb), w, h};
+        if (in_color)
+          posekit_examples::draw_particles(canvas, r.color_camera, filter_stage.filter(), T_color_depth.cast<Scalar>());
+        else
+          posekit_examples::draw_particles(canvas, camera.projection(), filter_stage.filter());
+        rgb = std::move(canvas.rgb);
+      }
       char name[64];
       std::snprintf(name, sizeof name, "/track_%04d.png", k);
       if (!stbi_write_png((r.overlay_dir + name).c_str(), w, h, 3, rgb.data(), w * 3))

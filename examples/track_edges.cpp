@@ -34,6 +34,7 @@
 #include "io/cao_io.hpp"
 #include "io/mesh_io.hpp"
 #include "io/overlay.hpp"
+#include "io/particle_csv.hpp"
 #include "io/keyframes_io.hpp"
 #include "io/redetect.hpp"
 #include "io/rgbd_io.hpp"
@@ -160,15 +161,6 @@ class ParticleStage {
   posekit::filter::ParticleFrameReport<Scalar> last_;
 };
 
-/// Each particle's model origin, projected, as a dot (the filter's spread).
-template <typename Filter>
-void draw_particles(posekit_examples::Canvas& canvas, const Camera& camera, const Filter& filter) {
-  for (const auto& p : filter.particles()) {
-    posekit::Vector2<Scalar> q;
-    if (camera.project(p.T.translation(), q)) canvas.put(q, posekit_examples::Rgb{255, 140, 0});
-  }
-}
-
 /// --redetect and --blank-frames: the detector (null when off) and the frames to blank.
 struct Recovery {
   posekit_examples::Redetector<Camera>* redetector = nullptr;
@@ -188,8 +180,8 @@ int run(Tracker& tracker, const posekit::render::Mesh<Scalar>& mesh, const Camer
     csv.open(csv_path);
     if (!csv) return fail(csv_path + ": cannot write");
     csv << "frame,ms,points,matched,fitness,residual,scale,step_deg,step_mm,state"
-        << (recovery.redetector ? ",keyframes,redetect,inliers" : "")
-        << (particles ? ",ess,evidence,confidence,filter_state,filter_reason,refined\n" : "\n");
+        << (recovery.redetector ? ",keyframes,redetect,inliers" : "") << (particles ? posekit_examples::kParticleColumns : "")
+        << "\n";
   }
   posekit_examples::ModelOutline<Scalar> outline;
   posekit_examples::Canvas canvas;
@@ -243,17 +235,12 @@ int run(Tracker& tracker, const posekit::render::Mesh<Scalar>& mesh, const Camer
       csv << row;
       if (recovery.redetector)
         csv << "," << recovery.redetector->keyframes() << "," << posekit_examples::to_string(outcome) << "," << found.inliers;
-      if (particles) {
-        const auto& p = particles->last();
-        std::snprintf(row, sizeof row, ",%.1f,%.4f,%.4f,%s,%s,%zu", double(p.effective_sample_size), double(p.evidence),
-                      double(p.confidence), posekit::to_string(p.state), posekit::filter::to_string(p.reason), p.refined);
-        csv << row;
-      }
+      if (particles) csv << posekit_examples::particle_cells(particles->last());
       csv << "\n";
     }
     if (!overlay_dir.empty() && (k - first) % every == 0) {
       draw_overlay(canvas, outline, grey, mesh, camera, tracker, report.T_camera_object, report.state);
-      if (particles) draw_particles(canvas, camera, particles->filter());  // the filter's spread
+      if (particles) posekit_examples::draw_particles(canvas, camera, particles->filter());  // the filter's spread
       char name[64];
       std::snprintf(name, sizeof name, "/edges_%04d.png", k);
       if (!canvas.write_png(overlay_dir + name)) return fail(overlay_dir + name + ": cannot write (does the directory exist?)");

@@ -53,6 +53,7 @@
 #include "io/cao_io.hpp"
 #include "io/mesh_io.hpp"
 #include "io/overlay.hpp"
+#include "io/particle_csv.hpp"
 #include "io/redetect.hpp"
 #include "io/rgbd_io.hpp"
 
@@ -383,7 +384,7 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
         csv << "," << names[i] << "_points," << names[i] << "_fitness," << names[i] << "_residual_" << units[i] << "," << names[i]
             << "_scale_" << units[i] << "," << names[i] << "_state," << names[i] << "_reason";
     csv << (s.redetect ? ",keyframes,redetect,inliers" : "") << (s.kalman ? ",kalman_d2,kalman_accepted" : "")
-        << (s.particles > 0 ? ",ess,evidence,confidence,filter_state,filter_reason,refined\n" : "\n");
+        << (s.particles > 0 ? posekit_examples::kParticleColumns : "") << "\n";
   }
   posekit_examples::ModelOutline<Scalar> outline;
   posekit_examples::Canvas canvas;
@@ -441,24 +442,14 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
         const auto& u = tracker.motion().filter.last_update();
         row << "," << u.d2 << "," << (u.accepted ? 1 : 0);
       }
-      if (s.particles > 0) {
-        const auto& p = particles.last();
-        char cell[160];
-        std::snprintf(cell, sizeof cell, ",%.1f,%.4f,%.4f,%s,%s,%zu", double(p.effective_sample_size), double(p.evidence),
-                      double(p.confidence), posekit::to_string(p.state), posekit::filter::to_string(p.reason), p.refined);
-        row << cell;
-      }
+      if (s.particles > 0) row << posekit_examples::particle_cells(particles.last());
       csv << row.str() << "\n";
     }
     if (!s.overlay_dir.empty() && (k - s.first) % s.every == 0) {
       canvas.from_grey(grey);
       draw_overlay(canvas, outline, s, tracker, tracker.template modality<0>().m, tracker.template modality<1>().m,
                    tracker.template modality<2>().m, tracker.template modality<3>().m, report.T_camera_object, report.state);
-      if (s.particles > 0)  // the filter's spread: each particle's projected model origin
-        for (const auto& p : particles.filter().particles()) {
-          posekit::Vector2<Scalar> q;
-          if (ColorCamera(s.color).project(p.T.translation(), q)) canvas.put(q, posekit_examples::Rgb{255, 140, 0});
-        }
+      if (s.particles > 0) posekit_examples::draw_particles(canvas, ColorCamera(s.color), particles.filter());
       char name[64];
       std::snprintf(name, sizeof name, "/rgbd_%04d.png", k);
       if (!canvas.write_png(s.overlay_dir + name))

@@ -2,6 +2,7 @@
 // scale estimate, the PnP solvers with no guess, kd-tree queries, a second ICP align() of a same-sized source. Counts calls of the global operator new while a flag is set.
 #include "icp_scene.hpp"
 #include "pnp_scene.hpp"
+#include "two_object_scene.hpp"
 
 #include <posekit/depth/dense.hpp>
 #include <posekit/depth/projective.hpp>
@@ -12,6 +13,7 @@
 #include <posekit/edge/modality.hpp>
 #include <posekit/filter/depth_likelihood.hpp>
 #include <posekit/filter/edge_likelihood.hpp>
+#include <posekit/filter/multi_object.hpp>
 #include <posekit/filter/particle_tracker.hpp>
 #include <posekit/render/mesh.hpp>
 #include <posekit/filter/particle_filter.hpp>
@@ -397,6 +399,24 @@ TEST_CASE("the particle tracker with the edge likelihood allocates nothing after
   frame(0);
   CHECK(allocations_in([&] { frame(1); }) == 0);
   CHECK(ok);
+}
+
+TEST_CASE("two objects' particle trackers sharing a refining tracker allocate nothing after the first frame", "[alloc][filter]") {
+  using S = float;
+  posekit_test::TwoObjectScene<S> scene;
+  Image<S> frames[2];
+  for (int k = 0; k < 2; ++k) scene.frame(k, frames[k]);
+  filter::MultiObjectOptions<S> o;
+  o.tracker.filter.particles = 100;
+  o.tracker.anneal.refine = 2;
+  filter::MultiObjectTracker<camera::PinholeCamera<S>> tracker(camera::PinholeCamera<S>(scene.pinhole), o);
+  REQUIRE(tracker.add(scene.part.view(), scene.pose(0, 0)));
+  REQUIRE(tracker.add(scene.block.view(), scene.pose(1, 0)));
+  REQUIRE(tracker.track(frames[0].view()));
+  bool ok = true;
+  CHECK(allocations_in([&] { ok = tracker.track(frames[1].view()).is_ok(); }) == 0);
+  CHECK(ok);
+  CHECK(tracker.report(0).refined + tracker.report(1).refined > 0);
 }
 
 TEST_CASE("edge tracking allocates nothing after the first frame", "[alloc][edge]") {

@@ -2,9 +2,11 @@
 // the filter's determinism and its convergence on a known likelihood, with and without
 // annealing, and bad input.
 #include "support.hpp"
+#include "two_object_scene.hpp"
 
 #include <posekit/depth/synthetic.hpp>
 #include <posekit/filter/depth_likelihood.hpp>
+#include <posekit/filter/multi_object.hpp>
 #include <posekit/filter/particle_filter.hpp>
 
 #include <catch2/catch.hpp>
@@ -294,4 +296,67 @@ TEMPLATE_TEST_CASE("DepthLikelihood peaks at the true pose, and the filter with 
   REQUIRE(switching.refine(moved));
   CHECK(tracker.model().vertices == part.vertices);
   CHECK(double((moved.T.translation() - truth.translation()).norm()) * 1000 < 3);
+}
+
+TEMPLATE_TEST_CASE("MultiObjectTracker follows two objects at once from 1.5 cm / 5 deg off, sharing the frame's preparation",
+                   "[filter][particle][depth]", float, double) {
+  using S = TestType;
+  posekit_test::TwoObjectScene<S> scene;
+  const camera::PinholeCamera<S> camera(scene.pinhole);
+  MultiObjectOptions<S> o;
+  o.tracker.filter.particles = 200;
+  o.tracker.anneal.refine = 3;
+  MultiObjectTracker<camera::PinholeCamera<S>> tracker(camera, o);
+  REQUIRE(tracker.status());
+  const Isometry3<S> off[2] = {se3::exp(twist<S>(0.01, -0.008, 0.008, 0.05, -0.05, 0.04)) * scene.pose(0, 0),
+                               se3::exp(twist<S>(-0.01, 0.008, -0.008, -0.05, 0.04, 0.05)) * scene.pose(1, 0)};
+  Image<S> depth;
+  scene.frame(0, depth);
+  CHECK(tracker.track(depth.view()).code() == StatusCode::InvalidArgument);  // no object yet
+  REQUIRE(tracker.add(scene.part.view(), off[0]));
+  REQUIRE(tracker.add(scene.block.view(), off[1]));
+  std::size_t refined = 0;
+  for (int k = 0; k < 6; ++k) {
+    scene.frame(k, depth);
+    REQUIRE(tracker.track(depth.view()));
+    for (std::size_t i = 0; i < 2; ++i) refined += tracker.report(i).refined;
+  }
+  for (std::size_t i = 0; i < 2; ++i) {
+    const Isometry3<S>& T = tracker.report(i).T_camera_object;
+    const Isometry3<S> truth = scene.pose(int(i), 5);
+    const double mm = double((T.translation() - truth.translation()).norm()) * 1000, deg = rotation_deg(T, truth);
+    INFO("object " << i << ": " << mm << " mm / " << deg << " deg after 6 frames, " << to_string(tracker.report(i).reason));
+    CHECK(mm < 3);
+    CHECK(deg < 1.5);
+    CHECK(tracker.report(i).state == TrackingState::Tracking);
+  }
+  CHECK(refined > 0);  // the shared tracker refined both objects' particles
+  // Bad input: the objects and their reports unchanged.
+  const Isometry3<S> before = tracker.report(1).T_camera_object;
+  Image<S> small(320, 240, S(1));
+  CHECK(tracker.track(small.view()).code() == StatusCode::SizeMismatch);
+  Isometry3<S> behind = off[0];
+  behind.translation().z() = S(-0.5);
+  CHECK(tracker.add(scene.part.view(), behind).code() == StatusCode::BehindCamera);
+  CHECK(tracker.size() == 2);
+  CHECK(tracker.reset(2, off[0]).code() == StatusCode::InvalidArgument);
+  CHECK(tracker.reset(0, behind).code() == StatusCode::BehindCamera);
+  CHECK(tracker.report(1).T_camera_object.isApprox(before));
+  // An object out of view: Lost with the likelihood's reason, its pose kept; the other tracks.
+  Isometry3<S> away = scene.pose(0, 6);
+  away.translation().x() = S(3);
+  REQUIRE(tracker.reset(0, away));
+  scene.frame(6, depth);
+  REQUIRE(tracker.track(depth.view()));
+  CHECK(tracker.report(0).state == TrackingState::Lost);
+  CHECK(tracker.report(0).status.code() == StatusCode::TooFewCorrespondences);
+  CHECK(tracker.report(0).T_camera_object.isApprox(away));
+  CHECK(tracker.report(1).state == TrackingState::Tracking);
+  // Bad options are refused at construction.
+  MultiObjectOptions<S> bad = o;
+  bad.likelihood.truncation = S(0);
+  CHECK(MultiObjectTracker<camera::PinholeCamera<S>>(camera, bad).status().code() == StatusCode::InvalidArgument);
+  bad = o;
+  bad.refine_level = 7;
+  CHECK(MultiObjectTracker<camera::PinholeCamera<S>>(camera, bad).status().code() == StatusCode::InvalidArgument);
 }

@@ -6,7 +6,10 @@
 #include <CLI/CLI.hpp>
 
 #include <cmath>
+#include <sstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace posekit_examples {
 
@@ -47,6 +50,35 @@ inline int parse(CLI::App& app, int argc, char** argv, const std::string& exit_s
     return app.exit(e) == 0 ? 0 : 2;
   }
   return -1;
+}
+
+/// Frame ranges "A-B" or "A", comma-separated (inclusive, frame indices), as for --blank-frames.
+struct FrameRanges {
+  std::vector<std::pair<int, int>> ranges;
+  bool contains(int k) const {
+    for (const auto& r : ranges)
+      if (k >= r.first && k <= r.second) return true;
+    return false;
+  }
+};
+
+inline bool parse_frame_ranges(const std::string& text, FrameRanges& out) {
+  out.ranges.clear();
+  std::stringstream list(text);
+  std::string item;
+  while (std::getline(list, item, ',')) {
+    int a = -1, b = -1;
+    char dash = 0, extra = 0;
+    std::istringstream in(item);
+    if (!(in >> a) || a < 0) return false;
+    if (in >> dash) {
+      if (dash != '-' || !(in >> b) || b < a || (in >> extra)) return false;
+    } else {
+      b = a;
+    }
+    out.ranges.emplace_back(a, b);
+  }
+  return !out.ranges.empty();
 }
 
 }  // namespace posekit_examples

@@ -81,6 +81,19 @@ void draw_edge_matches(Canvas& canvas, const Camera& camera, const Points& point
   }
 }
 
+/// The particle filter's spread: each particle's model origin, projected, as an orange dot.
+/// `T_view_particle` takes the particles' camera frame to the drawing camera's.
+template <typename Camera, typename Filter>
+void draw_particles(Canvas& canvas, const Camera& camera, const Filter& filter,
+                    const posekit::Isometry3<typename Camera::Scalar>& T_view_particle =
+                        posekit::Isometry3<typename Camera::Scalar>::Identity()) {
+  for (const auto& p : filter.particles()) {
+    posekit::Vector2<typename Camera::Scalar> q;
+    if (camera.project(posekit::Vector3<typename Camera::Scalar>(T_view_particle * p.T.translation()), q))
+      canvas.put(q, Rgb{255, 140, 0});
+  }
+}
+
 /// The model's visible edges (silhouette and creases, hidden ones removed by the z-buffer) at a
 /// pose, sampled every pixel, for drawing.
 template <typename Scalar>

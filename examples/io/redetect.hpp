@@ -13,7 +13,6 @@
 #include <posekit/render/mesh.hpp>
 
 #include <cstdio>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -156,35 +155,6 @@ posekit::Status track_with_redetection(Tracker& tracker, const Frame& frame, con
   if (report.state == posekit::TrackingState::Tracking && !redetector->suspect())
     redetector->learn(grey, T_tracker_detector.inverse() * report.T_camera_object);
   return s;
-}
-
-/// Frame ranges "A-B" or "A", comma-separated (inclusive, frame indices), as for --blank-frames.
-struct FrameRanges {
-  std::vector<std::pair<int, int>> ranges;
-  bool contains(int k) const {
-    for (const auto& r : ranges)
-      if (k >= r.first && k <= r.second) return true;
-    return false;
-  }
-};
-
-inline bool parse_frame_ranges(const std::string& text, FrameRanges& out) {
-  out.ranges.clear();
-  std::stringstream list(text);
-  std::string item;
-  while (std::getline(list, item, ',')) {
-    int a = -1, b = -1;
-    char dash = 0, extra = 0;
-    std::istringstream in(item);
-    if (!(in >> a) || a < 0) return false;
-    if (in >> dash) {
-      if (dash != '-' || !(in >> b) || b < a || (in >> extra)) return false;
-    } else {
-      b = a;
-    }
-    out.ranges.emplace_back(a, b);
-  }
-  return !out.ranges.empty();
 }
 
 /// The message of a tool asked to --redetect in a build without ORB.

@@ -45,7 +45,9 @@
 
 #include <posekit/filter/depth_likelihood.hpp>
 #include <posekit/filter/edge_likelihood.hpp>
+#include <posekit/filter/joint_likelihood.hpp>
 #include <posekit/filter/kalman_se3.hpp>
+#include <posekit/filter/multi_object.hpp>
 #include <posekit/filter/particle_filter.hpp>
 #include <posekit/filter/particle_tracker.hpp>
 #include <posekit/pose/epnp.hpp>

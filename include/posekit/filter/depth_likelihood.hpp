@@ -40,6 +40,13 @@ struct DepthLikelihoodOptions {
   Scalar sharpness = Scalar(150);    ///< the log-likelihood's scale
 };
 
+template <typename Scalar>
+Status validate(const DepthLikelihoodOptions<Scalar>& o) {
+  if (o.points < 6 || !(o.truncation > 0) || !(o.gap > 0) || !(o.sharpness > 0))
+    return Status(StatusCode::InvalidArgument, "DepthLikelihoodOptions: points >= 6, truncation, gap and sharpness > 0");
+  return Status::ok();
+}
+
 template <typename Camera_>
 class DepthLikelihood {
  public:
@@ -59,8 +66,7 @@ class DepthLikelihood {
   Status prepare(const ImageView<const Scalar>& depth, const render::MeshView<Scalar>& mesh,
                  const Isometry3<Scalar>& T_reference) {
     ready_ = false;
-    if (options_.points < 6 || !(options_.truncation > 0) || !(options_.gap > 0) || !(options_.sharpness > 0))
-      return Status(StatusCode::InvalidArgument, "DepthLikelihoodOptions: points >= 6, truncation, gap and sharpness > 0");
+    if (Status s = validate(options_); !s) return s;
     if (Status s = depth.validate(); !s) return s;
     if (depth.width() != camera_.width() || depth.height() != camera_.height())
       return Status(StatusCode::SizeMismatch, "DepthLikelihood: the depth image is not the camera's size");
