@@ -39,6 +39,7 @@
 #include <posekit/depth/tracker.hpp>
 #include <posekit/depth/window_init.hpp>
 #include <posekit/filter/depth_likelihood.hpp>
+#include <posekit/filter/multi_object.hpp>
 #include <posekit/filter/particle_tracker.hpp>
 #include <posekit/track2d/camshift.hpp>
 
@@ -220,7 +221,7 @@ class ParticleStage {
 
  private:
   static posekit::filter::ParticleTrackerOptions<Scalar> options(const Run& r) {
-    posekit::filter::ParticleTrackerOptions<Scalar> o;
+    posekit::filter::ParticleTrackerOptions<Scalar> o = posekit::filter::depth_particle_options<Scalar>();
     o.filter.particles = std::size_t(std::max(1, r.particles));
     o.anneal.recursions = r.recursions;
     o.anneal.refine = std::size_t(r.refine);

@@ -32,9 +32,21 @@
 namespace posekit {
 namespace filter {
 
+/// The particle tracker's options for the depth likelihood: the defaults but Tracking needs
+/// x >= 0.9 x_ref. At the right pose the depth evidence varies by a few per cent from frame to
+/// frame, and a pose tens of degrees off a small object can keep 85 % of it (docs/filter.md,
+/// "Several objects at once").
+template <typename Scalar>
+ParticleTrackerOptions<Scalar> depth_particle_options() {
+  ParticleTrackerOptions<Scalar> o;
+  o.tracking_ratio = Scalar(0.9);
+  return o;
+}
+
 template <typename Scalar>
 struct MultiObjectOptions {
-  ParticleTrackerOptions<Scalar> tracker;     ///< every object's filter (N, recursions, refined K, motion)
+  ParticleTrackerOptions<Scalar> tracker =
+      depth_particle_options<Scalar>();       ///< every object's filter (N, recursions, refined K, motion)
   DepthLikelihoodOptions<Scalar> likelihood;  ///< every object's likelihood
   depth::TrackerOptions<Scalar> icp;          ///< the shared refining tracker's (pyramid, ICP)
   int refine_level = 1;                       ///< the refinement's ICP runs the pyramid's coarsest level down to this one
