@@ -242,7 +242,7 @@ int main(int argc, char** argv) {
   grid_filter.filter(*reference);
   auto theirs = make_pcl(pcl_particles, reference, T0);
 
-  posekit::filter::ParticleTrackerOptions<Scalar> o;
+  posekit::filter::ParticleTrackerOptions<Scalar> o = posekit::filter::depth_particle_options<Scalar>();
   o.filter.particles = std::size_t(particles);
   o.anneal.refine = std::size_t(refine);
   posekit::filter::ParticleTracker<Scalar> ours(o);

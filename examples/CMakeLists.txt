@@ -155,7 +155,17 @@ if(POSEKIT_BUILD_TESTS)
                      --object rbt_objects_blank_dragon.txt rbt_dragon_reference.txt -- $<TARGET_FILE:track_objects>
                      ${rbt_objects} --blank-frames 45-54 --poses rbt_objects_blank_cube.txt --poses rbt_objects_blank_dragon.txt
                      --csv rbt_objects_blank.csv)
-    set_tests_properties(track_objects_rbt_cube_and_dragon track_objects_rbt_reacquire PROPERTIES
+    # With the colour likelihood as well (--color-weight 0.5) and the same blank depth frames:
+    # the blank frames are not Tracking (the cube is followed by its colours, Uncertain; the
+    # dragon, Lost), both Tracking again within 3 frames, within 8 mm / 4 deg from frame 58 on
+    # (the colour term costs the dragon up to 3.6 deg).
+    add_test(NAME track_objects_rbt_reacquire_with_color
+             COMMAND ${check_objects} --max-deg 4 --blank 45 54 --within 3 --blank-states LU --csv rbt_objects_color.csv
+                     --object rbt_objects_color_cube.txt rbt_cube_reference.txt
+                     --object rbt_objects_color_dragon.txt rbt_dragon_reference.txt -- $<TARGET_FILE:track_objects>
+                     ${rbt_objects} --color-weight 0.5 --blank-frames 45-54 --poses rbt_objects_color_cube.txt
+                     --poses rbt_objects_color_dragon.txt --csv rbt_objects_color.csv)
+    set_tests_properties(track_objects_rbt_cube_and_dragon track_objects_rbt_reacquire track_objects_rbt_reacquire_with_color PROPERTIES
                          FIXTURES_REQUIRED "rbt_cube_reference;rbt_dragon_reference")
   endif()
   posekit_cli_error_test(track_depth_needs_a_start "give --init POSE or --init-window" track_depth --model m.obj
@@ -187,6 +197,9 @@ target_link_libraries(track_objects PRIVATE posekit::posekit posekit_image_io CL
 if(POSEKIT_BUILD_TESTS)
   posekit_cli_error_test(track_objects_missing_model "no_such_model.obj" track_objects --model no_such_model.obj
                          --init "0 0 0.5 0 0 0 1" --poses /dev/null --depth d_%04d.png --intrinsics "500 500 320 240")
+  posekit_cli_error_test(track_objects_color_weight_needs_color "--color-weight needs --color" track_objects
+                         --model a.obj --init "0 0 0.5 0 0 0 1" --poses a.txt --depth d_%04d.png
+                         --intrinsics "500 500 320 240" --color-weight 0.5)
   posekit_cli_error_test(track_objects_one_init_per_model "once per --model" track_objects --model a.obj --model b.obj
                          --init "0 0 0.5 0 0 0 1" --poses a.txt --poses b.txt --depth d_%04d.png --intrinsics "500 500 320 240")
 endif()

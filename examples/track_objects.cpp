@@ -17,6 +17,10 @@
 // confidence, filter_state, filter_reason, refined: io/particle_csv.hpp). --overlay draws each object's visible edges at its
 // pose (green Tracking, yellow Uncertain, red Lost) and its particles' origins (orange) over
 // the colour frame (registered to the depth), or over the depth in grey without --color.
+// --color-weight W (W > 0, with --color) adds each object's colour likelihood
+// (filter/color_likelihood.hpp; its colours learnt under its silhouette at --init in the first
+// colour frame) to its depth likelihood with weight W, so colour carries it through frames
+// without depth (--blank-frames blanks the depth only).
 // POSE: a 4x4 JSON cMo file, a ViSP .pos file or "tx ty tz qx qy qz qw".
 // Exit 0 on success, 1 for a file or data error (the message names the file), 2 for a usage
 // error.
@@ -61,6 +65,7 @@ struct Run {
   float depth_scale = 0.001f;
   int first = 0, last = -1, every = 10;
   int particles = 600, recursions = 3, refine = 5;
+  float color_weight = 0;  ///< --color-weight (0: depth alone)
   bool model_z_up = false;
   posekit_examples::FrameRanges blank;
 };
@@ -93,6 +98,16 @@ bool load_objects(const Run& r, std::vector<std::unique_ptr<Object>>& objects, s
   return true;
 }
 
+/// --color-weight: frame k's colour image, which must be the depth's size (registered).
+bool read_color(const Run& r, int k, const posekit::Image<Scalar>& depth, posekit::Image<posekit::track2d::Rgb8>& color,
+                std::string& error) {
+  const std::string path = posekit_examples::format_frame(r.color_pattern, k);
+  if (!posekit_examples::read_rgb(path, color, error)) return false;
+  if (color.width() != depth.width() || color.height() != depth.height())
+    return error = path + ": not the depth frames' size (the colour must be registered to the depth)", false;
+  return true;
+}
+
 /// The frame to draw on: the colour frame when given (registered to the depth), else the depth in grey.
 bool overlay_canvas(const Run& r, int k, const posekit::Image<Scalar>& depth, posekit_examples::Canvas& canvas,
                     std::string& error) {
@@ -115,6 +130,7 @@ posekit::filter::MultiObjectOptions<Scalar> options(const Run& r) {
   o.tracker.filter.particles = std::size_t(r.particles);
   o.tracker.anneal.recursions = r.recursions;
   o.tracker.anneal.refine = std::size_t(r.refine);
+  if (r.color_weight > 0) o.color_weight = r.color_weight;
   return o;
 }
 
@@ -144,8 +160,14 @@ int run(const Run& r, float fx, float fy, float cx, float cy) {
   const Camera camera(pinhole);
   posekit::filter::MultiObjectTracker<Camera> tracker(camera, options(r));
   if (const posekit::Status s = tracker.status(); !s) return fail(std::string("tracker: ") + s.message());
+  posekit::Image<posekit::track2d::Rgb8> color;  // read before its view is taken: a read may resize it
+  const bool use_color = r.color_weight > 0;
+  if (use_color && !read_color(r, r.first, depth, color, error)) return fail(error);
+  const posekit::ImageView<const posekit::track2d::Rgb8> first_color(color.view());
   for (std::size_t i = 0; i < objects.size(); ++i)
-    if (const posekit::Status s = tracker.add(objects[i]->mesh.view(), starts[i].cast<Scalar>()); !s)
+    if (const posekit::Status s =
+            tracker.add(objects[i]->mesh.view(), starts[i].cast<Scalar>(), false, use_color ? &first_color : nullptr);
+        !s)
       return fail(r.models[i] + " at --init " + r.inits[i] + ": " + s.message());
   std::ofstream csv;
   if (!r.csv_path.empty()) {
@@ -160,8 +182,12 @@ int run(const Run& r, float fx, float fy, float cx, float cy) {
     if (r.last < 0 && k != r.first && !std::ifstream(path)) break;  // the end of an open-ended sequence
     if (!posekit_examples::read_depth(path, r.depth_scale, depth, error)) return fail(error);
     if (r.blank.contains(k)) depth.fill(0);
+    if (use_color && !read_color(r, k, depth, color, error)) return fail(error);
+    const posekit::ImageView<const posekit::track2d::Rgb8> color_view(color.view());
     const auto t0 = std::chrono::steady_clock::now();
-    if (const posekit::Status s = tracker.track(posekit::ImageView<const Scalar>(depth.view())); !s)
+    if (const posekit::Status s =
+            tracker.track(posekit::ImageView<const Scalar>(depth.view()), use_color ? &color_view : nullptr);
+        !s)
       return fail(path + ": " + s.message());
     ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     write_frame(k, ms.back(), tracker, objects, csv);
@@ -210,6 +236,10 @@ int main(int argc, char** argv) {
   app.add_option("--recursions", r.recursions, "annealed recursions per frame")->check(CLI::Range(1, 20));
   app.add_option("--refine", r.refine, "the heaviest K particles of each object refined by ICP per recursion")
       ->check(posekit_examples::non_negative());
+  app.add_option("--color-weight", r.color_weight,
+                 "W > 0: each object's colours, learnt under its silhouette at --init in the first --color frame, "
+                 "weigh its particles beside the depth with weight W")
+      ->check(posekit_examples::non_negative());
   app.add_option("--csv", r.csv_path, "write per-frame, per-object figures (CSV)");
   app.add_option("--overlay", r.overlay_dir, "write overlay PNGs into this directory (must exist)");
   app.add_option("--every", r.every, "overlay every K frames")->check(posekit_examples::positive());
@@ -222,6 +252,7 @@ int main(int argc, char** argv) {
     return usage("--blank-frames \"" + blank_text + "\": expected frame ranges such as \"45-54\"");
   if (!posekit_examples::valid_pattern(r.depth_pattern))
     return usage("--depth " + r.depth_pattern + ": needs exactly one integer conversion such as %04d");
+  if (r.color_weight > 0 && r.color_pattern.empty()) return usage("--color-weight needs --color (registered colour frames)");
   if (!r.color_pattern.empty() && !posekit_examples::valid_pattern(r.color_pattern))
     return usage("--color " + r.color_pattern + ": needs exactly one integer conversion such as %04d");
   float fx = 0, fy = 0, cx = 0, cy = 0;

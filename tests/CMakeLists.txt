@@ -51,6 +51,7 @@ add_executable(posekit_tests
   test_window_init.cpp
   test_particle_filter.cpp
   test_edge_likelihood.cpp
+  test_color_likelihood.cpp
   $<TARGET_OBJECTS:posekit_catch_main>)
 target_link_libraries(posekit_tests PRIVATE posekit_register_instances Catch2::Catch2 posekit_warnings)
 posekit_test_target(posekit_tests)
@@ -66,6 +67,7 @@ posekit_unity_group(track2d test_track2d.cpp)
 posekit_unity_group(window_init test_window_init.cpp)
 posekit_unity_group(particle_filter test_particle_filter.cpp)
 posekit_unity_group(edge_likelihood test_edge_likelihood.cpp)
+posekit_unity_group(color_likelihood test_color_likelihood.cpp)
 # OpenMP is optional for the library; the tests use it when present, so the thread-count
 # determinism test runs two real threads.
 find_package(OpenMP)

@@ -11,6 +11,7 @@
 #include <posekit/depth/tracker.hpp>
 #include <posekit/depth/window_init.hpp>
 #include <posekit/edge/modality.hpp>
+#include <posekit/filter/color_likelihood.hpp>
 #include <posekit/filter/depth_likelihood.hpp>
 #include <posekit/filter/edge_likelihood.hpp>
 #include <posekit/filter/multi_object.hpp>
@@ -417,6 +418,33 @@ TEST_CASE("two objects' particle trackers sharing a refining tracker allocate no
   CHECK(allocations_in([&] { ok = tracker.track(frames[1].view()).is_ok(); }) == 0);
   CHECK(ok);
   CHECK(tracker.report(0).refined + tracker.report(1).refined > 0);
+}
+
+TEST_CASE("the colour likelihood allocates nothing after its first frame", "[alloc][filter]") {
+  using S = float;
+  const render::Mesh<S> mesh = render::make_bracket<S>();
+  const camera::Pinhole<S> cam(S(600), S(600), S(320), S(240), 640, 480);
+  Isometry3<S> T = Isometry3<S>::Identity();
+  T.linear() = Matrix3<S>(Eigen::AngleAxis<S>(S(2.3), Vector3<S>::UnitX()));
+  T.translation() = Vector3<S>(S(0.01), S(-0.01), S(0.45));
+  render::Renderer<S> renderer;
+  render::RenderMaps<S> maps;
+  REQUIRE(renderer.render(mesh.view(), cam, T, maps));
+  Image<track2d::Rgb8> image(640, 480, track2d::Rgb8{40, 60, 200});
+  for (int y = 0; y < 480; ++y)
+    for (int x = 0; x < 640; ++x)
+      if (maps.face(x, y) >= 0) image(x, y) = track2d::Rgb8{220, 100, 30};
+  const ImageView<const track2d::Rgb8> view(image.view());
+  filter::ColorLikelihood<camera::PinholeCamera<S>> likelihood{camera::PinholeCamera<S>(cam)};
+  REQUIRE(likelihood.learn(view, mesh.view(), T));
+  filter::ParticleTrackerOptions<S> o;
+  o.filter.particles = 200;
+  filter::ParticleTracker<S> pf(o);
+  REQUIRE(pf.reset(T));
+  bool ok = likelihood.prepare(view, mesh.view(), pf.reference_pose()) && pf.track(likelihood).status;
+  CHECK(allocations_in(
+            [&] { ok = ok && likelihood.prepare(view, mesh.view(), pf.reference_pose()) && pf.track(likelihood).status; }) == 0);
+  CHECK(ok);
 }
 
 TEST_CASE("edge tracking allocates nothing after the first frame", "[alloc][edge]") {

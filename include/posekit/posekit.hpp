@@ -43,6 +43,7 @@
 #include <posekit/icp/register.hpp>
 #include <posekit/icp/rejectors.hpp>
 
+#include <posekit/filter/color_likelihood.hpp>
 #include <posekit/filter/depth_likelihood.hpp>
 #include <posekit/filter/edge_likelihood.hpp>
 #include <posekit/filter/joint_likelihood.hpp>

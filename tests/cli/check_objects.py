@@ -3,12 +3,12 @@
 rows of the --csv file (one row per frame and object).
 
 Usage: check_objects.py --csv CSV --object POSES REFERENCE [--object ...] --from K --max-mm M
-           --max-deg D [--blank A B --within W] -- TOOL ARGS...
+           --max-deg D [--blank A B --within W [--blank-states L]] -- TOOL ARGS...
 
 Every object's frames from K on are within M millimetres and D degrees of its REFERENCE poses
 (another run's "frame tx ty tz qx qy qz qw" lines). With --blank, every object is Lost on the
-blank frames A-B and Tracking again at most W frames after B, and the bounds hold from frame
-B + W + 1 on. Exit 0 when the tool succeeds and all of this holds."""
+blank frames A-B (or in one of the --blank-states letters: L Lost, U Uncertain) and Tracking
+again at most W frames after B, and the bounds hold from frame B + W + 1 on. Exit 0 when the tool succeeds and all of this holds."""
 import argparse
 import csv
 import math
@@ -26,6 +26,7 @@ parser.add_argument("--max-mm", type=float, required=True)
 parser.add_argument("--max-deg", type=float, required=True)
 parser.add_argument("--blank", nargs=2, type=int)
 parser.add_argument("--within", type=int, default=3)
+parser.add_argument("--blank-states", default="L")
 args = parser.parse_args(sys.argv[1:sep])
 if subprocess.run(sys.argv[sep + 1:]).returncode != 0:
     sys.exit("the tool failed")
@@ -43,7 +44,8 @@ for i, (poses_path, reference_path) in enumerate(args.object):
     first = args.first
     if args.blank:
         a, b = args.blank
-        bad += [f"object {i}, frame {k}: {states.get(k)}, expected Lost" for k in range(a, b + 1) if states.get(k) != "Lost"]
+        bad += [f"object {i}, frame {k}: {states.get(k)}, expected one of {args.blank_states}" for k in range(a, b + 1)
+                if (states.get(k) or "?")[0] not in args.blank_states]
         back = next((k for k in sorted(states) if k > b and states[k] == "Tracking"), None)
         if back is None or back > b + args.within:
             bad.append(f"object {i}: Tracking again at frame {back}, later than {b + args.within}")

@@ -72,16 +72,7 @@ class DepthLikelihood {
       return Status(StatusCode::SizeMismatch, "DepthLikelihood: the depth image is not the camera's size");
     const Isometry3<Scalar> T_depth_reference = T_depth_particle_ * T_reference;
     if (Status s = renderer_.render(mesh, camera_.projection(), T_depth_reference, maps_); !s) return s;
-    const PixelBox& b = maps_.bounds;
-    const std::size_t visible = maps_.covered;
-    if (b.empty() || visible < 6) return Status(StatusCode::TooFewCorrespondences, "DepthLikelihood: the model is not in view");
-    int stride = 1;
-    while (visible > options_.points * std::size_t(stride * stride)) ++stride;
-    const Isometry3<Scalar> T_object_camera = T_depth_reference.inverse();
-    points_.clear();
-    for (int y = b.y0; y <= b.y1; y += stride)
-      for (int x = b.x0; x <= b.x1; x += stride)
-        if (maps_.face(x, y) >= 0) points_.push_back(T_object_camera * maps_.vertex(x, y));
+    render::sample_surface(maps_, Isometry3<Scalar>(T_depth_reference.inverse()), options_.points, points_);
     if (points_.size() < 6) return Status(StatusCode::TooFewCorrespondences, "DepthLikelihood: the model is not in view");
     depth_ = depth;
     ready_ = true;

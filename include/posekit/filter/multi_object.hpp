@@ -18,12 +18,26 @@
 /// is out of view at its estimate (DepthLikelihood::prepare fails) reports Lost with the
 /// likelihood's Status and its pose kept.
 ///
+/// **Colour** (optional): an object added with a colour frame (registered to the depth: the
+/// same camera) learns its colours under its silhouette there (ColorLikelihood::learn), and on
+/// frames given with a colour image its likelihood is the joint one (filter/joint_likelihood.hpp)
+///
+///     l = l_depth + color_weight l_colour,   x = (x_depth + color_weight x_colour) / (1 + color_weight)
+///
+/// so the colour carries an object through frames with no depth. Colour says where the object
+/// is in the image, not how it is turned, so such an object does not explore (its filter's
+/// explore_every is 0): redrawing particles widely on a frame only colour supports lets the
+/// rotation wander. Give such an object a colour image on every frame: its evidence and its
+/// reference x_ref are learnt on that scale.
+///
 /// The objects do not know of one another: each is scored against the whole frame, so another
 /// object in front of it costs what any occluder costs (the likelihood's truncation).
 /// add() allocates; track() allocates nothing once the first frame has sized the buffers.
 
 #include <posekit/depth/tracker.hpp>
+#include <posekit/filter/color_likelihood.hpp>
 #include <posekit/filter/depth_likelihood.hpp>
+#include <posekit/filter/joint_likelihood.hpp>
 #include <posekit/filter/particle_tracker.hpp>
 
 #include <memory>
@@ -47,24 +61,32 @@ template <typename Scalar>
 struct MultiObjectOptions {
   ParticleTrackerOptions<Scalar> tracker =
       depth_particle_options<Scalar>();       ///< every object's filter (N, recursions, refined K, motion)
-  DepthLikelihoodOptions<Scalar> likelihood;  ///< every object's likelihood
+  DepthLikelihoodOptions<Scalar> likelihood;  ///< every object's depth likelihood
+  ColorLikelihoodOptions<Scalar> color;       ///< every object's colour likelihood (objects added with colour)
+  Scalar color_weight = Scalar(0.5);          ///< the colour term's weight beside the depth's (> 0)
   depth::TrackerOptions<Scalar> icp;          ///< the shared refining tracker's (pyramid, ICP)
   int refine_level = 1;                       ///< the refinement's ICP runs the pyramid's coarsest level down to this one
   Scalar refine_min_fitness = Scalar(0.3);    ///< a refined particle fitting less than this stays where it was
 };
 
-template <typename Camera_>
+template <typename Camera_, typename Histogram_ = track2d::ColorHistogram<16, 8>>
 class MultiObjectTracker {
  public:
   using Camera = Camera_;
+  using Histogram = Histogram_;
   using Scalar = typename Camera::Scalar;
   using Options = MultiObjectOptions<Scalar>;
   using Refining = depth::DepthTracker<Camera>;
+  using Likelihood = JointLikelihood<DepthLikelihood<Camera>, ColorLikelihood<Camera, Histogram>>;
+  using ColorView = ImageView<const track2d::Rgb8>;
 
   explicit MultiObjectTracker(const Camera& camera, const Options& options = Options())
       : camera_(camera), options_(options), icp_(camera, options.icp) {
     status_ = validate(options_.tracker);
     if (status_) status_ = validate(options_.likelihood);
+    if (status_) status_ = validate(options_.color);
+    if (status_ && !(options_.color_weight > 0 && options_.color_weight < std::numeric_limits<Scalar>::infinity()))
+      status_ = Status(StatusCode::InvalidArgument, "MultiObjectOptions: color_weight must be finite and > 0");
     if (status_ && !icp_.status()) status_ = icp_.status();
     if (status_ && (options_.refine_level < 0 || options_.refine_level >= options_.icp.pyramid.levels))
       status_ = Status(StatusCode::InvalidArgument, "MultiObjectOptions: refine_level is not a level of the icp pyramid");
@@ -76,13 +98,23 @@ class MultiObjectTracker {
 
   /// A new object (index size() - 1 on success) with its mesh (kept by view: it must outlive
   /// the tracker) and its first pose; with `search`, the pose is a rough guess and the first
-  /// frame is a re-acquisition search about it. The mesh's Status for a bad mesh, NonFinite /
-  /// BehindCamera for a bad pose; nothing is added then. Allocates (the object's filter).
-  Status add(const render::MeshView<Scalar>& mesh, const Isometry3<Scalar>& T_camera_object, bool search = false) {
+  /// frame is a re-acquisition search about it. With `color`, the object's colours are learnt
+  /// under its silhouette at that pose. The mesh's Status for a bad mesh, NonFinite /
+  /// BehindCamera for a bad pose, ColorLikelihood::learn's; nothing is added then. Allocates
+  /// (the object's filter).
+  Status add(const render::MeshView<Scalar>& mesh, const Isometry3<Scalar>& T_camera_object, bool search = false,
+             const ColorView* color = nullptr) {
     if (!status_) return status_;
     if (Status s = mesh.validate(); !s) return s;
-    auto object = std::make_unique<Object>(camera_, options_);
+    auto object = std::make_unique<Object>(camera_, options_, color != nullptr);
     if (Status s = object->filter.reset(T_camera_object, search); !s) return s;
+    if (color) {
+      if (Status s = object->likelihood.template part<1>().learn(*color, mesh, T_camera_object); !s) return s;
+      object->likelihood.set_weights({Scalar(1), options_.color_weight});
+      object->color = true;
+    } else {
+      object->likelihood.set_weights({Scalar(1), Scalar(0)});
+    }
     object->mesh = mesh;
     objects_.push_back(std::move(object));
     return Status::ok();
@@ -95,46 +127,69 @@ class MultiObjectTracker {
     return objects_[i]->filter.reset(T_camera_object, search);
   }
 
-  /// One depth frame (metres, the camera's size; 0 or NaN = no measurement) for every object.
+  /// One depth frame (metres, the camera's size; 0 or NaN = no measurement) for every object,
+  /// and optionally the colour frame (the same camera) for the objects added with colour.
   /// InvalidArgument with no object, SizeMismatch / EmptyInput for a bad frame (no object
   /// changed). Per object, its report(i).
-  Status track(const ImageView<const Scalar>& depth) {
+  Status track(const ImageView<const Scalar>& depth, const ColorView* color = nullptr) {
     if (!status_) return status_;
     if (objects_.empty()) return Status(StatusCode::InvalidArgument, "MultiObjectTracker::track: no object (call add)");
     if (Status s = depth.validate(); !s) return s;
     if (depth.width() != camera_.width() || depth.height() != camera_.height())
       return Status(StatusCode::SizeMismatch, "MultiObjectTracker::track: the depth image is not the camera's size");
+    if (color) {
+      if (Status s = color->validate(); !s) return s;
+      if (color->width() != camera_.width() || color->height() != camera_.height())
+        return Status(StatusCode::SizeMismatch, "MultiObjectTracker::track: the colour image is not the camera's size");
+    }
     const bool refine =
         options_.tracker.anneal.refine > 0 && icp_.set_model(objects_.front()->mesh) && icp_.prepare_hypotheses(depth);
-    for (auto& object : objects_) {
-      Object& o = *object;
-      const Status prepared = o.likelihood.prepare(depth, o.mesh, o.filter.reference_pose());
-      if (!prepared) {  // out of view at its estimate: nothing to weigh, the pose kept
-        o.report = ParticleFrameReport<Scalar>{};
-        o.report.status = prepared;
-        o.report.reason = ParticleReason::NoEvidence;
-        o.report.T_camera_object = o.report.T_candidate = o.filter.reference_pose();
-        continue;
-      }
-      TrackerRefiner<Refining> refiner{&icp_, options_.refine_level, options_.refine_min_fitness, &o.mesh};
-      o.report = o.filter.track(o.likelihood, refine ? &refiner : nullptr);
-    }
+    for (auto& object : objects_) track_object(*object, depth, object->color ? color : nullptr, refine);
     return Status::ok();
   }
 
   /// Object i's last frame, its filter and its likelihood (i < size()).
   const ParticleFrameReport<Scalar>& report(std::size_t i) const { return objects_[i]->report; }
   const ParticleTracker<Scalar>& object(std::size_t i) const { return objects_[i]->filter; }
-  const DepthLikelihood<Camera>& likelihood(std::size_t i) const { return objects_[i]->likelihood; }
+  const Likelihood& likelihood(std::size_t i) const { return objects_[i]->likelihood; }
 
  private:
   struct Object {
-    Object(const Camera& camera, const Options& options) : filter(options.tracker), likelihood(camera, options.likelihood) {}
+    Object(const Camera& camera, const Options& options, bool with_color)
+        : filter(with_color ? without_exploration(options.tracker) : options.tracker),
+          likelihood(DepthLikelihood<Camera>(camera, options.likelihood),
+                     ColorLikelihood<Camera, Histogram>(camera, options.color)) {}
     ParticleTracker<Scalar> filter;
-    DepthLikelihood<Camera> likelihood;
+    Likelihood likelihood;
     render::MeshView<Scalar> mesh;
     ParticleFrameReport<Scalar> report;
+    bool color = false;  ///< added with colour: the colour term is on
+
+    static ParticleTrackerOptions<Scalar> without_exploration(ParticleTrackerOptions<Scalar> o) {
+      o.explore_every = 0;
+      return o;
+    }
   };
+
+  /// One object's frame: its cues prepared at its last estimate, then its filter. A cue that
+  /// cannot be prepared (the model out of view) leaves the object Lost with its pose kept.
+  void track_object(Object& o, const ImageView<const Scalar>& depth, const ColorView* color, bool refine) {
+    Status prepared = o.likelihood.template part<0>().prepare(depth, o.mesh, o.filter.reference_pose());
+    if (prepared && o.color) {
+      prepared = color
+                     ? o.likelihood.template part<1>().prepare(*color, o.mesh, o.filter.reference_pose())
+                     : Status(StatusCode::EmptyInput, "MultiObjectTracker::track: an object with colour needs the colour frame");
+    }
+    if (!prepared) {  // nothing to weigh: the pose kept
+      o.report = ParticleFrameReport<Scalar>{};
+      o.report.status = prepared;
+      o.report.reason = ParticleReason::NoEvidence;
+      o.report.T_camera_object = o.report.T_candidate = o.filter.reference_pose();
+      return;
+    }
+    TrackerRefiner<Refining> refiner{&icp_, options_.refine_level, options_.refine_min_fitness, &o.mesh};
+    o.report = o.filter.track(o.likelihood, refine ? &refiner : nullptr);
+  }
 
   Camera camera_;
   Options options_;

@@ -100,6 +100,24 @@ struct RenderMaps {
   bool depth_only_ = false;
 };
 
+/// The visible surface of a render, sampled on a pixel grid: the vertex of every stride-th
+/// covered pixel inside `maps.bounds` in each direction, the stride the least with at most
+/// `max_points` samples, taken to the object's frame by `T_object_camera` (the inverse of the
+/// rendered pose). `out` is cleared first; it allocates only when it grows. Needs the vertex
+/// and face maps (not a depth-only render).
+template <typename Scalar>
+void sample_surface(const RenderMaps<Scalar>& maps, const Isometry3<Scalar>& T_object_camera, std::size_t max_points,
+                    std::vector<Vector3<Scalar>>& out) {
+  out.clear();
+  const PixelBox& b = maps.bounds;
+  if (b.empty() || maps.face.empty() || max_points == 0) return;
+  int stride = 1;
+  while (maps.covered > max_points * std::size_t(stride) * std::size_t(stride)) ++stride;
+  for (int y = b.y0; y <= b.y1; y += stride)
+    for (int x = b.x0; x <= b.x1; x += stride)
+      if (maps.face(x, y) >= 0) out.push_back(T_object_camera * maps.vertex(x, y));
+}
+
 template <typename Scalar>
 struct RenderOptions {
   Scalar near_plane = Scalar(0.01);                            ///< clip plane Z = near (camera frame, mesh unit); > 0
