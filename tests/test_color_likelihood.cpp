@@ -56,18 +56,27 @@ PoseParticle<S> at(const Isometry3<S>& T) {
   p.T = T;
   return p;
 }
+
+/// The scene's frame at its pose, and a likelihood that learnt the part's colours there.
+template <typename S>
+struct Learnt {
+  ColorScene<S> scene;
+  Isometry3<S> truth = scene.pose();
+  Image<track2d::Rgb8> image = scene.frame(truth);
+  ImageView<const track2d::Rgb8> view{image.view()};
+  ColorLikelihood<camera::PinholeCamera<S>> likelihood{camera::PinholeCamera<S>(scene.pinhole)};
+  Learnt() { REQUIRE(likelihood.learn(view, scene.part.view(), truth)); }
+};
 }  // namespace
 
 TEMPLATE_TEST_CASE("ColorLikelihood: the learnt colours peak where the object is in the image", "[filter][color_likelihood]",
                    float, double) {
   using S = TestType;
-  ColorScene<S> scene;
-  const Isometry3<S> truth = scene.pose();
-  const Image<track2d::Rgb8> image = scene.frame(truth);
-  const ImageView<const track2d::Rgb8> view(image.view());
-  ColorLikelihood<camera::PinholeCamera<S>> likelihood{camera::PinholeCamera<S>(scene.pinhole)};
-  REQUIRE(likelihood.learn(view, scene.part.view(), truth));
-  REQUIRE(likelihood.prepare(view, scene.part.view(), scene.pose(S(0.01))));  // prepared 1 cm off
+  Learnt<S> l;
+  auto& likelihood = l.likelihood;
+  const auto& scene = l.scene;
+  const Isometry3<S>& truth = l.truth;
+  REQUIRE(likelihood.prepare(l.view, scene.part.view(), scene.pose(S(0.01))));  // prepared 1 cm off
   const S x_truth = likelihood.evidence(at(truth));
   CHECK(x_truth > S(0.95));
   for (S dx : {S(0.02), S(-0.02)}) {  // 2 cm aside of the 12 cm part: a quarter of the points leave its colours
@@ -83,12 +92,11 @@ TEMPLATE_TEST_CASE("ColorLikelihood: the learnt colours peak where the object is
 
 TEST_CASE("ColorLikelihood: a particle tracker moves onto the object from 2 cm aside", "[filter][color_likelihood]") {
   using S = float;
-  ColorScene<S> scene;
-  const Isometry3<S> truth = scene.pose();
-  const Image<track2d::Rgb8> image = scene.frame(truth);
-  const ImageView<const track2d::Rgb8> view(image.view());
-  ColorLikelihood<camera::PinholeCamera<S>> likelihood{camera::PinholeCamera<S>(scene.pinhole)};
-  REQUIRE(likelihood.learn(view, scene.part.view(), truth));
+  Learnt<S> l;
+  auto& likelihood = l.likelihood;
+  const auto& scene = l.scene;
+  const Isometry3<S>& truth = l.truth;
+  const ImageView<const track2d::Rgb8>& view = l.view;
   ParticleTrackerOptions<S> o;
   o.filter.particles = 300;
   o.motion.sigma << S(0.005), S(0.005), S(0), S(0), S(0), S(0);  // in the image plane only: colour does not fix depth
