@@ -68,6 +68,9 @@ target_include_directories(track_edges SYSTEM PRIVATE ${STB_INCLUDE_DIR})
 target_link_libraries(track_edges PRIVATE posekit::posekit posekit_image_io posekit_features CLI11::CLI11 nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader
                       ${STB_LIBRARY} posekit_warnings)
 if(POSEKIT_BUILD_TESTS)
+  posekit_cli_error_test(track_edges_bad_recursions "--recursions: Value 0 not in range" track_edges --model m.cao
+                         --frames f_%04d.png --intrinsics "500 500 320 240" --init "0 0 0.5 0 0 0 1" --poses /dev/null
+                         --particles 10 --recursions 0)
   posekit_cli_error_test(track_edges_missing_model "no_such_model.cao" track_edges --model no_such_model.cao
                          --frames f_%04d.png --intrinsics "500 500 320 240" --init "0 0 0.5 0 0 0 1" --poses /dev/null)
   # Five numbers where four are expected: refused, naming the flag.
@@ -168,6 +171,9 @@ if(POSEKIT_BUILD_TESTS)
     set_tests_properties(track_objects_rbt_cube_and_dragon track_objects_rbt_reacquire track_objects_rbt_reacquire_with_color PROPERTIES
                          FIXTURES_REQUIRED "rbt_cube_reference;rbt_dragon_reference")
   endif()
+  posekit_cli_error_test(track_depth_bad_particles "--particles: expected a number >= 0" track_depth --model m.obj
+                         --depth d_%04d.png --intrinsics "500 500 320 240" --init "0 0 0.5 0 0 0 1" --poses /dev/null
+                         --particles -3)
   posekit_cli_error_test(track_depth_needs_a_start "give --init POSE or --init-window" track_depth --model m.obj
                          --depth d_%04d.png --intrinsics "500 500 320 240" --poses /dev/null)
   # The castle: a .cao model, a separate depth camera with inverse Brown-Conrady distortion and
@@ -197,6 +203,8 @@ target_link_libraries(track_objects PRIVATE posekit::posekit posekit_image_io CL
 if(POSEKIT_BUILD_TESTS)
   posekit_cli_error_test(track_objects_missing_model "no_such_model.obj" track_objects --model no_such_model.obj
                          --init "0 0 0.5 0 0 0 1" --poses /dev/null --depth d_%04d.png --intrinsics "500 500 320 240")
+  posekit_cli_error_test(track_objects_bad_particles "--particles: Value 0 not in range" track_objects --model a.obj
+                         --init "0 0 0.5 0 0 0 1" --poses a.txt --depth d_%04d.png --intrinsics "500 500 320 240" --particles 0)
   posekit_cli_error_test(track_objects_color_weight_needs_color "--color-weight needs --color" track_objects
                          --model a.obj --init "0 0 0.5 0 0 0 1" --poses a.txt --depth d_%04d.png
                          --intrinsics "500 500 320 240" --color-weight 0.5)

@@ -108,9 +108,23 @@ bool read_color(const Run& r, int k, const posekit::Image<Scalar>& depth, poseki
   return true;
 }
 
-/// The frame to draw on: the colour frame when given (registered to the depth), else the depth in grey.
-bool overlay_canvas(const Run& r, int k, const posekit::Image<Scalar>& depth, posekit_examples::Canvas& canvas,
-                    std::string& error) {
+/// The frame to draw on: the colour frame when given (registered to the depth; `color` when
+/// --color-weight has read it already), else the depth in grey.
+bool overlay_canvas(const Run& r, int k, const posekit::Image<Scalar>& depth, const posekit::Image<posekit::track2d::Rgb8>* color,
+                    posekit_examples::Canvas& canvas, std::string& error) {
+  if (color) {
+    canvas.width = color->width();
+    canvas.height = color->height();
+    canvas.rgb.resize(std::size_t(canvas.width) * std::size_t(canvas.height) * 3);
+    for (int y = 0; y < canvas.height; ++y)
+      for (int x = 0; x < canvas.width; ++x) {
+        unsigned char* p = &canvas.rgb[3 * (std::size_t(y) * std::size_t(canvas.width) + std::size_t(x))];
+        p[0] = (*color)(x, y).r;
+        p[1] = (*color)(x, y).g;
+        p[2] = (*color)(x, y).b;
+      }
+    return true;
+  }
   if (!r.color_pattern.empty()) {
     const std::string path = posekit_examples::format_frame(r.color_pattern, k);
     if (!posekit_examples::read_rgb(path, canvas.rgb, canvas.width, canvas.height, error)) return false;
@@ -192,7 +206,7 @@ int run(const Run& r, float fx, float fy, float cx, float cy) {
     ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     write_frame(k, ms.back(), tracker, objects, csv);
     if (r.overlay_dir.empty() || (k - r.first) % r.every != 0) continue;
-    if (!overlay_canvas(r, k, depth, canvas, error)) return fail(error);
+    if (!overlay_canvas(r, k, depth, use_color ? &color : nullptr, canvas, error)) return fail(error);
     for (std::size_t i = 0; i < objects.size(); ++i) {
       const auto& report = tracker.report(i);
       objects[i]->outline.draw(canvas, objects[i]->mesh.view(), pinhole, report.T_camera_object,
