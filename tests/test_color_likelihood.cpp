@@ -135,6 +135,9 @@ TEST_CASE("ColorLikelihood: bad input gives its Status with the histogram unchan
   behind.translation().z() = S(-0.5);
   CHECK(likelihood.learn(view, scene.part.view(), behind).code() == StatusCode::TooFewCorrespondences);
   CHECK(likelihood.histogram().bins() == bins);
+  const S learnt_level = likelihood.level();
+  CHECK(likelihood.set_histogram(likelihood.histogram(), S(0)).code() == StatusCode::InvalidArgument);
+  CHECK(likelihood.level() == learnt_level);
   CHECK(likelihood.prepare(view, scene.part.view(), behind).code() == StatusCode::TooFewCorrespondences);
   CHECK(likelihood.evidence(at(truth)) == 0);  // a failed prepare leaves nothing to weigh
   ColorLikelihoodOptions<S> bad;

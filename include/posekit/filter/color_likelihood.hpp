@@ -114,12 +114,16 @@ class ColorLikelihood {
     return Status::ok();
   }
 
-  /// Replaces the histogram (one built elsewhere, e.g. a ColorTracker's). InvalidArgument for
-  /// a histogram never built (unchanged).
-  Status set_histogram(const Histogram& histogram) {
+  /// Replaces the histogram (one built elsewhere, e.g. a ColorTracker's) and the level from
+  /// which a pixel counts fully. InvalidArgument for a histogram never built or a level not in
+  /// (0, 1] (both unchanged).
+  Status set_histogram(const Histogram& histogram, Scalar level = Scalar(0.25)) {
     if (!histogram.ready())
       return Status(StatusCode::InvalidArgument, "ColorLikelihood::set_histogram: the histogram is not built");
+    if (!(level > 0 && level <= 1))
+      return Status(StatusCode::InvalidArgument, "ColorLikelihood::set_histogram: the level is not in (0, 1]");
     histogram_ = histogram;
+    level_ = level;
     return Status::ok();
   }
 
