@@ -4,8 +4,9 @@
 // whole-frame search when Lost).
 //
 //   track_color --frames frames/frame_%04d.png --window "368 210 158 145" --windows windows.txt
-//       [--first N] [--last N] [--csv frames.csv] [--overlay DIR] [--every K] [--hue-saturation]
-//       [--no-background-weighting] [--blank-frames 21-30]
+//       [--first N] [--last N] [--csv frames.csv] [--overlay DIR] [--every K]
+//       [--hue-saturation | --rgb] [--posterior] [--histogram-rate R] [--no-background-weighting]
+//       [--blank-frames 21-30]
 //
 // --window: the start window on the first frame, "x y w h" (top-left corner, width, height;
 // pixels). --windows writes one line per frame, the first included: "frame x y w h angle
@@ -142,8 +143,9 @@ int main(int argc, char** argv) {
   CLI::App app{"Follow an object's colours through a video with posekit's CAMSHIFT, from a start window"};
   Settings s;
   std::string window_text, blank_text;
-  bool hue_saturation = false, no_background = false;
+  bool hue_saturation = false, rgb = false, posterior = false, no_background = false;
   int grow = 10;
+  float histogram_rate = 0;
   double margin = 0.5;
   app.add_option("--frames", s.pattern, "frames: printf pattern of colour PNG/JPG/PPM, e.g. dir/frame_%04d.png")->required();
   app.add_option("--window", window_text, "the start window on the first frame: \"x y w h\" (top-left corner, size; pixels)")
@@ -155,6 +157,10 @@ int main(int argc, char** argv) {
   app.add_option("--overlay", s.overlay_dir, "write overlay PNGs into this directory (must exist)");
   app.add_option("--every", s.every, "overlay every K frames")->check(posekit_examples::positive());
   app.add_flag("--hue-saturation", hue_saturation, "a 16 x 8 hue-saturation histogram instead of 16 hue bins");
+  app.add_flag("--rgb", rgb, "a 16 x 16 x 16 RGB histogram (no colour conversion, no pixel masked)");
+  app.add_flag("--posterior", posterior, "weigh the histogram by the object-surround posterior instead of Comaniciu's rule");
+  app.add_option("--histogram-rate", histogram_rate, "blend in a fresh histogram of each Tracking frame at this rate")
+      ->check(CLI::Range(0.0, 1.0));
   app.add_flag("--no-background-weighting", no_background, "the histogram without weighting by the colours around the window");
   app.add_option("--grow", grow, "pixels the window grows by for CAMSHIFT's moments")->check(CLI::Range(0, 100));
   app.add_option("--search-margin", margin, "the back-projected region: the window grown by this times its larger side")
@@ -178,9 +184,14 @@ int main(int argc, char** argv) {
     o.background_weighted = !no_background;
     o.camshift.grow = grow;
     o.search_margin = margin;
+    o.histogram_rate = histogram_rate;
+    o.background_rule =
+        posterior ? posekit::track2d::BackgroundWeighting::Posterior : posekit::track2d::BackgroundWeighting::MinRatio;
     return o;
   };
   using Hue = posekit::track2d::ColorHistogram<16>;
   using HueSat = posekit::track2d::ColorHistogram<16, 8>;
+  using Rgb = posekit::track2d::RgbHistogram<4>;
+  if (rgb) return run<Rgb>(s, options(Rgb{}));
   return hue_saturation ? run<HueSat>(s, options(HueSat{})) : run<Hue>(s, options(Hue{}));
 }

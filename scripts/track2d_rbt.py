@@ -4,8 +4,15 @@
 projected through cam.json, the bounding box and the projected centre of the model's box.
 
   track2d_rbt.py window OBJECT                 the start window "x y w h" of frame 0
-  track2d_rbt.py score OBJECT CSV [PX]         centres of a camshift_vs_opencv CSV against the
-                                               projected centre: the fraction within PX (10)
+  track2d_rbt.py score OBJECT CSV [PX] [--poses FILE]
+                                               centres of a camshift_vs_opencv CSV against the
+                                               projected centre: the fraction within PX (10);
+                                               with --poses, the centre at a posekit poses file's
+                                               poses (frame tx ty tz qx qy qz qw) instead of the
+                                               board's, e.g. track_depth's run from init/*.json
+
+The board's poses are accurate to ~1-3 cm (SOURCE.md): their projected centres lie 9-12 px
+(median) and up to 58 px from those of track_depth's given-pose run, which fits the depth.
 """
 import json
 import math
@@ -32,11 +39,53 @@ def load():
 
 
 def vertices(obj):
+    """The model's vertices in the frame of init/*.json: the OBJ's Y-up mesh turned +90 deg
+    about X into Z-up, (x, y, z) -> (x, -z, y), as track_depth --model-z-up loads it."""
     out = []
     for line in open(os.path.join(DATA, "models", obj, obj + ".obj")):
         if line.startswith("v "):
-            out.append([float(v) for v in line.split()[1:4]])
+            x, y, z = (float(v) for v in line.split()[1:4])
+            out.append([x, -z, y])
     return out
+
+
+def faces(obj):
+    """The OBJ's faces as vertex-index triangles (polygons fanned)."""
+    out = []
+    for line in open(os.path.join(DATA, "models", obj, obj + ".obj")):
+        if line.startswith("f "):
+            idx = [int(f.split("/")[0]) - 1 for f in line.split()[1:]]
+            out += [(idx[0], idx[i], idx[i + 1]) for i in range(1, len(idx) - 1)]
+    return out
+
+
+def silhouette_centroid(cam, m, verts, tris):
+    """The centroid of the pixels whose centres the projected mesh covers (its silhouette's
+    first moment: what a colour-mass tracker such as CAMSHIFT estimates), by scan-line fill."""
+    w, h = int(cam["w"]), int(cam["h"])
+    uv = [project(cam, m, p) for p in verts]
+    mask = bytearray(w * h)
+    for a, b, c in tris:
+        pts = sorted((uv[a], uv[b], uv[c]), key=lambda q: q[1])
+        y0, y1 = max(0, math.ceil(pts[0][1])), min(h - 1, math.floor(pts[2][1]))
+        for y in range(y0, y1 + 1):
+            xs = []
+            for (xa, ya), (xb, yb) in ((pts[0], pts[2]), (pts[0], pts[1]), (pts[1], pts[2])):
+                if ya != yb and min(ya, yb) <= y <= max(ya, yb):
+                    xs.append(xa + (y - ya) * (xb - xa) / (yb - ya))
+            if len(xs) >= 2:
+                x0, x1 = max(0, math.ceil(min(xs))), min(w - 1, math.floor(max(xs)))
+                if x1 >= x0:
+                    mask[y * w + x0:y * w + x1 + 1] = b"\x01" * (x1 - x0 + 1)
+    n = sx = sy = 0
+    for y in range(h):
+        row = mask[y * w:(y + 1) * w]
+        k = row.count(1)
+        if k:
+            n += k
+            sy += k * y
+            sx += sum(x for x, v in enumerate(row) if v)
+    return (sx / n, sy / n) if n else (float("nan"), float("nan"))
 
 
 def project(cam, m, p):
@@ -51,18 +100,43 @@ def poses(obj):
     return cam, [matmul(matmul(g, g0inv), c0) for g in grid]
 
 
-def boxes(obj):
+def quaternion_pose(tx, ty, tz, qx, qy, qz, qw):
+    return [[1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qz * qw), 2 * (qx * qz + qy * qw), tx],
+            [2 * (qx * qy + qz * qw), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qx * qw), ty],
+            [2 * (qx * qz - qy * qw), 2 * (qy * qz + qx * qw), 1 - 2 * (qx * qx + qy * qy), tz],
+            [0.0, 0.0, 0.0, 1.0]]
+
+
+def pose_file(path):
+    """frame -> 4x4 cMo of a posekit poses file."""
+    out = {}
+    for line in open(path):
+        f = line.split()
+        if len(f) == 8 and not line.startswith("#"):
+            out[int(f[0])] = quaternion_pose(*(float(v) for v in f[1:8]))
+    return out
+
+
+def boxes(obj, reference=None, silhouette=False):
     cam, ms = poses(obj)
+    if reference:
+        track = pose_file(reference)
+        missing = [k for k in range(len(ms)) if k not in track]
+        if missing:
+            sys.exit(f"{reference}: no pose for frames {missing[:5]}...")
+        ms = [track[k] for k in range(len(ms))]
     v = vertices(obj)
     lo = [min(p[i] for p in v) for i in range(3)]
     hi = [max(p[i] for p in v) for i in range(3)]
     centre = [(lo[i] + hi[i]) / 2 for i in range(3)]
     step = max(1, len(v) // 2000)
+    tris = faces(obj) if silhouette else None
     out = []
     for m in ms:
         uv = [project(cam, m, p) for p in v[::step]]
         xs, ys = [u for u, _ in uv], [w for _, w in uv]
-        out.append((min(xs), min(ys), max(xs), max(ys), project(cam, m, centre)))
+        c = silhouette_centroid(cam, m, v, tris) if silhouette else project(cam, m, centre)
+        out.append((min(xs), min(ys), max(xs), max(ys), c))
     return out
 
 
@@ -72,22 +146,29 @@ def main():
         print(f"{int(round(x0))} {int(round(y0))} {int(round(x1 - x0 + 1))} {int(round(y1 - y0 + 1))}")
         return 0
     if len(sys.argv) >= 4 and sys.argv[1] == "score":
-        px = float(sys.argv[4]) if len(sys.argv) > 4 else 10.0
-        truth = boxes(sys.argv[2])
+        args = sys.argv[4:]
+        reference = None
+        if "--poses" in args:
+            i = args.index("--poses")
+            reference = args[i + 1]
+            del args[i:i + 2]
+        px = float(args[0]) if args else 10.0
         import csv
         rows = list(csv.DictReader(open(sys.argv[3])))
-        for who in ("posekit", "opencv"):
-            errors = []
-            for r in rows:
-                k = int(r["frame"])
-                cx = float(r[who + "_x"]) + float(r[who + "_w"]) / 2
-                cy = float(r[who + "_y"]) + float(r[who + "_h"]) / 2
-                gx, gy = truth[k][4]
-                errors.append(math.hypot(cx - gx, cy - gy))
-            within = sum(e <= px for e in errors)
-            errors.sort()
-            print(f"{who}: centre within {px:g} px on {within} of {len(errors)} frames ({100.0 * within / len(errors):.1f} %), "
-                  f"median {errors[len(errors) // 2]:.1f} px, worst {errors[-1]:.1f} px")
+        for label, silhouette in (("the projected silhouette's centroid", True), ("the model box's projected centre", False)):
+            truth = boxes(sys.argv[2], reference, silhouette)
+            for who in ("posekit", "opencv"):
+                errors = []
+                for r in rows:
+                    k = int(r["frame"])
+                    cx = float(r[who + "_x"]) + float(r[who + "_w"]) / 2
+                    cy = float(r[who + "_y"]) + float(r[who + "_h"]) / 2
+                    gx, gy = truth[k][4]
+                    errors.append(math.hypot(cx - gx, cy - gy))
+                within = sum(e <= px for e in errors)
+                errors.sort()
+                print(f"{who}: centre within {px:g} px of {label} on {within} of {len(errors)} frames "
+                      f"({100.0 * within / len(errors):.1f} %), median {errors[len(errors) // 2]:.1f} px, worst {errors[-1]:.1f} px")
         return 0
     print(__doc__, file=sys.stderr)
     return 2

@@ -175,6 +175,14 @@ TEST_CASE("colour tracking allocates nothing after start()", "[alloc][track2d]")
   CHECK(allocations_in([&] { report = tracker.track(blank.view()); }) == 0);   // Lost
   CHECK(allocations_in([&] { report = tracker.track(second.view()); }) == 0);  // the whole-frame search
   CHECK(report.searched);
+  // The RGB histogram, weighed by the posterior and adapted on every Tracking frame.
+  ColorTracker<RgbHistogram<4>>::Options options;
+  options.background_rule = BackgroundWeighting::Posterior;
+  options.histogram_rate = 0.2f;
+  ColorTracker<RgbHistogram<4>> adaptive(RgbHistogram<4>{}, options);
+  REQUIRE(adaptive.start(first.view(), PixelBox{35, 45, 65, 75}));
+  CHECK(allocations_in([&] { report = adaptive.track(second.view()); }) == 0);
+  CHECK(report.state == TrackingState::Tracking);
 }
 
 TEST_CASE("kd-tree queries allocate nothing", "[alloc]") {

@@ -146,6 +146,101 @@ TEST_CASE("background weighting scales a colour shared with the surround by min(
   CHECK(alone.bins()[std::size_t(alone.bin(red))] == Approx(1));
 }
 
+TEST_CASE("the posterior weighting gives each colour the share of its pixels inside the window", "[track2d]") {
+  // The scene of the test above: red only in the window (200 px), green 200 in it and 300
+  // around, blue 100 around only; grey around, masked by the hue histogram, counted by RGB's.
+  Image<Rgb8> im(60, 40, Rgb8{128, 128, 128});
+  const Rgb8 red{220, 30, 30}, green{30, 200, 40}, blue{30, 40, 220};
+  for (int y = 10; y < 30; ++y)
+    for (int x = 20; x < 40; ++x) im(x, y) = x < 30 ? red : green;
+  int placed = 0;
+  for (int y = 0; y < 40 && placed < 400; ++y)
+    for (int x = 0; x < 60 && placed < 400; ++x)
+      if (!(x >= 20 && x < 40 && y >= 10 && y < 30) && (x < 10 || x >= 50)) im(x, y) = placed++ < 300 ? green : blue;
+  const PixelBox window{20, 10, 39, 29};
+  const auto check = [&](auto hist) {
+    REQUIRE(hist.build(im.view(), window));
+    REQUIRE(hist.weigh_background(im.view(), window, PixelBox::whole(60, 40), BackgroundWeighting::Posterior));
+    CHECK(hist.bins()[std::size_t(hist.bin(red))] == Approx(1));                // 200 / (200 + 0)
+    CHECK(hist.bins()[std::size_t(hist.bin(green))] == Approx(200.0 / 500.0));  // 200 / (200 + 300)
+    CHECK(hist.bins()[std::size_t(hist.bin(blue))] == Approx(0));               // none inside
+    if (hist.bin(Rgb8{128, 128, 128}) >= 0) CHECK(hist.probability(Rgb8{128, 128, 128}) == Approx(0));
+  };
+  check(Hist{});
+  check(RgbHistogram<4>{});
+}
+
+TEMPLATE_TEST_CASE("the RGB histogram's bins and back-projection equal direct counts", "[track2d]", float, double) {
+  using S = TestType;
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> byte(0, 255);
+  Image<Rgb8> im(50, 40);
+  for (int y = 0; y < 40; ++y)
+    for (int x = 0; x < 50; ++x)
+      im(x, y) = Rgb8{std::uint8_t(byte(rng) / 64 * 64), std::uint8_t(byte(rng)), std::uint8_t(byte(rng))};
+  RgbHistogram<3> hist;
+  const PixelBox window{5, 4, 34, 29};
+  REQUIRE(hist.build(im.view(), window));
+  std::vector<double> direct(512, 0.0);
+  for (int y = window.y0; y <= window.y1; ++y)
+    for (int x = window.x0; x <= window.x1; ++x) {
+      const Rgb8 p = im(x, y);
+      direct[std::size_t((p.r / 32) * 64 + (p.g / 32) * 8 + p.b / 32)] += 1;
+    }
+  const double top = *std::max_element(direct.begin(), direct.end());
+  for (std::size_t k = 0; k < direct.size(); ++k) CHECK(hist.bins()[k] == Approx(direct[k] / top));
+  CHECK(hist.pixels() == std::size_t(30 * 26));
+  Image<S> p(50, 40, S(-1));
+  REQUIRE(back_project(hist, ImageView<const Rgb8>(im.view()), PixelBox{10, 10, 39, 19}, p.view()));
+  for (int y = 0; y < 40; ++y)
+    for (int x = 0; x < 50; ++x) {
+      const Rgb8 c = im(x, y);
+      const double want =
+          PixelBox{10, 10, 39, 19}.contains(x, y) ? direct[std::size_t((c.r / 32) * 64 + (c.g / 32) * 8 + c.b / 32)] / top : -1.0;
+      CHECK(double(p(x, y)) == Approx(want));
+    }
+}
+
+TEST_CASE("ColorTracker's histogram adaptation follows a target whose colour drifts", "[track2d]") {
+  // A shaded red target (each pixel's brightness +-24 levels) brightening by 4 levels a channel
+  // a frame, as a camera's exposure drifts: over 30 frames its colours leave the 16-level RGB
+  // bins they were learnt in. Fixed, the histogram loses it; blended at 0.3 a frame with a
+  // fresh surround-weighted histogram of the ellipse, it follows it.
+  const auto run = [](float rate) {
+    std::mt19937 rng(11);
+    std::uniform_int_distribution<int> shade(-24, 24);
+    const auto frame_at = [&](int k) {
+      Image<Rgb8> im = target_image(320, 240, 160 + 2.0 * k, 120, 30, 18, 0.4, Rgb8{255, 0, 0}, rng);
+      for (int y = 0; y < 240; ++y)
+        for (int x = 0; x < 320; ++x)
+          if (im(x, y).r == 255 && im(x, y).g == 0) {
+            const int d = shade(rng);
+            im(x, y) = Rgb8{std::uint8_t(130 + 4 * k + d), std::uint8_t(30 + 4 * k + d / 4), std::uint8_t(30 + 4 * k + d / 4)};
+          }
+      return im;
+    };
+    ColorTracker<RgbHistogram<4>, float>::Options options;
+    options.histogram_rate = rate;
+    ColorTracker<RgbHistogram<4>, float> tracker(RgbHistogram<4>{}, options);
+    Image<Rgb8> first = frame_at(0);
+    REQUIRE(tracker.start(first.view(), PixelBox{135, 105, 185, 135}));
+    int tracking = 0;
+    double worst = 0;
+    for (int k = 1; k <= 30; ++k) {
+      Image<Rgb8> frame = frame_at(k);
+      const ColorTrackReport<float> r = tracker.track(frame.view());
+      REQUIRE(r.status);
+      tracking += r.state == TrackingState::Tracking;
+      worst = std::max(worst, std::hypot(double(r.ellipse.cx) - (160 + 2.0 * k), double(r.ellipse.cy) - 120));
+    }
+    return std::pair<int, double>{tracking, worst};
+  };
+  const auto fixed = run(0), adapted = run(0.3f);
+  CHECK(fixed.first < 20);
+  CHECK(adapted.first == 30);
+  CHECK(adapted.second < 1.0);
+}
+
 TEMPLATE_TEST_CASE("mean-shift reaches a blob's centre from a window half off it", "[track2d]", float, double) {
   using S = TestType;
   Image<S> prob(320, 240, S(0));

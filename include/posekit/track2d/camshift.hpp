@@ -234,6 +234,7 @@ class ColorTracker {
     /// start() weighs the histogram by the colours around the window (ColorHistogram::
     /// weigh_background over the window grown by half its size on every side).
     bool background_weighted = true;
+    BackgroundWeighting background_rule = BackgroundWeighting::MinRatio;  ///< how the surround weighs the bins
   };
 
   explicit ColorTracker(const Histogram& prototype = Histogram{}, const Options& options = Options{})
@@ -254,7 +255,10 @@ class ColorTracker {
     if (const Status s = h.build(image, window, mask); !s) return s;
     if (options_.background_weighted) {
       const int margin = std::max(window.x1 - window.x0, window.y1 - window.y0) / 2 + 1;
-      if (const Status s = h.weigh_background(image, window, window.dilated(margin, image.width(), image.height())); !s) return s;
+      if (const Status s =
+              h.weigh_background(image, window, window.dilated(margin, image.width(), image.height()), options_.background_rule);
+          !s)
+        return s;
     }
     Image<Scalar> probability(image.width(), image.height(), Scalar(0));
     const PixelBox whole = PixelBox::whole(image.width(), image.height());
@@ -367,6 +371,26 @@ class ColorTracker {
     return camshift(ImageView<const Scalar>(probability_.view()), start, options_.camshift);
   }
 
+  /// Blends into the histogram, at histogram_rate, a fresh one of the box inscribed in the
+  /// ellipse (the object's pixels, few of its surround's), weighed by its surround as start()
+  /// weighs; a frame whose fresh histogram fails leaves it as it is.
+  void adapt(ImageView<const Rgb8> image, const Ellipse<Scalar>& e) {
+    const double c = std::cos(double(e.angle)), s = std::sin(double(e.angle));
+    const double hw = 0.35 * std::hypot(double(e.major) * c, double(e.minor) * s),
+                 hh = 0.35 * std::hypot(double(e.major) * s, double(e.minor) * c);
+    const PixelBox inner{int(std::lround(double(e.cx) - hw)), int(std::lround(double(e.cy) - hh)),
+                         int(std::lround(double(e.cx) + hw)), int(std::lround(double(e.cy) + hh))};
+    if (inner.empty()) return;
+    Histogram fresh = histogram_;
+    if (!fresh.build(image, inner)) return;
+    if (options_.background_weighted) {
+      const int margin = std::max(inner.x1 - inner.x0, inner.y1 - inner.y0) / 2 + 1;
+      if (!fresh.weigh_background(image, inner, inner.dilated(margin, image.width(), image.height()), options_.background_rule))
+        return;
+    }
+    (void)histogram_.blend(fresh, options_.histogram_rate);
+  }
+
   /// The mean probability inside the ellipse.
   static double density_of(const CamShiftResult<Scalar>& r) {
     return r.mass / (kPi / 4 * std::max(1.0, double(r.ellipse.major)) * std::max(1.0, double(r.ellipse.minor)));
@@ -406,7 +430,7 @@ class ColorTracker {
     if (state == TrackingState::Tracking) {
       reference_mass_ += options_.reference_rate * (r.mass - reference_mass_);
       reference_density_ += options_.reference_rate * (report.density - reference_density_);
-      if (options_.histogram_rate > 0) (void)histogram_.update(image, r.window.box(), options_.histogram_rate);
+      if (options_.histogram_rate > 0) adapt(image, r.ellipse);
     }
     state_ = state;
     report.state = state;

@@ -19,7 +19,11 @@
 /// `ColorHistogram<HueBins, SatBins>` (SatBins = 1: a hue histogram) counts the unmasked pixels
 /// of a window or a mask into HueBins x SatBins bins, bin (h HueBins / 180, s SatBins / 256),
 /// normalised so that its largest bin is 1; the back-projection of a pixel is its bin's value,
-/// in [0, 1], and 0 for a masked pixel. Fixed size; nothing is allocated.
+/// in [0, 1], and 0 for a masked pixel. `RgbHistogram<Bits>` bins the RGB cube itself (no
+/// conversion, no mask): the cheaper and, against a surround, the more discriminative of the
+/// two, but not invariant to shading or exposure. Either is weighed by the colours around
+/// the window (BackgroundWeighting) and can follow fresh histograms (`blend`). Fixed size;
+/// nothing is allocated.
 
 #include <posekit/core/image.hpp>
 #include <posekit/core/status.hpp>
@@ -96,48 +100,51 @@ struct ColorMask {
   }
 };
 
-template <int HueBins, int SatBins = 1>
-class ColorHistogram {
-  static_assert(HueBins >= 1 && HueBins <= 180, "posekit::track2d::ColorHistogram: HueBins must be in [1, 180]");
-  static_assert(SatBins >= 1 && SatBins <= 256, "posekit::track2d::ColorHistogram: SatBins must be in [1, 256]");
+/// How `weigh_background` uses the colours b_u of a surround (counts of bin u outside the
+/// window) against the window's own counts o_u.
+enum class BackgroundWeighting {
+  /// Comaniciu, Ramesh & Meer (2003, eq. 7): bin u scaled by min(1, b* / b_u), b* the least
+  /// non-zero b_u; colours common around the target count less.
+  MinRatio,
+  /// The object-surround posterior P(object | u) = o_u / (o_u + b_u) (Possegger, Mauthner &
+  /// Bischof 2015, eq. 2): a colour counts by the share of its pixels that lie in the window,
+  /// so one seen as often around the window as in it scores 1/2 at most.
+  Posterior,
+};
 
+namespace detail {
+
+/// The bins, their counting and weighting, shared by the histogram types below; `Derived`
+/// provides `index(Rgb8)` (the bin, kBins for an ignored pixel) and `check()` (its settings'
+/// Status).
+template <typename Derived, int Bins>
+class BinnedHistogram {
  public:
-  static constexpr int kHueBins = HueBins;
-  static constexpr int kSatBins = SatBins;
-  static constexpr int kBins = HueBins * SatBins;
+  static constexpr int kBins = Bins;
 
-  explicit ColorHistogram(const ColorMask& mask = ColorMask{}) : mask_(mask) {}
-
-  const ColorMask& mask() const noexcept { return mask_; }
   /// True once a build succeeded.
   bool ready() const noexcept { return ready_; }
   /// Bin values, largest 1 (all 0 before a build).
   const std::array<float, kBins>& bins() const noexcept { return bins_; }
-  /// Unmasked pixels counted by the last build (or by the update's fresh histogram).
+  /// Pixels counted by the last build (or by the update's fresh histogram).
   std::size_t pixels() const noexcept { return pixels_; }
 
-  /// The bin of a pixel, or kBins when the mask ignores it (a select, not a branch).
-  int index(Rgb8 p) const noexcept {
-    const Hsv8 c = to_hsv(p);
-    const int k = (int(c.h) * HueBins / 180) * SatBins + int(c.s) * SatBins / 256;
-    return mask_.masked(c) ? kBins : k;
-  }
-  /// The bin of a pixel, or -1 when the mask ignores it.
+  /// The bin of a pixel, or -1 when the histogram ignores it.
   int bin(Rgb8 p) const noexcept {
-    const int k = index(p);
+    const int k = self().index(p);
     return k == kBins ? -1 : k;
   }
-  /// The back-projection of one pixel: its bin's value, 0 when masked.
+  /// The back-projection of one pixel: its bin's value, 0 when ignored.
   float probability(Rgb8 p) const noexcept {
     const int k = bin(p);
     return k < 0 ? 0.0f : bins_[std::size_t(k)];
   }
 
-  /// Counts the unmasked pixels of `window` (clipped to the image), only where `mask` (same
-  /// size as the image, optional) is non-zero. Ok; EmptyInput for an empty image or window,
-  /// InvalidArgument for a bad ColorMask or stride, SizeMismatch for a mask of another size,
-  /// OutOfImage for a window outside the image, Degenerate when every pixel is masked. The
-  /// histogram is unchanged unless Ok.
+  /// Counts the pixels of `window` (clipped to the image) that the histogram does not ignore,
+  /// only where `mask` (same size as the image, optional) is non-zero. Ok; EmptyInput for an
+  /// empty image or window, InvalidArgument for bad settings or stride, SizeMismatch for a mask
+  /// of another size, OutOfImage for a window outside the image, Degenerate when every pixel is
+  /// ignored. The histogram is unchanged unless Ok.
   Status build(ImageView<const Rgb8> image, PixelBox window, ImageView<const std::uint8_t> mask = {}) {
     std::array<float, kBins> counts{};
     std::size_t n = 0;
@@ -150,29 +157,38 @@ class ColorHistogram {
     return Status::ok();
   }
 
-  /// Comaniciu, Ramesh & Meer's background weighting (2003): the histogram b of the
-  /// unmasked pixels of `surround` outside `window` scales each bin by min(1, b* / b_u), b*
-  /// the least non-zero background bin, so colours common around the target count less; the
-  /// largest bin is set to 1 again; a surround with no unmasked pixel leaves the bins as they
-  /// are. Ok, or build()'s Statuses for the image and the surround (Degenerate when no target
-  /// bin survives); unchanged unless Ok.
-  Status weigh_background(ImageView<const Rgb8> image, PixelBox window, PixelBox surround) {
-    if (!ready_) return Status(StatusCode::InvalidArgument, "track2d::ColorHistogram::weigh_background: build() first");
+  /// Weighs the bins by the colours b of `surround` outside `window` (see BackgroundWeighting;
+  /// the Posterior rule counts the window's pixels o afresh); the largest bin is set to 1
+  /// again; a surround with no counted pixel leaves the bins as they are. Ok, or build()'s
+  /// Statuses for the image and the surround (Degenerate when no target bin survives);
+  /// unchanged unless Ok.
+  Status weigh_background(ImageView<const Rgb8> image, PixelBox window, PixelBox surround,
+                          BackgroundWeighting rule = BackgroundWeighting::MinRatio) {
+    if (!ready_) return Status(StatusCode::InvalidArgument, "track2d::weigh_background: build() first");
     std::array<float, kBins> background{};
     std::size_t n = 0;
     if (const Status s = count(image, surround, {}, background, n, &window); !s)
       return s.code() == StatusCode::Degenerate ? Status::ok() : s;  // nothing around to weigh by
-    float least = 0;
-    for (float b : background)
-      if (b > 0 && (least == 0 || b < least)) least = b;
     std::array<float, kBins> weighted = bins_;
-    for (int k = 0; k < kBins; ++k) {
-      const float b = background[std::size_t(k)];
-      if (b > least) weighted[std::size_t(k)] *= least / b;
+    if (rule == BackgroundWeighting::Posterior) {
+      std::array<float, kBins> object{};
+      if (const Status s = count(image, window, {}, object, n); !s) return s;
+      for (int k = 0; k < kBins; ++k) {
+        const float o = object[std::size_t(k)], total = o + background[std::size_t(k)];
+        weighted[std::size_t(k)] = total > 0 ? o / total : 0.0f;
+      }
+    } else {
+      float least = 0;
+      for (float b : background)
+        if (b > 0 && (least == 0 || b < least)) least = b;
+      for (int k = 0; k < kBins; ++k) {
+        const float b = background[std::size_t(k)];
+        if (b > least) weighted[std::size_t(k)] *= least / b;
+      }
     }
     float top = 0;
     for (float v : weighted) top = std::max(top, v);
-    if (!(top > 0)) return Status(StatusCode::Degenerate, "track2d::ColorHistogram::weigh_background: no target colour survives");
+    if (!(top > 0)) return Status(StatusCode::Degenerate, "track2d::weigh_background: no target colour survives");
     normalise(weighted);
     bins_ = weighted;
     return Status::ok();
@@ -182,8 +198,7 @@ class ColorHistogram {
   /// set to 1 again. rate in [0, 1] (InvalidArgument otherwise; a histogram not yet built is
   /// built). Statuses as build(); unchanged unless Ok.
   Status update(ImageView<const Rgb8> image, PixelBox window, float rate, ImageView<const std::uint8_t> mask = {}) {
-    if (!(rate >= 0 && rate <= 1))
-      return Status(StatusCode::InvalidArgument, "track2d::ColorHistogram::update: rate outside [0, 1]");
+    if (!(rate >= 0 && rate <= 1)) return Status(StatusCode::InvalidArgument, "track2d::update: rate outside [0, 1]");
     if (!ready_) return build(image, window, mask);
     std::array<float, kBins> fresh{};
     std::size_t n = 0;
@@ -197,19 +212,36 @@ class ColorHistogram {
     return Status::ok();
   }
 
+  /// bins = (1 - rate) bins + rate other's bins, the largest set to 1 again: a model that
+  /// follows fresh histograms (each weighed by its own surround) without losing its weighting.
+  /// InvalidArgument for a rate outside [0, 1] or a histogram not built; unchanged unless Ok.
+  Status blend(const Derived& other, float rate) {
+    if (!(rate >= 0 && rate <= 1)) return Status(StatusCode::InvalidArgument, "track2d::blend: rate outside [0, 1]");
+    if (!ready_ || !other.ready()) return Status(StatusCode::InvalidArgument, "track2d::blend: both histograms must be built");
+    std::array<float, kBins> mixed{};
+    for (int k = 0; k < kBins; ++k)
+      mixed[std::size_t(k)] = (1 - rate) * bins_[std::size_t(k)] + rate * other.bins()[std::size_t(k)];
+    normalise(mixed);
+    bins_ = mixed;
+    return Status::ok();
+  }
+
  private:
-  /// Counts the unmasked pixels of `window` (clipped) where `mask` is non-zero and outside
+  const Derived& self() const noexcept { return static_cast<const Derived&>(*this); }
+
+  /// Counts the pixels of `window` (clipped) not ignored, where `mask` is non-zero and outside
   /// `exclude` (if given).
   Status count(ImageView<const Rgb8> image, PixelBox window, ImageView<const std::uint8_t> mask, std::array<float, kBins>& counts,
                std::size_t& n, const PixelBox* exclude = nullptr) const {
     if (const Status s = image.validate(); !s) return s;
-    if (const Status s = mask_.validate(); !s) return s;
+    if (const Status s = self().check(); !s) return s;
     if (!mask.empty() && (mask.width() != image.width() || mask.height() != image.height()))
-      return Status(StatusCode::SizeMismatch, "track2d::ColorHistogram: the mask's size differs from the image's");
-    if (window.empty()) return Status(StatusCode::EmptyInput, "track2d::ColorHistogram: the window is empty");
+      return Status(StatusCode::SizeMismatch, "track2d histogram: the mask's size differs from the image's");
+    if (window.empty()) return Status(StatusCode::EmptyInput, "track2d histogram: the window is empty");
     const PixelBox w{std::max(window.x0, 0), std::max(window.y0, 0), std::min(window.x1, image.width() - 1),
                      std::min(window.y1, image.height() - 1)};
-    if (w.empty()) return Status(StatusCode::OutOfImage, "track2d::ColorHistogram: the window is outside the image");
+    if (w.empty()) return Status(StatusCode::OutOfImage, "track2d histogram: the window is outside the image");
+    n = 0;
     for (int y = w.y0; y <= w.y1; ++y) {
       const Rgb8* row = image.row(y);
       const std::uint8_t* m = mask.empty() ? nullptr : mask.row(y);
@@ -223,8 +255,7 @@ class ColorHistogram {
       }
     }
     if (n == 0)
-      return Status(StatusCode::Degenerate,
-                    "track2d::ColorHistogram: every pixel of the window is masked (low saturation or value)");
+      return Status(StatusCode::Degenerate, "track2d histogram: every pixel of the window is masked (low saturation or value)");
     return Status::ok();
   }
 
@@ -235,10 +266,62 @@ class ColorHistogram {
       for (float& v : h) v /= top;
   }
 
-  ColorMask mask_;
   std::array<float, kBins> bins_{};
   std::size_t pixels_ = 0;
   bool ready_ = false;
+};
+
+}  // namespace detail
+
+/// A hue (SatBins = 1) or hue-saturation histogram; pixels the ColorMask drops are ignored.
+template <int HueBins, int SatBins = 1>
+class ColorHistogram : public detail::BinnedHistogram<ColorHistogram<HueBins, SatBins>, HueBins * SatBins> {
+  static_assert(HueBins >= 1 && HueBins <= 180, "posekit::track2d::ColorHistogram: HueBins must be in [1, 180]");
+  static_assert(SatBins >= 1 && SatBins <= 256, "posekit::track2d::ColorHistogram: SatBins must be in [1, 256]");
+
+ public:
+  static constexpr int kHueBins = HueBins;
+  static constexpr int kSatBins = SatBins;
+  static constexpr int kBins = HueBins * SatBins;
+
+  explicit ColorHistogram(const ColorMask& mask = ColorMask{}) : mask_(mask) {}
+
+  const ColorMask& mask() const noexcept { return mask_; }
+  /// The bin of a pixel, (h HueBins / 180) SatBins + s SatBins / 256, or kBins when the mask
+  /// ignores it (a select, not a branch).
+  int index(Rgb8 p) const noexcept {
+    const Hsv8 c = to_hsv(p);
+    const int k = (int(c.h) * HueBins / 180) * SatBins + int(c.s) * SatBins / 256;
+    return mask_.masked(c) ? kBins : k;
+  }
+  /// The mask's Status.
+  Status check() const noexcept { return mask_.validate(); }
+
+ private:
+  ColorMask mask_;
+};
+
+/// A histogram of the RGB cube cut into 2^Bits levels a channel, (2^Bits)^3 bins: bin
+/// (R >> (8 - Bits)) 2^(2 Bits) + (G >> (8 - Bits)) 2^Bits + (B >> (8 - Bits)). No pixel is
+/// ignored and no colour conversion is made, so its back-projection costs a shift and a table
+/// read a pixel; it does not separate hue from shading as HSV does, so it suits a target whose
+/// lighting changes little, weighed against its surround (BackgroundWeighting::Posterior;
+/// Possegger et al. 2015 use 16 levels, Bits = 4).
+template <int Bits = 4>
+class RgbHistogram : public detail::BinnedHistogram<RgbHistogram<Bits>, 1 << (3 * Bits)> {
+  static_assert(Bits >= 1 && Bits <= 4, "posekit::track2d::RgbHistogram: Bits must be in [1, 4] (16^3 bins at most)");
+
+ public:
+  static constexpr int kBits = Bits;
+  static constexpr int kBins = 1 << (3 * Bits);
+
+  /// The bin of a pixel (never kBins: no pixel is ignored).
+  int index(Rgb8 p) const noexcept {
+    constexpr int shift = 8 - Bits;
+    return ((int(p.r) >> shift) << (2 * Bits)) | ((int(p.g) >> shift) << Bits) | (int(p.b) >> shift);
+  }
+  /// Always Ok: no settings.
+  Status check() const noexcept { return Status::ok(); }
 };
 
 namespace detail {
@@ -250,14 +333,16 @@ struct is_color_histogram<
     std::void_t<decltype(H::kBins), decltype(std::declval<const H&>().index(Rgb8{})), decltype(std::declval<const H&>().bins()),
                 decltype(std::declval<const H&>().ready()),
                 decltype(std::declval<H&>().build(ImageView<const Rgb8>{}, PixelBox{}, ImageView<const std::uint8_t>{})),
-                decltype(std::declval<H&>().weigh_background(ImageView<const Rgb8>{}, PixelBox{}, PixelBox{})),
-                decltype(std::declval<H&>().update(ImageView<const Rgb8>{}, PixelBox{}, 0.0f, ImageView<const std::uint8_t>{}))>>
-    : std::true_type {};
+                decltype(std::declval<H&>().weigh_background(ImageView<const Rgb8>{}, PixelBox{}, PixelBox{},
+                                                             BackgroundWeighting::MinRatio)),
+                decltype(std::declval<H&>().update(ImageView<const Rgb8>{}, PixelBox{}, 0.0f, ImageView<const std::uint8_t>{})),
+                decltype(std::declval<H&>().blend(std::declval<const H&>(), 0.0f))>> : std::true_type {};
 }  // namespace detail
 
 /// The histogram contract of back_project and ColorTracker: kBins, index(Rgb8) (the bin, kBins
 /// when masked), bins() (kBins values), ready(), build(image, window, mask),
-/// weigh_background(image, window, surround), update(image, window, rate, mask).
+/// weigh_background(image, window, surround, BackgroundWeighting), update(image, window, rate, mask),
+/// blend(other, rate).
 template <typename H>
 inline constexpr bool is_color_histogram_v = detail::is_color_histogram<H>::value;
 
