@@ -113,7 +113,7 @@ if(POSEKIT_BUILD_TESTS)
     set(rbt_frames --depth ${POSEKIT_RBT}/depth/depth_image_%04d.png --color ${POSEKIT_RBT}/color/color_image_%04d.jpg
         --depth-scale 0.001 --intrinsics "607.178466796875 607.2342529296875 321.39129638671875 241.91822814941406"
         --first 0 --last 98 --model-z-up)
-    foreach(case "cube;195 243 148 128" "dragon;451 306 127 70")
+    foreach(case "cube;195 243 148 128" "dragon;449 278 134 100")
       list(GET case 0 object)
       list(GET case 1 window)
       set(model --model ${POSEKIT_RBT}/models/${object}/${object}.obj)
