@@ -196,7 +196,7 @@ int main(int argc, char** argv) {
   std::string pattern, window_text, csv_path;
   int first = 0, last = -1, grow = 10;
   float rate = 0;
-  bool hue_saturation = false, no_background = false, rgb = false, posterior = false;
+  bool hue_saturation = false, no_background = false, rgb = false, posterior = false, contrast = false;
   app.add_option("--frames", pattern, "colour frames, a printf pattern such as frame_%04d.png")->required();
   app.add_option("--window", window_text, "start window \"x y w h\" (top-left corner, size; pixels)")->required();
   app.add_option("--first", first, "first frame number")->check(posekit_examples::non_negative());
@@ -207,6 +207,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 1.0));
   app.add_flag("--rgb", rgb, "posekit: a 16 x 16 x 16 RGB histogram (no conversion)");
   app.add_flag("--posterior", posterior, "posekit: the object-surround posterior weighting instead of Comaniciu's");
+  app.add_flag("--contrast", contrast, "posekit: the colour-contrast weighting instead of Comaniciu's");
   app.add_flag("--no-background-weighting", no_background, "posekit: the histogram without Comaniciu's background weighting");
   app.add_option("--grow", grow, "posekit: CAMSHIFT's moments over the window grown by this many pixels")
       ->check(CLI::Range(0, 100));
@@ -220,7 +221,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "--frames: %s needs one integer conversion such as %%04d\n", pattern.c_str());
     return 2;
   }
-  const auto rule = posterior ? track2d::BackgroundWeighting::Posterior : track2d::BackgroundWeighting::MinRatio;
+  const auto rule = contrast    ? track2d::BackgroundWeighting::Contrast
+                    : posterior ? track2d::BackgroundWeighting::Posterior
+                                : track2d::BackgroundWeighting::MinRatio;
   if (rgb) return run<track2d::RgbHistogram<4>>(pattern, start, first, last, csv_path, !no_background, grow, rule, rate);
   return hue_saturation
              ? run<track2d::ColorHistogram<16, 8>>(pattern, start, first, last, csv_path, !no_background, grow, rule, rate)

@@ -146,7 +146,7 @@ TEST_CASE("background weighting scales a colour shared with the surround by min(
   CHECK(alone.bins()[std::size_t(alone.bin(red))] == Approx(1));
 }
 
-TEST_CASE("the posterior weighting gives each colour the share of its pixels inside the window", "[track2d]") {
+TEST_CASE("the posterior and contrast weightings against their formulas", "[track2d]") {
   // The scene of the test above: red only in the window (200 px), green 200 in it and 300
   // around, blue 100 around only; grey around, masked by the hue histogram, counted by RGB's.
   Image<Rgb8> im(60, 40, Rgb8{128, 128, 128});
@@ -168,6 +168,18 @@ TEST_CASE("the posterior weighting gives each colour the share of its pixels ins
   };
   check(Hist{});
   check(RgbHistogram<4>{});
+  // Contrast compares frequencies: red 200 / 400 in the window and none around -> 1; green
+  // 200 / 400 in the window against 300 / N_b around.
+  const auto contrast = [&](auto hist, double n_around) {
+    REQUIRE(hist.build(im.view(), window));
+    REQUIRE(hist.weigh_background(im.view(), window, PixelBox::whole(60, 40), BackgroundWeighting::Contrast));
+    const double o = 0.5, b = 300.0 / n_around;
+    CHECK(hist.bins()[std::size_t(hist.bin(red))] == Approx(1));
+    CHECK(hist.bins()[std::size_t(hist.bin(green))] == Approx(std::max(0.0, (o - b) / (o + b))));
+    CHECK(hist.bins()[std::size_t(hist.bin(blue))] == Approx(0));
+  };
+  contrast(Hist{}, 400.0);                       // the grey around is masked: 300 green + 100 blue
+  contrast(RgbHistogram<4>{}, 60 * 40 - 400.0);  // every pixel around counted
 }
 
 TEMPLATE_TEST_CASE("the RGB histogram's bins and back-projection equal direct counts", "[track2d]", float, double) {

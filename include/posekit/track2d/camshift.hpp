@@ -82,8 +82,21 @@ Moments moments(ImageView<const Scalar> p, const PixelBox& b) noexcept {
   for (int y = b.y0; y <= b.y1; ++y) {
     const Scalar* row = p.row(y);
     const double dy = y - b.y0;
-    Scalar r = 0, rx = 0, rxx = 0;  // a row's sums stay small enough for Scalar
-    for (int x = b.x0; x <= b.x1; ++x) {
+    // A row's sums stay small enough for Scalar; eight independent partial sums let the
+    // compiler use vector lanes without reordering a sum.
+    constexpr int kLanes = 8;
+    Scalar r8[kLanes] = {}, rx8[kLanes] = {}, rxx8[kLanes] = {};
+    int x = b.x0;
+    for (; x + kLanes <= b.x1 + 1; x += kLanes)
+      for (int l = 0; l < kLanes; ++l) {
+        const Scalar v = row[x + l], dx = Scalar(x + l - b.x0);
+        r8[l] += v;
+        rx8[l] += v * dx;
+        if constexpr (SecondOrder) rxx8[l] += v * dx * dx;
+      }
+    Scalar r = 0, rx = 0, rxx = 0;
+    for (int l = 0; l < kLanes; ++l) r += r8[l], rx += rx8[l], rxx += rxx8[l];
+    for (; x <= b.x1; ++x) {
       const Scalar v = row[x], dx = Scalar(x - b.x0);
       r += v;
       rx += v * dx;

@@ -103,13 +103,18 @@ struct ColorMask {
 /// How `weigh_background` uses the colours b_u of a surround (counts of bin u outside the
 /// window) against the window's own counts o_u.
 enum class BackgroundWeighting {
-  /// Comaniciu, Ramesh & Meer (2003, eq. 7): bin u scaled by min(1, b* / b_u), b* the least
-  /// non-zero b_u; colours common around the target count less.
+  /// Comaniciu, Ramesh & Meer's background-weighted histogram (2003): bin u scaled by
+  /// min(1, b* / b_u), b* the least non-zero b_u; colours common around the target count less.
   MinRatio,
   /// The object-surround posterior P(object | u) = o_u / (o_u + b_u) (Possegger, Mauthner &
-  /// Bischof 2015, eq. 2): a colour counts by the share of its pixels that lie in the window,
-  /// so one seen as often around the window as in it scores 1/2 at most.
+  /// Bischof 2015): a colour counts by the share of its pixels that lie in the window, so one
+  /// seen as often around the window as in it scores 1/2 at most.
   Posterior,
+  /// The contrast of the colour's frequencies, max(0, (o_u / N_o - b_u / N_b) / (o_u / N_o +
+  /// b_u / N_b)), N_o and N_b the pixels counted in the window and around it: 2 P - 1 of the
+  /// posterior with equal priors, so a colour no more frequent in the window than around it
+  /// (the background inside a window) scores 0, one only in the window 1.
+  Contrast,
 };
 
 namespace detail {
@@ -170,12 +175,15 @@ class BinnedHistogram {
     if (const Status s = count(image, surround, {}, background, n, &window); !s)
       return s.code() == StatusCode::Degenerate ? Status::ok() : s;  // nothing around to weigh by
     std::array<float, kBins> weighted = bins_;
-    if (rule == BackgroundWeighting::Posterior) {
+    if (rule != BackgroundWeighting::MinRatio) {
       std::array<float, kBins> object{};
-      if (const Status s = count(image, window, {}, object, n); !s) return s;
+      std::size_t n_object = 0;
+      if (const Status s = count(image, window, {}, object, n_object); !s) return s;
+      const bool contrast = rule == BackgroundWeighting::Contrast;
+      const float scale = contrast ? float(n_object) / float(n) : 1.0f;  // b_u N_o / N_b: frequencies compared
       for (int k = 0; k < kBins; ++k) {
-        const float o = object[std::size_t(k)], total = o + background[std::size_t(k)];
-        weighted[std::size_t(k)] = total > 0 ? o / total : 0.0f;
+        const float o = object[std::size_t(k)], b = scale * background[std::size_t(k)], total = o + b;
+        weighted[std::size_t(k)] = !(total > 0) ? 0.0f : contrast ? std::max(0.0f, (o - b) / total) : o / total;
       }
     } else {
       float least = 0;
@@ -305,8 +313,8 @@ class ColorHistogram : public detail::BinnedHistogram<ColorHistogram<HueBins, Sa
 /// (R >> (8 - Bits)) 2^(2 Bits) + (G >> (8 - Bits)) 2^Bits + (B >> (8 - Bits)). No pixel is
 /// ignored and no colour conversion is made, so its back-projection costs a shift and a table
 /// read a pixel; it does not separate hue from shading as HSV does, so it suits a target whose
-/// lighting changes little, weighed against its surround (BackgroundWeighting::Posterior;
-/// Possegger et al. 2015 use 16 levels, Bits = 4).
+/// lighting changes little, weighed against its surround (BackgroundWeighting::Contrast or
+/// Posterior) and adapted (ColorTracker's histogram_rate).
 template <int Bits = 4>
 class RgbHistogram : public detail::BinnedHistogram<RgbHistogram<Bits>, 1 << (3 * Bits)> {
   static_assert(Bits >= 1 && Bits <= 4, "posekit::track2d::RgbHistogram: Bits must be in [1, 4] (16^3 bins at most)");
