@@ -127,6 +127,20 @@ if(POSEKIT_BUILD_TESTS)
                        --csv rbt_${object}_reseeded.csv)
       set_tests_properties(track_depth_rbt_${object}_reseeded PROPERTIES FIXTURES_REQUIRED rbt_${object}_reference)
     endforeach()
+    # --init auto: no pose and no window; the model found among the first depth frame's
+    # surfaces off its support planes, then every frame within 5 mm / 2 deg of the given-pose
+    # run (the cube up to its 24 symmetries).
+    foreach(object cube dragon)
+      set(symmetry "")
+      if(object STREQUAL "cube")
+        set(symmetry --cube)
+      endif()
+      add_test(NAME track_depth_rbt_${object}_auto
+               COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/tests/cli/check_reference.py ${symmetry} rbt_${object}_auto.txt
+                       rbt_${object}_reference.txt 0 5 2 -- $<TARGET_FILE:track_depth> --model
+                       ${POSEKIT_RBT}/models/${object}/${object}.obj ${rbt_frames} --init auto --poses rbt_${object}_auto.txt)
+      set_tests_properties(track_depth_rbt_${object}_auto PROPERTIES FIXTURES_REQUIRED rbt_${object}_reference)
+    endforeach()
     # The particle filter (--particles) from a start 4 cm / 35 deg off the dragon: every frame
     # from 5 on within 5 mm / 2 deg of the given-pose run; the tracker alone stays Lost.
     set(dragon_off --init "0.1752744218989572 0.05385892028935035 0.5147788347428148 -0.9032883686478808 0.09336711219780941 0.38286264389421365 0.16961397741821374")
@@ -174,8 +188,11 @@ if(POSEKIT_BUILD_TESTS)
   posekit_cli_error_test(track_depth_bad_particles "--particles: expected a number >= 0" track_depth --model m.obj
                          --depth d_%04d.png --intrinsics "500 500 320 240" --init "0 0 0.5 0 0 0 1" --poses /dev/null
                          --particles -3)
-  posekit_cli_error_test(track_depth_needs_a_start "give --init POSE or --init-window" track_depth --model m.obj
+  posekit_cli_error_test(track_depth_needs_a_start "give --init POSE, --init auto or --init-window" track_depth --model m.obj
                          --depth d_%04d.png --intrinsics "500 500 320 240" --poses /dev/null)
+  posekit_cli_error_test(track_depth_auto_needs_registered_depth "--init auto needs registered depth" track_depth --model m.obj
+                         --depth d_%04d.png --intrinsics "500 500 320 240" --init auto --depth-M-color "0 0 0 0 0 0 1"
+                         --poses /dev/null)
   # The castle: a .cao model, a separate depth camera with inverse Brown-Conrady distortion and
   # depth-to-colour extrinsics, overlays through the colour camera.
   set(POSEKIT_CASTLE ${PROJECT_SOURCE_DIR}/../shared/data/visp_castel_rgbd)

@@ -26,7 +26,9 @@
 // redetect_inliers); --blank-frames empties the listed frames.
 // --init-window "x y w h" (depth-image pixels: top-left corner, width, height) replaces --init:
 // the model is found in the first depth frame inside that window (depth/window_init.hpp).
-// With --color as well (registered colour), CAMSHIFT follows the object's colours, learnt
+// --init auto needs no window: the surfaces of the first depth frame off its support planes
+// and of the model's size are tried in turn, the best fit kept (WindowInitializer::
+// initialise_auto). With --init-window or --init auto and --color as well (registered colour), CAMSHIFT follows the object's colours, learnt
 // under its silhouette at the found pose, and a frame the tracker calls Lost is searched
 // again from CAMSHIFT's window (the CSV adds reseed: tried, found or -).
 // --particles N (N > 0) runs the particle tracker (filter/particle_tracker.hpp) with the depth
@@ -187,8 +189,9 @@ struct Run {
   int particles = 0, recursions = 3, refine = 5;  ///< --particles (0: no filter), --recursions, --refine
   bool no_velocity = false, redetect = false;
   bool has_init_window = false;
-  posekit::PixelBox init_window;                                                      ///< --init-window (depth pixels)
-  posekit_examples::FrameRanges blank;                                                ///< --blank-frames
+  bool init_auto = false;               ///< --init auto: proposals over the whole first frame
+  posekit::PixelBox init_window;        ///< --init-window (depth pixels)
+  posekit_examples::FrameRanges blank;  ///< --blank-frames
   posekit::Isometry3<double> T_init_color = posekit::Isometry3<double>::Identity();   ///< --init (colour camera's cMo)
   posekit::Isometry3<double> T_depth_color = posekit::Isometry3<double>::Identity();  ///< --depth-M-color
   bool has_color_camera = false;
@@ -246,7 +249,19 @@ int run(const Camera& camera, const Run& r, const posekit::render::Mesh<Scalar>&
   if (posekit::Status s = tracker.set_model(mesh.view()); !s) return fail(r.model_path + ": " + s.message());
   posekit::depth::WindowInitializer<posekit::depth::DepthTracker<Camera>> initializer;
   posekit::depth::WindowInitReport<Scalar> found_window;
-  if (r.has_init_window) {
+  if (r.init_auto) {
+    const auto t0 = std::chrono::steady_clock::now();
+    posekit::PixelBox window;
+    int tried = 0;
+    if (posekit::Status s = initializer.initialise_auto(tracker, depth.view(), found_window, &window, &tried); !s)
+      return fail("--init auto: " + r.depth_path(r.first) + ": " + s.message());
+    std::printf(
+        "--init auto: the model found in %.1f ms in window \"%d %d %d %d\" (%d proposals tried; fitness %.3f, residual "
+        "%.2f mm)\n",
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count(), window.x0, window.y0,
+        window.x1 - window.x0 + 1, window.y1 - window.y0 + 1, tried, double(found_window.best.fitness),
+        double(found_window.best.rmse) * 1000);
+  } else if (r.has_init_window) {
     const auto t0 = std::chrono::steady_clock::now();
     if (posekit::Status s = initializer.initialise(tracker, depth.view(), r.init_window, found_window); !s)
       return fail("--init-window: " + r.depth_path(r.first) + ": " + s.message());
@@ -258,7 +273,7 @@ int run(const Camera& camera, const Run& r, const posekit::render::Mesh<Scalar>&
   }
   ParticleStage<Camera> filter_stage(camera, r, tracker);
   ColorReseeder<Camera> reseeder;
-  if (r.has_init_window && !r.color_path(r.first).empty())
+  if ((r.has_init_window || r.init_auto) && !r.color_path(r.first).empty())
     if (!reseeder.start(r.color_path(r.first), camera, mesh.view(), tracker.pose(), error)) return fail(error);
 
   std::ofstream poses(r.poses_path);
@@ -411,7 +426,10 @@ int main(int argc, char** argv) {
                  "\"fx fy cx cy\" of the colour camera, for overlays with --depth-M-color");
   app.add_option("--first", r.first, "first frame index")->check(posekit_examples::non_negative());
   app.add_option("--last", r.last, "last frame index (inclusive; default: until a frame is missing)");
-  auto* init_opt = app.add_option("--init", init_spec, "initial cMo: 4x4 JSON file, ViSP .pos file, or \"tx ty tz qx qy qz qw\"");
+  auto* init_opt =
+      app.add_option("--init", init_spec,
+                     "initial cMo: 4x4 JSON file, ViSP .pos file, or \"tx ty tz qx qy qz qw\"; or \"auto\": find the "
+                     "model in the first depth frame among the surfaces off its support planes");
   std::string window_text;
   auto* window_opt = app.add_option("--init-window", window_text,
                                     "\"x y w h\": find the model in the first depth frame inside this window (top-left "
@@ -437,7 +455,11 @@ int main(int argc, char** argv) {
   app.add_option("--blank-frames", blank_text, "frames to replace by empty ones, e.g. \"21-30,40\" (tests re-initialisation)");
   if (const int code = posekit_examples::parse(app, argc, argv); code >= 0) return code;
   if (depth_pattern.empty() && tum_dir.empty()) return fail("give --depth PATTERN or --tum DIR");
-  if (init_spec.empty() && window_text.empty()) return usage("give --init POSE or --init-window \"x y w h\"");
+  if (init_spec.empty() && window_text.empty()) return usage("give --init POSE, --init auto or --init-window \"x y w h\"");
+  if (init_spec == "auto") {
+    if (!extrinsics_spec.empty()) return usage("--init auto needs registered depth (no --depth-M-color)");
+    r.init_auto = true;
+  }
   if (!window_text.empty()) {
     if (!posekit_examples::parse_pixel_window(window_text, r.init_window))
       return usage("--init-window \"" + window_text + "\": expected \"x y w h\" with w, h > 0");
@@ -474,7 +496,8 @@ int main(int argc, char** argv) {
   if (!(cao ? posekit_examples::read_cao(r.model_path, mesh, error) : posekit_examples::read_mesh(r.model_path, mesh, error)))
     return fail(error);
   if (model_z_up) posekit_examples::turn_y_up_to_z_up(mesh);
-  if (!init_spec.empty() && !posekit_examples::parse_pose(init_spec, r.T_init_color, error)) return fail("--init " + error);
+  if (!init_spec.empty() && !r.init_auto && !posekit_examples::parse_pose(init_spec, r.T_init_color, error))
+    return fail("--init " + error);
   if (!extrinsics_spec.empty() && !posekit_examples::parse_pose(extrinsics_spec, r.T_depth_color, error))
     return fail("--depth-M-color " + error);
   float cfx = 0, cfy = 0, ccx = 0, ccy = 0;

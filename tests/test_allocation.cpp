@@ -334,6 +334,14 @@ TEST_CASE("a second start from a window allocates nothing", "[alloc][depth][init
   REQUIRE(init.initialise(tracker, depth_a.view(), window, report));  // sizes every buffer
   CHECK(allocations_in([&] { init.initialise(tracker, depth_b.view(), window, report); }) == 0);
   CHECK(report.status);
+  // And with no window, from the whole frame's proposals, once its buffers have held both
+  // frames' (frame b has more surfaces than frame a, so its first call grows them).
+  depth::WindowInitializer<Tracker> automatic;
+  REQUIRE(automatic.initialise_auto(tracker, depth_a.view(), report));
+  REQUIRE(automatic.initialise_auto(tracker, depth_b.view(), report));
+  REQUIRE(automatic.initialise_auto(tracker, depth_a.view(), report));
+  CHECK(allocations_in([&] { automatic.initialise_auto(tracker, depth_b.view(), report); }) == 0);
+  CHECK(report.status);
 }
 
 namespace {

@@ -167,3 +167,48 @@ TEST_CASE("WindowInitializer: bad input gives a named Status and leaves the trac
   CHECK(WindowInitializer<Tracker>(bad).initialise(tracker, depth.view(), window, report).code() == StatusCode::InvalidArgument);
   CHECK(tracker.pose().isApprox(before));
 }
+
+TEMPLATE_TEST_CASE("WindowInitializer::initialise_auto: the synthetic part found with no window", "[depth][init]", float,
+                   double) {
+  using S = TestType;
+  typename SyntheticSequence<S>::Options so;
+  so.occluder = false;
+  SyntheticSequence<S> seq(so);
+  using Tracker = DepthTracker<camera::PinholeCamera<S>>;
+  Tracker tracker(seq.camera());
+  REQUIRE(tracker.set_model(seq.model().view()));
+  WindowInitializer<Tracker> init;
+  Image<S> depth;
+  Isometry3<S> T_gt;
+  for (int k : {0, 40}) {
+    REQUIRE(seq.frame(k, depth, T_gt));
+    WindowInitReport<S> report;
+    PixelBox window;
+    int tried = 0;
+    const Status found = init.initialise_auto(tracker, depth.view(), report, &window, &tried);
+    CAPTURE(k, found.message(), tried, report.score);
+    REQUIRE(found);
+    CHECK(tried >= 1);
+    CHECK(init_rotation_deg(tracker.pose(), T_gt) < 2);
+    CHECK((tracker.pose().translation() - T_gt.translation()).norm() < S(0.005));
+    // The window it came from holds the part's projection.
+    const PixelBox part = projected_window(seq.model(), seq.camera(), T_gt, 0);
+    CHECK(window.x0 <= part.x0 + 10);
+    CHECK(window.x1 >= part.x1 - 10);
+  }
+  // Nothing to find: a blank frame, and proposals bounded below anything in view; the tracker's
+  // pose stays as it was.
+  const Isometry3<S> before = tracker.pose();
+  Image<S> blank(depth.width(), depth.height(), S(0));
+  WindowInitReport<S> report;
+  CHECK(init.initialise_auto(tracker, blank.view(), report).code() == StatusCode::TooFewCorrespondences);
+  WindowInitOptions<S> tiny;
+  tiny.max_extent = S(0.01);  // nothing in view is this small
+  tiny.min_extent = S(0);
+  CHECK(WindowInitializer<Tracker>(tiny).initialise_auto(tracker, depth.view(), report).code() ==
+        StatusCode::TooFewCorrespondences);
+  CHECK(tracker.pose().isApprox(before));
+  WindowInitOptions<S> bad;
+  bad.max_proposals = 0;
+  CHECK(WindowInitializer<Tracker>(bad).initialise_auto(tracker, depth.view(), report).code() == StatusCode::InvalidArgument);
+}

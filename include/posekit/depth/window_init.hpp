@@ -42,23 +42,27 @@ namespace depth {
 
 template <typename Scalar>
 struct SegmentOptions {
-  Scalar surround = Scalar(0.5);          ///< the surround: the window grown by this fraction of its size per side
-  Scalar plane_threshold = Scalar(0.01);  ///< metres: a point this near a support plane is on it
-  int max_planes = 2;                     ///< support planes removed at most
-  Scalar min_plane_share = Scalar(0.2);   ///< of the surround's points outside the window, for a support plane
-  int plane_iterations = 200;             ///< RANSAC samples per plane
-  Scalar max_gap = Scalar(0.015);         ///< neighbours whose depths differ by more than max_gap z are not connected
-  std::size_t min_points = 20;            ///< a smaller segment: TooFewCorrespondences
-  std::uint64_t seed = 1;                 ///< RANSAC's samples
+  Scalar surround = Scalar(0.5);               ///< the surround: the window grown by this fraction of its size per side
+  Scalar plane_threshold = Scalar(0.01);       ///< metres: a point this near a support plane is on it
+  int max_planes = 2;                          ///< support planes removed at most
+  Scalar min_plane_share = Scalar(0.2);        ///< of the surround's points outside the window, for a support plane
+  int plane_iterations = 200;                  ///< RANSAC samples per plane
+  Scalar max_gap = Scalar(0.015);              ///< neighbours whose depths differ by more than max_gap z are not connected
+  std::size_t min_points = 20;                 ///< a smaller segment: TooFewCorrespondences
+  int proposal_planes = 4;                     ///< propose(): planes removed at most from the whole map
+  Scalar proposal_plane_share = Scalar(0.05);  ///< propose(): of all the map's points, for a plane
+  std::uint64_t seed = 1;                      ///< RANSAC's samples
 };
 
 template <typename Scalar>
 Status validate(const SegmentOptions<Scalar>& o) {
   if (!(o.surround >= 0) || !(o.plane_threshold > 0) || !(o.min_plane_share > 0 && o.min_plane_share <= 1) || !(o.max_gap > 0) ||
-      o.max_planes < 0 || o.plane_iterations < 1 || o.min_points < 3)
+      o.proposal_planes < 0 || !(o.proposal_plane_share > 0 && o.proposal_plane_share <= 1) || o.max_planes < 0 ||
+      o.plane_iterations < 1 || o.min_points < 3)
     return Status(StatusCode::InvalidArgument,
                   "SegmentOptions: surround >= 0, plane_threshold > 0, min_plane_share in (0, 1], max_gap > 0, "
-                  "max_planes >= 0, plane_iterations >= 1 and min_points >= 3");
+                  "max_planes and proposal_planes >= 0, proposal_plane_share in (0, 1], plane_iterations >= 1 and "
+                  "min_points >= 3");
   return Status::ok();
 }
 
@@ -122,7 +126,8 @@ template <typename Scalar>
 class WindowSegmenter {
  public:
   using Options = SegmentOptions<Scalar>;
-  explicit WindowSegmenter(const Options& options = Options()) : options_(options), ransac_(ransac_options(options)) {}
+  explicit WindowSegmenter(const Options& options = Options())
+      : options_(options), ransac_(ransac_options(options)), proposal_ransac_(proposal_ransac_options(options)) {}
   const Options& options() const { return options_; }
 
   /// InvalidArgument for bad options or a window off the map, TooFewCorrespondences when
@@ -140,8 +145,55 @@ class WindowSegmenter {
                          std::min(vertices.height() - 1, inner.y1 + my)};
     WindowSegment<Scalar> result;
     gather_surround(vertices, inner, outer);
-    result.planes_removed = remove_support_planes(vertices, inner);
+    result.planes_removed = remove_support_planes(vertices, inner, options_.max_planes, options_.min_plane_share, ransac_);
     return connected_surfaces(vertices, inner, result, segment);
+  }
+
+  /// Object proposals over the whole map, for a start with no window: up to proposal_planes
+  /// support planes found by RANSAC among all its points (every fourth pixel each way; each
+  /// holding at least proposal_plane_share of them) are removed, the rest splits into surfaces as in
+  /// segment(), and the boxes (map pixels) of the surfaces with at least min_points points whose
+  /// 3D bounds have a diagonal in [min_extent, max_extent] metres are written to `windows`, most
+  /// points first, at most max_windows. InvalidArgument for bad options or bounds,
+  /// TooFewCorrespondences when no surface qualifies (`windows` is then empty).
+  Status propose(const Image<Vector3<Scalar>>& vertices, Scalar min_extent, Scalar max_extent, std::size_t max_windows,
+                 std::vector<PixelBox>& windows) {
+    windows.clear();
+    if (Status s = validate(options_); !s) return s;
+    if (!(min_extent >= 0) || !(max_extent >= min_extent) || max_windows == 0 || vertices.width() < 1 || vertices.height() < 1)
+      return Status(StatusCode::InvalidArgument,
+                    "WindowSegmenter::propose: an empty map, max_windows 0 or extents not 0 <= min <= max");
+    const PixelBox whole = PixelBox::whole(vertices.width(), vertices.height());
+    ring_.clear();
+    for (int y = 0; y < vertices.height(); y += 4)
+      for (int x = 0; x < vertices.width(); x += 4)
+        if (std::isfinite(vertices(x, y).z())) ring_.push_back(vertices(x, y));
+    const int w = vertices.width();
+    labels_.assign(vertices.size(), -1);
+    for (std::size_t i = 0; i < labels_.size(); ++i)
+      if (std::isfinite(vertices(int(i) % w, int(i) / w).z())) labels_[i] = kUnlabelled;
+    remove_support_planes(vertices, whole, options_.proposal_planes, options_.proposal_plane_share, proposal_ransac_);
+    label_surfaces(vertices, whole);
+    bounds_.assign(surfaces_.size(), Bounds{});
+    for (std::size_t i = 0; i < labels_.size(); ++i) {
+      if (labels_[i] < 0) continue;
+      Bounds& b = bounds_[std::size_t(labels_[i])];
+      b.min = b.min.cwiseMin(vertices(int(i) % w, int(i) / w));
+      b.max = b.max.cwiseMax(vertices(int(i) % w, int(i) / w));
+      b.box.add(int(i) % w, int(i) / w);
+    }
+    order_.clear();
+    for (std::size_t k = 0; k < surfaces_.size(); ++k) {
+      const Scalar extent = (bounds_[k].max - bounds_[k].min).norm();
+      if (surfaces_[k].points >= options_.min_points && extent >= min_extent && extent <= max_extent) order_.push_back(k);
+    }
+    std::sort(order_.begin(), order_.end(),
+              [&](std::size_t a, std::size_t b) { return surfaces_[a].points > surfaces_[b].points; });
+    for (std::size_t k = 0; k < order_.size() && windows.size() < max_windows; ++k) windows.push_back(bounds_[order_[k]].box);
+    if (windows.empty())
+      return Status(StatusCode::TooFewCorrespondences,
+                    "WindowSegmenter::propose: no surface off the support planes of the object's size");
+    return Status::ok();
   }
 
   /// Per pixel of the last window (row-major over its box): the surface label, -1 for no
@@ -150,6 +202,16 @@ class WindowSegmenter {
   int chosen_label() const { return chosen_; }
 
  private:
+  /// propose()'s planes: as many samples as 99 % confidence needs, up to 2000, since the
+  /// later planes of a whole scene hold a few per cent of its points.
+  static solve::RansacOptions<Scalar> proposal_ransac_options(const Options& o) {
+    solve::RansacOptions<Scalar> r;
+    r.threshold = o.plane_threshold;
+    r.max_iterations = std::max(2000, o.plane_iterations);
+    r.min_iterations = o.plane_iterations;
+    r.seed = o.seed;
+    return r;
+  }
   static solve::RansacOptions<Scalar> ransac_options(const Options& o) {
     solve::RansacOptions<Scalar> r;
     r.threshold = o.plane_threshold;
@@ -173,17 +235,19 @@ class WindowSegmenter {
         if (std::isfinite(vertices(inner.x0 + x, inner.y0 + y).z())) labels_[std::size_t(y * w + x)] = kUnlabelled;
   }
 
-  /// Finds up to max_planes support planes among ring_ and unmarks their inliers in the window.
-  int remove_support_planes(const Image<Vector3<Scalar>>& vertices, const PixelBox& inner) {
+  /// Finds up to `planes` support planes among ring_, each holding at least `share` of its
+  /// points, and unmarks their inliers in the window.
+  int remove_support_planes(const Image<Vector3<Scalar>>& vertices, const PixelBox& inner, int planes, Scalar share,
+                            solve::Ransac<detail::PlaneProblem<Scalar>>& ransac) {
     const std::size_t ring_points = ring_.size();
     const int w = inner.x1 - inner.x0 + 1;
     int removed = 0;
-    for (int k = 0; k < options_.max_planes && ring_.size() >= 3; ++k) {
+    for (int k = 0; k < planes && ring_.size() >= 3; ++k) {
       detail::PlaneProblem<Scalar> problem{ring_.data(), ring_.size(), &scratch_};
       typename detail::PlaneProblem<Scalar>::Hypothesis plane;
       solve::RansacSummary<Scalar> summary;
-      if (!ransac_.estimate(problem, plane, summary)) break;
-      if (Scalar(summary.inliers) < options_.min_plane_share * Scalar(ring_points)) break;
+      if (!ransac.estimate(problem, plane, summary)) break;
+      if (Scalar(summary.inliers) < share * Scalar(ring_points)) break;
       ++removed;
       const Scalar t = options_.plane_threshold;
       for (std::size_t i = 0; i < labels_.size(); ++i) {
@@ -191,7 +255,7 @@ class WindowSegmenter {
         const Vector3<Scalar>& p = vertices(inner.x0 + static_cast<int>(i) % w, inner.y0 + static_cast<int>(i) / w);
         if (std::abs(plane.template head<3>().dot(p) + plane(3)) < t) labels_[i] = -1;
       }
-      const std::vector<std::uint8_t>& on_plane = ransac_.inliers();
+      const std::vector<std::uint8_t>& on_plane = ransac.inliers();
       std::size_t kept = 0;
       for (std::size_t i = 0; i < ring_.size(); ++i)
         if (!on_plane[i]) ring_[kept++] = ring_[i];
@@ -204,10 +268,15 @@ class WindowSegmenter {
     std::size_t points = 0;
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   };
+  struct Bounds {
+    Vector3<Scalar> min = Vector3<Scalar>::Constant(std::numeric_limits<Scalar>::infinity());
+    Vector3<Scalar> max = Vector3<Scalar>::Constant(-std::numeric_limits<Scalar>::infinity());
+    PixelBox box;
+  };
 
-  /// Labels the window's surfaces by flood fill and picks the segment.
-  Status connected_surfaces(const Image<Vector3<Scalar>>& vertices, const PixelBox& inner, WindowSegment<Scalar>& result,
-                            WindowSegment<Scalar>& segment) {
+  /// Labels the surfaces of `inner` (labels_ holds kUnlabelled where a point is left) by flood
+  /// fill: 4-neighbours whose depths differ by at most max_gap z are one surface.
+  void label_surfaces(const Image<Vector3<Scalar>>& vertices, const PixelBox& inner) {
     const int w = inner.x1 - inner.x0 + 1, h = inner.y1 - inner.y0 + 1;
     auto at = [&](std::int32_t i) -> const Vector3<Scalar>& { return vertices(inner.x0 + i % w, inner.y0 + i / w); };
     surfaces_.clear();
@@ -236,6 +305,14 @@ class WindowSegmenter {
         }
       }
     }
+  }
+
+  /// Labels the window's surfaces and picks the segment.
+  Status connected_surfaces(const Image<Vector3<Scalar>>& vertices, const PixelBox& inner, WindowSegment<Scalar>& result,
+                            WindowSegment<Scalar>& segment) {
+    const int w = inner.x1 - inner.x0 + 1, h = inner.y1 - inner.y0 + 1;
+    auto at = [&](std::int32_t i) -> const Vector3<Scalar>& { return vertices(inner.x0 + i % w, inner.y0 + i / w); };
+    label_surfaces(vertices, inner);
     chosen_ = choose_surface();
     if (chosen_ < 0 || surfaces_[std::size_t(chosen_)].points < options_.min_points)
       return Status(StatusCode::TooFewCorrespondences,
@@ -275,10 +352,12 @@ class WindowSegmenter {
 
   static constexpr std::int32_t kUnlabelled = -2;
   Options options_;
-  solve::Ransac<detail::PlaneProblem<Scalar>> ransac_;
+  solve::Ransac<detail::PlaneProblem<Scalar>> ransac_, proposal_ransac_;
   std::vector<Vector3<Scalar>> ring_, scratch_;
   std::vector<std::int32_t> labels_, stack_;
   std::vector<Surface> surfaces_;
+  std::vector<Bounds> bounds_;
+  std::vector<std::size_t> order_;
   int chosen_ = -1;
 };
 
@@ -296,15 +375,22 @@ struct WindowInitOptions {
   /// side (metres; render::cluster_vertices), the finalists from the model itself; 0: the
   /// model throughout. 4 mm is about a level-2 pixel at 0.5 m for a 600 px focal length.
   Scalar coarse_cell = Scalar(0.004);
+  /// initialise_auto: at most this many proposals tried, surfaces whose 3D extent (their
+  /// bounds' diagonal) is within [min_extent, max_extent] times the model's.
+  std::size_t max_proposals = 6;
+  Scalar min_extent = Scalar(0.25);
+  Scalar max_extent = Scalar(1.5);
 };
 
 template <typename Scalar>
 Status validate(const WindowInitOptions<Scalar>& o) {
   if (Status s = validate(o.segment); !s) return s;
   if (o.rotations < 1 || o.finalists < 1 || o.segment_level < 0 || o.coarse_level < 0 || !(o.distinct_angle >= 0) ||
-      !(o.distinct_distance >= 0) || !(o.coarse_cell >= 0))
+      !(o.distinct_distance >= 0) || !(o.coarse_cell >= 0) || o.max_proposals < 1 || !(o.min_extent >= 0) ||
+      !(o.max_extent >= o.min_extent))
     return Status(StatusCode::InvalidArgument,
-                  "WindowInitOptions: rotations and finalists >= 1, levels >= 0, distinct thresholds and coarse_cell >= 0");
+                  "WindowInitOptions: rotations, finalists and max_proposals >= 1, levels >= 0, distinct thresholds and "
+                  "coarse_cell >= 0, 0 <= min_extent <= max_extent");
   return Status::ok();
 }
 
@@ -362,6 +448,47 @@ class WindowInitializer {
     report.hypotheses = static_cast<int>(scores_.size());
     if (Status s = refine_finalists(tracker, report); !s) return report.status = s;
     if (Status s = tracker.reset(report.best.T_camera_object); !s) return report.status = s;
+    return report.status = Status::ok();
+  }
+
+  /// Finds the model in `depth` with no window (a start, or a restart, from nothing): the
+  /// segmenter's proposals over the whole frame (WindowSegmenter::propose at segment_level,
+  /// extents relative to the model's bounding-box diagonal), each tried as initialise() tries
+  /// a window, and the best by score handed to reset. Statuses as initialise()'s:
+  /// TooFewCorrespondences when no proposal holds the model (the tracker is then unchanged).
+  /// `report` is the best proposal's; `window`, if given, gets its level-0 box and `tried` the
+  /// number of proposals tried.
+  Status initialise_auto(Tracker& tracker, const ImageView<const Scalar>& depth, WindowInitReport<Scalar>& report,
+                         PixelBox* window = nullptr, int* tried = nullptr) {
+    report = WindowInitReport<Scalar>{};
+    if (Status s = validate(options_); !s) return report.status = s;
+    const int l = options_.segment_level;
+    if (l >= tracker.options().pyramid.levels)
+      return report.status = Status(StatusCode::InvalidArgument, "WindowInitializer: a level is not in the tracker's pyramid");
+    const render::MeshView<Scalar> model = tracker.model();
+    if (model.vertex_count == 0)
+      return report.status = Status(StatusCode::InvalidArgument, "WindowInitializer: the tracker has no model");
+    Vector3<Scalar> lo = model.vertices[0], hi = model.vertices[0];
+    for (std::size_t i = 1; i < model.vertex_count; ++i) lo = lo.cwiseMin(model.vertices[i]), hi = hi.cwiseMax(model.vertices[i]);
+    const Scalar diagonal = (hi - lo).norm();
+    if (Status s = tracker.prepare_hypotheses(depth, nullptr); !s) return report.status = s;
+    if (Status s = segmenter_.propose(tracker.live_vertices(l), options_.min_extent * diagonal, options_.max_extent * diagonal,
+                                      options_.max_proposals, proposals_);
+        !s)
+      return report.status = s;
+    WindowInitReport<Scalar> best, trial;
+    PixelBox best_window;
+    for (const PixelBox& b : proposals_) {
+      const PixelBox box0{b.x0 << l, b.y0 << l, ((b.x1 + 1) << l) - 1, ((b.y1 + 1) << l) - 1};
+      if (!initialise(tracker, depth, box0, trial)) continue;
+      if (!best.status || trial.score > best.score) best = trial, best_window = box0;
+    }
+    if (tried) *tried = static_cast<int>(proposals_.size());
+    if (!best.status)  // initialise() resets the tracker only when it succeeds: it is unchanged
+      return report.status = Status(StatusCode::TooFewCorrespondences, "WindowInitializer: no proposal holds the model");
+    if (Status s = tracker.reset(best.best.T_camera_object); !s) return report.status = s;
+    report = best;
+    if (window) *window = best_window;
     return report.status = Status::ok();
   }
 
@@ -461,6 +588,7 @@ class WindowInitializer {
   SurfaceTable surface_;
   std::vector<Scored> scores_;
   std::vector<Isometry3<Scalar>> finalists_;
+  std::vector<PixelBox> proposals_;
 };
 
 }  // namespace depth
