@@ -141,6 +141,14 @@ if(POSEKIT_BUILD_TESTS)
                        ${POSEKIT_RBT}/models/${object}/${object}.obj ${rbt_frames} --init auto --poses rbt_${object}_auto.txt)
       set_tests_properties(track_depth_rbt_${object}_auto PROPERTIES FIXTURES_REQUIRED rbt_${object}_reference)
     endforeach()
+    # Started with no window or pose, then depth frames 45-54 blanked: CAMSHIFT, learnt under
+    # the silhouette at the found pose, re-seeds the tracker within 3 frames of the return.
+    add_test(NAME track_depth_rbt_dragon_auto_reseeded
+             COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/tests/cli/check_reseed.py rbt_dragon_auto_reseeded.csv
+                     rbt_dragon_auto_reseeded.txt rbt_dragon_reference.txt 45 54 3 20 -- $<TARGET_FILE:track_depth> --model
+                     ${POSEKIT_RBT}/models/dragon/dragon.obj ${rbt_frames} --init auto --blank-frames 45-54
+                     --poses rbt_dragon_auto_reseeded.txt --csv rbt_dragon_auto_reseeded.csv)
+    set_tests_properties(track_depth_rbt_dragon_auto_reseeded PROPERTIES FIXTURES_REQUIRED rbt_dragon_reference)
     # The particle filter (--particles) from a start 4 cm / 35 deg off the dragon: every frame
     # from 5 on within 5 mm / 2 deg of the given-pose run; the tracker alone stays Lost.
     set(dragon_off --init "0.1752744218989572 0.05385892028935035 0.5147788347428148 -0.9032883686478808 0.09336711219780941 0.38286264389421365 0.16961397741821374")
