@@ -54,6 +54,21 @@ Image<Rgb8> target_image(int w, int h, double cx, double cy, double a, double b,
   return im;
 }
 
+/// A 60 x 40 image: the window (20, 10)-(39, 29) half red, half green; around it green (300 px)
+/// and blue (100 px) on grey.
+constexpr Rgb8 kSceneRed{220, 30, 30}, kSceneGreen{30, 200, 40}, kSceneBlue{30, 40, 220};
+Image<Rgb8> weighting_scene() {
+  const Rgb8 red = kSceneRed, green = kSceneGreen, blue = kSceneBlue;
+  Image<Rgb8> im(60, 40, Rgb8{128, 128, 128});
+  for (int y = 10; y < 30; ++y)
+    for (int x = 20; x < 40; ++x) im(x, y) = x < 30 ? red : green;
+  int placed = 0;
+  for (int y = 0; y < 40 && placed < 400; ++y)
+    for (int x = 0; x < 60 && placed < 400; ++x)
+      if (!(x >= 20 && x < 40 && y >= 10 && y < 30) && (x < 10 || x >= 50)) im(x, y) = placed++ < 300 ? green : blue;
+  return im;
+}
+
 }  // namespace
 
 TEST_CASE("to_hsv matches the real-valued hexcone to rounding", "[track2d]") {
@@ -117,15 +132,8 @@ TEMPLATE_TEST_CASE("the histogram and the back-projection equal direct counts", 
 }
 
 TEST_CASE("background weighting scales a colour shared with the surround by min(1, b* / b)", "[track2d]") {
-  // A window half red, half green; around it green (300 px) and blue (100 px) on masked grey.
-  Image<Rgb8> im(60, 40, Rgb8{128, 128, 128});
-  const Rgb8 red{220, 30, 30}, green{30, 200, 40}, blue{30, 40, 220};
-  for (int y = 10; y < 30; ++y)
-    for (int x = 20; x < 40; ++x) im(x, y) = x < 30 ? red : green;
-  int placed = 0;
-  for (int y = 0; y < 40 && placed < 400; ++y)
-    for (int x = 0; x < 60 && placed < 400; ++x)
-      if (!(x >= 20 && x < 40 && y >= 10 && y < 30) && (x < 10 || x >= 50)) im(x, y) = placed++ < 300 ? green : blue;
+  const Image<Rgb8> im = weighting_scene();
+  const Rgb8 red = kSceneRed, green = kSceneGreen, blue = kSceneBlue;
   Hist hist;
   const PixelBox window{20, 10, 39, 29};
   REQUIRE(hist.build(im.view(), window));
@@ -147,16 +155,10 @@ TEST_CASE("background weighting scales a colour shared with the surround by min(
 }
 
 TEST_CASE("the posterior and contrast weightings against their formulas", "[track2d]") {
-  // The scene of the test above: red only in the window (200 px), green 200 in it and 300
-  // around, blue 100 around only; grey around, masked by the hue histogram, counted by RGB's.
-  Image<Rgb8> im(60, 40, Rgb8{128, 128, 128});
-  const Rgb8 red{220, 30, 30}, green{30, 200, 40}, blue{30, 40, 220};
-  for (int y = 10; y < 30; ++y)
-    for (int x = 20; x < 40; ++x) im(x, y) = x < 30 ? red : green;
-  int placed = 0;
-  for (int y = 0; y < 40 && placed < 400; ++y)
-    for (int x = 0; x < 60 && placed < 400; ++x)
-      if (!(x >= 20 && x < 40 && y >= 10 && y < 30) && (x < 10 || x >= 50)) im(x, y) = placed++ < 300 ? green : blue;
+  // Red only in the window (200 px), green 200 in it and 300 around, blue 100 around only;
+  // grey around, masked by the hue histogram, counted by RGB's.
+  const Image<Rgb8> im = weighting_scene();
+  const Rgb8 red = kSceneRed, green = kSceneGreen, blue = kSceneBlue;
   const PixelBox window{20, 10, 39, 29};
   const auto check = [&](auto hist) {
     REQUIRE(hist.build(im.view(), window));
