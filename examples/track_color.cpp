@@ -5,7 +5,7 @@
 //
 //   track_color --frames frames/frame_%04d.png --window "368 210 158 145" --windows windows.txt
 //       [--first N] [--last N] [--csv frames.csv] [--overlay DIR] [--every K]
-//       [--hue-saturation | --rgb] [--posterior] [--histogram-rate R] [--no-background-weighting]
+//       [--hue-saturation | --rgb] [--posterior | --contrast] [--histogram-rate R] [--no-background-weighting]
 //       [--blank-frames 21-30]
 //
 // --window: the start window on the first frame, "x y w h" (top-left corner, width, height;
@@ -143,7 +143,7 @@ int main(int argc, char** argv) {
   CLI::App app{"Follow an object's colours through a video with posekit's CAMSHIFT, from a start window"};
   Settings s;
   std::string window_text, blank_text;
-  bool hue_saturation = false, rgb = false, posterior = false, no_background = false;
+  bool hue_saturation = false, rgb = false, posterior = false, contrast = false, no_background = false;
   int grow = 10;
   float histogram_rate = 0;
   double margin = 0.5;
@@ -159,6 +159,7 @@ int main(int argc, char** argv) {
   app.add_flag("--hue-saturation", hue_saturation, "a 16 x 8 hue-saturation histogram instead of 16 hue bins");
   app.add_flag("--rgb", rgb, "a 16 x 16 x 16 RGB histogram (no colour conversion, no pixel masked)");
   app.add_flag("--posterior", posterior, "weigh the histogram by the object-surround posterior instead of Comaniciu's rule");
+  app.add_flag("--contrast", contrast, "weigh the histogram by the colours' contrast between the window and its surround");
   app.add_option("--histogram-rate", histogram_rate, "blend in a fresh histogram of each Tracking frame at this rate")
       ->check(CLI::Range(0.0, 1.0));
   app.add_flag("--no-background-weighting", no_background, "the histogram without weighting by the colours around the window");
@@ -185,8 +186,10 @@ int main(int argc, char** argv) {
     o.camshift.grow = grow;
     o.search_margin = margin;
     o.histogram_rate = histogram_rate;
-    o.background_rule =
-        posterior ? posekit::track2d::BackgroundWeighting::Posterior : posekit::track2d::BackgroundWeighting::MinRatio;
+    using posekit::track2d::BackgroundWeighting;
+    o.background_rule = contrast    ? BackgroundWeighting::Contrast
+                        : posterior ? BackgroundWeighting::Posterior
+                                    : BackgroundWeighting::MinRatio;
     return o;
   };
   using Hue = posekit::track2d::ColorHistogram<16>;
