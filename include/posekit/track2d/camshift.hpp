@@ -241,7 +241,7 @@ class ColorTracker {
     double uncertain_mass = 0.5;   ///< Uncertain below this fraction (or above 1 / this)
     double min_density = 0.25;     ///< Lost when the ellipse's mean probability is below this fraction of the reference's
     double reference_rate = 0.05;  ///< the reference mass follows Tracking frames' mass at this rate
-    float histogram_rate = 0;      ///< the histogram follows Tracking frames' windows at this rate (0: fixed)
+    float histogram_rate = 0;      ///< a fresh histogram of each Tracking frame is blended in at this rate (0: fixed)
     int search_step = 4;           ///< re-acquisition tries window positions this many pixels apart
     double max_growth = 1.25;      ///< a side grows or shrinks by at most this factor a frame
     /// start() weighs the histogram by the colours around the window (ColorHistogram::
@@ -384,8 +384,9 @@ class ColorTracker {
     return camshift(ImageView<const Scalar>(probability_.view()), start, options_.camshift);
   }
 
-  /// Blends into the histogram, at histogram_rate, a fresh one of the box inscribed in the
-  /// ellipse (the object's pixels, few of its surround's), weighed by its surround as start()
+  /// Blends into the histogram, at histogram_rate, a fresh one of the box of 0.7 times the
+  /// ellipse's bounding box about its centre (for an axis-aligned ellipse about the largest box
+  /// inside it: the object's pixels, few of its surround's), weighed by its surround as start()
   /// weighs; a frame whose fresh histogram fails leaves it as it is.
   void adapt(ImageView<const Rgb8> image, const Ellipse<Scalar>& e) {
     const double c = std::cos(double(e.angle)), s = std::sin(double(e.angle));
