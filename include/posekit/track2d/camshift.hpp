@@ -265,14 +265,7 @@ class ColorTracker {
       return Status(StatusCode::InvalidArgument,
                     "track2d::ColorTracker: search_margin < 0, a fraction outside [0, 1], search_step < 1 or max_growth < 1");
     Histogram h = histogram_;
-    if (const Status s = h.build(image, window, mask); !s) return s;
-    if (options_.background_weighted) {
-      const int margin = std::max(window.x1 - window.x0, window.y1 - window.y0) / 2 + 1;
-      if (const Status s =
-              h.weigh_background(image, window, window.dilated(margin, image.width(), image.height()), options_.background_rule);
-          !s)
-        return s;
-    }
+    if (const Status s = learn(image, window, mask, h); !s) return s;
     Image<Scalar> probability(image.width(), image.height(), Scalar(0));
     const PixelBox whole = PixelBox::whole(image.width(), image.height());
     if (const Status s = back_project(h, image, whole, probability.view()); !s) return s;
@@ -396,13 +389,16 @@ class ColorTracker {
                          int(std::lround(double(e.cx) + hw)), int(std::lround(double(e.cy) + hh))};
     if (inner.empty()) return;
     Histogram fresh = histogram_;
-    if (!fresh.build(image, inner)) return;
-    if (options_.background_weighted) {
-      const int margin = std::max(inner.x1 - inner.x0, inner.y1 - inner.y0) / 2 + 1;
-      if (!fresh.weigh_background(image, inner, inner.dilated(margin, image.width(), image.height()), options_.background_rule))
-        return;
-    }
-    (void)histogram_.blend(fresh, options_.histogram_rate);
+    if (learn(image, inner, {}, fresh)) (void)histogram_.blend(fresh, options_.histogram_rate);
+  }
+
+  /// `h` built from `window` (where `mask` is non-zero) and, with background_weighted, weighed
+  /// by the surround: the window grown by half its larger side (+1 px) on every side.
+  Status learn(ImageView<const Rgb8> image, const PixelBox& window, ImageView<const std::uint8_t> mask, Histogram& h) const {
+    if (const Status s = h.build(image, window, mask); !s) return s;
+    if (!options_.background_weighted) return Status::ok();
+    const int margin = std::max(window.x1 - window.x0, window.y1 - window.y0) / 2 + 1;
+    return h.weigh_background(image, window, window.dilated(margin, image.width(), image.height()), options_.background_rule);
   }
 
   /// The mean probability inside the ellipse.
