@@ -6,7 +6,8 @@
 // whole frame, with the demo's reset of a collapsed window. Decoding is not timed.
 //
 //   camshift_vs_opencv --frames PATTERN --window "x y w h" [--first N] [--last N] [--csv FILE]
-//                      [--hue-saturation] [--no-background-weighting] [--grow PX]
+//                      [--hue-saturation | --rgb] [--posterior | --contrast] [--histogram-rate R]
+//                      [--no-background-weighting] [--grow PX] [--sampling-side PX]
 //
 // Prints the median ms per frame of each and their ratio, posekit's states (Tracking /
 // Uncertain / Lost, first Lost frame, re-acquisitions), OpenCV's window resets, and the overlap
@@ -100,7 +101,7 @@ bool load(const std::string& path, Image<Rgb8>& frame, cv::Mat& rgb, std::string
 /// The comparison with posekit's histogram type `Histogram`; the exit status.
 template <typename Histogram>
 int run(const std::string& pattern, const PixelBox& start, int first, int last, const std::string& csv_path,
-        bool background_weighted, int grow, track2d::BackgroundWeighting rule, float rate) {
+        bool background_weighted, int grow, track2d::BackgroundWeighting rule, float rate, int sampling_side) {
   cv::setNumThreads(1);
   Image<Rgb8> frame;
   cv::Mat rgb;
@@ -114,6 +115,7 @@ int run(const std::string& pattern, const PixelBox& start, int first, int last, 
   options.background_rule = rule;
   options.histogram_rate = rate;
   options.camshift.grow = grow;
+  options.camshift.sampling_side = sampling_side;
   track2d::ColorTracker<Histogram, float> tracker(Histogram{}, options);
   if (const Status s = tracker.start(frame.view(), start); !s) {
     std::fprintf(stderr, "posekit could not start: %s\n", s.message());
@@ -194,7 +196,7 @@ int run(const std::string& pattern, const PixelBox& start, int first, int last, 
 int main(int argc, char** argv) {
   CLI::App app{"posekit's ColorTracker beside OpenCV's CAMSHIFT demo, same frames, window and histogram"};
   std::string pattern, window_text, csv_path;
-  int first = 0, last = -1, grow = 10;
+  int first = 0, last = -1, grow = 10, sampling_side = 64;
   float rate = 0;
   bool hue_saturation = false, no_background = false, rgb = false, posterior = false, contrast = false;
   app.add_option("--frames", pattern, "colour frames, a printf pattern such as frame_%04d.png")->required();
@@ -211,6 +213,9 @@ int main(int argc, char** argv) {
   app.add_flag("--no-background-weighting", no_background, "posekit: the histogram without Comaniciu's background weighting");
   app.add_option("--grow", grow, "posekit: CAMSHIFT's moments over the window grown by this many pixels")
       ->check(CLI::Range(0, 100));
+  app.add_option("--sampling-side", sampling_side,
+                 "posekit: windows longer than twice this are read on a grid keeping this many samples a side (0: every pixel)")
+      ->check(CLI::NonNegativeNumber);
   if (const int rc = posekit_examples::parse(app, argc, argv); rc >= 0) return rc;
   PixelBox start;
   if (!posekit_examples::parse_pixel_window(window_text, start)) {
@@ -224,8 +229,10 @@ int main(int argc, char** argv) {
   const auto rule = contrast    ? track2d::BackgroundWeighting::Contrast
                     : posterior ? track2d::BackgroundWeighting::Posterior
                                 : track2d::BackgroundWeighting::MinRatio;
-  if (rgb) return run<track2d::RgbHistogram<4>>(pattern, start, first, last, csv_path, !no_background, grow, rule, rate);
-  return hue_saturation
-             ? run<track2d::ColorHistogram<16, 8>>(pattern, start, first, last, csv_path, !no_background, grow, rule, rate)
-             : run<track2d::ColorHistogram<16>>(pattern, start, first, last, csv_path, !no_background, grow, rule, rate);
+  if (rgb)
+    return run<track2d::RgbHistogram<4>>(pattern, start, first, last, csv_path, !no_background, grow, rule, rate, sampling_side);
+  return hue_saturation ? run<track2d::ColorHistogram<16, 8>>(pattern, start, first, last, csv_path, !no_background, grow, rule,
+                                                              rate, sampling_side)
+                        : run<track2d::ColorHistogram<16>>(pattern, start, first, last, csv_path, !no_background, grow, rule,
+                                                           rate, sampling_side);
 }

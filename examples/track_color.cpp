@@ -144,7 +144,7 @@ int main(int argc, char** argv) {
   Settings s;
   std::string window_text, blank_text;
   bool hue_saturation = false, rgb = false, posterior = false, contrast = false, no_background = false;
-  int grow = 10;
+  int grow = 10, sampling_side = 64;
   float histogram_rate = 0;
   double margin = 0.5;
   app.add_option("--frames", s.pattern, "frames: printf pattern of colour PNG/JPG/PPM, e.g. dir/frame_%04d.png")->required();
@@ -166,6 +166,9 @@ int main(int argc, char** argv) {
   app.add_option("--grow", grow, "pixels the window grows by for CAMSHIFT's moments")->check(CLI::Range(0, 100));
   app.add_option("--search-margin", margin, "the back-projected region: the window grown by this times its larger side")
       ->check(CLI::Range(0.0, 4.0));
+  app.add_option("--sampling-side", sampling_side,
+                 "windows longer than twice this are read on a grid keeping this many samples a side (0: every pixel)")
+      ->check(CLI::Range(0, 10000));
   app.add_option("--blank-frames", blank_text, "frames to replace by black ones, e.g. \"21-30,40\" (tests re-acquisition)");
   if (const int code = posekit_examples::parse(app, argc, argv); code >= 0) return code;
   if (!posekit_examples::parse_pixel_window(window_text, s.start)) {
@@ -184,6 +187,7 @@ int main(int argc, char** argv) {
     typename posekit::track2d::ColorTracker<decltype(prototype), float>::Options o;
     o.background_weighted = !no_background;
     o.camshift.grow = grow;
+    o.camshift.sampling_side = sampling_side;
     o.search_margin = margin;
     o.histogram_rate = histogram_rate;
     using posekit::track2d::BackgroundWeighting;

@@ -278,30 +278,34 @@ TEMPLATE_TEST_CASE("mean-shift reaches a blob's centre from a window half off it
 
 TEMPLATE_TEST_CASE("CAMSHIFT recovers a rotated ellipse's orientation and axes", "[track2d]", float, double) {
   using S = TestType;
-  for (const double degrees : {0.0, 30.0, -55.0, 90.0}) {
-    const double a = 60, b = 25, theta = degrees * kPi / 180, cx = 200.4, cy = 150.2;
-    Image<S> prob(400, 300, S(0));
-    const double ct = std::cos(theta), st = std::sin(theta);
-    for (int y = 0; y < 300; ++y)
-      for (int x = 0; x < 400; ++x) {
-        const double dx = x - cx, dy = y - cy, u = (ct * dx + st * dy) / a, v = (-st * dx + ct * dy) / b;
-        prob(x, y) = S(u * u + v * v <= 1 ? 1 : 0);
+  // The second ellipse's window is read on a grid of 5 px (sampling_side 64).
+  for (const double scale : {1.0, 3.0})
+    for (const double degrees : {0.0, 30.0, -55.0, 90.0}) {
+      const double a = 60 * scale, b = 25 * scale, theta = degrees * kPi / 180, cx = 200.4 * scale, cy = 150.2 * scale;
+      const int width = int(400 * scale), height = int(300 * scale);
+      Image<S> prob(width, height, S(0));
+      const double ct = std::cos(theta), st = std::sin(theta);
+      for (int y = 0; y < height; ++y)
+        for (int x = 0; x < width; ++x) {
+          const double dx = x - cx, dy = y - cy, u = (ct * dx + st * dy) / a, v = (-st * dx + ct * dy) / b;
+          prob(x, y) = S(u * u + v * v <= 1 ? 1 : 0);
+        }
+      Window<S> w{S(cx + 10 * scale), S(cy - 5 * scale), S(30 * scale), S(30 * scale)};
+      CamShiftResult<S> r;
+      for (int it = 0; it < 12; ++it) {
+        r = camshift(ImageView<const S>(prob.view()), w);
+        REQUIRE(r.status);
+        w = r.window;
       }
-    Window<S> w{S(cx + 10), S(cy - 5), S(30), S(30)};
-    CamShiftResult<S> r;
-    for (int it = 0; it < 12; ++it) {
-      r = camshift(ImageView<const S>(prob.view()), w);
-      REQUIRE(r.status);
-      w = r.window;
+      double angle_error = std::remainder(double(r.ellipse.angle) - theta, kPi) * 180 / kPi;
+      INFO("scale " << scale << ", " << degrees << " deg: axes " << r.ellipse.major << " x " << r.ellipse.minor << ", angle "
+                    << r.ellipse.angle);
+      CHECK(std::abs(angle_error) < 1.0);
+      CHECK(double(r.ellipse.major) == Approx(2 * a).epsilon(0.02));
+      CHECK(double(r.ellipse.minor) == Approx(2 * b).epsilon(0.02));
+      CHECK(std::abs(double(r.ellipse.cx) - cx) < 0.2 * scale);  // on the grid: within 0.12 of its step
+      CHECK(std::abs(double(r.ellipse.cy) - cy) < 0.2 * scale);
     }
-    double angle_error = std::remainder(double(r.ellipse.angle) - theta, kPi) * 180 / kPi;
-    INFO(degrees << " deg: axes " << r.ellipse.major << " x " << r.ellipse.minor << ", angle " << r.ellipse.angle);
-    CHECK(std::abs(angle_error) < 1.0);
-    CHECK(double(r.ellipse.major) == Approx(2 * a).epsilon(0.02));
-    CHECK(double(r.ellipse.minor) == Approx(2 * b).epsilon(0.02));
-    CHECK(std::abs(double(r.ellipse.cx) - cx) < 0.2);
-    CHECK(std::abs(double(r.ellipse.cy) - cy) < 0.2);
-  }
 }
 
 TEMPLATE_TEST_CASE("ColorTracker follows a moving target, is Lost on blank frames and re-acquires it", "[track2d]", float,
@@ -331,6 +335,85 @@ TEMPLATE_TEST_CASE("ColorTracker follows a moving target, is Lost on blank frame
     worst = std::max(worst, e);
   }
   CHECK(worst < 0.1);
+}
+
+TEMPLATE_TEST_CASE("a sampling grid: back_project writes only its pixels, moments read only them and match dense ones",
+                   "[track2d]", float, double) {
+  using S = TestType;
+  std::mt19937 rng(5);
+  Image<Rgb8> im = target_image(400, 300, 190.3, 160.7, 110, 60, 0.5, Rgb8{200, 40, 30}, rng);
+  Hist hist;
+  REQUIRE(hist.build(im.view(), PixelBox{100, 110, 280, 210}));
+  REQUIRE(hist.weigh_background(im.view(), PixelBox{100, 110, 280, 210}, PixelBox{40, 60, 340, 260}));
+  Image<S> dense(400, 300, S(0));
+  REQUIRE(back_project(hist, im.view(), PixelBox::whole(400, 300), dense.view()));
+  const PixelBox roi{33, 41, 371, 287}, window{61, 70, 330, 260};
+  const Moments full = moments(ImageView<const S>(dense.view()), window);
+  for (const int k : {2, 3, 5}) {
+    Image<S> grid(400, 300, std::numeric_limits<S>::quiet_NaN());
+    REQUIRE(back_project(hist, im.view(), roi, grid.view(), k));
+    int on_grid = 0, wrong = 0;
+    for (int y = 0; y < 300; ++y)
+      for (int x = 0; x < 400; ++x) {
+        const bool inside = roi.contains(x, y) && x % k == 0 && y % k == 0;
+        on_grid += inside;
+        wrong += inside ? grid(x, y) != dense(x, y) : !std::isnan(double(grid(x, y)));
+      }
+    INFO("step " << k << ": " << on_grid << " grid pixels");
+    CHECK(wrong == 0);
+    // NaN everywhere off the grid: a moment that read one would be NaN.
+    const Moments m = moments(ImageView<const S>(grid.view()), window, k);
+    CHECK(m.m00 == Approx(full.m00).epsilon(0.01));
+    CHECK(std::abs(m.cx - full.cx) < 0.1 * k);
+    CHECK(std::abs(m.cy - full.cy) < 0.1 * k);
+    CHECK(m.mu20 / m.m00 == Approx(full.mu20 / full.m00).epsilon(0.02));
+    CHECK(m.mu11 / m.m00 == Approx(full.mu11 / full.m00).epsilon(0.02));
+    CHECK(m.mu02 / m.m00 == Approx(full.mu02 / full.m00).epsilon(0.02));
+  }
+  CHECK(back_project(hist, im.view(), roi, dense.view(), 0).code() == StatusCode::InvalidArgument);
+  CamShiftOptions bad;
+  bad.sampling_side = -1;
+  CHECK(camshift(ImageView<const S>(dense.view()), Window<S>{S(190), S(160), S(100), S(80)}, bad).status.code() ==
+        StatusCode::InvalidArgument);
+}
+
+TEMPLATE_TEST_CASE("ColorTracker on a target larger than sampling_side tracks on the grid as it does dense", "[track2d]", float,
+                   double) {
+  using S = TestType;
+  const Rgb8 red{200, 40, 30};
+  const auto centre = [](int k) { return std::pair<double, double>{300 + 9.0 * k, 250 + 4.0 * k}; };
+  const auto run = [&](int sampling_side) {
+    std::mt19937 rng(9);
+    typename ColorTracker<Hist, S>::Options options;
+    options.camshift.sampling_side = sampling_side;
+    ColorTracker<Hist, S> tracker(Hist{}, options);
+    Image<Rgb8> first = target_image(800, 600, centre(0).first, centre(0).second, 150, 90, 0.4, red, rng);
+    REQUIRE(tracker.start(first.view(), PixelBox{175, 175, 425, 325}));
+    std::vector<ColorTrackReport<S>> reports;
+    for (int k = 1; k <= 20; ++k) {
+      const bool blank = k >= 8 && k < 11;
+      Image<Rgb8> frame = blank ? Image<Rgb8>(800, 600, Rgb8{0, 0, 0})
+                                : target_image(800, 600, centre(k).first, centre(k).second, 150, 90, 0.4, red, rng);
+      reports.push_back(tracker.track(frame.view()));
+      REQUIRE(reports.back().status);
+    }
+    return reports;
+  };
+  const std::vector<ColorTrackReport<S>> grid = run(64), dense = run(0);
+  for (int k = 1; k <= 20; ++k) {
+    const ColorTrackReport<S>& g = grid[std::size_t(k - 1)];
+    const ColorTrackReport<S>& d = dense[std::size_t(k - 1)];
+    INFO("frame " << k << ": grid " << to_string(g.state) << " " << g.reason << ", dense " << to_string(d.state));
+    CHECK(g.state == d.state);
+    if (k >= 8 && k < 11) {
+      CHECK(g.state == TrackingState::Lost);
+      continue;
+    }
+    CHECK(g.searched == (k == 11));
+    CHECK(std::hypot(double(g.ellipse.cx) - centre(k).first, double(g.ellipse.cy) - centre(k).second) < 1.0);
+    CHECK(double(g.ellipse.major) == Approx(double(d.ellipse.major)).epsilon(0.02));
+    CHECK(double(g.ellipse.minor) == Approx(double(d.ellipse.minor)).epsilon(0.02));
+  }
 }
 
 TEMPLATE_TEST_CASE("track2d bad input: a named Status and the state unchanged", "[track2d][status]", float, double) {

@@ -13,7 +13,9 @@
 /// moments: orientation theta = 1/2 atan2(2 mu11, mu20 - mu02), full axis lengths
 /// 4 sqrt(lambda_1,2) of the covariance mu / M00 (a uniform ellipse of semi-axes a, b has
 /// variances a^2 / 4, b^2 / 4), and the next search window is the ellipse's bounding box, kept
-/// at least min_size pixels on a side so it cannot collapse.
+/// at least min_size pixels on a side so it cannot collapse. A window longer than
+/// 2 sampling_side pixels is read on a grid of every k-th pixel, k = floor(longer side /
+/// sampling_side), each sample standing for its k x k cell (moments()).
 ///
 /// `ColorTracker<Histogram>` runs this frame after frame on the back-projection of a colour
 /// histogram (track2d/histogram.hpp) over a region around the window only, says how sure it
@@ -74,29 +76,39 @@ struct Moments {
   double m00 = 0, cx = 0, cy = 0, mu20 = 0, mu11 = 0, mu02 = 0;
 };
 
+namespace detail {
+/// The first multiple of step at or after v (v >= 0).
+constexpr int first_on_grid(int v, int step) noexcept { return (v + step - 1) / step * step; }
+}  // namespace detail
+
 /// The moments of p over `b`; with SecondOrder false the mu_pq are left 0 (mean-shift needs
-/// only the centroid).
+/// only the centroid). With step k > 1 only the pixels whose coordinates are both multiples of
+/// k are read, each standing for the k x k pixels of its cell: the sums are k^2 times the
+/// samples', so masses compare with a dense window's.
 template <bool SecondOrder = true, typename Scalar>
-Moments moments(ImageView<const Scalar> p, const PixelBox& b) noexcept {
+Moments moments(ImageView<const Scalar> p, const PixelBox& b, int step = 1) noexcept {
   double s = 0, sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0;
-  for (int y = b.y0; y <= b.y1; ++y) {
+  const int x_first = detail::first_on_grid(b.x0, step), y_first = detail::first_on_grid(b.y0, step);
+  for (int y = y_first; y <= b.y1; y += step) {
     const Scalar* row = p.row(y);
     const double dy = y - b.y0;
-    // A row's sums stay small enough for Scalar; eight independent partial sums let the
-    // compiler use vector lanes without reordering a sum.
-    constexpr int kLanes = 8;
-    Scalar r8[kLanes] = {}, rx8[kLanes] = {}, rxx8[kLanes] = {};
-    int x = b.x0;
-    for (; x + kLanes <= b.x1 + 1; x += kLanes)
-      for (int l = 0; l < kLanes; ++l) {
-        const Scalar v = row[x + l], dx = Scalar(x + l - b.x0);
-        r8[l] += v;
-        rx8[l] += v * dx;
-        if constexpr (SecondOrder) rxx8[l] += v * dx * dx;
-      }
     Scalar r = 0, rx = 0, rxx = 0;
-    for (int l = 0; l < kLanes; ++l) r += r8[l], rx += rx8[l], rxx += rxx8[l];
-    for (; x <= b.x1; ++x) {
+    int x = x_first;
+    if (step == 1) {
+      // A row's sums stay small enough for Scalar; eight independent partial sums let the
+      // compiler use vector lanes without reordering a sum.
+      constexpr int kLanes = 8;
+      Scalar r8[kLanes] = {}, rx8[kLanes] = {}, rxx8[kLanes] = {};
+      for (; x + kLanes <= b.x1 + 1; x += kLanes)
+        for (int l = 0; l < kLanes; ++l) {
+          const Scalar v = row[x + l], dx = Scalar(x + l - b.x0);
+          r8[l] += v;
+          rx8[l] += v * dx;
+          if constexpr (SecondOrder) rxx8[l] += v * dx * dx;
+        }
+      for (int l = 0; l < kLanes; ++l) r += r8[l], rx += rx8[l], rxx += rxx8[l];
+    }
+    for (; x <= b.x1; x += step) {
       const Scalar v = row[x], dx = Scalar(x - b.x0);
       r += v;
       rx += v * dx;
@@ -105,6 +117,8 @@ Moments moments(ImageView<const Scalar> p, const PixelBox& b) noexcept {
     s += double(r), sx += double(rx), sy += double(r) * dy;
     if constexpr (SecondOrder) sxx += double(rxx), syy += double(r) * dy * dy, sxy += double(rx) * dy;
   }
+  const double cell = double(step) * double(step);
+  s *= cell, sx *= cell, sy *= cell, sxx *= cell, sxy *= cell, syy *= cell;
   Moments m;
   m.m00 = s;
   if (!(s > 0)) return m;
@@ -117,6 +131,9 @@ Moments moments(ImageView<const Scalar> p, const PixelBox& b) noexcept {
 struct MeanShiftOptions {
   int max_iterations = 20;  ///< moves at most
   double epsilon = 0.1;     ///< converged when the centre moves less than this, pixels
+  /// Read every step-th pixel of every step-th row (coordinates multiples of step; see
+  /// moments()); 1 reads every pixel.
+  int step = 1;
 };
 
 template <typename Scalar>
@@ -137,7 +154,7 @@ MeanShiftResult<Scalar> mean_shift(ImageView<const Scalar> probability, const Wi
   MeanShiftResult<Scalar> out;
   out.window = start;
   if (const Status s = probability.validate(); !s) return out.status = s, out;
-  if (!start.valid() || options.max_iterations < 1 || !(options.epsilon > 0))
+  if (!start.valid() || options.max_iterations < 1 || !(options.epsilon > 0) || options.step < 1)
     return out.status = Status(StatusCode::InvalidArgument, "track2d::mean_shift: a bad window or options"), out;
   Window<Scalar> w = start;
   PixelBox box = clip_box(w.box(), probability.width(), probability.height());
@@ -145,7 +162,7 @@ MeanShiftResult<Scalar> mean_shift(ImageView<const Scalar> probability, const Wi
     return out.status = Status(StatusCode::OutOfImage, "track2d::mean_shift: the window is outside the image"), out;
   double mass = 0;
   for (int it = 0; it < options.max_iterations; ++it) {
-    const Moments m = moments<false>(probability, box);
+    const Moments m = moments<false>(probability, box, options.step);
     if (!(m.m00 > 0))
       return out.status = Status(StatusCode::EmptyInput, "track2d::mean_shift: no probability under the window"), out;
     mass = m.m00;
@@ -169,7 +186,20 @@ struct CamShiftOptions {
   MeanShiftOptions mean_shift;
   int grow = 10;        ///< the moments are taken over the converged window grown by this, pixels
   double min_size = 8;  ///< the next window's sides are at least this, pixels
+  /// A window whose longer side is L pixels is read on a grid of step k = max(mean_shift.step,
+  /// floor(L / sampling_side)) pixels, so its longer side keeps at least sampling_side samples;
+  /// 0: mean_shift.step alone.
+  int sampling_side = 64;
 };
+
+/// The grid step camshift() reads `window` on (CamShiftOptions::sampling_side).
+template <typename Scalar>
+int sampling_step(const Window<Scalar>& window, const CamShiftOptions& options) noexcept {
+  const int step = std::max(1, options.mean_shift.step);
+  if (options.sampling_side <= 0 || !window.valid()) return step;
+  const double longer = std::max(double(window.width), double(window.height));
+  return std::max(step, int(longer / options.sampling_side));
+}
 
 template <typename Scalar>
 struct CamShiftResult {
@@ -187,14 +217,17 @@ CamShiftResult<Scalar> camshift(ImageView<const Scalar> probability, const Windo
                                 const CamShiftOptions& options = CamShiftOptions{}) {
   CamShiftResult<Scalar> out;
   out.window = start;
-  if (options.grow < 0 || !(options.min_size >= 1))
-    return out.status = Status(StatusCode::InvalidArgument, "track2d::camshift: grow < 0 or min_size < 1"), out;
-  const MeanShiftResult<Scalar> ms = mean_shift(probability, start, options.mean_shift);
+  if (options.grow < 0 || !(options.min_size >= 1) || options.sampling_side < 0)
+    return out.status = Status(StatusCode::InvalidArgument, "track2d::camshift: grow < 0, min_size < 1 or sampling_side < 0"),
+           out;
+  MeanShiftOptions mean_shift_options = options.mean_shift;
+  mean_shift_options.step = sampling_step(start, options);
+  const MeanShiftResult<Scalar> ms = mean_shift(probability, start, mean_shift_options);
   out.iterations = ms.iterations;
   if (!ms.status) return out.status = ms.status, out;
   const PixelBox box = clip_box(ms.window.box().dilated(options.grow, probability.width(), probability.height()),
                                 probability.width(), probability.height());
-  const Moments m = moments(probability, box);
+  const Moments m = moments(probability, box, mean_shift_options.step);
   if (!(m.m00 > 0)) return out.status = Status(StatusCode::EmptyInput, "track2d::camshift: no probability under the window"), out;
   const double a = m.mu20 / m.m00, b = m.mu11 / m.m00, c = m.mu02 / m.m00;
   const double root = std::sqrt((a - c) * (a - c) + 4 * b * b);
@@ -323,7 +356,8 @@ class ColorTracker {
   const Ellipse<Scalar>& ellipse() const noexcept { return ellipse_; }
   const Histogram& histogram() const noexcept { return histogram_; }
   double reference_mass() const noexcept { return reference_mass_; }
-  /// The last back-projection; valid inside roi() only.
+  /// The last back-projection; valid inside roi() only, and there on the grid of
+  /// sampling_step(window) when the window was large (CamShiftOptions::sampling_side).
   ImageView<const Scalar> probability() const noexcept { return probability_.view(); }
   PixelBox roi() const noexcept { return roi_; }
   const Options& options() const noexcept { return options_; }
@@ -335,46 +369,62 @@ class ColorTracker {
     roi_ = clip_box(window_.box().dilated(margin, image.width(), image.height()), image.width(), image.height());
     CamShiftResult<Scalar> r;
     if (roi_.empty()) return r.status = Status(StatusCode::OutOfImage, "track2d::ColorTracker: the window left the image"), r;
-    (void)back_project(histogram_, image, roi_, probability_.view());
+    // The region starts on the sampling grid, so the sub-view's grid is the image's.
+    CamShiftOptions camshift_options = options_.camshift;
+    camshift_options.mean_shift.step = sampling_step(window_, camshift_options);
+    camshift_options.sampling_side = 0;
+    const int step = camshift_options.mean_shift.step;
+    roi_.x0 -= roi_.x0 % step, roi_.y0 -= roi_.y0 % step;
+    (void)back_project(histogram_, image, roi_, probability_.view(), step);
     const ImageView<const Scalar> sub =
         ImageView<const Scalar>(probability_.view()).sub_view(roi_.x0, roi_.y0, roi_.x1 - roi_.x0 + 1, roi_.y1 - roi_.y0 + 1);
     Window<Scalar> start = window_;
     start.cx -= Scalar(roi_.x0), start.cy -= Scalar(roi_.y0);
-    r = camshift(sub, start, options_.camshift);
+    r = camshift(sub, start, camshift_options);
     r.window.cx += Scalar(roi_.x0), r.window.cy += Scalar(roi_.y0);
     r.ellipse.cx += Scalar(roi_.x0), r.ellipse.cy += Scalar(roi_.y0);
     return r;
   }
 
-  /// Re-acquisition: the whole frame back-projected, the window-sized block of most mass found
-  /// on a grid through an integral image, CAMSHIFT from there.
+  /// Re-acquisition: the whole frame back-projected (on the window's sampling grid), the
+  /// window-sized block of most mass found on a grid of positions through an integral image of
+  /// the samples, CAMSHIFT from there.
   CamShiftResult<Scalar> search(ImageView<const Rgb8> image) {
     const int W = image.width(), H = image.height();
     roi_ = PixelBox::whole(W, H);
-    (void)back_project(histogram_, image, roi_, probability_.view());
-    const std::size_t stride = std::size_t(W) + 1;
-    for (int y = 0; y < H; ++y) {
-      const Scalar* row = probability_.view().row(y);
-      double run = 0;
-      for (int x = 0; x < W; ++x) {
-        run += double(row[x]);
-        integral_[std::size_t(y + 1) * stride + std::size_t(x + 1)] =
-            integral_[std::size_t(y) * stride + std::size_t(x + 1)] + run;
-      }
-    }
     const int w = std::clamp(int(std::lround(double(window_.width))), 1, W),
               h = std::clamp(int(std::lround(double(window_.height))), 1, H);
-    const auto at = [&](int x, int y) { return integral_[std::size_t(y) * stride + std::size_t(x)]; };
-    double best = -1;
-    int bx = 0, by = 0;
-    const int step = std::max(1, options_.search_step);
-    for (int y = 0; y + h <= H; y += step)
-      for (int x = 0; x + w <= W; x += step) {
-        const double m = at(x + w, y + h) - at(x, y + h) - at(x + w, y) + at(x, y);
-        if (m > best) best = m, bx = x, by = y;
+    CamShiftOptions camshift_options = options_.camshift;
+    camshift_options.mean_shift.step = sampling_step(Window<Scalar>{0, 0, Scalar(w), Scalar(h)}, camshift_options);
+    camshift_options.sampling_side = 0;
+    const int k = camshift_options.mean_shift.step;
+    (void)back_project(histogram_, image, roi_, probability_.view(), k);
+    // Sample (i k, j k) is cell (i, j); integral_ holds (W + 1) (H + 1) >= the cells' entries.
+    const int cells_x = (W + k - 1) / k, cells_y = (H + k - 1) / k;
+    const std::size_t stride = std::size_t(cells_x) + 1;
+    std::fill(integral_.begin(), integral_.begin() + std::ptrdiff_t(stride), 0.0);  // row 0
+    for (int j = 0; j < cells_y; ++j) {
+      integral_[std::size_t(j + 1) * stride] = 0;  // column 0
+      const Scalar* row = probability_.view().row(j * k);
+      double run = 0;
+      for (int i = 0; i < cells_x; ++i) {
+        run += double(row[i * k]);
+        integral_[std::size_t(j + 1) * stride + std::size_t(i + 1)] =
+            integral_[std::size_t(j) * stride + std::size_t(i + 1)] + run;
       }
-    const Window<Scalar> start{Scalar(bx + (w - 1) / 2.0), Scalar(by + (h - 1) / 2.0), Scalar(w), Scalar(h)};
-    return camshift(ImageView<const Scalar>(probability_.view()), start, options_.camshift);
+    }
+    const int wc = std::max(1, w / k), hc = std::max(1, h / k);
+    const auto at = [&](int i, int j) { return integral_[std::size_t(j) * stride + std::size_t(i)]; };
+    double best = -1;
+    int bi = 0, bj = 0;
+    const int step = std::max(1, options_.search_step / k);
+    for (int j = 0; j + hc <= cells_y; j += step)
+      for (int i = 0; i + wc <= cells_x; i += step) {
+        const double m = at(i + wc, j + hc) - at(i, j + hc) - at(i + wc, j) + at(i, j);
+        if (m > best) best = m, bi = i, bj = j;
+      }
+    const Window<Scalar> start{Scalar(bi * k + (w - 1) / 2.0), Scalar(bj * k + (h - 1) / 2.0), Scalar(w), Scalar(h)};
+    return camshift(ImageView<const Scalar>(probability_.view()), start, camshift_options);
   }
 
   /// Blends into the histogram, at histogram_rate, a fresh one of the box of 0.7 times the

@@ -355,16 +355,19 @@ template <typename H>
 inline constexpr bool is_color_histogram_v = detail::is_color_histogram<H>::value;
 
 /// Writes the back-projection of `image` through `histogram` into `probability` (the image's
-/// size) over `roi` clipped to the image; pixels outside the ROI are not touched. Ok, or the
-/// image's EmptyInput / InvalidArgument, SizeMismatch, OutOfImage (the ROI misses the image),
-/// InvalidArgument for a histogram never built.
+/// size) over `roi` clipped to the image; pixels outside the ROI are not touched, nor, with
+/// step k > 1, those whose coordinates are not both multiples of k. Ok, or the image's
+/// EmptyInput / InvalidArgument, SizeMismatch, OutOfImage (the ROI misses the image),
+/// InvalidArgument for a histogram never built or a step < 1.
 template <typename Histogram, typename Scalar>
-Status back_project(const Histogram& histogram, ImageView<const Rgb8> image, PixelBox roi, ImageView<Scalar> probability) {
+Status back_project(const Histogram& histogram, ImageView<const Rgb8> image, PixelBox roi, ImageView<Scalar> probability,
+                    int step = 1) {
   static_assert(is_color_histogram_v<Histogram>,
                 "posekit::track2d::back_project: Histogram must provide kBins, index(Rgb8), bins(), ready(), build(), "
                 "weigh_background() and update() (see is_color_histogram_v in track2d/histogram.hpp)");
   if (const Status s = image.validate(); !s) return s;
   if (!histogram.ready()) return Status(StatusCode::InvalidArgument, "track2d::back_project: the histogram was never built");
+  if (step < 1) return Status(StatusCode::InvalidArgument, "track2d::back_project: step < 1");
   if (probability.width() != image.width() || probability.height() != image.height() ||
       probability.stride() < probability.width())
     return Status(StatusCode::SizeMismatch, "track2d::back_project: the probability image's size differs from the image's");
@@ -373,10 +376,14 @@ Status back_project(const Histogram& histogram, ImageView<const Rgb8> image, Pix
   if (r.empty()) return Status(StatusCode::OutOfImage, "track2d::back_project: the region is outside the image");
   std::array<Scalar, Histogram::kBins + 1> table{};  // the bins, and 0 for a masked pixel
   for (int k = 0; k < Histogram::kBins; ++k) table[std::size_t(k)] = Scalar(histogram.bins()[std::size_t(k)]);
-  for (int y = r.y0; y <= r.y1; ++y) {
+  const int x_first = (r.x0 + step - 1) / step * step, y_first = (r.y0 + step - 1) / step * step;
+  for (int y = y_first; y <= r.y1; y += step) {
     const Rgb8* in = image.row(y);
     Scalar* out = probability.row(y);
-    for (int x = r.x0; x <= r.x1; ++x) out[x] = table[std::size_t(histogram.index(in[x]))];
+    if (step == 1)
+      for (int x = r.x0; x <= r.x1; ++x) out[x] = table[std::size_t(histogram.index(in[x]))];
+    else
+      for (int x = x_first; x <= r.x1; x += step) out[x] = table[std::size_t(histogram.index(in[x]))];
   }
   return Status::ok();
 }
