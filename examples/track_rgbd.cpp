@@ -115,6 +115,14 @@ auto reset_of(M& m, const Iso& T, int) -> decltype(m.reset(T), void()) {
 }
 template <typename M>
 void reset_of(M&, const Iso&, long) {}
+template <typename M>
+auto min_rounds_of(const M& m, int) -> decltype(int(m.min_rounds())) {
+  return m.min_rounds();
+}
+template <typename M>
+int min_rounds_of(const M&, long) {
+  return 1;
+}
 
 /// A modality switched on or off at run time: off, it prepares nothing and has no data, so one
 /// Tracker type serves every subset of --modalities.
@@ -142,6 +150,7 @@ struct Switched {
     if (on) learn_of(m, state, frame, T, 0);
   }
   void reset(const Iso& T) { reset_of(m, T, 0); }
+  int min_rounds() const { return on ? min_rounds_of(m, 0) : 1; }
 };
 
 struct Settings {
@@ -150,6 +159,7 @@ struct Settings {
   float face_angle = 90.0f, appear_angle = 90.0f, edge_step = 6.0f, threshold = 8.0f;  ///< the edge cue's (degrees, px)
   int range = 8, visibility_scale = 2;
   int first = 0, last = -1, every = 10, step = 2, rounds = 2, depth_levels = 2;
+  double round_deg = -1, round_mm = -1;  ///< --round-tolerance-deg / -mm (< 0: the library's defaults)
   bool edges = false, depth = false, texture = false, no_velocity = false;
   bool kalman = false;                            ///< --motion kalman
   bool redetect = false;                          ///< --redetect (needs --color)
@@ -355,6 +365,8 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
 
   typename Tracker::Options options;
   options.rounds = s.rounds;
+  if (s.round_deg >= 0) options.round_rotation_tolerance = Scalar(s.round_deg * posekit::kPi / 180);
+  if (s.round_mm >= 0) options.round_translation_tolerance = Scalar(s.round_mm / 1000);
   SwitchedMotion motion;
   motion.kalman = s.kalman;
   motion.constant = posekit::track::ConstantVelocity<Scalar>(posekit::track::ConstantVelocity<Scalar>::Options{!s.no_velocity});
@@ -533,6 +545,12 @@ int main(int argc, char** argv) {
   app.add_option("--step", s.step, "depth sampling grid of the dense cue, depth pixels")->check(CLI::Range(1, 16));
   app.add_option("--rounds", s.rounds, "prepare-and-solve rounds per frame (each renders and searches again)")
       ->check(CLI::Range(1, 16));
+  app.add_option("--round-tolerance-deg", s.round_deg,
+                 "a further round only when the last corrected the rotation by more than this (degrees; default 0.25)")
+      ->check(CLI::Range(0.0, 90.0));
+  app.add_option("--round-tolerance-mm", s.round_mm,
+                 "... or the model's centre by more than this (millimetres, models in metres; default 1)")
+      ->check(CLI::Range(0.0, 1000.0));
   app.add_option("--max-face-angle", s.face_angle,
                  "degrees: faces seen more obliquely lose their edges (ViSP's angle_disappear; 90: back-face test only)")
       ->check(CLI::Range(1.0f, 90.0f));

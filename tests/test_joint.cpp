@@ -3,6 +3,7 @@
 #include "support.hpp"
 
 #include <posekit/depth/dense.hpp>
+#include <posekit/depth/projective.hpp>
 #include <posekit/edge/modality.hpp>
 #include <posekit/edge/synthetic.hpp>
 #include <posekit/track/tracker.hpp>
@@ -177,4 +178,57 @@ TEST_CASE("The joint tracker: a cue with no data leaves the frame to the others,
   CHECK(Edges<S>(camera, bad).status().code() == StatusCode::InvalidArgument);
   Edges<S> no_model(camera);
   CHECK(no_model.prepare(scene.frame(3), plate_pose<S>(3), 0).code() == StatusCode::InvalidArgument);
+}
+
+TEST_CASE("Round tolerances: a further round only after a correction larger than them", "[track][joint]") {
+  using S = float;
+  PlateScene<S> scene;
+  const camera::PinholeCamera<S> camera(scene.pinhole);
+  Edges<S> edges(camera);
+  Depth<S> depth(camera);
+  REQUIRE(edges.set_model(scene.mesh.view()));
+  REQUIRE(depth.set_model(scene.mesh.view()));
+  const track::RgbdFrame<S> still = scene.frame(0);  // the plate stands still: shown 6 times
+  const auto run = [&](const track::TrackerOptions<S>& options, std::vector<int>& rounds) {
+    track::Tracker<Motion<S>, Edges<S>, Depth<S>> tracker(std::make_tuple(edges, depth), options);
+    REQUIRE(tracker.status());
+    Isometry3<S> T0 = plate_pose<S>(0);
+    T0.translation() += Vector3<S>(S(0.004), S(-0.003), S(0.004));  // the first frame corrects 6 mm
+    REQUIRE(tracker.reset(T0));
+    typename decltype(tracker)::Report report;
+    for (int k = 0; k < 6; ++k) {
+      REQUIRE(tracker.track(still, report));
+      CHECK(report.state == TrackingState::Tracking);
+      rounds.push_back(report.rounds);
+    }
+    return double((report.T_camera_object.translation() - plate_pose<S>(0).translation()).norm()) * 1000;
+  };
+  std::vector<int> always, settled;
+  track::TrackerOptions<S> every;
+  every.round_rotation_tolerance = every.round_translation_tolerance = 0;
+  const double mm_always = run(every, always);
+  track::TrackerOptions<S> tolerant;  // the defaults: 0.25 deg, 1 mm
+  const double mm_settled = run(tolerant, settled);
+  CAPTURE(always, settled, mm_always, mm_settled);
+  CHECK(always == std::vector<int>(6, 2));
+  CHECK(settled.front() == 2);                                                            // the start's 6 mm, then prepared again
+  CHECK(std::vector<int>(settled.begin() + 2, settled.end()) == std::vector<int>(4, 1));  // nothing left to correct
+  CHECK(mm_settled < 0.5);
+  CHECK(std::abs(mm_settled - mm_always) < 0.1);
+  // A coarse-to-fine cue's levels are all run: the projective depth cue's min_rounds().
+  depth::ProjectiveDepthOptions<S> icp_options;
+  icp_options.pyramid.levels = 2;
+  depth::ProjectiveDepth<camera::PinholeCamera<S>> icp(camera, Isometry3<S>::Identity(), icp_options);
+  REQUIRE(icp.set_model(scene.mesh.view()));
+  CHECK(icp.min_rounds() == 2);
+  track::Tracker<Motion<S>, Edges<S>, depth::ProjectiveDepth<camera::PinholeCamera<S>>> coarse_to_fine(
+      std::make_tuple(edges, icp));
+  REQUIRE(coarse_to_fine.reset(plate_pose<S>(0)));
+  decltype(coarse_to_fine)::Report report;
+  for (int k = 0; k < 3; ++k) {
+    REQUIRE(coarse_to_fine.track(still, report));
+    CHECK(report.rounds == 2);
+  }
+  tolerant.round_translation_tolerance = S(-1);
+  CHECK(track::validate(tolerant).code() == StatusCode::InvalidArgument);
 }

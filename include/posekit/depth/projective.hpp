@@ -143,6 +143,10 @@ class ProjectiveDepth {
     return Status::ok();
   }
 
+  /// The tracker's rounds this cue needs: one per pyramid level, coarse to fine, before the
+  /// round tolerances (track::TrackerOptions) may end a frame.
+  int min_rounds() const { return std::max(1, options_.pyramid.levels); }
+
   /// Round 0 (a new frame): the live pyramid within the model's predicted box. Every round:
   /// the model points of level max(0, levels - 1 - round) at T. SizeMismatch / EmptyInput for
   /// a bad depth image, InvalidArgument without a model; a model out of view is Ok with no data.

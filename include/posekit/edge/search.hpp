@@ -158,32 +158,31 @@ class GradientImage {
     PixelBox target = box;
     if (!old.empty()) target.add(old);
     for (int y = target.y0; y <= target.y1; ++y) {
-      const Pixel* r0 = image.row(y - 1);
-      const Pixel* r1 = image.row(y);
-      const Pixel* r2 = image.row(y + 1);
-      Vector2<Scalar>* g = gradient_.view().row(y);
-      const bool row_known = !old.empty() && y >= old.y0 && y <= old.y1;
-      for (int x = target.x0; x <= target.x1; ++x) {
-        if (row_known && x >= old.x0 && x <= old.x1) {
-          x = old.x1;
-          continue;
-        }
-        const Scalar a = Scalar(r0[x - 1]), b = Scalar(r0[x]), c = Scalar(r0[x + 1]);
-        const Scalar d = Scalar(r1[x - 1]), f = Scalar(r1[x + 1]);
-        const Scalar h = Scalar(r2[x - 1]), i = Scalar(r2[x]), j = Scalar(r2[x + 1]);
-        g[x] = Vector2<Scalar>(((c - a) + Scalar(2) * (f - d) + (j - h)) * Scalar(0.125),
-                               ((h - a) + Scalar(2) * (i - b) + (j - c)) * Scalar(0.125));
+      if (old.empty() || y < old.y0 || y > old.y1) {
+        sobel_span(image, y, target.x0, target.x1);
+      } else {  // the row's known middle is skipped
+        sobel_span(image, y, target.x0, old.x0 - 1);
+        sobel_span(image, y, old.x1 + 1, target.x1);
       }
     }
     computed_ = target;
   }
 
   /// Bilinear gradient at a sub-pixel position; zero outside the computed box.
-  Vector2<Scalar> at(Scalar x, Scalar y) const {
+  Vector2<Scalar> at(Scalar x, Scalar y) const { return inside(x, y) ? at_inside(x, y) : Vector2<Scalar>::Zero(); }
+
+  /// Whether at(x, y) reads the computed box (its four pixels are in it), with `margin` pixels
+  /// to spare on every side. A segment whose ends are inside with a margin of 0.01 px lies
+  /// inside, rounding of the points between included. False for NaN.
+  bool inside(Scalar x, Scalar y, Scalar margin = Scalar(0)) const noexcept {
+    return !computed_.empty() && x >= Scalar(computed_.x0) + margin && x < Scalar(computed_.x1) - margin &&
+           y >= Scalar(computed_.y0) + margin && y < Scalar(computed_.y1) - margin;
+  }
+
+  /// at(x, y) without the test; precondition: inside(x, y).
+  Vector2<Scalar> at_inside(Scalar x, Scalar y) const {
     const Scalar fx = std::floor(x), fy = std::floor(y);
     const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
-    if (computed_.empty() || x0 < computed_.x0 || y0 < computed_.y0 || x0 + 1 > computed_.x1 || y0 + 1 > computed_.y1)
-      return Vector2<Scalar>::Zero();
     const Scalar ax = x - fx, ay = y - fy;
     const Vector2<Scalar>* r0 = gradient_.view().row(y0);
     const Vector2<Scalar>* r1 = gradient_.view().row(y0 + 1);
@@ -194,6 +193,22 @@ class GradientImage {
   const Image<Vector2<Scalar>>& image() const noexcept { return gradient_; }
 
  private:
+  /// The Sobel gradient / 8 of row y, pixels x0..x1 (interior pixels; nothing when x1 < x0).
+  template <typename Pixel>
+  void sobel_span(const ImageView<const Pixel>& image, int y, int x0, int x1) {
+    const Pixel* r0 = image.row(y - 1);
+    const Pixel* r1 = image.row(y);
+    const Pixel* r2 = image.row(y + 1);
+    Vector2<Scalar>* g = gradient_.view().row(y);
+    for (int x = x0; x <= x1; ++x) {
+      const Scalar a = Scalar(r0[x - 1]), b = Scalar(r0[x]), c = Scalar(r0[x + 1]);
+      const Scalar d = Scalar(r1[x - 1]), f = Scalar(r1[x + 1]);
+      const Scalar h = Scalar(r2[x - 1]), i = Scalar(r2[x]), j = Scalar(r2[x + 1]);
+      g[x] = Vector2<Scalar>(((c - a) + Scalar(2) * (f - d) + (j - h)) * Scalar(0.125),
+                             ((h - a) + Scalar(2) * (i - b) + (j - c)) * Scalar(0.125));
+    }
+  }
+
   Image<Vector2<Scalar>> gradient_;
   PixelBox computed_;
 };
@@ -248,6 +263,7 @@ Status search_edges(const GradientImage<Scalar>& gradient, const std::vector<Con
   out.clear();
   const int R = options.range;
   const Scalar cos_max = std::cos(std::min(options.max_direction_angle, Scalar(1.5707963267948966)));
+  const Scalar cos2_max = cos_max * cos_max;
   const bool check_direction = options.max_direction_angle < Scalar(1.5707963267948966);
   std::array<Scalar, 2 * kMaxSearchRange + 3> g_n{};  // |g . n| at k = -R-1 .. R+1
   std::array<bool, 2 * kMaxSearchRange + 3> aligned{};
@@ -259,15 +275,19 @@ Status search_edges(const GradientImage<Scalar>& gradient, const std::vector<Con
     const Scalar c =
         site >= 0 && options.contrast_tolerance > 0 ? appearance->strength[static_cast<std::size_t>(site)] : Scalar(0);
     const Scalar c_lo = c * (Scalar(1) - options.contrast_tolerance), c_hi = c * (Scalar(1) + options.contrast_tolerance);
+    // A line whose ends are inside the computed box lies inside it: no test per sample.
+    const Vector2<Scalar> first = cp.pixel - Scalar(R + 1) * cp.normal, last = cp.pixel + Scalar(R + 1) * cp.normal;
+    const bool inside = gradient.inside(first.x(), first.y(), Scalar(0.01)) && gradient.inside(last.x(), last.y(), Scalar(0.01));
     for (int k = -R - 1; k <= R + 1; ++k) {
       const Vector2<Scalar> q = cp.pixel + Scalar(k) * cp.normal;
-      const Vector2<Scalar> g = gradient.at(q.x(), q.y());
+      const Vector2<Scalar> g = inside ? gradient.at_inside(q.x(), q.y()) : gradient.at(q.x(), q.y());
       const Scalar signed_d = g.dot(cp.normal);
       const Scalar d = std::abs(signed_d);
       const auto j = static_cast<std::size_t>(k + R + 1);
       g_n[j] = d;
       sign[j] = signed_d < 0 ? std::int8_t(-1) : std::int8_t(1);
-      aligned[j] = (!check_direction || d >= cos_max * g.norm()) && (expected == 0 || sign[j] == expected);
+      // d >= cos_max |g|, both sides >= 0, compared squared.
+      aligned[j] = (!check_direction || d * d >= cos2_max * g.squaredNorm()) && (expected == 0 || sign[j] == expected);
     }
     EdgeMeasurement<Scalar> m;
     m.point = static_cast<std::int32_t>(i);

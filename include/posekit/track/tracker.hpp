@@ -13,7 +13,8 @@
 ///    so residuals in pixels and in metres count in units of their own noise, weighted by
 ///    lambda_k (the modality's weight()). The rounds end when every scale changed by at most
 ///    irls.scale_tolerance, or after irls.max_rounds; steps 2-3 repeat `rounds` times, each
-///    preparing at the pose the last solve reached;
+///    preparing at the pose the last solve reached, until a round corrects the pose by no
+///    more than the round tolerances (and the modalities' min_rounds() are done);
 /// 4. each modality's evidence at the result, with the joint solve's conditioning and the
 ///    correction of T_pred (measured at the model's origin), judged by its own gate
 ///    (track/gate.hpp, whose max_step_* bound that correction); the frame's state is the best
@@ -38,7 +39,9 @@
 /// modality whose sensor is another camera holds that camera's pose in the tracker's frame.
 /// Optional: `void learn(TrackingState, const Frame&, const Isometry3<Scalar>& T)`, called after
 /// the state is known (appearance, keyframes), and `void reset(const Isometry3<Scalar>& T)`,
-/// called by Tracker::reset (forget what was learnt; a keyframe cue takes its next at T).
+/// called by Tracker::reset (forget what was learnt; a keyframe cue takes its next at T), and
+/// `int min_rounds() const`, the rounds it needs before the round tolerances may end a frame
+/// (a cue that goes coarse to fine over the rounds: one per level).
 /// A `Frame` is any struct with the members the modalities read (RgbdFrame: grey, depth).
 /// Nothing is allocated by track() when the modalities allocate nothing.
 
@@ -94,6 +97,8 @@ using learn_op =
 template <typename M>
 using reset_op = decltype(std::declval<M&>().reset(std::declval<iso_of<M>>()));
 template <typename M>
+using min_rounds_op = decltype(std::declval<const M&>().min_rounds());
+template <typename M>
 using scalar_of = typename M::Scalar;
 
 /// Checks the contract member by member, so the first missing one is named.
@@ -147,14 +152,20 @@ struct TrackerOptions {
   /// further round prepares them again at the corrected pose (renders, samples, searches there)
   /// and solves again, so a prediction a few degrees off still gets its samples on the right faces.
   int rounds = 2;
+  /// A further round is run only when the last one corrected the pose by more than either
+  /// tolerance at the pivot (radians; model units, 1 mm for a model in metres); an unchanged
+  /// pose would prepare the same samples again. Both 0: every round is run.
+  Scalar round_rotation_tolerance = Scalar(0.25 * 3.14159265358979323846 / 180);
+  Scalar round_translation_tolerance = Scalar(0.001);
 };
 
 template <typename Scalar>
 Status validate(const TrackerOptions<Scalar>& o) {
   if (Status s = solve::validate(o.solver); !s) return s;
-  if (o.solver.max_iterations < 1 || o.irls.max_rounds < 1 || !(o.irls.scale_tolerance >= 0) || o.rounds < 1)
+  if (o.solver.max_iterations < 1 || o.irls.max_rounds < 1 || !(o.irls.scale_tolerance >= 0) || o.rounds < 1 ||
+      !(o.round_rotation_tolerance >= 0) || !(o.round_translation_tolerance >= 0))
     return Status(StatusCode::InvalidArgument,
-                  "track::TrackerOptions: need solver.max_iterations, irls.max_rounds and rounds >= 1");
+                  "track::TrackerOptions: need solver.max_iterations, irls.max_rounds and rounds >= 1, round tolerances >= 0");
   return Status::ok();
 }
 
@@ -174,6 +185,7 @@ struct TrackReport {
   TrackingState state = TrackingState::Lost;
   Reason reason = Reason::NotSolved;
   Isometry3<Scalar> T_camera_object = Isometry3<Scalar>::Identity();  ///< the tracker's pose after this frame
+  int rounds = 0;                                                     ///< prepare-and-solve rounds run
   int irls_rounds = 0;                                                ///< IRLS rounds over the prepare-and-solve rounds
   int iterations = 0;                                                 ///< Gauss-Newton iterations over the rounds
   Scalar conditioning = 0;  ///< smallest Jacobi-scaled eigenvalue of the joint information, about the pivot
@@ -263,12 +275,15 @@ class Tracker {
     Isometry3<Scalar> T = T_pred;
     Status solved = Status::ok();
     for (int round = 0; round < options_.rounds && solved; ++round) {
+      report.rounds = round + 1;
       if (Status s = prepare_all(frame, T, round, report); !s) {
         if (round == 0) return report.status = s;
         solved = s;  // a later round's failure: the frame is not solved
         break;
       }
+      const Isometry3<Scalar> T_before = T;
       solved = any_active(report) ? solve(T, report) : Status(StatusCode::TooFewCorrespondences, "no modality has data");
+      if (solved && round + 1 >= min_rounds() && settled(T_before, T)) break;
     }
     judge(solved.is_ok(), T, T_pred, report);
     if (report.state == TrackingState::Lost)
@@ -286,6 +301,34 @@ class Tracker {
 
  private:
   using Accumulator = solve::BlockedNormalEquations<Scalar, 6>;
+
+  /// The rounds the modalities need before the round tolerances may end a frame: the largest
+  /// of their optional `int min_rounds() const` (a cue that works coarse to fine over the
+  /// rounds, such as ProjectiveDepth, needs one per level); 1 without any.
+  int min_rounds() const {
+    int n = 1;
+    std::apply(
+        [&](const auto&... m) {
+          (
+              [&](const auto& one) {
+                if constexpr (traits::is_detected_v<detail::min_rounds_op, std::decay_t<decltype(one)>>)
+                  n = std::max(n, int(one.min_rounds()));
+              }(m),
+              ...);
+        },
+        modalities_);
+    return n;
+  }
+
+  /// Whether a round's correction from `before` to `after` is within the round tolerances
+  /// (never with both 0).
+  bool settled(const Isometry3<Scalar>& before, const Isometry3<Scalar>& after) const {
+    const Scalar r = options_.round_rotation_tolerance, t = options_.round_translation_tolerance;
+    if (!(r > 0) && !(t > 0)) return false;
+    const Scalar angle = so3::angle(so3::log(Matrix3<Scalar>(after.linear() * before.linear().transpose())));
+    const Scalar shift = (after * pivot_object_ - before * pivot_object_).norm();
+    return angle <= r && shift <= t;
+  }
 
   /// The modalities as one Problem (solve/problem.hpp): each linearised at its scale, rows
   /// weighted by lambda_k / sigma_k^2.
