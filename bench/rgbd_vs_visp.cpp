@@ -77,11 +77,11 @@ struct Settings {
   double depth_scale = 0.001, depth_offset = 0;
   bool inverse_distortion = false, no_velocity = false;
   int first = 0, last = -1, step = 2, reference_frame = -1;
-  int restarts = 0;                      ///< > 0: the recovery runs, a start every this many frames
-  int rounds = 0;                        ///< posekit's prepare-and-solve rounds a frame (0: TrackerOptions' default)
-  double round_deg = -1, round_mm = -1;  ///< posekit: a further round only after a larger correction (< 0: the default)
-  std::string reference_track;           ///< poses file (frame tx ty tz qx qy qz qw) standing in for the truth
-  std::string visp_poses;                ///< where to write ViSP's poses (the same format)
+  int restarts = 0;  ///< > 0: the recovery runs, a start every this many frames
+  int rounds = 0;    ///< posekit's prepare-and-solve rounds a frame (0: TrackerOptions' default)
+  posekit_examples::RoundTolerances round_tolerances;  ///< posekit's
+  std::string reference_track;                         ///< poses file (frame tx ty tz qx qy qz qw) standing in for the truth
+  std::string visp_poses;                              ///< where to write ViSP's poses (the same format)
 };
 
 struct Errors {
@@ -449,8 +449,7 @@ int run(const Settings& s, const posekit::camera::Pinhole<Scalar>& colour, const
   };
   posekit::track::TrackerOptions<Scalar> tracker_options;
   if (s.rounds > 0) tracker_options.rounds = s.rounds;
-  if (s.round_deg >= 0) tracker_options.round_rotation_tolerance = Scalar(s.round_deg * posekit::kPi / 180);
-  if (s.round_mm >= 0) tracker_options.round_translation_tolerance = Scalar(s.round_mm / 1000);
+  s.round_tolerances.apply(tracker_options);
   if (s.edges && s.depth)
     return go(posekit::track::Tracker<Motion, Edges, decltype(dense)>(std::make_tuple(edges, dense), tracker_options, motion));
   if (s.edges) return go(posekit::track::Tracker<Motion, Edges>(std::make_tuple(edges), tracker_options, motion));
@@ -479,12 +478,7 @@ int main(int argc, char** argv) {
   app.add_option("--last", s.last, "last frame index (inclusive)");
   app.add_option("--rounds", s.rounds, "posekit's prepare-and-solve rounds a frame (default: the library's)")
       ->check(CLI::Range(1, 10));
-  app.add_option("--round-tolerance-deg", s.round_deg,
-                 "posekit: a further round only when the last corrected the rotation by more than this (degrees; default 0.25)")
-      ->check(CLI::Range(0.0, 90.0));
-  app.add_option("--round-tolerance-mm", s.round_mm,
-                 "posekit: ... or the pivot's position by more than this (millimetres, models in metres; default 1)")
-      ->check(CLI::Range(0.0, 1000.0));
+  s.round_tolerances.add_to(app);
   app.add_option("--step", s.step, "sampling step of both trackers, depth pixels")->check(CLI::Range(1, 16));
   app.add_flag("--no-velocity", s.no_velocity, "posekit predicts from the last pose (ViSP's tracker has no motion model)");
   app.add_option("--ground-truth", s.ground_truth, "printf pattern of per-frame cMo files (4x4 text)");

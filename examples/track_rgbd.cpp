@@ -159,7 +159,7 @@ struct Settings {
   float face_angle = 90.0f, appear_angle = 90.0f, edge_step = 6.0f, threshold = 8.0f;  ///< the edge cue's (degrees, px)
   int range = 8, visibility_scale = 2;
   int first = 0, last = -1, every = 10, step = 2, rounds = 2, depth_levels = 2;
-  double round_deg = -1, round_mm = -1;  ///< --round-tolerance-deg / -mm (< 0: the library's defaults)
+  posekit_examples::RoundTolerances round_tolerances;
   bool edges = false, depth = false, texture = false, no_velocity = false;
   bool kalman = false;                            ///< --motion kalman
   bool redetect = false;                          ///< --redetect (needs --color)
@@ -365,8 +365,7 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
 
   typename Tracker::Options options;
   options.rounds = s.rounds;
-  if (s.round_deg >= 0) options.round_rotation_tolerance = Scalar(s.round_deg * posekit::kPi / 180);
-  if (s.round_mm >= 0) options.round_translation_tolerance = Scalar(s.round_mm / 1000);
+  s.round_tolerances.apply(options);
   SwitchedMotion motion;
   motion.kalman = s.kalman;
   motion.constant = posekit::track::ConstantVelocity<Scalar>(posekit::track::ConstantVelocity<Scalar>::Options{!s.no_velocity});
@@ -545,12 +544,7 @@ int main(int argc, char** argv) {
   app.add_option("--step", s.step, "depth sampling grid of the dense cue, depth pixels")->check(CLI::Range(1, 16));
   app.add_option("--rounds", s.rounds, "prepare-and-solve rounds per frame (each renders and searches again)")
       ->check(CLI::Range(1, 16));
-  app.add_option("--round-tolerance-deg", s.round_deg,
-                 "a further round only when the last corrected the rotation by more than this (degrees; default 0.25)")
-      ->check(CLI::Range(0.0, 90.0));
-  app.add_option("--round-tolerance-mm", s.round_mm,
-                 "... or the model's centre by more than this (millimetres, models in metres; default 1)")
-      ->check(CLI::Range(0.0, 1000.0));
+  s.round_tolerances.add_to(app);
   app.add_option("--max-face-angle", s.face_angle,
                  "degrees: faces seen more obliquely lose their edges (ViSP's angle_disappear; 90: back-face test only)")
       ->check(CLI::Range(1.0f, 90.0f));

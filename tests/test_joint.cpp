@@ -69,6 +69,19 @@ struct PlateScene {
   }
 };
 
+/// The plate scene and its two cues, their models set.
+template <typename S>
+struct PlateCues {
+  PlateScene<S> scene;
+  camera::PinholeCamera<S> camera{scene.pinhole};
+  Edges<S> edges{camera};
+  Depth<S> depth{camera};
+  PlateCues() {
+    REQUIRE(edges.set_model(scene.mesh.view()));
+    REQUIRE(depth.set_model(scene.mesh.view()));
+  }
+};
+
 struct PlateRun {
   std::vector<double> deg;         ///< per frame from 3 on: rotation error
   double worst_mm = 0;             ///< the plate centre's largest error from frame 3 on
@@ -107,18 +120,13 @@ PlateRun track_plate(Tracker& tracker) {
 TEMPLATE_TEST_CASE("Edges alone slide along the line of sight and depth alone across it, together they hold", "[track][joint]",
                    float, double) {
   using S = TestType;
-  PlateScene<S> scene;
-  const camera::PinholeCamera<S> camera(scene.pinhole);
-  Edges<S> edges(camera);
-  Depth<S> depth(camera);
-  REQUIRE(edges.set_model(scene.mesh.view()));
-  REQUIRE(depth.set_model(scene.mesh.view()));
+  PlateCues<S> cues;
 
-  track::Tracker<Motion<S>, Edges<S>> edges_alone(std::make_tuple(edges));
+  track::Tracker<Motion<S>, Edges<S>> edges_alone(std::make_tuple(cues.edges));
   const PlateRun e = track_plate<S>(edges_alone);
-  track::Tracker<Motion<S>, Depth<S>> depth_alone(std::make_tuple(depth));
+  track::Tracker<Motion<S>, Depth<S>> depth_alone(std::make_tuple(cues.depth));
   const PlateRun d = track_plate<S>(depth_alone);
-  track::Tracker<Motion<S>, Edges<S>, Depth<S>> joint(std::make_tuple(edges, depth));
+  track::Tracker<Motion<S>, Edges<S>, Depth<S>> joint(std::make_tuple(cues.edges, cues.depth));
   const PlateRun j = track_plate<S>(joint);
   CAPTURE(percentile(e.deg, 0.9), e.worst_along_axis_mm, e.worst_in_plane_mm, percentile(d.deg, 0.9), d.worst_in_plane_mm,
           d.worst_along_axis_mm, percentile(j.deg, 0.9), j.worst_mm, j.tracking);
@@ -136,22 +144,17 @@ TEMPLATE_TEST_CASE("Edges alone slide along the line of sight and depth alone ac
 TEST_CASE("The joint tracker: a cue with no data leaves the frame to the others, and bad input names its Status",
           "[track][joint]") {
   using S = float;
-  PlateScene<S> scene;
-  const camera::PinholeCamera<S> camera(scene.pinhole);
-  Edges<S> edges(camera);
-  Depth<S> depth(camera);
-  REQUIRE(edges.set_model(scene.mesh.view()));
-  REQUIRE(depth.set_model(scene.mesh.view()));
-  track::Tracker<Motion<S>, Edges<S>, Depth<S>> joint(std::make_tuple(edges, depth));
+  PlateCues<S> cues;
+  track::Tracker<Motion<S>, Edges<S>, Depth<S>> joint(std::make_tuple(cues.edges, cues.depth));
   REQUIRE(joint.reset(plate_pose<S>(0)));
   decltype(joint)::Report report;
-  track::RgbdFrame<S> frame = scene.frame(0);
+  track::RgbdFrame<S> frame = cues.scene.frame(0);
   REQUIRE(joint.track(frame, report));
   CHECK(report.state == TrackingState::Tracking);
 
   // The depth camera sees nothing this frame: the edges carry it.
   Image<S> none(640, 480, S(0));
-  frame = scene.frame(1);
+  frame = cues.scene.frame(1);
   frame.depth = ImageView<const S>(none.view());
   REQUIRE(joint.track(frame, report));
   CHECK(report.modalities[0].active);
@@ -162,35 +165,30 @@ TEST_CASE("The joint tracker: a cue with no data leaves the frame to the others,
   // Colour and depth of different sizes: the depth cue's SizeMismatch, the pose unchanged.
   const Isometry3<S> before = joint.pose();
   Image<S> small(320, 240, S(0.8));
-  frame = scene.frame(2);
+  frame = cues.scene.frame(2);
   frame.depth = ImageView<const S>(small.view());
   CHECK(joint.track(frame, report).code() == StatusCode::SizeMismatch);
   CHECK(report.state == TrackingState::Lost);
   CHECK(joint.pose().isApprox(before));
   // No grey image: the edge cue's EmptyInput.
-  frame = scene.frame(2);
+  frame = cues.scene.frame(2);
   frame.grey = ImageView<const std::uint8_t>();
   CHECK(joint.track(frame, report).code() == StatusCode::EmptyInput);
   CHECK(joint.pose().isApprox(before));
   // An edge cue with bad options, and one without a model.
   edge::EdgeModalityOptions<S> bad;
   bad.min_scale = 0;
-  CHECK(Edges<S>(camera, bad).status().code() == StatusCode::InvalidArgument);
-  Edges<S> no_model(camera);
-  CHECK(no_model.prepare(scene.frame(3), plate_pose<S>(3), 0).code() == StatusCode::InvalidArgument);
+  CHECK(Edges<S>(cues.camera, bad).status().code() == StatusCode::InvalidArgument);
+  Edges<S> no_model(cues.camera);
+  CHECK(no_model.prepare(cues.scene.frame(3), plate_pose<S>(3), 0).code() == StatusCode::InvalidArgument);
 }
 
 TEST_CASE("Round tolerances: a further round only after a correction larger than them", "[track][joint]") {
   using S = float;
-  PlateScene<S> scene;
-  const camera::PinholeCamera<S> camera(scene.pinhole);
-  Edges<S> edges(camera);
-  Depth<S> depth(camera);
-  REQUIRE(edges.set_model(scene.mesh.view()));
-  REQUIRE(depth.set_model(scene.mesh.view()));
-  const track::RgbdFrame<S> still = scene.frame(0);  // the plate stands still: shown 6 times
+  PlateCues<S> cues;
+  const track::RgbdFrame<S> still = cues.scene.frame(0);  // the plate stands still: shown 6 times
   const auto run = [&](const track::TrackerOptions<S>& options, std::vector<int>& rounds) {
-    track::Tracker<Motion<S>, Edges<S>, Depth<S>> tracker(std::make_tuple(edges, depth), options);
+    track::Tracker<Motion<S>, Edges<S>, Depth<S>> tracker(std::make_tuple(cues.edges, cues.depth), options);
     REQUIRE(tracker.status());
     Isometry3<S> T0 = plate_pose<S>(0);
     T0.translation() += Vector3<S>(S(0.004), S(-0.003), S(0.004));  // the first frame corrects 6 mm
@@ -218,11 +216,11 @@ TEST_CASE("Round tolerances: a further round only after a correction larger than
   // A coarse-to-fine cue's levels are all run: the projective depth cue's min_rounds().
   depth::ProjectiveDepthOptions<S> icp_options;
   icp_options.pyramid.levels = 2;
-  depth::ProjectiveDepth<camera::PinholeCamera<S>> icp(camera, Isometry3<S>::Identity(), icp_options);
-  REQUIRE(icp.set_model(scene.mesh.view()));
+  depth::ProjectiveDepth<camera::PinholeCamera<S>> icp(cues.camera, Isometry3<S>::Identity(), icp_options);
+  REQUIRE(icp.set_model(cues.scene.mesh.view()));
   CHECK(icp.min_rounds() == 2);
   track::Tracker<Motion<S>, Edges<S>, depth::ProjectiveDepth<camera::PinholeCamera<S>>> coarse_to_fine(
-      std::make_tuple(edges, icp));
+      std::make_tuple(cues.edges, icp));
   REQUIRE(coarse_to_fine.reset(plate_pose<S>(0)));
   decltype(coarse_to_fine)::Report report;
   for (int k = 0; k < 3; ++k) {

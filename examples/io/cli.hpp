@@ -52,6 +52,28 @@ inline int parse(CLI::App& app, int argc, char** argv, const std::string& exit_s
   return -1;
 }
 
+/// The tracker skeleton's round tolerances on the command line: --round-tolerance-deg and
+/// --round-tolerance-mm (degrees; millimetres for a model in metres). A flag not given leaves
+/// track::TrackerOptions' default.
+struct RoundTolerances {
+  double deg = -1, mm = -1;  ///< < 0: not given
+
+  void add_to(CLI::App& app) {
+    app.add_option("--round-tolerance-deg", deg,
+                   "a further round only when the last corrected the rotation by more than this (degrees; default 0.25)")
+        ->check(CLI::Range(0.0, 90.0));
+    app.add_option("--round-tolerance-mm", mm,
+                   "... or the model's centre by more than this (millimetres, models in metres; default 1)")
+        ->check(CLI::Range(0.0, 1000.0));
+  }
+  template <typename TrackerOptions>
+  void apply(TrackerOptions& o) const {
+    using Scalar = decltype(o.round_rotation_tolerance);
+    if (deg >= 0) o.round_rotation_tolerance = Scalar(deg * 3.14159265358979323846 / 180);
+    if (mm >= 0) o.round_translation_tolerance = Scalar(mm / 1000);
+  }
+};
+
 /// Frame ranges "A-B" or "A", comma-separated (inclusive, frame indices), as for --blank-frames.
 struct FrameRanges {
   std::vector<std::pair<int, int>> ranges;
