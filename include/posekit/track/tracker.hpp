@@ -325,9 +325,9 @@ class Tracker {
   bool settled(const Isometry3<Scalar>& before, const Isometry3<Scalar>& after) const {
     const Scalar r = options_.round_rotation_tolerance, t = options_.round_translation_tolerance;
     if (!(r > 0) && !(t > 0)) return false;
-    const Scalar angle = so3::angle(so3::log(Matrix3<Scalar>(after.linear() * before.linear().transpose())));
-    const Scalar shift = (after * pivot_object_ - before * pivot_object_).norm();
-    return angle <= r && shift <= t;
+    Evidence<Scalar> step;
+    step_at(Isometry3<Scalar>(after * before.inverse()), Vector3<Scalar>(before * pivot_object_), step);
+    return step.step_rotation <= r && step.step_translation <= t;
   }
 
   /// The modalities as one Problem (solve/problem.hpp): each linearised at its scale, rows
