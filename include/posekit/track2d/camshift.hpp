@@ -76,11 +76,6 @@ struct Moments {
   double m00 = 0, cx = 0, cy = 0, mu20 = 0, mu11 = 0, mu02 = 0;
 };
 
-namespace detail {
-/// The first multiple of step at or after v (v >= 0).
-constexpr int first_on_grid(int v, int step) noexcept { return (v + step - 1) / step * step; }
-}  // namespace detail
-
 /// The moments of p over `b`; with SecondOrder false the mu_pq are left 0 (mean-shift needs
 /// only the centroid). With step k > 1 only the pixels whose coordinates are both multiples of
 /// k are read, each standing for the k x k pixels of its cell: the sums are k^2 times the
@@ -369,18 +364,16 @@ class ColorTracker {
     roi_ = clip_box(window_.box().dilated(margin, image.width(), image.height()), image.width(), image.height());
     CamShiftResult<Scalar> r;
     if (roi_.empty()) return r.status = Status(StatusCode::OutOfImage, "track2d::ColorTracker: the window left the image"), r;
-    // The region starts on the sampling grid, so the sub-view's grid is the image's.
-    CamShiftOptions camshift_options = options_.camshift;
-    camshift_options.mean_shift.step = sampling_step(window_, camshift_options);
-    camshift_options.sampling_side = 0;
-    const int step = camshift_options.mean_shift.step;
+    // camshift() reads a window of window_'s size on this grid; the region starts on it, so
+    // the sub-view's grid is the image's.
+    const int step = sampling_step(window_, options_.camshift);
     roi_.x0 -= roi_.x0 % step, roi_.y0 -= roi_.y0 % step;
     (void)back_project(histogram_, image, roi_, probability_.view(), step);
     const ImageView<const Scalar> sub =
         ImageView<const Scalar>(probability_.view()).sub_view(roi_.x0, roi_.y0, roi_.x1 - roi_.x0 + 1, roi_.y1 - roi_.y0 + 1);
     Window<Scalar> start = window_;
     start.cx -= Scalar(roi_.x0), start.cy -= Scalar(roi_.y0);
-    r = camshift(sub, start, camshift_options);
+    r = camshift(sub, start, options_.camshift);
     r.window.cx += Scalar(roi_.x0), r.window.cy += Scalar(roi_.y0);
     r.ellipse.cx += Scalar(roi_.x0), r.ellipse.cy += Scalar(roi_.y0);
     return r;
@@ -394,10 +387,8 @@ class ColorTracker {
     roi_ = PixelBox::whole(W, H);
     const int w = std::clamp(int(std::lround(double(window_.width))), 1, W),
               h = std::clamp(int(std::lround(double(window_.height))), 1, H);
-    CamShiftOptions camshift_options = options_.camshift;
-    camshift_options.mean_shift.step = sampling_step(Window<Scalar>{0, 0, Scalar(w), Scalar(h)}, camshift_options);
-    camshift_options.sampling_side = 0;
-    const int k = camshift_options.mean_shift.step;
+    // camshift() reads the w x h start window on this grid.
+    const int k = sampling_step(Window<Scalar>{0, 0, Scalar(w), Scalar(h)}, options_.camshift);
     (void)back_project(histogram_, image, roi_, probability_.view(), k);
     // Sample (i k, j k) is cell (i, j); integral_ holds (W + 1) (H + 1) >= the cells' entries.
     const int cells_x = (W + k - 1) / k, cells_y = (H + k - 1) / k;
@@ -424,7 +415,7 @@ class ColorTracker {
         if (m > best) best = m, bi = i, bj = j;
       }
     const Window<Scalar> start{Scalar(bi * k + (w - 1) / 2.0), Scalar(bj * k + (h - 1) / 2.0), Scalar(w), Scalar(h)};
-    return camshift(ImageView<const Scalar>(probability_.view()), start, camshift_options);
+    return camshift(ImageView<const Scalar>(probability_.view()), start, options_.camshift);
   }
 
   /// Blends into the histogram, at histogram_rate, a fresh one of the box of 0.7 times the

@@ -61,6 +61,9 @@ struct Reciprocals {
 inline constexpr Reciprocals<30> kInverse30{};
 inline constexpr Reciprocals<255> kInverse255{};
 
+/// The first multiple of step at or after v (v >= 0): where a sampling grid starts.
+constexpr int first_on_grid(int v, int step) noexcept { return (v + step - 1) / step * step; }
+
 }  // namespace detail
 
 /// The hexcone hue, saturation and value of an RGB pixel (formula in the file comment), rounded.
@@ -376,7 +379,7 @@ Status back_project(const Histogram& histogram, ImageView<const Rgb8> image, Pix
   if (r.empty()) return Status(StatusCode::OutOfImage, "track2d::back_project: the region is outside the image");
   std::array<Scalar, Histogram::kBins + 1> table{};  // the bins, and 0 for a masked pixel
   for (int k = 0; k < Histogram::kBins; ++k) table[std::size_t(k)] = Scalar(histogram.bins()[std::size_t(k)]);
-  const int x_first = (r.x0 + step - 1) / step * step, y_first = (r.y0 + step - 1) / step * step;
+  const int x_first = detail::first_on_grid(r.x0, step), y_first = detail::first_on_grid(r.y0, step);
   for (int y = y_first; y <= r.y1; y += step) {
     const Rgb8* in = image.row(y);
     Scalar* out = probability.row(y);
