@@ -14,6 +14,7 @@
 // (intersection over union) of the two trackers' windows. --csv writes, per frame, both windows
 // (x y w h of the bounding box of each tracker's ellipse), posekit's state and both times.
 #include "../examples/io/cli.hpp"
+#include "../examples/io/color_flags.hpp"
 #include "../examples/io/rgbd_io.hpp"
 
 #include <posekit/track2d/camshift.hpp>
@@ -101,7 +102,7 @@ bool load(const std::string& path, Image<Rgb8>& frame, cv::Mat& rgb, std::string
 /// The comparison with posekit's histogram type `Histogram`; the exit status.
 template <typename Histogram>
 int run(const std::string& pattern, const PixelBox& start, int first, int last, const std::string& csv_path,
-        bool background_weighted, int grow, track2d::BackgroundWeighting rule, float rate, int sampling_side) {
+        const posekit_examples::ColorTrackerFlags& colour) {
   cv::setNumThreads(1);
   Image<Rgb8> frame;
   cv::Mat rgb;
@@ -110,13 +111,7 @@ int run(const std::string& pattern, const PixelBox& start, int first, int last, 
     std::fprintf(stderr, "%s\n", error.c_str());
     return 1;
   }
-  typename track2d::ColorTracker<Histogram, float>::Options options;
-  options.background_weighted = background_weighted;
-  options.background_rule = rule;
-  options.histogram_rate = rate;
-  options.camshift.grow = grow;
-  options.camshift.sampling_side = sampling_side;
-  track2d::ColorTracker<Histogram, float> tracker(Histogram{}, options);
+  track2d::ColorTracker<Histogram, float> tracker(Histogram{}, colour.options<Histogram>());
   if (const Status s = tracker.start(frame.view(), start); !s) {
     std::fprintf(stderr, "posekit could not start: %s\n", s.message());
     return 1;
@@ -196,26 +191,14 @@ int run(const std::string& pattern, const PixelBox& start, int first, int last, 
 int main(int argc, char** argv) {
   CLI::App app{"posekit's ColorTracker beside OpenCV's CAMSHIFT demo, same frames, window and histogram"};
   std::string pattern, window_text, csv_path;
-  int first = 0, last = -1, grow = 10, sampling_side = 64;
-  float rate = 0;
-  bool hue_saturation = false, no_background = false, rgb = false, posterior = false, contrast = false;
+  int first = 0, last = -1;
+  posekit_examples::ColorTrackerFlags colour;
   app.add_option("--frames", pattern, "colour frames, a printf pattern such as frame_%04d.png")->required();
   app.add_option("--window", window_text, "start window \"x y w h\" (top-left corner, size; pixels)")->required();
   app.add_option("--first", first, "first frame number")->check(posekit_examples::non_negative());
   app.add_option("--last", last, "last frame number (default: until a frame is missing)");
   app.add_option("--csv", csv_path, "per-frame windows, states and times");
-  app.add_flag("--hue-saturation", hue_saturation, "posekit: a 16 x 8 hue-saturation histogram instead of 16 hue bins");
-  app.add_option("--histogram-rate", rate, "posekit: the histogram follows Tracking frames at this rate")
-      ->check(CLI::Range(0.0, 1.0));
-  app.add_flag("--rgb", rgb, "posekit: a 16 x 16 x 16 RGB histogram (no conversion)");
-  app.add_flag("--posterior", posterior, "posekit: the object-surround posterior weighting instead of Comaniciu's");
-  app.add_flag("--contrast", contrast, "posekit: the colour-contrast weighting instead of Comaniciu's");
-  app.add_flag("--no-background-weighting", no_background, "posekit: the histogram without Comaniciu's background weighting");
-  app.add_option("--grow", grow, "posekit: CAMSHIFT's moments over the window grown by this many pixels")
-      ->check(CLI::Range(0, 100));
-  app.add_option("--sampling-side", sampling_side,
-                 "posekit: windows longer than twice this are read on a grid keeping this many samples a side (0: every pixel)")
-      ->check(CLI::NonNegativeNumber);
+  colour.add_to(app, "posekit: ");
   if (const int rc = posekit_examples::parse(app, argc, argv); rc >= 0) return rc;
   PixelBox start;
   if (!posekit_examples::parse_pixel_window(window_text, start)) {
@@ -226,13 +209,6 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "--frames: %s needs one integer conversion such as %%04d\n", pattern.c_str());
     return 2;
   }
-  const auto rule = contrast    ? track2d::BackgroundWeighting::Contrast
-                    : posterior ? track2d::BackgroundWeighting::Posterior
-                                : track2d::BackgroundWeighting::MinRatio;
-  if (rgb)
-    return run<track2d::RgbHistogram<4>>(pattern, start, first, last, csv_path, !no_background, grow, rule, rate, sampling_side);
-  return hue_saturation ? run<track2d::ColorHistogram<16, 8>>(pattern, start, first, last, csv_path, !no_background, grow, rule,
-                                                              rate, sampling_side)
-                        : run<track2d::ColorHistogram<16>>(pattern, start, first, last, csv_path, !no_background, grow, rule,
-                                                           rate, sampling_side);
+  return colour.with_histogram(
+      [&](auto prototype) { return run<decltype(prototype)>(pattern, start, first, last, csv_path, colour); });
 }

@@ -22,6 +22,7 @@
 #include <posekit/track2d/camshift.hpp>
 
 #include "io/cli.hpp"
+#include "io/color_flags.hpp"
 #include "io/overlay.hpp"
 #include "io/rgbd_io.hpp"
 
@@ -143,9 +144,7 @@ int main(int argc, char** argv) {
   CLI::App app{"Follow an object's colours through a video with posekit's CAMSHIFT, from a start window"};
   Settings s;
   std::string window_text, blank_text;
-  bool hue_saturation = false, rgb = false, posterior = false, contrast = false, no_background = false;
-  int grow = 10, sampling_side = 64;
-  float histogram_rate = 0;
+  posekit_examples::ColorTrackerFlags colour;
   double margin = 0.5;
   app.add_option("--frames", s.pattern, "frames: printf pattern of colour PNG/JPG/PPM, e.g. dir/frame_%04d.png")->required();
   app.add_option("--window", window_text, "the start window on the first frame: \"x y w h\" (top-left corner, size; pixels)")
@@ -156,19 +155,9 @@ int main(int argc, char** argv) {
   app.add_option("--csv", s.csv_path, "write per-frame figures (CSV)");
   app.add_option("--overlay", s.overlay_dir, "write overlay PNGs into this directory (must exist)");
   app.add_option("--every", s.every, "overlay every K frames")->check(posekit_examples::positive());
-  app.add_flag("--hue-saturation", hue_saturation, "a 16 x 8 hue-saturation histogram instead of 16 hue bins");
-  app.add_flag("--rgb", rgb, "a 16 x 16 x 16 RGB histogram (no colour conversion, no pixel masked)");
-  app.add_flag("--posterior", posterior, "weigh the histogram by the object-surround posterior instead of Comaniciu's rule");
-  app.add_flag("--contrast", contrast, "weigh the histogram by the colours' contrast between the window and its surround");
-  app.add_option("--histogram-rate", histogram_rate, "blend in a fresh histogram of each Tracking frame at this rate")
-      ->check(CLI::Range(0.0, 1.0));
-  app.add_flag("--no-background-weighting", no_background, "the histogram without weighting by the colours around the window");
-  app.add_option("--grow", grow, "pixels the window grows by for CAMSHIFT's moments")->check(CLI::Range(0, 100));
+  colour.add_to(app);
   app.add_option("--search-margin", margin, "the back-projected region: the window grown by this times its larger side")
       ->check(CLI::Range(0.0, 4.0));
-  app.add_option("--sampling-side", sampling_side,
-                 "windows longer than twice this are read on a grid keeping this many samples a side (0: every pixel)")
-      ->check(CLI::Range(0, 10000));
   app.add_option("--blank-frames", blank_text, "frames to replace by black ones, e.g. \"21-30,40\" (tests re-acquisition)");
   if (const int code = posekit_examples::parse(app, argc, argv); code >= 0) return code;
   if (!posekit_examples::parse_pixel_window(window_text, s.start)) {
@@ -183,22 +172,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "--blank-frames: expected frames and ranges such as \"21-30,40\", got \"%s\"\n", blank_text.c_str());
     return 2;
   }
-  const auto options = [&](auto prototype) {
-    typename posekit::track2d::ColorTracker<decltype(prototype), float>::Options o;
-    o.background_weighted = !no_background;
-    o.camshift.grow = grow;
-    o.camshift.sampling_side = sampling_side;
-    o.search_margin = margin;
-    o.histogram_rate = histogram_rate;
-    using posekit::track2d::BackgroundWeighting;
-    o.background_rule = contrast    ? BackgroundWeighting::Contrast
-                        : posterior ? BackgroundWeighting::Posterior
-                                    : BackgroundWeighting::MinRatio;
-    return o;
-  };
-  using Hue = posekit::track2d::ColorHistogram<16>;
-  using HueSat = posekit::track2d::ColorHistogram<16, 8>;
-  using Rgb = posekit::track2d::RgbHistogram<4>;
-  if (rgb) return run<Rgb>(s, options(Rgb{}));
-  return hue_saturation ? run<HueSat>(s, options(HueSat{})) : run<Hue>(s, options(Hue{}));
+  return colour.with_histogram([&](auto prototype) {
+    using Histogram = decltype(prototype);
+    auto options = colour.options<Histogram>();
+    options.search_margin = margin;
+    return run<Histogram>(s, options);
+  });
 }
