@@ -274,6 +274,7 @@ class Tracker {
     const Isometry3<Scalar> T_pred = se3::normalized(prior ? *prior : motion_.predict());
     Isometry3<Scalar> T = T_pred;
     Status solved = Status::ok();
+    const int needed = min_rounds();
     for (int round = 0; round < options_.rounds && solved; ++round) {
       report.rounds = round + 1;
       if (Status s = prepare_all(frame, T, round, report); !s) {
@@ -283,7 +284,7 @@ class Tracker {
       }
       const Isometry3<Scalar> T_before = T;
       solved = any_active(report) ? solve(T, report) : Status(StatusCode::TooFewCorrespondences, "no modality has data");
-      if (solved && round + 1 >= min_rounds() && settled(T_before, T)) break;
+      if (solved && round + 1 >= needed && settled(T_before, T)) break;
     }
     judge(solved.is_ok(), T, T_pred, report);
     if (report.state == TrackingState::Lost)
