@@ -102,6 +102,58 @@ TEMPLATE_TEST_CASE("WindowSegmenter: the box on a floor without the floor, nor t
   CHECK(WindowSegmenter<S>(bad).segment(vertices, window, segment).code() == StatusCode::InvalidArgument);
 }
 
+TEMPLATE_TEST_CASE("WindowSegmenter: a floor holding a quarter of the surround is removed, however few samples certify it",
+                   "[depth][init]", float, double) {
+  using S = TestType;
+  // A box (front face at z = 0.8 m) standing on a floor 0.2 m below the camera's axis, with
+  // clutter behind it (each pixel at a random depth in 1.0-1.6 m, no plane). The floor holds
+  // 24 % of the surround's points: RANSAC's 200 samples find it, but 99 % confidence in it
+  // would need 28 %; the segmenter judges a plane by its share (min_plane_share 0.2), so the
+  // search is a budget (RansacOptions::refuse_unconverged off) and the floor goes.
+  Image<Vector3<S>> vertices(60, 40, Vector3<S>::Zero());
+  Random random(3);
+  const S floor_y = S(0.2);
+  for (int y = 0; y < 40; ++y)
+    for (int x = 0; x < 60; ++x) {
+      const Vector3<S> ray((S(x) - S(29.5)) / S(50), (S(y) - S(19.5)) / S(50), S(1));
+      S z = S(1) + S(0.6) * S(random.uniform());
+      if (ray.y() > S(0)) z = std::min(z, floor_y / ray.y());
+      const Vector3<S> p = ray * S(0.8);
+      if (std::abs(p.x()) < S(0.08) && p.y() > S(-0.1) && p.y() < floor_y && z > S(0.8)) z = S(0.8);
+      vertices(x, y) = ray * z;
+    }
+  const PixelBox window{18, 10, 41, 39};  // the face spans x 25-34, y 14 to the floor; the floor in front
+  WindowSegmenter<S> segmenter;
+  WindowSegment<S> segment;
+  REQUIRE(segmenter.segment(vertices, window, segment));
+  CHECK(segment.planes_removed == 1);
+  CHECK(segment.box.x0 >= 24);  // with the floor kept, the segment is the floor and the face: x 18-41
+  CHECK(segment.box.x1 <= 35);
+  CHECK(std::abs(segment.centroid.z() - S(0.8)) < S(0.002));
+
+  // The same search with confidence demanded: NotConverged, and the plane left as it was.
+  std::vector<Vector3<S>> ring, scratch;
+  for (int y = 0; y < 40; ++y)
+    for (int x = 6; x < 54; ++x)
+      if (!window.contains(x, y)) ring.push_back(vertices(x, y));
+  detail::PlaneProblem<S> problem{ring.data(), ring.size(), &scratch};
+  solve::RansacOptions<S> options;
+  options.threshold = S(0.01);
+  options.max_iterations = options.min_iterations = 200;
+  options.seed = 1;
+  typename detail::PlaneProblem<S>::Hypothesis plane = decltype(plane)::Zero(), untouched = plane;
+  solve::RansacSummary<S> summary;
+  CHECK(solve::Ransac<detail::PlaneProblem<S>>(options).estimate(problem, plane, summary).code() == StatusCode::NotConverged);
+  CHECK(summary.required_iterations > 200);
+  CHECK(plane == untouched);
+  options.refuse_unconverged = false;
+  REQUIRE(solve::Ransac<detail::PlaneProblem<S>>(options).estimate(problem, plane, summary));
+  CHECK(summary.inlier_ratio > S(0.2));
+  CHECK(summary.inlier_ratio < S(0.28));
+  CHECK(std::abs(std::abs(plane(1)) - S(1)) < S(1e-3));     // the floor's normal is the y axis
+  CHECK(std::abs(std::abs(plane(3)) - floor_y) < S(1e-3));  // 0.2 m from the camera
+}
+
 TEMPLATE_TEST_CASE("WindowInitializer: the synthetic part's pose from its window alone, then tracked", "[depth][init]", float,
                    double) {
   using S = TestType;

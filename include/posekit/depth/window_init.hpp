@@ -203,13 +203,13 @@ class WindowSegmenter {
 
  private:
   /// propose()'s planes: as many samples as 99 % confidence needs, up to 2000, since the
-  /// later planes of a whole scene hold a few per cent of its points.
+  /// later planes of a whole scene hold a few per cent of its points. Both searches are
+  /// budgets (refuse_unconverged off): a plane counts by the share of points it holds
+  /// (min_plane_share, proposal_plane_share), which remove_support_planes checks, not by the
+  /// confidence that no better plane exists; 200 samples reach 99 % only above a 28 % share.
   static solve::RansacOptions<Scalar> proposal_ransac_options(const Options& o) {
-    solve::RansacOptions<Scalar> r;
-    r.threshold = o.plane_threshold;
+    solve::RansacOptions<Scalar> r = ransac_options(o);
     r.max_iterations = std::max(2000, o.plane_iterations);
-    r.min_iterations = o.plane_iterations;
-    r.seed = o.seed;
     return r;
   }
   static solve::RansacOptions<Scalar> ransac_options(const Options& o) {
@@ -217,6 +217,7 @@ class WindowSegmenter {
     r.threshold = o.plane_threshold;
     r.max_iterations = r.min_iterations = o.plane_iterations;
     r.seed = o.seed;
+    r.refuse_unconverged = false;
     return r;
   }
 

@@ -49,6 +49,10 @@ struct RansacOptions {
   int min_iterations = 0;            ///< samples drawn at least
   std::uint64_t seed = 0;            ///< the sample sequence's seed
   bool local_optimization = true;    ///< refine each new best on its inliers (when the problem can)
+  /// false: a search within a budget of max_iterations samples, whose caller judges the result
+  /// itself (e.g. a plane must hold a share of the points): the best hypothesis is returned Ok
+  /// however low its inlier ratio, and summary.required_iterations says what confidence needed.
+  bool refuse_unconverged = true;
 };
 
 template <typename Scalar>
@@ -116,7 +120,8 @@ class Ransac {
   /// Ok with `best` written, or: the options' InvalidArgument; TooFewCorrespondences when the
   /// problem has fewer than k items or no hypothesis has k inliers; NotConverged when the
   /// iteration cap came before the confidence (the best inlier ratio is too low for it:
-  /// summary.required_iterations says how many it needs). `best` is unchanged unless Ok.
+  /// summary.required_iterations says how many it needs), unless refuse_unconverged is false.
+  /// `best` is unchanged unless Ok.
   Status estimate(Problem& problem, Hypothesis& best, RansacSummary<Scalar>& summary) {
     summary = RansacSummary<Scalar>();
     if (Status s = validate(options_); !s) return summary.status = s;
@@ -152,7 +157,7 @@ class Ransac {
     optimize_locally(problem, t2, candidate, best_cost, best_inliers, summary, 1);
     summary.cost = score(problem, candidate, t2, summary.inliers, &inlier_mask_);
     summary.inlier_ratio = Scalar(summary.inliers) / Scalar(n);
-    if (summary.required_iterations > options_.max_iterations)
+    if (options_.refuse_unconverged && summary.required_iterations > options_.max_iterations)
       return summary.status = Status(StatusCode::NotConverged, "RANSAC: the inlier ratio is too low for max_iterations");
     best = candidate;
     return summary.status = Status::ok();
