@@ -8,6 +8,11 @@
 //   camshift_vs_opencv --frames PATTERN --window "x y w h" [--first N] [--last N] [--csv FILE]
 //                      [--hue-saturation | --rgb] [--posterior | --contrast] [--histogram-rate R]
 //                      [--no-background-weighting] [--grow PX] [--sampling-side PX]
+//                      [--depth PATTERN --depth-scale S --intrinsics "fx fy cx cy"]
+//
+// With --depth (16-bit PNGs registered to the colour frames), posekit's side is the RGB-D
+// window tracker (track2d/rgbd_window.hpp: the colour picks the surface, the depth delineates
+// it), timed with its depth processing; OpenCV's stays colour-only. Depth decoding is not timed.
 //
 // Prints the median ms per frame of each and their ratio, posekit's states (Tracking /
 // Uncertain / Lost, first Lost frame, re-acquisitions), OpenCV's window resets, and the overlap
@@ -17,7 +22,9 @@
 #include "../examples/io/color_flags.hpp"
 #include "../examples/io/rgbd_io.hpp"
 
+#include <posekit/camera/camera.hpp>
 #include <posekit/track2d/camshift.hpp>
+#include <posekit/track2d/rgbd_window.hpp>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -91,6 +98,61 @@ struct OpenCvCamShift {
   }
 };
 
+/// The registered depth frames (--depth) and the colour camera they are measured along.
+struct DepthInput {
+  std::string pattern;
+  float scale = 0.001f;
+  std::string intrinsics;
+  bool used() const { return !pattern.empty(); }
+};
+
+/// posekit's side: CAMSHIFT on colour (ColorTracker), or with depth the RGB-D window tracker,
+/// both reporting as ColorTracker does (the window and state the RGB-D tracker settles on).
+template <typename Histogram>
+class PosekitSide {
+ public:
+  PosekitSide(const posekit_examples::ColorTrackerFlags& flags, const DepthInput& depth)
+      : colour_(Histogram{}, flags.options<Histogram>()), rgbd_(Histogram{}, rgbd_options(flags)), input_(depth) {}
+
+  /// Reads frame k's depth (not timed); false with `error` naming the file.
+  bool load_depth(int k, std::string& error) {
+    return !input_.used() ||
+           posekit_examples::read_depth(posekit_examples::format_frame(input_.pattern, k), input_.scale, depth_, error);
+  }
+  Status start(const Image<Rgb8>& frame, const PixelBox& window) {
+    if (!input_.used()) return colour_.start(frame.view(), window);
+    float fx = 0, fy = 0, cx = 0, cy = 0;
+    if (!posekit_examples::parse_intrinsics(input_.intrinsics, fx, fy, cx, cy))
+      return Status(StatusCode::InvalidArgument, "--intrinsics: expected \"fx fy cx cy\"");
+    const camera::PinholeCamera<float> camera(camera::Pinhole<float>(fx, fy, cx, cy, frame.width(), frame.height()));
+    return rgbd_.start(camera, frame.view(), depth_.view(), window);
+  }
+  track2d::ColorTrackReport<float> track(const Image<Rgb8>& frame) {
+    if (!input_.used()) return colour_.track(frame.view());
+    const track2d::RgbdWindowReport<float> r = rgbd_.track(frame.view(), depth_.view());
+    track2d::ColorTrackReport<float> out = r.colour;
+    out.status = r.status;
+    out.state = r.state;
+    out.window = r.window;
+    return out;
+  }
+  const char* name() const {
+    return input_.used() ? "posekit RgbdWindowTracker (colour + depth)" : "posekit ColorTracker (region around the window)";
+  }
+
+ private:
+  static typename track2d::RgbdWindowTracker<Histogram, float>::Options rgbd_options(
+      const posekit_examples::ColorTrackerFlags& f) {
+    typename track2d::RgbdWindowTracker<Histogram, float>::Options o;
+    o.colour = f.options<Histogram>();
+    return o;
+  }
+  track2d::ColorTracker<Histogram, float> colour_;
+  track2d::RgbdWindowTracker<Histogram, float> rgbd_;
+  DepthInput input_;
+  Image<float> depth_;
+};
+
 /// The frame for posekit and the same bytes as a cv::Mat for OpenCV.
 bool load(const std::string& path, Image<Rgb8>& frame, cv::Mat& rgb, std::string& error) {
   if (!posekit_examples::read_rgb(path, frame, error)) return false;
@@ -102,17 +164,17 @@ bool load(const std::string& path, Image<Rgb8>& frame, cv::Mat& rgb, std::string
 /// The comparison with posekit's histogram type `Histogram`; the exit status.
 template <typename Histogram>
 int run(const std::string& pattern, const PixelBox& start, int first, int last, const std::string& csv_path,
-        const posekit_examples::ColorTrackerFlags& colour) {
+        const posekit_examples::ColorTrackerFlags& colour, const DepthInput& depth) {
   cv::setNumThreads(1);
   Image<Rgb8> frame;
   cv::Mat rgb;
   std::string error;
-  if (!load(posekit_examples::format_frame(pattern, first), frame, rgb, error)) {
+  PosekitSide<Histogram> tracker(colour, depth);
+  if (!load(posekit_examples::format_frame(pattern, first), frame, rgb, error) || !tracker.load_depth(first, error)) {
     std::fprintf(stderr, "%s\n", error.c_str());
     return 1;
   }
-  track2d::ColorTracker<Histogram, float> tracker(Histogram{}, colour.options<Histogram>());
-  if (const Status s = tracker.start(frame.view(), start); !s) {
+  if (const Status s = tracker.start(frame, start); !s) {
     std::fprintf(stderr, "posekit could not start: %s\n", s.message());
     return 1;
   }
@@ -134,7 +196,7 @@ int run(const std::string& pattern, const PixelBox& start, int first, int last, 
   TrackingState previous = TrackingState::Tracking;
   for (int k = first + 1; last < 0 || k <= last; ++k) {
     const std::string path = posekit_examples::format_frame(pattern, k);
-    if (!load(path, frame, rgb, error)) {
+    if (!load(path, frame, rgb, error) || !tracker.load_depth(k, error)) {
       if (last >= 0) {
         std::fprintf(stderr, "%s\n", error.c_str());
         return 1;
@@ -142,7 +204,7 @@ int run(const std::string& pattern, const PixelBox& start, int first, int last, 
       break;
     }
     auto t0 = Clock::now();
-    const track2d::ColorTrackReport<float> r = tracker.track(frame.view());
+    const track2d::ColorTrackReport<float> r = tracker.track(frame);
     const double a = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
     t0 = Clock::now();
     const cv::RotatedRect box = cv_tracker.track(rgb);
@@ -176,7 +238,7 @@ int run(const std::string& pattern, const PixelBox& start, int first, int last, 
   const double pa = median(ms_posekit), pb = median(ms_opencv);
   std::printf("%d frames of %dx%d, one thread\n", frames, frame.width(), frame.height());
   std::printf("| tracker | median ms per frame | ratio |\n|---|---|---|\n");
-  std::printf("| posekit ColorTracker (region around the window) | %.3f | %.2f |\n", pa, pa / pb);
+  std::printf("| %s | %.3f | %.2f |\n", tracker.name(), pa, pa / pb);
   std::printf("| OpenCV demo (cvtColor + inRange + calcBackProject + CamShift, whole frame) | %.3f | 1 |\n", pb);
   std::printf("posekit: Tracking %d, Uncertain %d, Lost %d; first Lost frame %d; re-acquisitions %d\n", tracking, uncertain, lost,
               first_lost, reacquired);
@@ -199,6 +261,11 @@ int main(int argc, char** argv) {
   app.add_option("--last", last, "last frame number (default: until a frame is missing)");
   app.add_option("--csv", csv_path, "per-frame windows, states and times");
   colour.add_to(app, "posekit: ");
+  DepthInput depth;
+  app.add_option("--depth", depth.pattern,
+                 "posekit: depth frames registered to the colour ones (16-bit PNG pattern): the RGB-D window tracker");
+  app.add_option("--depth-scale", depth.scale, "metres per raw depth unit")->check(CLI::PositiveNumber);
+  app.add_option("--intrinsics", depth.intrinsics, "\"fx fy cx cy\" of the colour camera (with --depth)");
   if (const int rc = posekit_examples::parse(app, argc, argv); rc >= 0) return rc;
   PixelBox start;
   if (!posekit_examples::parse_pixel_window(window_text, start)) {
@@ -209,6 +276,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "--frames: %s needs one integer conversion such as %%04d\n", pattern.c_str());
     return 2;
   }
+  if (depth.used() && (!posekit_examples::valid_pattern(depth.pattern) || depth.intrinsics.empty())) {
+    std::fprintf(stderr, "--depth: %s needs one integer conversion such as %%04d, and --intrinsics\n", depth.pattern.c_str());
+    return 2;
+  }
   return colour.with_histogram(
-      [&](auto prototype) { return run<decltype(prototype)>(pattern, start, first, last, csv_path, colour); });
+      [&](auto prototype) { return run<decltype(prototype)>(pattern, start, first, last, csv_path, colour, depth); });
 }

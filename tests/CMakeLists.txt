@@ -49,6 +49,7 @@ add_executable(posekit_tests
   test_edge_texture.cpp
   test_track2d.cpp
   test_window_init.cpp
+  test_rgbd_window.cpp
   test_particle_filter.cpp
   test_edge_likelihood.cpp
   test_color_likelihood.cpp
@@ -64,7 +65,7 @@ posekit_unity_group(depth test_render.cpp test_depth.cpp)
 posekit_unity_group(track test_dense_depth.cpp test_projective_depth.cpp test_joint.cpp)
 posekit_unity_group(edge test_edge.cpp test_edge_texture.cpp)
 posekit_unity_group(track2d test_track2d.cpp)
-posekit_unity_group(window_init test_window_init.cpp)
+posekit_unity_group(window_init test_window_init.cpp test_rgbd_window.cpp)
 posekit_unity_group(particle_filter test_particle_filter.cpp)
 posekit_unity_group(edge_likelihood test_edge_likelihood.cpp)
 posekit_unity_group(color_likelihood test_color_likelihood.cpp)

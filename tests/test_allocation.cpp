@@ -2,6 +2,7 @@
 // scale estimate, the PnP solvers with no guess, kd-tree queries, a second ICP align() of a same-sized source. Counts calls of the global operator new while a flag is set.
 #include "icp_scene.hpp"
 #include "pnp_scene.hpp"
+#include "tabletop_scene.hpp"
 #include "two_object_scene.hpp"
 
 #include <posekit/depth/dense.hpp>
@@ -30,6 +31,7 @@
 #include <posekit/solve/gauss_newton.hpp>
 #include <posekit/track/tracker.hpp>
 #include <posekit/track2d/camshift.hpp>
+#include <posekit/track2d/rgbd_window.hpp>
 
 #include <catch2/catch.hpp>
 
@@ -183,6 +185,31 @@ TEST_CASE("colour tracking allocates nothing after start()", "[alloc][track2d]")
   REQUIRE(adaptive.start(first.view(), PixelBox{35, 45, 65, 75}));
   CHECK(allocations_in([&] { report = adaptive.track(second.view()); }) == 0);
   CHECK(report.state == TrackingState::Tracking);
+}
+
+TEST_CASE("the RGB-D window tracker allocates nothing after its first frames", "[alloc][track2d]") {
+  using namespace posekit::track2d;
+  posekit_test::TabletopScene<float> scene;
+  Image<Rgb8> colour;
+  Image<float> depth;
+  float centroid[2];
+  PixelBox silhouette;
+  scene.render(0, colour, depth, centroid, &silhouette);
+  RgbdWindowTracker<RgbHistogram<4>, float>::Options options;
+  options.colour.background_rule = BackgroundWeighting::Contrast;
+  options.colour.histogram_rate = 0.2f;
+  RgbdWindowTracker<RgbHistogram<4>, float> tracker(RgbHistogram<4>{}, options);
+  REQUIRE(tracker.start(scene.camera(), colour.view(), depth.view(), silhouette));
+  for (int k = 1; k <= 3; ++k) {  // the surface list and the hull reach their size
+    scene.render(k, colour, depth, centroid);
+    REQUIRE(tracker.track(colour.view(), depth.view()).delineated);
+  }
+  for (int k = 4; k <= 6; ++k) {
+    scene.render(k, colour, depth, centroid);
+    RgbdWindowReport<float> r;
+    CHECK(allocations_in([&] { r = tracker.track(colour.view(), depth.view()); }) == 0);
+    CHECK(r.delineated);
+  }
 }
 
 TEST_CASE("kd-tree queries allocate nothing", "[alloc]") {

@@ -84,3 +84,4 @@
 #include <posekit/track/tracker.hpp>
 #include <posekit/track2d/camshift.hpp>
 #include <posekit/track2d/histogram.hpp>
+#include <posekit/track2d/rgbd_window.hpp>

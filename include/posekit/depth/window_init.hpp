@@ -78,6 +78,55 @@ struct WindowSegment {
 };
 
 namespace detail {
+/// The least-squares plane (n, d), |n| = 1, of n points (n >= 3): through their centroid, normal
+/// to their scatter's least eigenvector. False for fewer than 3 points or a failed eigensolve.
+template <typename Scalar>
+bool fit_plane(const Vector3<Scalar>* points, std::size_t n, Eigen::Matrix<Scalar, 4, 1>& plane) {
+  if (n < 3) return false;
+  Eigen::Vector3d c;
+  const Eigen::Matrix3d A = geometry::centred_scatter(points, n, c);
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(A);
+  if (eig.info() != Eigen::Success) return false;
+  const Eigen::Vector3d normal = eig.eigenvectors().col(0);
+  plane.template head<3>() = normal.cast<Scalar>();
+  plane(3) = Scalar(-normal.dot(c));
+  return true;
+}
+
+/// Labels the 4-connected surfaces of `box` (map pixels): every pixel whose label is
+/// `unlabelled` gets the label 0, 1, ... of its surface, neighbours joining when their depths
+/// differ by at most max_gap z. Labels are indexed (y - origin_y) stride + (x - origin_x);
+/// visit(label, x, y) is called once per pixel labelled. Returns the number of surfaces.
+template <typename Scalar, typename Visit>
+std::int32_t label_connected(const Image<Vector3<Scalar>>& vertices, const PixelBox& box, std::vector<std::int32_t>& labels,
+                             int stride, int origin_x, int origin_y, std::vector<std::int32_t>& stack, Scalar max_gap,
+                             std::int32_t unlabelled, Visit&& visit) {
+  const auto index = [&](int x, int y) { return std::size_t((y - origin_y) * stride + (x - origin_x)); };
+  std::int32_t surfaces = 0;
+  for (int y0 = box.y0; y0 <= box.y1; ++y0)
+    for (int x0 = box.x0; x0 <= box.x1; ++x0) {
+      if (labels[index(x0, y0)] != unlabelled) continue;
+      const std::int32_t label = surfaces++;
+      labels[index(x0, y0)] = label;
+      stack.clear();
+      stack.push_back(y0 * vertices.width() + x0);
+      while (!stack.empty()) {
+        const int x = stack.back() % vertices.width(), y = stack.back() / vertices.width();
+        stack.pop_back();
+        visit(label, x, y);
+        const Scalar z = vertices(x, y).z();
+        const std::array<std::array<int, 2>, 4> next{{{x - 1, y}, {x + 1, y}, {x, y - 1}, {x, y + 1}}};
+        for (const auto& q : next) {
+          if (!box.contains(q[0], q[1]) || labels[index(q[0], q[1])] != unlabelled) continue;
+          if (std::abs(vertices(q[0], q[1]).z() - z) > max_gap * z) continue;
+          labels[index(q[0], q[1])] = label;
+          stack.push_back(q[1] * vertices.width() + q[0]);
+        }
+      }
+    }
+  return surfaces;
+}
+
 /// A plane n . p + d = 0 through 3 points, for solve::Ransac; refined by least squares.
 template <typename Scalar_>
 struct PlaneProblem {
@@ -107,14 +156,7 @@ struct PlaneProblem {
     if (n < 3 || scratch == nullptr) return false;
     scratch->clear();
     for (std::size_t k = 0; k < n; ++k) scratch->push_back(points[inliers[k]]);
-    Eigen::Vector3d c;
-    const Eigen::Matrix3d A = geometry::centred_scatter(scratch->data(), n, c);
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(A);
-    if (eig.info() != Eigen::Success) return false;
-    const Eigen::Vector3d normal = eig.eigenvectors().col(0);
-    h.template head<3>() = normal.cast<Scalar>();
-    h(3) = Scalar(-normal.dot(c));
-    return true;
+    return fit_plane(scratch->data(), n, h);
   }
 };
 }  // namespace detail
@@ -278,34 +320,14 @@ class WindowSegmenter {
   /// Labels the surfaces of `inner` (labels_ holds kUnlabelled where a point is left) by flood
   /// fill: 4-neighbours whose depths differ by at most max_gap z are one surface.
   void label_surfaces(const Image<Vector3<Scalar>>& vertices, const PixelBox& inner) {
-    const int w = inner.x1 - inner.x0 + 1, h = inner.y1 - inner.y0 + 1;
-    auto at = [&](std::int32_t i) -> const Vector3<Scalar>& { return vertices(inner.x0 + i % w, inner.y0 + i / w); };
     surfaces_.clear();
-    for (std::int32_t seed = 0; seed < w * h; ++seed) {
-      if (labels_[std::size_t(seed)] != kUnlabelled) continue;
-      const auto label = static_cast<std::int32_t>(surfaces_.size());
-      surfaces_.push_back(Surface{});
-      Surface& surface = surfaces_.back();
-      stack_.clear();
-      stack_.push_back(seed);
-      labels_[std::size_t(seed)] = label;
-      while (!stack_.empty()) {
-        const std::int32_t i = stack_.back();
-        stack_.pop_back();
-        const Vector3<Scalar>& p = at(i);
-        ++surface.points;
-        surface.sum += p.template cast<double>();
-        const int x = i % w, y = i / w;
-        const std::array<std::int32_t, 4> next{x > 0 ? i - 1 : -1, x + 1 < w ? i + 1 : -1, y > 0 ? i - w : -1,
-                                               y + 1 < h ? i + w : -1};
-        for (std::int32_t j : next) {
-          if (j < 0 || labels_[std::size_t(j)] != kUnlabelled) continue;
-          if (std::abs(at(j).z() - p.z()) > options_.max_gap * p.z()) continue;
-          labels_[std::size_t(j)] = label;
-          stack_.push_back(j);
-        }
-      }
-    }
+    detail::label_connected(vertices, inner, labels_, inner.x1 - inner.x0 + 1, inner.x0, inner.y0, stack_, options_.max_gap,
+                            kUnlabelled, [&](std::int32_t label, int x, int y) {
+                              if (std::size_t(label) == surfaces_.size()) surfaces_.push_back(Surface{});
+                              Surface& surface = surfaces_[std::size_t(label)];
+                              ++surface.points;
+                              surface.sum += vertices(x, y).template cast<double>();
+                            });
   }
 
   /// Labels the window's surfaces and picks the segment.
