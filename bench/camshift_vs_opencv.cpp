@@ -20,11 +20,10 @@
 // (x y w h of the bounding box of each tracker's ellipse), posekit's state and both times.
 #include "../examples/io/cli.hpp"
 #include "../examples/io/color_flags.hpp"
+#include "../examples/io/color_tracking.hpp"
 #include "../examples/io/rgbd_io.hpp"
 
-#include <posekit/camera/camera.hpp>
 #include <posekit/track2d/camshift.hpp>
-#include <posekit/track2d/rgbd_window.hpp>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -98,61 +97,6 @@ struct OpenCvCamShift {
   }
 };
 
-/// The registered depth frames (--depth) and the colour camera they are measured along.
-struct DepthInput {
-  std::string pattern;
-  float scale = 0.001f;
-  std::string intrinsics;
-  bool used() const { return !pattern.empty(); }
-};
-
-/// posekit's side: CAMSHIFT on colour (ColorTracker), or with depth the RGB-D window tracker,
-/// both reporting as ColorTracker does (the window and state the RGB-D tracker settles on).
-template <typename Histogram>
-class PosekitSide {
- public:
-  PosekitSide(const posekit_examples::ColorTrackerFlags& flags, const DepthInput& depth)
-      : colour_(Histogram{}, flags.options<Histogram>()), rgbd_(Histogram{}, rgbd_options(flags)), input_(depth) {}
-
-  /// Reads frame k's depth (not timed); false with `error` naming the file.
-  bool load_depth(int k, std::string& error) {
-    return !input_.used() ||
-           posekit_examples::read_depth(posekit_examples::format_frame(input_.pattern, k), input_.scale, depth_, error);
-  }
-  Status start(const Image<Rgb8>& frame, const PixelBox& window) {
-    if (!input_.used()) return colour_.start(frame.view(), window);
-    float fx = 0, fy = 0, cx = 0, cy = 0;
-    if (!posekit_examples::parse_intrinsics(input_.intrinsics, fx, fy, cx, cy))
-      return Status(StatusCode::InvalidArgument, "--intrinsics: expected \"fx fy cx cy\"");
-    const camera::PinholeCamera<float> camera(camera::Pinhole<float>(fx, fy, cx, cy, frame.width(), frame.height()));
-    return rgbd_.start(camera, frame.view(), depth_.view(), window);
-  }
-  track2d::ColorTrackReport<float> track(const Image<Rgb8>& frame) {
-    if (!input_.used()) return colour_.track(frame.view());
-    const track2d::RgbdWindowReport<float> r = rgbd_.track(frame.view(), depth_.view());
-    track2d::ColorTrackReport<float> out = r.colour;
-    out.status = r.status;
-    out.state = r.state;
-    out.window = r.window;
-    return out;
-  }
-  const char* name() const {
-    return input_.used() ? "posekit RgbdWindowTracker (colour + depth)" : "posekit ColorTracker (region around the window)";
-  }
-
- private:
-  static typename track2d::RgbdWindowTracker<Histogram, float>::Options rgbd_options(
-      const posekit_examples::ColorTrackerFlags& f) {
-    typename track2d::RgbdWindowTracker<Histogram, float>::Options o;
-    o.colour = f.options<Histogram>();
-    return o;
-  }
-  track2d::ColorTracker<Histogram, float> colour_;
-  track2d::RgbdWindowTracker<Histogram, float> rgbd_;
-  DepthInput input_;
-  Image<float> depth_;
-};
-
 /// The frame for posekit and the same bytes as a cv::Mat for OpenCV.
 bool load(const std::string& path, Image<Rgb8>& frame, cv::Mat& rgb, std::string& error) {
   if (!posekit_examples::read_rgb(path, frame, error)) return false;
@@ -164,12 +108,12 @@ bool load(const std::string& path, Image<Rgb8>& frame, cv::Mat& rgb, std::string
 /// The comparison with posekit's histogram type `Histogram`; the exit status.
 template <typename Histogram>
 int run(const std::string& pattern, const PixelBox& start, int first, int last, const std::string& csv_path,
-        const posekit_examples::ColorTrackerFlags& colour, const DepthInput& depth) {
+        const posekit_examples::ColorTrackerFlags& colour, const posekit_examples::DepthInput& depth) {
   cv::setNumThreads(1);
   Image<Rgb8> frame;
   cv::Mat rgb;
   std::string error;
-  PosekitSide<Histogram> tracker(colour, depth);
+  posekit_examples::ColourTracking<Histogram> tracker(depth, colour.options<Histogram>());
   if (!load(posekit_examples::format_frame(pattern, first), frame, rgb, error) || !tracker.load_depth(first, error)) {
     std::fprintf(stderr, "%s\n", error.c_str());
     return 1;
@@ -261,11 +205,8 @@ int main(int argc, char** argv) {
   app.add_option("--last", last, "last frame number (default: until a frame is missing)");
   app.add_option("--csv", csv_path, "per-frame windows, states and times");
   colour.add_to(app, "posekit: ");
-  DepthInput depth;
-  app.add_option("--depth", depth.pattern,
-                 "posekit: depth frames registered to the colour ones (16-bit PNG pattern): the RGB-D window tracker");
-  app.add_option("--depth-scale", depth.scale, "metres per raw depth unit")->check(CLI::PositiveNumber);
-  app.add_option("--intrinsics", depth.intrinsics, "\"fx fy cx cy\" of the colour camera (with --depth)");
+  posekit_examples::DepthInput depth;
+  depth.add_to(app, "posekit: ");
   if (const int rc = posekit_examples::parse(app, argc, argv); rc >= 0) return rc;
   PixelBox start;
   if (!posekit_examples::parse_pixel_window(window_text, start)) {
@@ -276,8 +217,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "--frames: %s needs one integer conversion such as %%04d\n", pattern.c_str());
     return 2;
   }
-  if (depth.used() && (!posekit_examples::valid_pattern(depth.pattern) || depth.intrinsics.empty())) {
-    std::fprintf(stderr, "--depth: %s needs one integer conversion such as %%04d, and --intrinsics\n", depth.pattern.c_str());
+  if (const std::string e = depth.usage_error(); !e.empty()) {
+    std::fprintf(stderr, "%s\n", e.c_str());
     return 2;
   }
   return colour.with_histogram(

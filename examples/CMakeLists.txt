@@ -356,6 +356,20 @@ if(POSEKIT_BUILD_TESTS)
              COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/tests/cli/check_windows.py color_windows.txt 40 49 --
                      $<TARGET_FILE:track_color> --frames ${POSEKIT_RBT_COLOR}/color_image_%04d.jpg --window "195 243 148 128"
                      --blank-frames 40-49 --windows color_windows.txt)
+    # With the registered depth (track2d/rgbd_window.hpp): the window's centre within 10 px of the
+    # projected silhouette's centroid at track_depth's poses on at least 95 % of the frames.
+    foreach(case "cube;195 243 148 128" "dragon;449 278 134 100")
+      list(GET case 0 object)
+      list(GET case 1 window)
+      add_test(NAME track_color_rbt_${object}_rgbd
+               COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/track2d_rbt.py score ${object}
+                       rbt_${object}_rgbd_windows.txt --poses rbt_${object}_reference.txt --require 0.95 --
+                       $<TARGET_FILE:track_color> --frames ${POSEKIT_RBT_COLOR}/color_image_%04d.jpg --window "${window}"
+                       --depth ${POSEKIT_RBT_COLOR}/../depth/depth_image_%04d.png --depth-scale 0.001
+                       --intrinsics "607.178466796875 607.2342529296875 321.39129638671875 241.91822814941406"
+                       --windows rbt_${object}_rgbd_windows.txt)
+      set_tests_properties(track_color_rbt_${object}_rgbd PROPERTIES FIXTURES_REQUIRED rbt_${object}_reference)
+    endforeach()
   else()
     message(STATUS "posekit: ../shared/data/visp_rbt_rgbd_sequence is absent: track_color_rbt_cube_reacquired is not run")
   endif()

@@ -6,7 +6,7 @@
 //   track_color --frames frames/frame_%04d.png --window "368 210 158 145" --windows windows.txt
 //       [--first N] [--last N] [--csv frames.csv] [--overlay DIR] [--every K]
 //       [--hue-saturation | --rgb] [--posterior | --contrast] [--histogram-rate R] [--no-background-weighting]
-//       [--blank-frames 21-30]
+//       [--blank-frames 21-30] [--depth PATTERN --depth-scale S --intrinsics "fx fy cx cy"]
 //
 // --window: the start window on the first frame, "x y w h" (top-left corner, width, height;
 // pixels). --windows writes one line per frame, the first included: "frame x y w h angle
@@ -16,13 +16,18 @@
 // --csv adds the ellipse (centre, axes), the mass and density ratios, the mean-shift moves,
 // whether the frame was searched whole, the reason and the time. --overlay writes PNGs with the
 // ellipse and the window in the state's colour. --blank-frames replaces the listed frames by
-// black ones. Exit 0 on success, 1 for a file or data error (the message names the file), 2 for
-// a usage error.
+// black ones (and their depth by none). --depth (16-bit PNGs registered to the colour frames,
+// in --depth-scale metres, seen through --intrinsics) runs the RGB-D window tracker
+// (track2d/rgbd_window.hpp): the colour picks the surface, the depth delineates the window;
+// the CSV then adds whether it did and the object's and its base's pixels, and the overlays
+// tint the object's depth pixels (green) and its given-back base (blue). Exit 0 on success, 1
+// for a file or data error (the message names the file), 2 for a usage error.
 
 #include <posekit/track2d/camshift.hpp>
 
 #include "io/cli.hpp"
 #include "io/color_flags.hpp"
+#include "io/color_tracking.hpp"
 #include "io/overlay.hpp"
 #include "io/rgbd_io.hpp"
 
@@ -69,11 +74,33 @@ void draw(posekit_examples::Canvas& canvas, const posekit::Image<Rgb8>& frame, c
   }
 }
 
+/// The object's depth pixels (each standing for its cell of the map's grid) tinted: green for
+/// its surface, blue for its given-back base.
+template <typename Tracking>
+void tint(posekit_examples::Canvas& canvas, const Tracking& tracking) {
+  using Rgbd = typename Tracking::Rgbd;
+  const auto& map = tracking.rgbd().vertices();
+  const auto& labels = tracking.rgbd().labels();
+  const int step = 1 << tracking.rgbd().options().level;
+  for (int j = 0; j < map.height(); ++j)
+    for (int i = 0; i < map.width(); ++i) {
+      const std::int32_t l = labels[std::size_t(j * map.width() + i)];
+      if (l != Rgbd::kObject && l != Rgbd::kBase) continue;
+      for (int y = j * step; y < std::min(canvas.height, (j + 1) * step); ++y)
+        for (int x = i * step; x < std::min(canvas.width, (i + 1) * step); ++x) {
+          unsigned char* p = &canvas.rgb[(std::size_t(y) * std::size_t(canvas.width) + std::size_t(x)) * 3];
+          const int tint_rgb[3] = {0, l == Rgbd::kObject ? 255 : 0, l == Rgbd::kObject ? 0 : 255};
+          for (int c = 0; c < 3; ++c) p[c] = static_cast<unsigned char>((p[c] + tint_rgb[c]) / 2);
+        }
+    }
+}
+
 struct Settings {
   std::string pattern, windows_path, csv_path, overlay_dir;
   posekit::PixelBox start;
   int first = 0, last = -1, every = 10;
   posekit_examples::FrameRanges blank;
+  posekit_examples::DepthInput depth;
 };
 
 template <typename Histogram>
@@ -82,16 +109,17 @@ int run(const Settings& s, const typename posekit::track2d::ColorTracker<Histogr
   posekit::Image<Rgb8> frame;
   std::string error;
   const std::string first_path = posekit_examples::format_frame(s.pattern, s.first);
-  if (!posekit_examples::read_rgb(first_path, frame, error)) return fail(error);
-  posekit::track2d::ColorTracker<Histogram, float> tracker(Histogram{}, options);
-  if (const posekit::Status st = tracker.start(frame.view(), s.start); !st)
+  posekit_examples::ColourTracking<Histogram> tracker(s.depth, options);
+  if (!posekit_examples::read_rgb(first_path, frame, error) || !tracker.load_depth(s.first, error)) return fail(error);
+  if (const posekit::Status st = tracker.start(frame, s.start); !st)
     return fail(first_path + ": cannot start from --window: " + st.message());
   std::ofstream windows(s.windows_path), csv;
   if (!windows) return fail(s.windows_path + ": cannot write the windows");
   if (!s.csv_path.empty()) {
     csv.open(s.csv_path);
     if (!csv) return fail(s.csv_path + ": cannot write the CSV");
-    csv << "frame,state,cx,cy,major,minor,angle_deg,mass_ratio,density_ratio,moves,searched,ms,reason\n";
+    csv << "frame,state,cx,cy,major,minor,angle_deg,mass_ratio,density_ratio,moves,searched,ms,reason"
+        << (tracker.with_depth() ? ",delineated,object_pixels,base_pixels\n" : "\n");
   }
   posekit_examples::Canvas canvas;
   int counts[3] = {0, 0, 0}, frames = 0;
@@ -103,13 +131,13 @@ int run(const Settings& s, const typename posekit::track2d::ColorTracker<Histogr
       r.mass_ratio = r.density_ratio = 1;
     } else {
       const std::string path = posekit_examples::format_frame(s.pattern, k);
-      if (!posekit_examples::read_rgb(path, frame, error)) {
+      if (!posekit_examples::read_rgb(path, frame, error) || !tracker.load_depth(k, error)) {
         if (s.last >= 0) return fail(error);
         break;
       }
-      if (s.blank.contains(k)) frame.fill(Rgb8{});
+      if (s.blank.contains(k)) frame.fill(Rgb8{}), tracker.blank_depth();
       const auto t0 = Clock::now();
-      r = tracker.track(frame.view());
+      r = tracker.track(frame);
       ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
       if (!r.status) return fail(path + ": " + r.status.message());
     }
@@ -124,9 +152,16 @@ int run(const Settings& s, const typename posekit::track2d::ColorTracker<Histogr
     if (csv)
       csv << k << ',' << posekit::to_string(r.state) << ',' << r.ellipse.cx << ',' << r.ellipse.cy << ',' << r.ellipse.major
           << ',' << r.ellipse.minor << ',' << double(r.ellipse.angle) * 180 / posekit::kPi << ',' << r.mass_ratio << ','
-          << r.density_ratio << ',' << r.iterations << ',' << int(r.searched) << ',' << ms << ",\"" << r.reason << "\"\n";
+          << r.density_ratio << ',' << r.iterations << ',' << int(r.searched) << ',' << ms << ",\"" << r.reason << '"';
+    if (csv && tracker.with_depth()) {
+      const auto& d = tracker.rgbd_report();
+      csv << ',' << int(k != s.first && d.delineated) << ',' << (k != s.first ? d.pixels : 0) << ','
+          << (k != s.first ? d.base_pixels : 0);
+    }
+    if (csv) csv << '\n';
     if (!s.overlay_dir.empty() && (k - s.first) % s.every == 0) {
       draw(canvas, frame, r.ellipse, box, r.state);
+      if (tracker.with_depth() && k != s.first) tint(canvas, tracker);
       char name[64];
       std::snprintf(name, sizeof name, "/color_%04d.png", k);
       if (!canvas.write_png(s.overlay_dir + name))
@@ -159,6 +194,7 @@ int main(int argc, char** argv) {
   app.add_option("--search-margin", margin, "the back-projected region: the window grown by this times its larger side")
       ->check(CLI::Range(0.0, 4.0));
   app.add_option("--blank-frames", blank_text, "frames to replace by black ones, e.g. \"21-30,40\" (tests re-acquisition)");
+  s.depth.add_to(app);
   if (const int code = posekit_examples::parse(app, argc, argv); code >= 0) return code;
   if (!posekit_examples::parse_pixel_window(window_text, s.start)) {
     std::fprintf(stderr, "--window: expected \"x y w h\" with w, h >= 1, got \"%s\"\n", window_text.c_str());
@@ -166,6 +202,10 @@ int main(int argc, char** argv) {
   }
   if (!posekit_examples::valid_pattern(s.pattern)) {
     std::fprintf(stderr, "--frames: %s needs one integer conversion such as %%04d\n", s.pattern.c_str());
+    return 2;
+  }
+  if (const std::string e = s.depth.usage_error(); !e.empty()) {
+    std::fprintf(stderr, "%s\n", e.c_str());
     return 2;
   }
   if (!blank_text.empty() && !posekit_examples::parse_frame_ranges(blank_text, s.blank)) {

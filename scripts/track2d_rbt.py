@@ -4,12 +4,18 @@
 projected through cam.json, the bounding box and the projected centre of the model's box.
 
   track2d_rbt.py window OBJECT                 the start window "x y w h" of frame 0
-  track2d_rbt.py score OBJECT CSV [PX] [--poses FILE]
-                                               centres of a camshift_vs_opencv CSV against the
+  track2d_rbt.py score OBJECT FILE [PX] [--poses FILE] [--require FRACTION]
+                                               window centres of a camshift_vs_opencv CSV, or of
+                                               a track_color --windows file (its first frame, the
+                                               given start window, left out), against the
                                                projected centre: the fraction within PX (10);
                                                with --poses, the centre at a posekit poses file's
                                                poses (frame tx ty tz qx qy qz qw) instead of the
-                                               board's, e.g. track_depth's run from init/*.json
+                                               board's, e.g. track_depth's run from init/*.json;
+                                               with --require, exit 1 unless posekit's fraction
+                                               within PX of the silhouette's centroid is at least
+                                               FRACTION; "-- TOOL ARGS" after it runs the tool
+                                               that writes FILE first (a ctest)
 
 The board's poses are accurate to ~1-3 cm (SOURCE.md): their projected centres lie 9-12 px
 (median) and up to 58 px from those of track_depth's given-pose run, which fits the depth.
@@ -140,24 +146,51 @@ def boxes(obj, reference=None, silhouette=False):
     return out
 
 
+def windows(path):
+    """The per-frame windows of `path` as rows with {who}_x/_y/_w/_h and frame, and the trackers in it:
+    a camshift_vs_opencv CSV (posekit and opencv), or a track_color --windows file (posekit; the first
+    line, the start window, left out)."""
+    import csv
+    with open(path) as f:
+        head = f.readline()
+    if head.startswith("frame,"):
+        return list(csv.DictReader(open(path))), ("posekit", "opencv")
+    rows = []
+    for line in open(path).read().splitlines()[1:]:
+        v = line.split()
+        if len(v) >= 5:
+            rows.append({"frame": v[0], "posekit_x": v[1], "posekit_y": v[2], "posekit_w": v[3], "posekit_h": v[4]})
+    return rows, ("posekit",)
+
+
 def main():
     if len(sys.argv) >= 3 and sys.argv[1] == "window":
         x0, y0, x1, y1, _ = boxes(sys.argv[2])[0]
         print(f"{int(round(x0))} {int(round(y0))} {int(round(x1 - x0 + 1))} {int(round(y1 - y0 + 1))}")
         return 0
     if len(sys.argv) >= 4 and sys.argv[1] == "score":
+        if "--" in sys.argv:
+            import subprocess
+            sep = sys.argv.index("--")
+            if subprocess.run(sys.argv[sep + 1:]).returncode != 0:
+                sys.exit("the tool failed")
+            del sys.argv[sep:]
         args = sys.argv[4:]
-        reference = None
+        reference = required = None
         if "--poses" in args:
             i = args.index("--poses")
             reference = args[i + 1]
             del args[i:i + 2]
+        if "--require" in args:
+            i = args.index("--require")
+            required = float(args[i + 1])
+            del args[i:i + 2]
         px = float(args[0]) if args else 10.0
-        import csv
-        rows = list(csv.DictReader(open(sys.argv[3])))
+        rows, trackers = windows(sys.argv[3])
+        met = True
         for label, silhouette in (("the projected silhouette's centroid", True), ("the model box's projected centre", False)):
             truth = boxes(sys.argv[2], reference, silhouette)
-            for who in ("posekit", "opencv"):
+            for who in trackers:
                 errors = []
                 for r in rows:
                     k = int(r["frame"])
@@ -169,7 +202,11 @@ def main():
                 errors.sort()
                 print(f"{who}: centre within {px:g} px of {label} on {within} of {len(errors)} frames "
                       f"({100.0 * within / len(errors):.1f} %), median {errors[len(errors) // 2]:.1f} px, worst {errors[-1]:.1f} px")
-        return 0
+                if required is not None and who == "posekit" and silhouette and within < required * len(errors):
+                    met = False
+        if not met:
+            print(f"posekit: fewer than {100 * required:g} % of the frames within {px:g} px", file=sys.stderr)
+        return 0 if met else 1
     print(__doc__, file=sys.stderr)
     return 2
 
