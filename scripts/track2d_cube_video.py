@@ -17,16 +17,10 @@ import math
 import os
 import sys
 
+from pose_errors import quat_to_matrix
+
 DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "data", "visp_cube_video")
 FX, FY, CX, CY = 605.146728515625, 604.79150390625, 325.53253173828125, 244.95083618164063
-
-
-def rotation(qx, qy, qz, qw):
-    n = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
-    x, y, z, w = qx / n, qy / n, qz / n, qw / n
-    return [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
 
 
 def corners():
@@ -45,7 +39,7 @@ def references(poses_path, frames_path):
         if len(v) != 8 or states.get(int(v[0])) != "Tracking":
             continue
         t = [float(a) for a in v[1:4]]
-        R = rotation(*(float(a) for a in v[4:8]))
+        R = quat_to_matrix(*(float(a) for a in v[4:8]))
         uv = []
         for p in box:
             c = [sum(R[i][j] * p[j] for j in range(3)) + t[i] for i in range(3)]

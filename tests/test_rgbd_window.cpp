@@ -25,18 +25,29 @@ Image<Vector3<S>> vertex_map(const TabletopScene<S>& scene, const Image<S>& dept
     }
   return map;
 }
+
+/// The scene's frame 0 and the box's silhouette in it.
+template <typename S>
+struct FirstFrame {
+  TabletopScene<S> scene;
+  Image<Rgb8> colour;
+  Image<S> depth;
+  S centroid[2] = {0, 0};
+  PixelBox silhouette;
+  FirstFrame() { scene.render(0, colour, depth, centroid, &silhouette); }
+};
 }  // namespace
 
 TEMPLATE_TEST_CASE("SupportPlanes: the floor and the wall found outside the object's window, then followed", "[track2d][rgbd]",
                    float, double) {
   using S = TestType;
-  TabletopScene<S> scene;
-  Image<Rgb8> colour;
-  Image<S> depth;
-  S centroid[2];
-  scene.render(0, colour, depth, centroid);
+  FirstFrame<S> f;
+  TabletopScene<S>& scene = f.scene;
+  Image<Rgb8>& colour = f.colour;
+  Image<S>& depth = f.depth;
+  S* centroid = f.centroid;
   SupportPlanes<S> planes;
-  REQUIRE(planes.find(vertex_map(scene, depth), PixelBox{96, 80, 153, 145}));
+  REQUIRE(planes.find(vertex_map(scene, depth), f.silhouette.dilated(6, depth.width(), depth.height())));
   REQUIRE(planes.planes().size() == 2);
   // The floor (most points) first, 0.55 m from the camera, then the wall, 1.4 m; in the camera's
   // frame, pitched down by 0.6 rad, their normals are (0, cos, sin) and (0, -sin, cos), up to sign.
@@ -67,12 +78,12 @@ TEMPLATE_TEST_CASE("SupportPlanes: the floor and the wall found outside the obje
 TEMPLATE_TEST_CASE("RgbdWindowTracker: the box's silhouette centroid where colour alone is pulled off it", "[track2d][rgbd]",
                    float, double) {
   using S = TestType;
-  TabletopScene<S> scene;
-  Image<Rgb8> colour;
-  Image<S> depth;
-  S centroid[2];
-  scene.render(0, colour, depth, centroid);
-  const PixelBox start{102, 85, 147, 139};  // the box's silhouette in frame 0
+  FirstFrame<S> f;
+  TabletopScene<S>& scene = f.scene;
+  Image<Rgb8>& colour = f.colour;
+  Image<S>& depth = f.depth;
+  S* centroid = f.centroid;
+  const PixelBox start = f.silhouette;
   using Tracker = RgbdWindowTracker<RgbHistogram<4>, S>;
   typename Tracker::Options options;
   options.colour.background_rule = BackgroundWeighting::Contrast;
@@ -112,12 +123,11 @@ TEMPLATE_TEST_CASE("RgbdWindowTracker: the box's silhouette centroid where colou
 TEMPLATE_TEST_CASE("RgbdWindowTracker: bad input gives a named Status and leaves the tracker unchanged", "[track2d][rgbd]", float,
                    double) {
   using S = TestType;
-  TabletopScene<S> scene;
-  Image<Rgb8> colour;
-  Image<S> depth;
-  S centroid[2];
-  scene.render(0, colour, depth, centroid);
-  const PixelBox start{102, 85, 147, 139};
+  FirstFrame<S> f;
+  TabletopScene<S>& scene = f.scene;
+  Image<Rgb8>& colour = f.colour;
+  Image<S>& depth = f.depth;
+  const PixelBox start = f.silhouette;
   using Tracker = RgbdWindowTracker<RgbHistogram<4>, S>;
   Tracker tracker;
   CHECK(tracker.track(colour.view(), depth.view()).status.code() == StatusCode::InvalidArgument);  // not started
