@@ -89,16 +89,22 @@ TEMPLATE_TEST_CASE("RgbdWindowTracker: the box's silhouette centroid where colou
   options.colour.background_rule = BackgroundWeighting::Contrast;
   options.planes.threshold = S(0.025);  // the floor's band takes the box's lowest 2.5 cm (~10 px)
   Tracker tracker(RgbHistogram<4>{}, options);
+  // The hue histogram masks the white floor and base (low saturation): their pixels carry no
+  // probability, the red ones pick the surface all the same.
+  typename RgbdWindowTracker<ColorHistogram<16>, S>::Options hue_options;
+  hue_options.planes = options.planes;
+  RgbdWindowTracker<ColorHistogram<16>, S> hue(ColorHistogram<16>{}, hue_options);
   options.max_base_gap = 0;  // the base is not given back
   Tracker baseless(RgbHistogram<4>{}, options);
   ColorTracker<RgbHistogram<4>, S> colour_only(RgbHistogram<4>{}, options.colour);
   REQUIRE(tracker.start(scene.camera(), colour.view(), depth.view(), start));
   REQUIRE(baseless.start(scene.camera(), colour.view(), depth.view(), start));
+  REQUIRE(hue.start(scene.camera(), colour.view(), depth.view(), start));
   REQUIRE(colour_only.start(colour.view(), start));
   CHECK(tracker.support_planes().planes().size() == 2);
   const auto error = [&](const Window<S>& w) { return std::hypot(double(w.cx - centroid[0]), double(w.cy - centroid[1])); };
   const int frames = 12;
-  double worst = 0, baseless_error = 0, colour_error = 0;
+  double worst = 0, baseless_error = 0, colour_error = 0, hue_worst = 0;
   for (int k = 1; k <= frames; ++k) {
     scene.render(k, colour, depth, centroid);
     const RgbdWindowReport<S> r = tracker.track(colour.view(), depth.view());
@@ -113,8 +119,12 @@ TEMPLATE_TEST_CASE("RgbdWindowTracker: the box's silhouette centroid where colou
     CHECK(b.base_pixels == 0u);
     baseless_error += error(b.window) / frames;
     colour_error += error(colour_only.track(colour.view()).window) / frames;
+    const RgbdWindowReport<S> h = hue.track(colour.view(), depth.view());
+    CHECK(h.delineated);
+    hue_worst = std::max(hue_worst, error(h.window));
   }
-  CAPTURE(worst, baseless_error, colour_error);
+  CAPTURE(worst, baseless_error, colour_error, hue_worst);
+  CHECK(hue_worst < 1.5);
   CHECK(worst < 1.5);           // px, on a 4-px depth grid (level 2)
   CHECK(baseless_error > 1.5);  // the base missing from the bottom
   CHECK(colour_error > 4.0);    // the red part's centroid, above the silhouette's

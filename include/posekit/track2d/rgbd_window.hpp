@@ -325,7 +325,9 @@ class RgbdWindowTracker {
                                      Surface& s = surfaces_[std::size_t(label)];
                                      ++s.points;
                                      const int x = i * step_, y = j * step_;
-                                     if (window.contains(x, y)) s.mass += double(h.bins()[std::size_t(h.index(colour(x, y)))]);
+                                     if (!window.contains(x, y)) return;
+                                     const int bin = h.index(colour(x, y));  // kBins: a masked pixel, no probability
+                                     if (bin < Histogram::kBins) s.mass += double(h.bins()[std::size_t(bin)]);
                                    });
   }
 
