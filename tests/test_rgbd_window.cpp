@@ -162,4 +162,5 @@ TEMPLATE_TEST_CASE("RgbdWindowTracker: bad input gives a named Status and leaves
   REQUIRE(undelineated.status);
   CHECK(!undelineated.delineated);
   CHECK(undelineated.state == TrackingState::Uncertain);
+  CHECK(tracker.state() == TrackingState::Uncertain);
 }

@@ -222,6 +222,7 @@ class RgbdWindowTracker {
     hull_.reserve(2 * map_.size() + 1);
     surfaces_.reserve(64);
     window_ = colour_.window();
+    state_ = colour_.state();
     started_ = true;
     return Status::ok();
   }
@@ -250,10 +251,12 @@ class RgbdWindowTracker {
     report.window = report.colour.window;
     if (report.state != TrackingState::Lost) delineate(colour, report);
     window_ = report.window;
+    state_ = report.state;
     return report;
   }
 
-  TrackingState state() const noexcept { return colour_.state(); }
+  /// The last frame's state, as its report said (Uncertain when the depth did not delineate).
+  TrackingState state() const noexcept { return state_; }
   const Window<Scalar>& window() const noexcept { return window_; }
   const ColorTracker<Histogram, Scalar>& colour_tracker() const noexcept { return colour_; }
   const SupportPlanes<Scalar>& support_planes() const noexcept { return planes_; }
@@ -446,6 +449,7 @@ class RgbdWindowTracker {
   std::vector<Surface> surfaces_;
   std::vector<Vector2<Scalar>> footprint_, hull_;
   Window<Scalar> window_;
+  TrackingState state_ = TrackingState::Lost;
   int step_ = 1;
   bool started_ = false;
 };
