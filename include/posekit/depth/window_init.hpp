@@ -159,6 +159,28 @@ struct PlaneProblem {
     return fit_plane(scratch->data(), n, h);
   }
 };
+
+/// Peels up to `max_planes` planes off `points`, the largest first: each is `ransac`'s best on
+/// the points the earlier ones left, kept when it has at least `min_inliers` inliers; found(plane)
+/// is called for it, then its inliers are removed from `points`. Returns how many were found.
+template <typename Scalar, typename Found>
+int peel_planes(std::vector<Vector3<Scalar>>& points, std::vector<Vector3<Scalar>>& scratch,
+                solve::Ransac<PlaneProblem<Scalar>>& ransac, int max_planes, Scalar min_inliers, Found&& found) {
+  int count = 0;
+  for (; count < max_planes && points.size() >= 3; ++count) {
+    PlaneProblem<Scalar> problem{points.data(), points.size(), &scratch};
+    typename PlaneProblem<Scalar>::Hypothesis plane;
+    solve::RansacSummary<Scalar> summary;
+    if (!ransac.estimate(problem, plane, summary) || Scalar(summary.inliers) < min_inliers) break;
+    found(plane);
+    const std::vector<std::uint8_t>& on_plane = ransac.inliers();
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < points.size(); ++i)
+      if (!on_plane[i]) points[kept++] = points[i];
+    points.resize(kept);
+  }
+  return count;
+}
 }  // namespace detail
 
 /// Step 1 above: the object's surface in a window of a vertex map (camera frame, metres, NaN
@@ -282,29 +304,17 @@ class WindowSegmenter {
   /// points, and unmarks their inliers in the window.
   int remove_support_planes(const Image<Vector3<Scalar>>& vertices, const PixelBox& inner, int planes, Scalar share,
                             solve::Ransac<detail::PlaneProblem<Scalar>>& ransac) {
-    const std::size_t ring_points = ring_.size();
     const int w = inner.x1 - inner.x0 + 1;
-    int removed = 0;
-    for (int k = 0; k < planes && ring_.size() >= 3; ++k) {
-      detail::PlaneProblem<Scalar> problem{ring_.data(), ring_.size(), &scratch_};
-      typename detail::PlaneProblem<Scalar>::Hypothesis plane;
-      solve::RansacSummary<Scalar> summary;
-      if (!ransac.estimate(problem, plane, summary)) break;
-      if (Scalar(summary.inliers) < share * Scalar(ring_points)) break;
-      ++removed;
-      const Scalar t = options_.plane_threshold;
-      for (std::size_t i = 0; i < labels_.size(); ++i) {
-        if (labels_[i] == -1) continue;
-        const Vector3<Scalar>& p = vertices(inner.x0 + static_cast<int>(i) % w, inner.y0 + static_cast<int>(i) / w);
-        if (std::abs(plane.template head<3>().dot(p) + plane(3)) < t) labels_[i] = -1;
-      }
-      const std::vector<std::uint8_t>& on_plane = ransac.inliers();
-      std::size_t kept = 0;
-      for (std::size_t i = 0; i < ring_.size(); ++i)
-        if (!on_plane[i]) ring_[kept++] = ring_[i];
-      ring_.resize(kept);
-    }
-    return removed;
+    const Scalar t = options_.plane_threshold;
+    return detail::peel_planes(ring_, scratch_, ransac, planes, share * Scalar(ring_.size()),
+                               [&](const typename detail::PlaneProblem<Scalar>::Hypothesis& plane) {
+                                 for (std::size_t i = 0; i < labels_.size(); ++i) {
+                                   if (labels_[i] == -1) continue;
+                                   const Vector3<Scalar>& p =
+                                       vertices(inner.x0 + static_cast<int>(i) % w, inner.y0 + static_cast<int>(i) / w);
+                                   if (std::abs(plane.template head<3>().dot(p) + plane(3)) < t) labels_[i] = -1;
+                                 }
+                               });
   }
 
   struct Surface {

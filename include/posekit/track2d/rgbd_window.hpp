@@ -87,19 +87,9 @@ class SupportPlanes {
     r.seed = o.seed;
     r.refuse_unconverged = false;  // a plane counts by its share, checked below
     solve::Ransac<depth::detail::PlaneProblem<Scalar>> ransac(r);
-    const std::size_t total = points_.size();
     std::vector<Plane> found;
-    for (int k = 0; k < o.max_planes && points_.size() >= 3; ++k) {
-      depth::detail::PlaneProblem<Scalar> problem{points_.data(), points_.size(), &scratch_};
-      Plane plane;
-      solve::RansacSummary<Scalar> summary;
-      if (!ransac.estimate(problem, plane, summary) || Scalar(summary.inliers) < o.min_share * Scalar(total)) break;
-      found.push_back(plane);
-      std::size_t kept = 0;
-      for (std::size_t i = 0; i < points_.size(); ++i)
-        if (!ransac.inliers()[i]) points_[kept++] = points_[i];
-      points_.resize(kept);
-    }
+    depth::detail::peel_planes(points_, scratch_, ransac, o.max_planes, o.min_share * Scalar(points_.size()),
+                               [&](const Plane& plane) { found.push_back(plane); });
     planes_ = found;
     points_.reserve(vertices.size());
     scratch_.reserve(vertices.size());
