@@ -42,16 +42,12 @@ TEMPLATE_TEST_CASE("SupportPlanes: the floor and the wall found outside the obje
                    float, double) {
   using S = TestType;
   FirstFrame<S> f;
-  TabletopScene<S>& scene = f.scene;
-  Image<Rgb8>& colour = f.colour;
-  Image<S>& depth = f.depth;
-  S* centroid = f.centroid;
   SupportPlanes<S> planes;
-  REQUIRE(planes.find(vertex_map(scene, depth), f.silhouette.dilated(6, depth.width(), depth.height())));
+  REQUIRE(planes.find(vertex_map(f.scene, f.depth), f.silhouette.dilated(6, f.depth.width(), f.depth.height())));
   REQUIRE(planes.planes().size() == 2);
   // The floor (most points) first, 0.55 m from the camera, then the wall, 1.4 m; in the camera's
   // frame, pitched down by 0.6 rad, their normals are (0, cos, sin) and (0, -sin, cos), up to sign.
-  const S c = std::cos(scene.pitch), s = std::sin(scene.pitch), cos_1deg = S(0.99985);
+  const S c = std::cos(f.scene.pitch), s = std::sin(f.scene.pitch), cos_1deg = S(0.99985);
   const auto& floor = planes.planes()[0];
   const auto& wall = planes.planes()[1];
   CHECK(std::abs(floor(1) * c + floor(2) * s) > cos_1deg);
@@ -60,9 +56,9 @@ TEMPLATE_TEST_CASE("SupportPlanes: the floor and the wall found outside the obje
   CHECK(std::abs(std::abs(wall(3)) - S(1.4)) < S(0.003));
   // The camera rises 5 mm: follow() finds the floor 0.555 m away, fitted where the floor meets
   // neither the wall nor the box (the rows below the box).
-  scene.floor_y = S(0.555);
-  scene.render(1, colour, depth, centroid);
-  planes.follow(vertex_map(scene, depth), PixelBox{0, 150, 319, 239});
+  f.scene.floor_y = S(0.555);
+  f.scene.render(1, f.colour, f.depth, f.centroid);
+  planes.follow(vertex_map(f.scene, f.depth), PixelBox{0, 150, 319, 239});
   CHECK(std::abs(std::abs(planes.planes()[0](3)) - S(0.555)) < S(0.001));
   const Vector3<S> on_floor = Vector3<S>(0, S(0.555) * c, S(0.555) * s) + Vector3<S>(0, -s, c) * S(0.3);  // 0.3 m along it
   CHECK(planes.on_plane(on_floor) == 0);
@@ -71,7 +67,7 @@ TEMPLATE_TEST_CASE("SupportPlanes: the floor and the wall found outside the obje
   SupportPlaneOptions<S> bad;
   bad.min_share = 0;
   SupportPlanes<S> refused(bad);
-  CHECK(refused.find(vertex_map(scene, depth), PixelBox{}).code() == StatusCode::InvalidArgument);
+  CHECK(refused.find(vertex_map(f.scene, f.depth), PixelBox{}).code() == StatusCode::InvalidArgument);
   CHECK(refused.planes().empty());
 }
 
@@ -79,10 +75,6 @@ TEMPLATE_TEST_CASE("RgbdWindowTracker: the box's silhouette centroid where colou
                    float, double) {
   using S = TestType;
   FirstFrame<S> f;
-  TabletopScene<S>& scene = f.scene;
-  Image<Rgb8>& colour = f.colour;
-  Image<S>& depth = f.depth;
-  S* centroid = f.centroid;
   const PixelBox start = f.silhouette;
   using Tracker = RgbdWindowTracker<RgbHistogram<4>, S>;
   typename Tracker::Options options;
@@ -97,17 +89,17 @@ TEMPLATE_TEST_CASE("RgbdWindowTracker: the box's silhouette centroid where colou
   options.max_base_gap = 0;  // the base is not given back
   Tracker baseless(RgbHistogram<4>{}, options);
   ColorTracker<RgbHistogram<4>, S> colour_only(RgbHistogram<4>{}, options.colour);
-  REQUIRE(tracker.start(scene.camera(), colour.view(), depth.view(), start));
-  REQUIRE(baseless.start(scene.camera(), colour.view(), depth.view(), start));
-  REQUIRE(hue.start(scene.camera(), colour.view(), depth.view(), start));
-  REQUIRE(colour_only.start(colour.view(), start));
+  REQUIRE(tracker.start(f.scene.camera(), f.colour.view(), f.depth.view(), start));
+  REQUIRE(baseless.start(f.scene.camera(), f.colour.view(), f.depth.view(), start));
+  REQUIRE(hue.start(f.scene.camera(), f.colour.view(), f.depth.view(), start));
+  REQUIRE(colour_only.start(f.colour.view(), start));
   CHECK(tracker.support_planes().planes().size() == 2);
-  const auto error = [&](const Window<S>& w) { return std::hypot(double(w.cx - centroid[0]), double(w.cy - centroid[1])); };
+  const auto error = [&](const Window<S>& w) { return std::hypot(double(w.cx - f.centroid[0]), double(w.cy - f.centroid[1])); };
   const int frames = 12;
   double worst = 0, baseless_error = 0, colour_error = 0, hue_worst = 0;
   for (int k = 1; k <= frames; ++k) {
-    scene.render(k, colour, depth, centroid);
-    const RgbdWindowReport<S> r = tracker.track(colour.view(), depth.view());
+    f.scene.render(k, f.colour, f.depth, f.centroid);
+    const RgbdWindowReport<S> r = tracker.track(f.colour.view(), f.depth.view());
     REQUIRE(r.status);
     CAPTURE(k, r.reason);
     CHECK(r.state == TrackingState::Tracking);
@@ -115,11 +107,11 @@ TEMPLATE_TEST_CASE("RgbdWindowTracker: the box's silhouette centroid where colou
     CHECK(r.support == 0);      // it stands on the floor
     CHECK(r.base_pixels > 0u);  // whose band took its base, given back
     worst = std::max(worst, error(r.window));
-    const RgbdWindowReport<S> b = baseless.track(colour.view(), depth.view());
+    const RgbdWindowReport<S> b = baseless.track(f.colour.view(), f.depth.view());
     CHECK(b.base_pixels == 0u);
     baseless_error += error(b.window) / frames;
-    colour_error += error(colour_only.track(colour.view()).window) / frames;
-    const RgbdWindowReport<S> h = hue.track(colour.view(), depth.view());
+    colour_error += error(colour_only.track(f.colour.view()).window) / frames;
+    const RgbdWindowReport<S> h = hue.track(f.colour.view(), f.depth.view());
     CHECK(h.delineated);
     hue_worst = std::max(hue_worst, error(h.window));
   }
@@ -134,31 +126,28 @@ TEMPLATE_TEST_CASE("RgbdWindowTracker: bad input gives a named Status and leaves
                    double) {
   using S = TestType;
   FirstFrame<S> f;
-  TabletopScene<S>& scene = f.scene;
-  Image<Rgb8>& colour = f.colour;
-  Image<S>& depth = f.depth;
   const PixelBox start = f.silhouette;
   using Tracker = RgbdWindowTracker<RgbHistogram<4>, S>;
   Tracker tracker;
-  CHECK(tracker.track(colour.view(), depth.view()).status.code() == StatusCode::InvalidArgument);  // not started
+  CHECK(tracker.track(f.colour.view(), f.depth.view()).status.code() == StatusCode::InvalidArgument);  // not started
   const Image<S> small(160, 120, S(1));
-  CHECK(tracker.start(scene.camera(), colour.view(), small.view(), start).code() == StatusCode::SizeMismatch);
-  CHECK(tracker.start(scene.camera(), colour.view(), ImageView<const S>{}, start).code() == StatusCode::EmptyInput);
-  CHECK(tracker.start(scene.camera(), colour.view(), depth.view(), PixelBox{400, 300, 420, 320}).code() ==
+  CHECK(tracker.start(f.scene.camera(), f.colour.view(), small.view(), start).code() == StatusCode::SizeMismatch);
+  CHECK(tracker.start(f.scene.camera(), f.colour.view(), ImageView<const S>{}, start).code() == StatusCode::EmptyInput);
+  CHECK(tracker.start(f.scene.camera(), f.colour.view(), f.depth.view(), PixelBox{400, 300, 420, 320}).code() ==
         StatusCode::OutOfImage);  // the window misses the image: the histogram's Status
   typename Tracker::Options bad;
   bad.level = 5;
-  CHECK(Tracker(RgbHistogram<4>{}, bad).start(scene.camera(), colour.view(), depth.view(), start).code() ==
+  CHECK(Tracker(RgbHistogram<4>{}, bad).start(f.scene.camera(), f.colour.view(), f.depth.view(), start).code() ==
         StatusCode::InvalidArgument);
-  REQUIRE(tracker.start(scene.camera(), colour.view(), depth.view(), start));
+  REQUIRE(tracker.start(f.scene.camera(), f.colour.view(), f.depth.view(), start));
   const Window<S> before = tracker.window();
-  const RgbdWindowReport<S> r = tracker.track(colour.view(), small.view());
+  const RgbdWindowReport<S> r = tracker.track(f.colour.view(), small.view());
   CHECK(r.status.code() == StatusCode::SizeMismatch);
   CHECK(tracker.window().cx == before.cx);
   CHECK(tracker.colour_tracker().window().cx == before.cx);
   // A depth frame with nothing measured: the colour still tracks, the depth cannot delineate.
   const Image<S> blank(TabletopScene<S>::kWidth, TabletopScene<S>::kHeight, S(0));
-  const RgbdWindowReport<S> undelineated = tracker.track(colour.view(), blank.view());
+  const RgbdWindowReport<S> undelineated = tracker.track(f.colour.view(), blank.view());
   REQUIRE(undelineated.status);
   CHECK(!undelineated.delineated);
   CHECK(undelineated.state == TrackingState::Uncertain);
