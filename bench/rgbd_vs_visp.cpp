@@ -75,7 +75,7 @@ struct Settings {
   std::string color_pattern, color_intrinsics, xml, depth_xml, modalities = "depth";
   bool edges = false, depth = true;
   double depth_scale = 0.001, depth_offset = 0;
-  bool inverse_distortion = false, no_velocity = false;
+  bool inverse_distortion = false, no_velocity = false, no_contour = false;
   int first = 0, last = -1, step = 2, reference_frame = -1;
   int restarts = 0;  ///< > 0: the recovery runs, a start every this many frames
   int rounds = 0;    ///< posekit's prepare-and-solve rounds a frame (0: TrackerOptions' default)
@@ -403,6 +403,7 @@ int run(const Settings& s, const posekit::camera::Pinhole<Scalar>& colour, const
   }
   posekit::depth::DenseDepthOptions<Scalar> options;
   options.step = s.step;
+  options.contour = !s.no_contour;
   posekit::depth::DenseDepth<Camera> dense(camera, M.cast<Scalar>(), options);
   using Edges = posekit::edge::EdgeModality<posekit::camera::PinholeCamera<Scalar>>;
   Edges edges{posekit::camera::PinholeCamera<Scalar>(colour)};
@@ -481,6 +482,7 @@ int main(int argc, char** argv) {
   s.round_tolerances.add_to(app);
   app.add_option("--step", s.step, "sampling step of both trackers, depth pixels")->check(CLI::Range(1, 16));
   app.add_flag("--no-velocity", s.no_velocity, "posekit predicts from the last pose (ViSP's tracker has no motion model)");
+  app.add_flag("--no-depth-contour", s.no_contour, "posekit's dense depth without its occluding-contour rows");
   app.add_option("--ground-truth", s.ground_truth, "printf pattern of per-frame cMo files (4x4 text)");
   app.add_option("--restarts", s.restarts,
                  "recovery runs: from every N-th frame, both trackers start from the truth disturbed by 5 deg / 1 cm and "

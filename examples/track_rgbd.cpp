@@ -21,7 +21,7 @@
 // gate. --overlay writes PNGs of the colour frame with the visible model edges at the tracked
 // pose in the state's colour (green Tracking, yellow Uncertain, red Lost) and each cue's
 // matches in its own colour: edges blue, depth samples (or the projective cue's model points)
-// cyan, texture points orange. --depth-cue picks the depth modality: dense (depth pixels held
+// cyan, the dense cue's contour sites magenta, texture points orange. --depth-cue picks the depth modality: dense (depth pixels held
 // to the model's faces, as ViSP's dense depth) or projective (the model's surface associated
 // with the bilateral-filtered live vertex map, coarse to fine, as DepthTracker).
 // --redetect (OpenCV's ORB; io/redetect.hpp) learns keyframes of the colour frames at Tracking
@@ -160,7 +160,7 @@ struct Settings {
   int range = 8, visibility_scale = 2;
   int first = 0, last = -1, every = 10, step = 2, rounds = 2, depth_levels = 2;
   posekit_examples::RoundTolerances round_tolerances;
-  bool edges = false, depth = false, texture = false, no_velocity = false;
+  bool edges = false, depth = false, texture = false, no_velocity = false, no_contour = false;
   bool kalman = false;                            ///< --motion kalman
   bool redetect = false;                          ///< --redetect (needs --color)
   posekit_examples::FrameRanges blank;            ///< --blank-frames
@@ -223,6 +223,10 @@ void draw_overlay(posekit_examples::Canvas& canvas, posekit_examples::ModelOutli
     for (std::size_t i = 0; i < samples.size(); i += 3) {
       posekit::Vector2<Scalar> q;
       if (camera.project(samples[i].point, q)) canvas.put(q, cyan);
+    }
+    for (const auto& c : depth.contour_sites()) {  // the contour rows' sites, at the tracked pose
+      posekit::Vector2<Scalar> q;
+      if (camera.project(posekit::Vector3<Scalar>(T * c.point), q)) canvas.put(q, {230, 0, 230}, 1);
     }
   }
   if (s.depth && s.projective) {
@@ -336,6 +340,7 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
   const ColorCamera color(s.color);
   posekit::depth::DenseDepthOptions<Scalar> depth_options;
   depth_options.step = s.step;
+  depth_options.contour = !s.no_contour;
   posekit::edge::TextureModalityOptions<Scalar> texture_options;
   texture_options.texture.weight = s.texture_weight;
   posekit::edge::EdgeModalityOptions<Scalar> edge_options;
@@ -561,6 +566,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 100.0));
   app.add_flag("--model-z-up", model_z_up, "poses refer to the Y-up mesh turned +90 deg about X (visp_rbt_rgbd_sequence)");
   app.add_flag("--no-velocity", s.no_velocity, "predict the last pose instead of constant velocity");
+  app.add_flag("--no-depth-contour", s.no_contour, "the dense depth cue without its occluding-contour term");
   std::string motion_name = "constant";
   app.add_option("--motion", motion_name,
                  "the motion model: constant (velocity) or kalman (the Kalman filter on SE(3), measured with the solve's "

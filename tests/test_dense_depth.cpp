@@ -111,6 +111,20 @@ void check_run(const SequenceRun& run) {
   CHECK(run.p90_deg < 0.5);
   CHECK(run.p90_m < 0.002);
 }
+/// Frame k of the synthetic sequence, its truth, and a dense modality with the part's model.
+template <typename S>
+struct SyntheticFrame {
+  depth::SyntheticSequence<S> seq;
+  Image<S> depth;
+  Isometry3<S> T_gt;
+  track::RgbdFrame<S> frame;
+  Dense<S> dense{seq.camera()};
+  explicit SyntheticFrame(int k) {
+    REQUIRE(seq.frame(k, depth, T_gt));
+    frame.depth = ImageView<const S>(depth.view());
+    REQUIRE(dense.set_model(seq.model().view()));
+  }
+};
 }  // namespace
 
 TEMPLATE_TEST_CASE("plane_residual: a signed distance with its analytic Jacobian", "[depth][dense]", float, double) {
@@ -133,16 +147,10 @@ TEMPLATE_TEST_CASE("plane_residual: a signed distance with its analytic Jacobian
 
 TEST_CASE("DenseDepth: the gradient of its robust cost is the finite difference of the cost", "[depth][dense]") {
   using S = double;  // a float sum of a thousand residuals keeps no digits for a difference quotient
-  depth::SyntheticSequence<S> seq;
-  Image<S> depth;
-  Isometry3<S> T_gt;
-  REQUIRE(seq.frame(3, depth, T_gt));
-  Dense<S> dense(seq.camera());
-  REQUIRE(dense.set_model(seq.model().view()));
-  const Isometry3<S> T = disturbed<S>(T_gt, S(1), Vector3<S>(0, 1, 1), Vector3<S>(S(0.002), S(0), S(-0.001)));
-  track::RgbdFrame<S> frame;
-  frame.depth = ImageView<const S>(depth.view());
-  REQUIRE(dense.prepare(frame, T));
+  SyntheticFrame<S> f(3);
+  Dense<S>& dense = f.dense;
+  const Isometry3<S> T = disturbed<S>(f.T_gt, S(1), Vector3<S>(0, 1, 1), Vector3<S>(S(0.002), S(0), S(-0.001)));
+  REQUIRE(dense.prepare(f.frame, T));
   REQUIRE(dense.active());
   CHECK(dense.samples() > 1000);  // of ~1900 grid points on the part
   REQUIRE(dense.update_scale(T));
@@ -157,6 +165,59 @@ TEST_CASE("DenseDepth: the gradient of its robust cost is the finite difference 
   const Eigen::Matrix<S, 1, 6> numeric = numeric_pose_jacobian<1>(cost, T);
   CAPTURE(numeric, ne.g.transpose());
   CHECK((numeric - ne.g.transpose()).cwiseAbs().maxCoeff() < 1e-6 * ne.g.cwiseAbs().maxCoeff());
+}
+
+TEMPLATE_TEST_CASE("DenseDepth's contour rows: J_c is the finite difference of r_c, and r_c measures a known shift",
+                   "[depth][dense]", float, double) {
+  using S = TestType;
+  SyntheticFrame<S> f(3);
+  Dense<S>& dense = f.dense;
+  const track::RgbdFrame<S>& frame = f.frame;
+  const Isometry3<S>& T_gt = f.T_gt;
+  // At the truth the model's contour is the measured one: the residuals are within a pixel.
+  REQUIRE(dense.prepare(frame, T_gt));
+  const auto& at_truth = dense.contour_sites();
+  REQUIRE(at_truth.size() > 100);
+  std::vector<double> px;
+  for (const auto& c : at_truth) {
+    S r;
+    REQUIRE(dense.contour_residual(c, T_gt, r));
+    px.push_back(std::abs(double(r / c.metres_per_pixel)));
+  }
+  CAPTURE(at_truth.size(), percentile(px, 0.5), percentile(px, 0.9));
+  CHECK(percentile(px, 0.5) < 0.75);
+  // Shifted 4 mm sideways, the sites whose normal is along the shift see it in their residual.
+  Isometry3<S> T = T_gt;
+  T.translation().x() += S(0.004);
+  REQUIRE(dense.prepare(frame, T));
+  std::vector<double> along;
+  for (const auto& c : dense.contour_sites()) {
+    if (!(std::abs(c.normal.x()) > S(0.95))) continue;
+    S r;
+    REQUIRE(dense.contour_residual(c, T, r));
+    along.push_back(double(r) / double(c.normal.x()));  // metres moved along +x at the site
+  }
+  REQUIRE(along.size() > 10);
+  CAPTURE(along.size(), percentile(along, 0.5));
+  CHECK(std::abs(percentile(along, 0.5) - 0.004) < 0.0015);
+  // J_c against central differences, at a pose away from the sites' own.
+  const Isometry3<S> T_eval = disturbed<S>(T, S(0.5), Vector3<S>(1, 0, 1), Vector3<S>(S(0.001), S(-0.001), S(0)));
+  int checked = 0;
+  for (std::size_t i = 0; i < dense.contour_sites().size(); i += 7, ++checked) {
+    const auto& c = dense.contour_sites()[i];
+    Eigen::Matrix<S, 1, 6> J;
+    S r;
+    REQUIRE(dense.contour_residual(c, T_eval, r, &J));
+    const auto f = [&](const Isometry3<S>& X) {
+      S v = 0;
+      REQUIRE(dense.contour_residual(c, X, v));
+      return Eigen::Matrix<S, 1, 1>(v);
+    };
+    const Eigen::Matrix<S, 1, 6> numeric = numeric_pose_jacobian<1>(f, T_eval);
+    CAPTURE(i, J, numeric);
+    CHECK((numeric - J).cwiseAbs().maxCoeff() < Tol<S>::jacobian * (S(1) + J.cwiseAbs().maxCoeff()));
+  }
+  CHECK(checked > 10);
 }
 
 TEMPLATE_TEST_CASE("Tracker<ConstantVelocity, DenseDepth> follows the synthetic part, its depth camera there or beside it",

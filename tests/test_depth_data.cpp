@@ -256,10 +256,11 @@ void track_dense(const Camera& camera, const posekit::render::Mesh<float>& mesh,
                  const posekit::Isometry3<double>& T_init, const std::string& pattern, float scale, int first, int last,
                  std::vector<posekit::Isometry3<double>>& poses, std::vector<posekit::TrackingState>& states,
                  std::vector<posekit::track::Reason>& reasons,
-                 const std::function<posekit::track::RgbdFrame<float>(int)>& next_frame = {}) {
+                 const std::function<posekit::track::RgbdFrame<float>(int)>& next_frame = {},
+                 const posekit::depth::DenseDepthOptions<float>& options = {}) {
   using Dense = posekit::depth::DenseDepth<Camera>;
   using Motion = posekit::track::ConstantVelocity<float>;
-  Dense dense(camera, T_depth_color.cast<float>());
+  Dense dense(camera, T_depth_color.cast<float>(), options);
   REQUIRE(dense.set_model(mesh.view()));
   posekit::track::Tracker<Motion, Dense> tracker(std::make_tuple(dense), {}, Motion(Motion::Options{false}));
   REQUIRE(tracker.set_pivot(posekit_test::box_centre(mesh)));
@@ -284,17 +285,32 @@ void track_dense(const Camera& camera, const posekit::render::Mesh<float>& mesh,
 
 /// The rendered tea box's depth frames 1..last (teabox_blender.hpp) through track_dense.
 void track_dense(posekit_test::TeaboxBlender& box, int last, std::vector<posekit::Isometry3<double>>& poses,
-                 std::vector<posekit::TrackingState>& states, std::vector<posekit::track::Reason>& reasons) {
-  track_dense(box.depth_camera, box.mesh, box.T_depth_color, box.T0, "", 0.f, 1, last, poses, states, reasons,
-              [&](int k) { return box.frame(k); });
+                 std::vector<posekit::TrackingState>& states, std::vector<posekit::track::Reason>& reasons,
+                 const posekit::depth::DenseDepthOptions<float>& options = {}) {
+  track_dense(
+      box.depth_camera, box.mesh, box.T_depth_color, box.T0, "", 0.f, 1, last, poses, states, reasons,
+      [&](int k) { return box.frame(k); }, options);
 }
 
 double rotation_deg(const posekit::Isometry3<double>& A, const posekit::Isometry3<double>& B) {
   return posekit::so3::angle(posekit::so3::log(Eigen::Matrix3d(A.linear() * B.linear().transpose()))) * 180 / posekit::kPi;
 }
+
+/// Rotation (deg) and translation (mm) errors of the tea box's poses against its truth, sorted.
+void teabox_errors(posekit_test::TeaboxBlender& box, const std::vector<posekit::Isometry3<double>>& poses,
+                   std::vector<double>& deg, std::vector<double>& mm) {
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    const posekit::Isometry3<double> G = box.truth(int(i) + 1);
+    deg.push_back(rotation_deg(poses[i], G));
+    mm.push_back((poses[i].translation() - G.translation()).norm() * 1000);
+  }
+  std::sort(deg.begin(), deg.end());
+  std::sort(mm.begin(), mm.end());
+}
+
 }  // namespace
 
-TEST_CASE("Dense depth on the rendered tea box: rotation within 0.3 deg at p90 of the exact ground truth, none Lost",
+TEST_CASE("Dense depth on the rendered tea box: within 0.1 deg / 0.5 mm at p90 of the exact ground truth, every frame Tracking",
           "[data][depth][dense]") {
   posekit_test::TeaboxBlender box;  // (its two corrections: teabox_blender.hpp)
   if (!box.load()) return;
@@ -303,30 +319,31 @@ TEST_CASE("Dense depth on the rendered tea box: rotation within 0.3 deg at p90 o
   std::vector<posekit::TrackingState> states;
   std::vector<posekit::track::Reason> reasons;
   track_dense(box, last, poses, states, reasons);
-  std::vector<double> deg, mm;
-  int uncertain = 0;
-  for (std::size_t i = 0; i < poses.size(); ++i) {
-    const posekit::Isometry3<double> G = box.truth(int(i) + 1);
-    deg.push_back(rotation_deg(poses[i], G));
-    mm.push_back((poses[i].translation() - G.translation()).norm() * 1000);
+  for (std::size_t i = 0; i < states.size(); ++i) {
     CAPTURE(i + 1);
-    CHECK(states[i] != posekit::TrackingState::Lost);
-    // Depth alone sees the box from frame 29 on along one face: there it slides, and says so
-    // (ill-conditioned, then low fitness as the face it slid along leaves its samples).
-    if (states[i] == posekit::TrackingState::Uncertain) {
-      ++uncertain;
-      CHECK(i + 1 >= 29);
-      CHECK((reasons[i] == posekit::track::Reason::IllConditioned || reasons[i] == posekit::track::Reason::LowFitness));
-    }
+    CHECK(states[i] == posekit::TrackingState::Tracking);
   }
-  std::vector<double> d = deg, t = mm;
-  std::sort(d.begin(), d.end());
-  std::sort(t.begin(), t.end());
-  WARN("rendered tea box, dense depth: rotation median " << d[d.size() / 2] << " / p90 " << d[d.size() * 9 / 10]
-                                                         << " deg, translation median " << t[t.size() / 2] << " / p90 "
-                                                         << t[t.size() * 9 / 10] << " mm; Uncertain " << uncertain);
-  CHECK(d[d.size() * 9 / 10] < 0.3);
-  CHECK(t[t.size() / 2] < 0.1);
+  std::vector<double> d, t;
+  teabox_errors(box, poses, d, t);
+  const double p90_deg = d[d.size() * 9 / 10], p90_mm = t[t.size() * 9 / 10];
+  WARN("rendered tea box, dense depth: rotation median " << d[d.size() / 2] << " / p90 " << p90_deg << " deg, translation median "
+                                                         << t[t.size() / 2] << " / p90 " << p90_mm << " mm");
+  // Measured 0.010 / 0.023 deg, 0.02 / 0.14 mm (ViSP's dense depth: 0.074 / 0.195 deg, 0.08 / 5.00 mm).
+  CHECK(p90_deg < 0.1);
+  CHECK(p90_mm < 0.5);
+  if (posekit_test::kSanitized) return;  // the slide below starts at frame 29
+  // Without the contour rows, from frame 29 the depth camera sees the box along two faces and
+  // the pose slides along their common edge: the contour is what holds it.
+  posekit::depth::DenseDepthOptions<float> planes_only;
+  planes_only.contour = false;
+  std::vector<posekit::Isometry3<double>> slid;
+  states.clear();
+  reasons.clear();
+  track_dense(box, last, slid, states, reasons, planes_only);
+  std::vector<double> d0, t0;
+  teabox_errors(box, slid, d0, t0);
+  WARN("the same without the contour rows: translation p90 " << t0[t0.size() * 9 / 10] << " mm");
+  CHECK(t0[t0.size() * 9 / 10] > 10.0);  // measured 41.9 mm
 }
 
 TEST_CASE("Dense depth on the real castle: all 30 frames Tracking, frame 20 near ViSP's reference", "[data][depth][dense]") {

@@ -69,13 +69,22 @@ struct PlateScene {
   }
 };
 
+/// The dense cue's plane rows only (without its occluding contour, which holds the plate's
+/// in-plane position: the last test case).
+template <typename S>
+depth::DenseDepthOptions<S> planes_only() {
+  depth::DenseDepthOptions<S> o;
+  o.contour = false;
+  return o;
+}
+
 /// The plate scene and its two cues, their models set.
 template <typename S>
 struct PlateCues {
   PlateScene<S> scene;
   camera::PinholeCamera<S> camera{scene.pinhole};
   Edges<S> edges{camera};
-  Depth<S> depth{camera};
+  Depth<S> depth{camera, Isometry3<S>::Identity(), planes_only<S>()};
   PlateCues() {
     REQUIRE(edges.set_model(scene.mesh.view()));
     REQUIRE(depth.set_model(scene.mesh.view()));
@@ -229,4 +238,22 @@ TEST_CASE("Round tolerances: a further round only after a correction larger than
   }
   tolerant.round_translation_tolerance = S(-1);
   CHECK(track::validate(tolerant).code() == StatusCode::InvalidArgument);
+}
+
+TEMPLATE_TEST_CASE("Dense depth's occluding contour holds the plate in the plane its face alone leaves free", "[track][joint]",
+                   float, double) {
+  using S = TestType;
+  PlateCues<S> cues;
+  Depth<S> with_contour(cues.camera);
+  REQUIRE(with_contour.set_model(cues.scene.mesh.view()));
+  track::Tracker<Motion<S>, Depth<S>> depth_alone(std::make_tuple(with_contour));
+  const PlateRun d = track_plate<S>(depth_alone);
+  CAPTURE(percentile(d.deg, 0.9), d.worst_in_plane_mm, d.worst_along_axis_mm, d.tracking);
+  // Measured (float / double): p90 0.34 / 0.55 deg (the turn about the normal, from an outline
+  // of 1.5 mm pixels at the half-resolution render), 0.96 / 1.24 mm across the line of sight at
+  // worst (13.2 mm without the contour: the first test case), 0.20 / 0.25 mm along it.
+  CHECK(d.tracking == full_or_instrumented(20, 8));
+  CHECK(percentile(d.deg, 0.9) < 1.0);
+  CHECK(d.worst_in_plane_mm < 2.5);
+  CHECK(d.worst_along_axis_mm < 1.0);
 }

@@ -21,11 +21,27 @@
 ///
 /// with a Tukey kernel at the MAD scale (floored at min_scale). r < 0 is a point behind the
 /// face, inside the object: beyond see_through_gap the sensor saw through where the model
-/// should be. Nothing is allocated after the first frame.
+/// should be.
+///
+/// Two faces seen alone leave the slide along their common edge unobserved; the model's
+/// occluding contour in the depth image observes it (`contour`, on by default). Each round,
+/// every render pixel of the model beside the background is a contour site: its object point
+/// X_o, its outward image normal n (the Sobel gradient of the model's mask) and, searched along
+/// n within contour_range depth pixels of its projection u_0, the measured occluding contour
+/// e: the step from a surface within max_distance of the model's depth to one contour_jump
+/// farther (or to no depth). Its residual, in metres at the site's depth z (f = the depth
+/// camera's fx), is the distance of the model's contour from it along n:
+///
+///     r_c(T) = (z / f) (n . (pi(M T X_o) - e) + step / 2)
+///     J_c    = (z / f) n^T J_pi(X_d) R_M [I, -[T X_o]x]      (X_d = M T X_o)
+///
+/// (step / 2: the model's contour lies half a render pixel beyond its last pixel), under the
+/// same kernel and scale as the plane rows. Nothing is allocated after the first frame.
 
 #include <posekit/camera/camera.hpp>
 #include <posekit/core/image.hpp>
 #include <posekit/core/se3.hpp>
+#include <posekit/core/so3.hpp>
 #include <posekit/core/status.hpp>
 #include <posekit/render/renderer.hpp>
 #include <posekit/robust/kernels.hpp>
@@ -37,6 +53,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <vector>
 
@@ -71,6 +88,9 @@ struct DenseDepthOptions {
   Scalar see_through_gap = Scalar(0.02);     ///< metres behind the face: the sensor saw through the model
   Scalar weight = Scalar(1);                 ///< relative weight in a joint solve (track/tracker.hpp)
   Scalar near_plane = Scalar(0.01);          ///< of the render, metres
+  bool contour = true;                       ///< hold the model's occluding contour to the depth's
+  int contour_range = 8;                     ///< depth pixels searched either side of a contour site; in [1, 64]
+  Scalar contour_jump = Scalar(0.02);        ///< metres: a depth step at least this far is an occluding contour
   /// Tracking / Uncertain / Lost of this modality (fitness: inliers / visible samples; residual:
   /// inlier RMS, metres).
   track::GateOptions<Scalar> gate = [] {
@@ -84,8 +104,10 @@ struct DenseDepthOptions {
 
 template <typename Scalar>
 Status validate(const DenseDepthOptions<Scalar>& o) {
-  if (o.step < 1 || o.step > 16 || o.margin < 0 || o.margin > 8)
-    return Status(StatusCode::InvalidArgument, "DenseDepthOptions: need step in [1, 16] and margin in [0, 8]");
+  if (o.step < 1 || o.step > 16 || o.margin < 0 || o.margin > 8 || o.contour_range < 1 || o.contour_range > 64)
+    return Status(StatusCode::InvalidArgument,
+                  "DenseDepthOptions: need step in [1, 16], margin in [0, 8] and contour_range in [1, 64]");
+  if (!(o.contour_jump > 0)) return Status(StatusCode::InvalidArgument, "DenseDepthOptions: contour_jump must be > 0");
   if (!(o.max_view_angle > 0) || !(o.max_crease_angle >= 0) || !(o.max_distance > 0) || !(o.kernel_threshold > 0) ||
       !(o.near_plane > 0))
     return Status(StatusCode::InvalidArgument, "DenseDepthOptions: angle, distance, kernel threshold and near plane must be > 0");
@@ -157,8 +179,10 @@ class DenseDepth {
   template <typename Frame>
   Status prepare(const Frame& frame, const Isometry3<Scalar>& T_camera_object, int /*round*/ = 0) {
     samples_.clear();
+    contour_.clear();
     // (A copy of the modality, e.g. the one a Tracker holds, has lost the reserved capacity.)
     if (samples_.capacity() < rays_.size()) samples_.reserve(rays_.size());
+    if (contour_.capacity() < rays_.size()) contour_.reserve(rays_.size());
     visible_ = 0;
     if (!status_) return status_;
     if (mesh_.triangle_count == 0) return Status(StatusCode::InvalidArgument, "DenseDepth: no model (call set_model)");
@@ -173,6 +197,7 @@ class DenseDepth {
     if (Status s = renderer_.render(mesh_, render_camera_, T_depth_object, render_, ro); !s) return s;
     if (render_.covered == 0) return Status::ok();
     sample(depth, T_camera_object, T_depth_object);
+    if (options_.contour) find_contour(depth, T_depth_object);
     return Status::ok();
   }
 
@@ -200,8 +225,38 @@ class DenseDepth {
       const Scalar r = plane_residual(planes_[static_cast<std::size_t>(s.face)], s.point, T_camera_object, &J);
       ne.add_robust(kernel_, J, Eigen::Matrix<Scalar, 1, 1>(r));
     }
+    for (const ContourSite& c : contour_) {
+      Scalar r;
+      if (contour_residual(c, T_camera_object, r, &J)) ne.add_robust(kernel_, J, Eigen::Matrix<Scalar, 1, 1>(r));
+    }
     return Status::ok();
   }
+
+  /// The contour term's site at T: r_c (metres) and, when asked, J_c (see the file comment).
+  /// False when the site does not project (behind the depth camera, not finite).
+  struct ContourSite {
+    Vector3<Scalar> point;    ///< X_o, object frame
+    Vector2<Scalar> normal;   ///< n, unit, outward from the model (depth pixels)
+    Vector2<Scalar> edge;     ///< e, the measured contour (depth pixels)
+    Scalar metres_per_pixel;  ///< z / f at the site
+  };
+  bool contour_residual(const ContourSite& c, const Isometry3<Scalar>& T_camera_object, Scalar& r,
+                        Eigen::Matrix<Scalar, 1, 6>* J_residual_pose = nullptr) const {
+    const Vector3<Scalar> X = T_camera_object * c.point;
+    Vector2<Scalar> u;
+    Matrix23<Scalar> J_pixel_point;
+    if (!camera_.project_unbounded(T_depth_camera_ * X, u, J_residual_pose ? &J_pixel_point : nullptr)) return false;
+    const Scalar half = Scalar(0.5) * Scalar(options_.step);
+    r = c.metres_per_pixel * (c.normal.dot(u - c.edge) + half);
+    if (J_residual_pose) {
+      const Eigen::Matrix<Scalar, 1, 3> J_r_X =
+          c.metres_per_pixel * c.normal.transpose() * J_pixel_point * T_depth_camera_.linear();
+      J_residual_pose->template head<3>() = J_r_X;
+      J_residual_pose->template tail<3>() = -J_r_X * so3::hat(X);
+    }
+    return true;
+  }
+  const std::vector<ContourSite>& contour_sites() const { return contour_; }
 
   /// The modality's evidence at T: fitness = samples with a positive kernel weight / visible
   /// grid points (a sample lost to missing depth, an occluder or the distance gate counts
@@ -324,6 +379,58 @@ class DenseDepth {
     }
   }
 
+  /// The contour sites of this round's render (file comment): the model's pixels beside the
+  /// background, each with the occluding contour found along its normal in `depth`.
+  void find_contour(const ImageView<const Scalar>& depth, const Isometry3<Scalar>& T_depth_object) {
+    const render::PixelBox& b = render_.bounds;
+    const Image<std::int32_t>& F = render_.face;
+    const auto model = [&](int x, int y) {
+      return x >= 0 && y >= 0 && x < F.width() && y < F.height() && F(x, y) >= 0 ? Scalar(1) : Scalar(0);
+    };
+    const Isometry3<Scalar> T_object_depth = T_depth_object.inverse();
+    for (int y = b.y0; y <= b.y1; ++y)
+      for (int x = b.x0; x <= b.x1; ++x) {
+        if (F(x, y) < 0 || (model(x - 1, y) > 0 && model(x + 1, y) > 0 && model(x, y - 1) > 0 && model(x, y + 1) > 0)) continue;
+        // Sobel of the mask: its gradient points into the model, n out of it.
+        const Scalar gx = model(x + 1, y - 1) + 2 * model(x + 1, y) + model(x + 1, y + 1) - model(x - 1, y - 1) -
+                          2 * model(x - 1, y) - model(x - 1, y + 1);
+        const Scalar gy = model(x - 1, y + 1) + 2 * model(x, y + 1) + model(x + 1, y + 1) - model(x - 1, y - 1) -
+                          2 * model(x, y - 1) - model(x + 1, y - 1);
+        const Scalar g = std::sqrt(gx * gx + gy * gy);
+        if (!(g > 0)) continue;
+        const Vector3<Scalar>& X_d = render_.vertex(x, y);
+        Vector2<Scalar> u0;
+        if (!camera_.project(X_d, u0)) continue;
+        ContourSite c{T_object_depth * X_d, Vector2<Scalar>(-gx / g, -gy / g), u0, X_d.z() / camera_.projection().fx};
+        if (search_contour(depth, X_d.z(), c)) contour_.push_back(c);
+      }
+  }
+
+  /// Along c.normal from c.edge (the site's projection): the step nearest to it from a surface
+  /// within max_distance of z_model to one contour_jump farther or to no depth; c.edge is set
+  /// half a pixel beyond the near side. False when there is none within contour_range.
+  bool search_contour(const ImageView<const Scalar>& depth, Scalar z_model, ContourSite& c) const {
+    const int R = options_.contour_range;
+    const auto at = [&](int s) {
+      const Vector2<Scalar> p = c.edge + Scalar(s) * c.normal;
+      const int u = static_cast<int>(std::floor(p.x() + Scalar(0.5))), v = static_cast<int>(std::floor(p.y() + Scalar(0.5)));
+      if (u < 0 || v < 0 || u >= depth.width() || v >= depth.height()) return std::numeric_limits<Scalar>::quiet_NaN();
+      const Scalar z = depth(u, v);
+      return z > options_.near_plane && std::isfinite(z) ? z : std::numeric_limits<Scalar>::quiet_NaN();
+    };
+    int best = R + 1;
+    for (int s = -R; s < R; ++s) {
+      const Scalar near = at(s);
+      if (!(std::abs(near - z_model) <= options_.max_distance)) continue;
+      const Scalar far = at(s + 1);
+      if (!(far - near >= options_.contour_jump) && !std::isnan(far)) continue;
+      if (std::abs(Scalar(s) + Scalar(0.5)) < std::abs(Scalar(best) + Scalar(0.5))) best = s;
+    }
+    if (best > R) return false;
+    c.edge += (Scalar(best) + Scalar(0.5)) * c.normal;
+    return true;
+  }
+
   Scalar residual(const Sample& s, const Isometry3<Scalar>& T_camera_object) const {
     return plane_residual(planes_[static_cast<std::size_t>(s.face)], s.point, T_camera_object);
   }
@@ -343,6 +450,7 @@ class DenseDepth {
   render::Renderer<Scalar> renderer_;
   render::RenderMaps<Scalar> render_;
   std::vector<Sample> samples_;
+  std::vector<ContourSite> contour_;
   std::size_t visible_ = 0;  ///< grid points inside a visible face's interior this frame
   std::vector<Scalar> residuals_, scratch_;
 };
