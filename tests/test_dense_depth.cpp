@@ -220,6 +220,33 @@ TEMPLATE_TEST_CASE("DenseDepth's contour rows: J_c is the finite difference of r
   CHECK(checked > 10);
 }
 
+TEMPLATE_TEST_CASE("DenseDepth's contour rows: none where the image's edge cuts the model", "[depth][dense]", float, double) {
+  using S = TestType;
+  SyntheticFrame<S> f(3);
+  const camera::Pinhole<S> K = f.seq.camera().projection();
+  // The part moved sideways until its centre is on the image's left edge, and its depth rendered there.
+  Isometry3<S> T = f.T_gt;
+  const Vector3<S> c = T.translation();
+  T.translation().x() -= (K.fx * c.x() / c.z() + K.cx) * c.z() / K.fx;
+  render::Renderer<S> renderer;
+  render::RenderMaps<S> maps;
+  REQUIRE(renderer.render(f.seq.model().view(), K, T, maps));
+  Image<S> depth(K.width, K.height);
+  for (int y = 0; y < K.height; ++y)
+    for (int x = 0; x < K.width; ++x) depth(x, y) = std::isfinite(maps.depth(x, y)) ? maps.depth(x, y) : S(0);
+  REQUIRE(maps.bounds.x0 == 0);  // the image's edge cuts it
+  track::RgbdFrame<S> frame;
+  frame.depth = ImageView<const S>(depth.view());
+  REQUIRE(f.dense.prepare(frame, T));
+  REQUIRE(f.dense.contour_sites().size() > 50);  // its top, bottom and right-hand outline
+  // The cut would give sites facing left at the edge; the outline's own reach it facing up or down.
+  double nearest = 1e9;
+  for (const auto& site : f.dense.contour_sites())
+    if (site.normal.x() < S(-0.7)) nearest = std::min(nearest, double(site.edge.x()));
+  CAPTURE(nearest);
+  CHECK(nearest > 4.0);
+}
+
 TEMPLATE_TEST_CASE("Tracker<ConstantVelocity, DenseDepth> follows the synthetic part, its depth camera there or beside it",
                    "[depth][dense][track]", float, double) {
   using S = TestType;

@@ -388,8 +388,9 @@ class DenseDepth {
       return x >= 0 && y >= 0 && x < F.width() && y < F.height() && F(x, y) >= 0 ? Scalar(1) : Scalar(0);
     };
     const Isometry3<Scalar> T_object_depth = T_depth_object.inverse();
-    for (int y = b.y0; y <= b.y1; ++y)
-      for (int x = b.x0; x <= b.x1; ++x) {
+    // (Not on the render's border: the model cut by the image's edge has no contour there.)
+    for (int y = std::max(b.y0, 1); y <= std::min(b.y1, F.height() - 2); ++y)
+      for (int x = std::max(b.x0, 1); x <= std::min(b.x1, F.width() - 2); ++x) {
         if (F(x, y) < 0 || (model(x - 1, y) > 0 && model(x + 1, y) > 0 && model(x, y - 1) > 0 && model(x, y + 1) > 0)) continue;
         // Sobel of the mask: its gradient points into the model, n out of it.
         const Scalar gx = model(x + 1, y - 1) + 2 * model(x + 1, y) + model(x + 1, y + 1) - model(x - 1, y - 1) -
@@ -407,14 +408,15 @@ class DenseDepth {
   }
 
   /// Along c.normal from c.edge (the site's projection): the step nearest to it from a surface
-  /// within max_distance of z_model to one contour_jump farther or to no depth; c.edge is set
-  /// half a pixel beyond the near side. False when there is none within contour_range.
+  /// within max_distance of z_model to one contour_jump farther or to no depth (not the
+  /// image's edge); c.edge is set half a pixel beyond the near side. False when there is none
+  /// within contour_range.
   bool search_contour(const ImageView<const Scalar>& depth, Scalar z_model, ContourSite& c) const {
     const int R = options_.contour_range;
-    const auto at = [&](int s) {
+    const auto at = [&](int s) {  // metres; NaN: no depth; -1: outside the image (neither near nor far)
       const Vector2<Scalar> p = c.edge + Scalar(s) * c.normal;
       const int u = static_cast<int>(std::floor(p.x() + Scalar(0.5))), v = static_cast<int>(std::floor(p.y() + Scalar(0.5)));
-      if (u < 0 || v < 0 || u >= depth.width() || v >= depth.height()) return std::numeric_limits<Scalar>::quiet_NaN();
+      if (u < 0 || v < 0 || u >= depth.width() || v >= depth.height()) return Scalar(-1);
       const Scalar z = depth(u, v);
       return z > options_.near_plane && std::isfinite(z) ? z : std::numeric_limits<Scalar>::quiet_NaN();
     };
