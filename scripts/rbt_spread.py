@@ -11,14 +11,11 @@ distance to the others, mm + deg, is least) and about frame F's (--about, defaul
 Standard library only."""
 import argparse
 import math
+import os
+import sys
 
-
-def quat_to_matrix(qx, qy, qz, qw):
-    n = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
-    x, y, z, w = qx / n, qy / n, qz / n, qw / n
-    return [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from pose_errors import quat_to_matrix  # noqa: E402  (the same quaternion convention)
 
 
 def read_poses(path):
