@@ -748,3 +748,52 @@ TEMPLATE_TEST_CASE("edge primitives: RANSAC keeps each edge's collinear hypothes
   bad.inlier_distance = 0;
   CHECK(fit_edge_primitives(points, found, bad).status().code() == StatusCode::InvalidArgument);
 }
+
+TEMPLATE_TEST_CASE("gradient by tiles: the eager gradient's values on the tiles asked for, the same box readable", "[edge]",
+                   float, double) {
+  using S = TestType;
+  Image<std::uint8_t> img(203, 101);  // sizes that are not multiples of the 16-pixel tile
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> grey(0, 255);
+  for (int y = 0; y < img.height(); ++y)
+    for (int x = 0; x < img.width(); ++x) img(x, y) = static_cast<std::uint8_t>(grey(rng));
+  const ImageView<const std::uint8_t> view(img.view());
+  GradientImage<S> eager, tiled;
+  REQUIRE(eager.reset(view));
+  REQUIRE(tiled.reset(view, /*by_tiles=*/true));
+  PixelBox box;
+  box.add(10, 5);
+  box.add(190, 95);
+  eager.ensure(view, box);
+  tiled.ensure(view, box);
+  CHECK(tiled.computed().x0 == eager.computed().x0);  // the same pixels readable
+  CHECK(tiled.computed().y1 == eager.computed().y1);
+  PixelBox asked;  // touches tiles (0..1, 0) and the image's edge
+  asked.add(-3, 0);
+  asked.add(17, 9);
+  tiled.ensure_tiles(view, asked);
+  PixelBox far;  // the last row and column of tiles
+  far.add(200, 97);
+  far.add(202, 100);
+  tiled.ensure_tiles(view, far);
+  eager.ensure(view, PixelBox::whole(203, 101));
+  for (int y = 1; y < 16; ++y)
+    for (int x = 1; x < 32; ++x) {
+      CAPTURE(x, y);
+      REQUIRE(tiled.image()(x, y) == eager.image()(x, y));  // the same Sobel, bit for bit
+    }
+  for (int y = 96; y <= 99; ++y)
+    for (int x = 192; x <= 201; ++x) {
+      CAPTURE(x, y);
+      REQUIRE(tiled.image()(x, y) == eager.image()(x, y));
+    }
+  CHECK(tiled.at(S(20.5), S(7.25)) == eager.at(S(20.5), S(7.25)));
+  // A second frame forgets the tiles: an asked tile is recomputed from the new image.
+  for (int y = 0; y < img.height(); ++y)
+    for (int x = 0; x < img.width(); ++x) img(x, y) = static_cast<std::uint8_t>(x);
+  REQUIRE(tiled.reset(view, true));
+  tiled.ensure(view, box);
+  tiled.ensure_tiles(view, asked);
+  CHECK(tiled.image()(12, 8).x() == Approx(1.0));  // d(x)/dx = 1 grey level per pixel
+  CHECK(tiled.image()(12, 8).y() == Approx(0.0));
+}

@@ -11,7 +11,9 @@
 /// **Gradient.** The 3x3 Sobel operator scaled by 1/8, so g = (dI/dx, dI/dy) in grey levels
 /// per pixel (a step of height h between two pixels peaks at about h/2). It is computed only
 /// inside the boxes asked for (the model's neighbourhood), and reused for every search of
-/// the frame.
+/// the frame. Reset `by_tiles`, ensure() only declares the box and the gradient is computed in
+/// 16 x 16 tiles as ensure_tiles() asks for them (the searches' own segments): the same values,
+/// on the pixels read and few others.
 ///
 /// **Search.** At q_k = p + k n, k = -R .. R, the directional derivative g_n(k) = g(q_k) . n
 /// is read by bilinear interpolation. A local maximum of |g_n| at k that is at least
@@ -129,29 +131,37 @@ class GradientImage {
  public:
   using Scalar = Scalar_;
 
-  /// Starts a new image: forgets what was computed (allocates only on a size change).
+  /// Starts a new image: forgets what was computed (allocates only on a size change). With
+  /// `by_tiles`, ensure() declares and ensure_tiles() computes (file comment).
   template <typename Pixel>
-  Status reset(const ImageView<const Pixel>& image) {
+  Status reset(const ImageView<const Pixel>& image, bool by_tiles = false) {
     if (const Status s = image.validate(); !s) return s;
     if (image.width() < 3 || image.height() < 3)
       return Status(StatusCode::EmptyInput, "GradientImage: the image is smaller than 3x3");
-    if (gradient_.width() != image.width() || gradient_.height() != image.height())
+    if (gradient_.width() != image.width() || gradient_.height() != image.height()) {
       gradient_.resize(image.width(), image.height());
+      tiles_x_ = (image.width() + kTile - 1) / kTile;
+      tiles_.assign(static_cast<std::size_t>(tiles_x_) * static_cast<std::size_t>((image.height() + kTile - 1) / kTile), 0);
+    }
+    by_tiles_ = by_tiles;
+    if (by_tiles_) std::fill(tiles_.begin(), tiles_.end(), std::uint8_t(0));
     computed_ = PixelBox{};
     return Status::ok();
   }
 
-  /// Makes sure the gradient is known inside `box` (clipped to the image's interior). Call
-  /// reset() with the same image first.
+  /// Makes sure the gradient is known inside `box` (clipped to the image's interior); reset
+  /// by tiles, declares it readable, its values to come from ensure_tiles(). Call reset() with
+  /// the same image first.
   template <typename Pixel>
   void ensure(const ImageView<const Pixel>& image, PixelBox box) {
-    box = box.dilated(0, gradient_.width(), gradient_.height());
-    box.x0 = std::max(box.x0, 1);
-    box.y0 = std::max(box.y0, 1);
-    box.x1 = std::min(box.x1, gradient_.width() - 2);
-    box.y1 = std::min(box.y1, gradient_.height() - 2);
+    box = interior(box);
     if (box.empty()) return;
     if (!computed_.empty() && computed_.contains(box.x0, box.y0) && computed_.contains(box.x1, box.y1)) return;
+    if (by_tiles_) {
+      if (!computed_.empty()) box.add(computed_);
+      computed_ = box;
+      return;
+    }
     // The known region stays one rectangle: the bounding box of the old one and `box`; only
     // its pixels outside the old rectangle are computed.
     const PixelBox old = computed_;
@@ -166,6 +176,24 @@ class GradientImage {
       }
     }
     computed_ = target;
+  }
+
+  /// Reset by tiles: computes the tiles `box` touches (clipped to the image's interior) that
+  /// are not yet known. Every pixel at() may read inside `box` is then known.
+  template <typename Pixel>
+  void ensure_tiles(const ImageView<const Pixel>& image, PixelBox box) {
+    box = interior(box);
+    if (!by_tiles_ || box.empty()) return;
+    for (int ty = box.y0 / kTile; ty <= box.y1 / kTile; ++ty)
+      for (int tx = box.x0 / kTile; tx <= box.x1 / kTile; ++tx) {
+        std::uint8_t& known =
+            tiles_[static_cast<std::size_t>(ty) * static_cast<std::size_t>(tiles_x_) + static_cast<std::size_t>(tx)];
+        if (known) continue;
+        known = 1;
+        const int x0 = std::max(tx * kTile, 1), x1 = std::min(tx * kTile + kTile - 1, gradient_.width() - 2);
+        for (int y = std::max(ty * kTile, 1); y <= std::min(ty * kTile + kTile - 1, gradient_.height() - 2); ++y)
+          sobel_span(image, y, x0, x1);
+      }
   }
 
   /// Bilinear gradient at a sub-pixel position; zero outside the computed box.
@@ -209,8 +237,22 @@ class GradientImage {
     }
   }
 
+  /// `box` clipped to the pixels with a full 3x3 neighbourhood.
+  PixelBox interior(PixelBox box) const {
+    box = box.dilated(0, gradient_.width(), gradient_.height());
+    box.x0 = std::max(box.x0, 1);
+    box.y0 = std::max(box.y0, 1);
+    box.x1 = std::min(box.x1, gradient_.width() - 2);
+    box.y1 = std::min(box.y1, gradient_.height() - 2);
+    return box;
+  }
+
+  static constexpr int kTile = 16;
   Image<Vector2<Scalar>> gradient_;
   PixelBox computed_;
+  bool by_tiles_ = false;
+  int tiles_x_ = 0;
+  std::vector<std::uint8_t> tiles_;  ///< per tile, whether its gradient is known (by tiles)
 };
 
 /// Adds a candidate to a measurement keeping at most `max` of them: with max == 1 the nearest
