@@ -155,7 +155,7 @@ struct Switched {
 
 struct Settings {
   std::string model_path, color_pattern, depth_pattern, poses_path, csv_path, overlay_dir;
-  float depth_scale = 0.001f, depth_offset = 0.0f, texture_weight = 0.05f;
+  float depth_scale = 0.001f, depth_offset = 0.0f, texture_weight = 0.05f, edge_weight = 1.0f;
   float face_angle = 90.0f, appear_angle = 90.0f, edge_step = 6.0f, threshold = 8.0f;  ///< the edge cue's (degrees, px)
   int range = 8, visibility_scale = 2;
   int first = 0, last = -1, every = 10, step = 2, rounds = 2, depth_levels = 2;
@@ -351,6 +351,7 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
   edge_options.search.range = s.range;
   edge_options.search.threshold = s.threshold;
   edge_options.visibility_scale = s.visibility_scale;
+  edge_options.weight = s.edge_weight;
   Edges edges{posekit::edge::EdgeModality<ColorCamera>(color, edge_options), s.edges};
   Depth depth{posekit::depth::DenseDepth<DepthCamera>(depth_camera, s.T_depth_color.cast<Scalar>(), depth_options),
               s.depth && !s.projective};
@@ -564,6 +565,7 @@ int main(int argc, char** argv) {
   app.add_option("--threshold", s.threshold, "minimum edge strength, grey levels per pixel")->check(CLI::Range(0.0f, 255.0f));
   app.add_option("--texture-weight", s.texture_weight, "weight of the texture cue against the others")
       ->check(CLI::Range(0.0, 100.0));
+  app.add_option("--edge-weight", s.edge_weight, "weight of the edge cue against the others")->check(CLI::Range(0.0, 1000.0));
   app.add_flag("--model-z-up", model_z_up, "poses refer to the Y-up mesh turned +90 deg about X (visp_rbt_rgbd_sequence)");
   app.add_flag("--no-velocity", s.no_velocity, "predict the last pose instead of constant velocity");
   app.add_flag("--no-depth-contour", s.no_contour, "the dense depth cue without its occluding-contour term");

@@ -1,6 +1,8 @@
-// track/: the motion model the trackers predict with and the confidence gate they judge by.
+// track/: the motion model the trackers predict with, the confidence gate they judge by, and the
+// frame loop that runs both around a tracker's correction.
 #include "support.hpp"
 
+#include <posekit/track/frame_loop.hpp>
 #include <posekit/track/gate.hpp>
 #include <posekit/track/motion.hpp>
 
@@ -152,4 +154,105 @@ TEMPLATE_TEST_CASE("GateOptions: contradicting thresholds are refused, and step_
   CHECK(at_p.step_rotation == Approx(0.1).epsilon(1e-4));
   CHECK(at_p.step_translation == Approx(0).margin(1e-6));
   CHECK(at_origin.step_translation == Approx(2 * 0.6 * std::sin(0.05)).epsilon(1e-4));
+}
+
+namespace {
+/// A motion model that records the information it was given (the optional accept of the contract).
+template <typename S>
+struct RecordingMotion : track::ConstantVelocity<S> {
+  using track::ConstantVelocity<S>::accept;
+  void accept(const Isometry3<S>& T, const Matrix6<S>& information) {
+    track::ConstantVelocity<S>::accept(T);
+    received = information;
+  }
+  Matrix6<S> received = Matrix6<S>::Zero();
+};
+}  // namespace
+
+TEMPLATE_TEST_CASE("FrameLoop: predict, correct, judge, accept or lose, learn, and a refusal changes nothing", "[track][loop]",
+                   float, double) {
+  using S = TestType;
+  std::mt19937 rng(5);
+  const Isometry3<S> T0 = random_pose<S>(rng), step = random_pose<S>(rng, 0.05, 0.01);
+  track::FrameLoop<RecordingMotion<S>> loop;
+  loop.reset(T0);
+  const Matrix6<S> info = Matrix6<S>::Identity() * S(7);
+  int learnt = 0;
+  TrackingState learnt_state = TrackingState::Lost;
+  Isometry3<S> seen_prediction = Isometry3<S>::Identity();
+  const auto learn = [&](TrackingState state, const Isometry3<S>& T) {
+    ++learnt;
+    learnt_state = state;
+    CHECK(pose_gap(T, loop.pose()) == 0);  // learns at the pose the motion model kept
+  };
+  const auto confident = [](const track::Correction<S>&, const Isometry3<S>&) {
+    return track::Verdict{TrackingState::Tracking, track::Reason::Confident};
+  };
+  const auto corrected = [&](const Isometry3<S>& T_pred, track::Correction<S>& c) {
+    seen_prediction = T_pred;
+    c.solved = true;
+    c.T = step * T_pred;
+    c.information = &info;
+    return Status::ok();
+  };
+  track::Verdict verdict;
+
+  SECTION("a judged frame is accepted with its information and learnt from") {
+    REQUIRE(loop.run(nullptr, verdict, corrected, confident, learn));
+    CHECK(verdict.state == TrackingState::Tracking);
+    CHECK(pose_gap(seen_prediction, T0) < 1e-5);  // no motion known after reset: T_pred = T0
+    CHECK(pose_gap(loop.pose(), Isometry3<S>(step * T0)) < 1e-5);
+    CHECK(loop.motion().received(0, 0) == S(7));
+    CHECK(learnt == 1);
+    CHECK(learnt_state == TrackingState::Tracking);
+  }
+  SECTION("a prior replaces the prediction") {
+    const Isometry3<S> prior = random_pose<S>(rng);
+    REQUIRE(loop.run(&prior, verdict, corrected, confident, learn));
+    CHECK(pose_gap(seen_prediction, prior) < 1e-5);
+  }
+  SECTION("an unsolved correction is Lost without being judged; the motion model loses the frame") {
+    REQUIRE(loop.run(nullptr, verdict, corrected, confident, learn));  // a first frame, tracked
+    bool judged = false;
+    const auto unsolved = [](const Isometry3<S>&, track::Correction<S>& c) {
+      c.solved = false;
+      return Status::ok();
+    };
+    const auto judge = [&](const track::Correction<S>&, const Isometry3<S>&) {
+      judged = true;
+      return track::Verdict{TrackingState::Tracking, track::Reason::Confident};
+    };
+    const Isometry3<S> before = loop.pose();
+    REQUIRE(loop.run(nullptr, verdict, unsolved, judge, learn));
+    CHECK_FALSE(judged);
+    CHECK(verdict.state == TrackingState::Lost);
+    CHECK(verdict.reason == track::Reason::NotSolved);
+    CHECK(pose_gap(loop.pose(), before) == 0);
+    CHECK_FALSE(loop.motion().tracked());
+    CHECK(learnt == 2);
+    CHECK(learnt_state == TrackingState::Lost);
+  }
+  SECTION("a Lost verdict keeps the last pose") {
+    const auto lost = [](const track::Correction<S>&, const Isometry3<S>&) {
+      return track::Verdict{TrackingState::Lost, track::Reason::StepTooLarge};
+    };
+    REQUIRE(loop.run(nullptr, verdict, corrected, lost, learn));
+    CHECK(verdict.reason == track::Reason::StepTooLarge);
+    CHECK(pose_gap(loop.pose(), T0) < 1e-6);
+  }
+  SECTION("a refusal returns its Status and leaves the motion model, the verdict and learning alone") {
+    REQUIRE(loop.run(nullptr, verdict, corrected, confident, learn));
+    const Isometry3<S> before = loop.pose();
+    const Isometry3<S> predicted = loop.motion().predict();
+    const auto refuse = [](const Isometry3<S>&, track::Correction<S>&) {
+      return Status(StatusCode::SizeMismatch, "the frame is another size");
+    };
+    verdict = track::Verdict{TrackingState::Uncertain, track::Reason::LowFitness};
+    const Status s = loop.run(nullptr, verdict, refuse, confident, learn);
+    CHECK(s.code() == StatusCode::SizeMismatch);
+    CHECK(verdict.state == TrackingState::Uncertain);
+    CHECK(pose_gap(loop.pose(), before) == 0);
+    CHECK(pose_gap(loop.motion().predict(), predicted) == 0);
+    CHECK(learnt == 1);
+  }
 }

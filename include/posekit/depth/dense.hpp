@@ -384,9 +384,8 @@ class DenseDepth {
   void find_contour(const ImageView<const Scalar>& depth, const Isometry3<Scalar>& T_depth_object) {
     const render::PixelBox& b = render_.bounds;
     const Image<std::int32_t>& F = render_.face;
-    const auto model = [&](int x, int y) {
-      return x >= 0 && y >= 0 && x < F.width() && y < F.height() && F(x, y) >= 0 ? Scalar(1) : Scalar(0);
-    };
+    // 1 on the model. The loops below keep off the render's border, so every neighbour is inside.
+    const auto model = [&](int x, int y) { return F(x, y) >= 0 ? Scalar(1) : Scalar(0); };
     const Isometry3<Scalar> T_object_depth = T_depth_object.inverse();
     // (Not on the render's border: the model cut by the image's edge has no contour there.)
     for (int y = std::max(b.y0, 1); y <= std::min(b.y1, F.height() - 2); ++y)

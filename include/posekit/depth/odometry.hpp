@@ -16,6 +16,7 @@
 /// Allocation-free after the first two frames.
 
 #include <posekit/depth/tracker.hpp>
+#include <posekit/track/frame_loop.hpp>
 
 namespace posekit {
 namespace depth {
@@ -66,36 +67,63 @@ class FrameToFrameTracker {
     if (!status_) return status_;
     if (!T_camera_world.matrix().allFinite())
       return Status(StatusCode::NonFinite, "FrameToFrameTracker::reset: the pose is not finite");
-    motion_.reset(T_camera_world);
+    loop_.reset(T_camera_world);
     has_reference_ = false;
     return Status::ok();
   }
 
-  const Isometry3<Scalar>& pose() const { return motion_.pose(); }
+  const Isometry3<Scalar>& pose() const { return loop_.pose(); }
 
   /// One frame (metres; 0/NaN invalid; the camera's size). Ok when processed, whatever the
   /// state; a bad image returns its Status with the pose and the reference unchanged.
   Status track(const ImageView<const Scalar>& depth, OdometryReport<Scalar>& report) {
     report = OdometryReport<Scalar>{};
-    report.T_camera_world = motion_.pose();
+    report.T_camera_world = loop_.pose();
     if (!status_) return refuse(report, status_);
     const int next = 1 - reference_;
     if (Status s = pyramids_[next].compute(depth); !s) return refuse(report, s);
     if (!has_reference_) {
       reference_ = next;
       has_reference_ = true;
-      motion_.trust();  // the reference defines the world: the next frame's alignment is motion
+      loop_.motion().trust();  // the reference defines the world: the next frame's alignment is motion
       report.status = Status::ok();
       report.state = TrackingState::Tracking;
       report.reason = track::Reason::Confident;
       report.reference_only = true;
       return report.status;
     }
+    const auto correct = [&](const Isometry3<Scalar>&, track::Correction<Scalar>& c) {
+      align(next, c, report);
+      return Status::ok();
+    };
+    const auto judge = [&](const track::Correction<Scalar>&, const Isometry3<Scalar>&) {
+      // The step is the whole inter-frame motion, at the camera (there is no object to pivot on).
+      track::Evidence<Scalar> evidence{true, report.fitness, report.rmse, report.conditioning};
+      track::step_at(T_cur_ref_, Vector3<Scalar>::Zero(), evidence);
+      return gate_.judge(evidence);
+    };
+    const auto learn = [&](TrackingState state, const Isometry3<Scalar>&) {
+      if (state == TrackingState::Lost)
+        loop_.motion().trust();  // the next frame starts from the reference's pose, still a tracked one
+      else
+        reference_ = next;  // this frame is the next one's reference
+    };
+    track::Verdict verdict;
+    loop_.run(nullptr, verdict, correct, judge, learn);  // (the correction never refuses)
+    report.state = verdict.state;
+    report.reason = verdict.reason;
+    report.T_camera_world = loop_.pose();
+    return Status::ok();
+  }
+
+ private:
+  /// The correction: frame `next` aligned to the reference coarse to fine from the predicted
+  /// increment; c.T = T_cur_ref pose() when level 0 aligned.
+  void align(int next, track::Correction<Scalar>& c, OdometryReport<Scalar>& report) {
     const LivePyramid<Camera>& ref = pyramids_[reference_];
     const LivePyramid<Camera>& cur = pyramids_[next];
-    Isometry3<Scalar> T_cur_ref = motion_.motion();  // the predicted increment
+    T_cur_ref_ = loop_.motion().motion();  // the predicted increment
     icp::Report<Scalar>& fine = icp_report_;
-    bool aligned = true;
     for (int l = options_.pyramid.levels - 1; l >= 0; --l) {
       Level& L = levels_[static_cast<std::size_t>(l)];
       Icp& icp = icps_[static_cast<std::size_t>(l)];
@@ -103,42 +131,24 @@ class FrameToFrameTracker {
       if (l == 0) report.points = L.points.size();
       if (L.points.size() < 6 || !icp.set_target(cur.cloud(l))) {
         if (l > 0) continue;
-        aligned = false;
         report.status = Status(StatusCode::TooFewCorrespondences, "FrameToFrameTracker: too few valid depth pixels");
-        break;
+        return;
       }
-      if (!detail::align_level(icp, L.points, L.normals, T_cur_ref, fine, report.iterations)) {
+      if (!detail::align_level(icp, L.points, L.normals, T_cur_ref_, fine, report.iterations)) {
         if (l > 0) continue;
-        aligned = false;
         report.status = fine.status;
-        break;
+        return;
       }
     }
-    if (aligned) {
-      report.status = Status::ok();
-      report.inliers = fine.inliers;
-      report.fitness = report.points ? Scalar(fine.inliers) / Scalar(report.points) : Scalar(0);
-      report.rmse = fine.inlier_rmse;
-      report.conditioning = fine.normalized_eigenvalues(0);
-    }
-    // The step is the whole inter-frame motion, at the camera (there is no object to pivot on).
-    track::Evidence<Scalar> evidence{aligned, report.fitness, report.rmse, report.conditioning};
-    track::step_at(T_cur_ref, Vector3<Scalar>::Zero(), evidence);
-    const track::Verdict verdict = gate_.judge(evidence);
-    report.state = verdict.state;
-    report.reason = verdict.reason;
-    if (verdict.state == TrackingState::Lost) {
-      motion_.lose();   // the next frame starts from the reference's pose ...
-      motion_.trust();  // ... which is still a tracked one
-    } else {
-      motion_.accept(se3::normalized(Isometry3<Scalar>(T_cur_ref * motion_.pose())));
-      reference_ = next;  // this frame is the next one's reference
-    }
-    report.T_camera_world = motion_.pose();
-    return Status::ok();
+    report.status = Status::ok();
+    report.inliers = fine.inliers;
+    report.fitness = report.points ? Scalar(fine.inliers) / Scalar(report.points) : Scalar(0);
+    report.rmse = fine.inlier_rmse;
+    report.conditioning = fine.normalized_eigenvalues(0);
+    c.solved = true;
+    c.T = T_cur_ref_ * loop_.pose();
   }
 
- private:
   struct Level {
     std::vector<Vector3<Scalar>> points, normals;  ///< (their pixels are in the level ICP's reprojection gate)
   };
@@ -173,8 +183,10 @@ class FrameToFrameTracker {
   std::array<Level, kMaxLevels> levels_{};
   std::vector<Icp> icps_;
   icp::Report<Scalar> icp_report_;
-  track::ConstantVelocity<Scalar> motion_{options_.motion};  ///< T_camera_world and its velocity
-  track::ConfidenceGate<Scalar> gate_{options_.gate};        ///< (see-through is not checked: 0)
+  track::FrameLoop<track::ConstantVelocity<Scalar>> loop_{
+      track::ConstantVelocity<Scalar>(options_.motion)};         ///< T_camera_world and its velocity
+  Isometry3<Scalar> T_cur_ref_ = Isometry3<Scalar>::Identity();  ///< this frame's increment from the reference
+  track::ConfidenceGate<Scalar> gate_{options_.gate};            ///< (see-through is not checked: 0)
 };
 
 }  // namespace depth

@@ -46,6 +46,7 @@
 #include <posekit/icp/icp.hpp>
 #include <posekit/render/renderer.hpp>
 #include <posekit/robust/kernels.hpp>
+#include <posekit/track/frame_loop.hpp>
 #include <posekit/track/gate.hpp>
 #include <posekit/track/motion.hpp>
 
@@ -306,13 +307,13 @@ class DepthTracker {
       return Status(StatusCode::NonFinite, "DepthTracker::reset: the pose is not finite");
     if (!(T_camera_object.translation().z() > Scalar(0)))
       return Status(StatusCode::BehindCamera, "DepthTracker::reset: the model is behind the camera");
-    motion_.reset(T_camera_object);
+    loop_.reset(T_camera_object);
     has_pose_ = true;
     return Status::ok();
   }
 
   /// The last good pose (what reset set, or the last Tracking/Uncertain frame's).
-  const Isometry3<Scalar>& pose() const { return motion_.pose(); }
+  const Isometry3<Scalar>& pose() const { return loop_.pose(); }
 
   /// Tracks one frame: `depth` in metres (0 or NaN = no measurement), the camera's size.
   /// Returns report.status: Ok when the frame was processed (whatever the state), else
@@ -398,31 +399,53 @@ class DepthTracker {
 
   Status construction_status() const { return status_; }
 
+  /// The frame loop (track/frame_loop.hpp) with this tracker's correction: the model rendered
+  /// at the prediction, the live pyramid within its reach, ICP coarse to fine.
   Status track(const ImageView<const Scalar>& depth, const Isometry3<Scalar>* prediction, FrameReport<Scalar>& report) {
     report = FrameReport<Scalar>{};
-    report.T_camera_object = motion_.pose();
+    report.T_camera_object = loop_.pose();
     if (Status s = check_frame(depth, prediction); !s) return refuse(s, report);
+    const auto correct = [&](const Isometry3<Scalar>& T_pred, track::Correction<Scalar>& c) {
+      return correct_frame(depth, T_pred, c, report);
+    };
+    const auto judge = [&](const track::Correction<Scalar>&, const Isometry3<Scalar>&) {
+      return gate_.judge({true, report.fitness, report.rmse, report.conditioning, report.see_through, report.step_rotation,
+                          report.step_translation});
+    };
+    const auto learn = [](TrackingState, const Isometry3<Scalar>&) {};
+    track::Verdict verdict;
+    if (Status s = loop_.run(prediction, verdict, correct, judge, learn); !s) return refuse(s, report);
+    report.state = verdict.state;
+    report.reason = verdict.reason;
+    report.T_camera_object = loop_.pose();
+    // A processed frame is Ok even when Lost (the state says so); report.status keeps why.
+    return Status::ok();
+  }
 
+  /// Steps 1-3 of a frame from T_pred; c.T = T_live_ref T_pred when level 0 aligned.
+  Status correct_frame(const ImageView<const Scalar>& depth, const Isometry3<Scalar>& T_pred, track::Correction<Scalar>& c,
+                       FrameReport<Scalar>& report) {
     // 1. The model rendered at the prediction, every level.
-    const Isometry3<Scalar> T_pred = se3::normalized(prediction ? *prediction : motion_.predict());
     for (int l = 0; l < options_.pyramid.levels; ++l)
-      if (Status s = model_source(l, T_pred); !s) return refuse(s, report);
+      if (Status s = model_source(l, T_pred); !s) return s;
 
     // 2. The live pyramid, within the region the model can be in.
     const int W = camera_.width(), H = camera_.height();
     const PixelBox roi =
         options_.roi_margin < 0 ? PixelBox::whole(W, H) : levels_[0].render.bounds.dilated(options_.roi_margin, W, H);
     prepared_ = false;  // live_ now holds this frame's region only
-    if (Status s = live_.compute(depth, &roi); !s) return refuse(s, report);
+    if (Status s = live_.compute(depth, &roi); !s) return s;
 
-    // 3. ICP coarse to fine; 4. confidence and state.
+    // 3. ICP coarse to fine, and the fit's confidence.
     Isometry3<Scalar> T_live_ref = Isometry3<Scalar>::Identity();
     Status aligned = Status::ok();
-    if (Status s = align_levels(T_live_ref, report, aligned); !s) return refuse(s, report);
+    if (Status s = align_levels(T_live_ref, report, aligned); !s) return s;
     report.status = aligned;
-    if (aligned) measure_confidence(T_live_ref, T_pred, report);
-    update_state(aligned.is_ok(), T_live_ref, T_pred, report);
-    // A processed frame is Ok even when Lost (the state says so); report.status keeps why.
+    c.solved = aligned.is_ok();
+    if (aligned) {
+      measure_confidence(T_live_ref, T_pred, report);
+      c.T = T_live_ref * T_pred;
+    }
     return Status::ok();
   }
 
@@ -484,20 +507,6 @@ class DepthTracker {
     report.step_rotation = step.step_rotation;
     report.step_translation = step.step_translation;
     report.see_through = see_through_fraction(levels_[0], T_live_ref);
-  }
-
-  /// Tracking / Uncertain / Lost from the confidence; the pose and velocity follow.
-  void update_state(bool aligned, const Isometry3<Scalar>& T_live_ref, const Isometry3<Scalar>& T_pred,
-                    FrameReport<Scalar>& report) {
-    const track::Verdict verdict = gate_.judge({aligned, report.fitness, report.rmse, report.conditioning, report.see_through,
-                                                report.step_rotation, report.step_translation});
-    report.state = verdict.state;
-    report.reason = verdict.reason;
-    if (verdict.state == TrackingState::Lost)
-      motion_.lose();  // retry from the last good pose
-    else
-      motion_.accept(se3::normalized(Isometry3<Scalar>(T_live_ref * T_pred)));
-    report.T_camera_object = motion_.pose();
   }
 
   /// Free-space check: the fraction of the visible model points (moved by T_live_ref) where the
@@ -565,8 +574,9 @@ class DepthTracker {
   render::MeshView<Scalar> mesh_{};
   bool has_model_ = false;
   bool has_pose_ = false;
-  bool prepared_ = false;                                    ///< live_ holds a frame prepared for hypotheses
-  track::ConstantVelocity<Scalar> motion_{options_.motion};  ///< the pose and its velocity
+  bool prepared_ = false;  ///< live_ holds a frame prepared for hypotheses
+  track::FrameLoop<track::ConstantVelocity<Scalar>> loop_{
+      track::ConstantVelocity<Scalar>(options_.motion)};  ///< the pose and its velocity
   track::ConfidenceGate<Scalar> gate_{options_.gate};
   icp::Report<Scalar> icp_report_;
 };

@@ -144,15 +144,8 @@ class EdgeModality {
     if (!sample(T_camera_object, round)) return Status::ok();  // nothing visible: no data this round
     const auto& pinhole = detail::pinhole_of(camera_);
     gradient_.ensure(grey, search_box(points_, options_.search.range, pinhole.width, pinhole.height));
-    for (const ControlPoint<Scalar>& cp : points_) {  // the tiles each search's segment reads
-      const Scalar reach = Scalar(options_.search.range + 1);
-      const Vector2<Scalar> a = cp.pixel - reach * cp.normal, b = cp.pixel + reach * cp.normal;
-      if (!a.allFinite() || !b.allFinite()) continue;
-      PixelBox box;
-      box.add(static_cast<int>(std::floor(std::min(a.x(), b.x()))), static_cast<int>(std::floor(std::min(a.y(), b.y()))));
-      box.add(static_cast<int>(std::floor(std::max(a.x(), b.x()))) + 1, static_cast<int>(std::floor(std::max(a.y(), b.y()))) + 1);
-      gradient_.ensure_tiles(grey, box);
-    }
+    for (const ControlPoint<Scalar>& cp : points_)  // the tiles each search's segment reads
+      if (const PixelBox box = search_segment_box(cp, options_.search.range); !box.empty()) gradient_.ensure_tiles(grey, box);
     if (const Status s =
             search_edges(gradient_, points_, options_.search, measurements_, options_.use_appearance ? &appearance_ : nullptr);
         !s)

@@ -39,6 +39,7 @@
 #include <cstddef>
 #include <cmath>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 namespace posekit {
@@ -291,6 +292,27 @@ PixelBox search_box(const std::vector<ControlPoint<Scalar>>& points, int range, 
   return box.empty() ? box : box.dilated(range + 2, width, height);
 }
 
+/// The segment a control point's search reads, from cp.pixel - (range + 1) n to
+/// cp.pixel + (range + 1) n (pixels): the samples at k = -range .. range and the one beyond each
+/// end their maxima test compares with.
+template <typename Scalar>
+std::pair<Vector2<Scalar>, Vector2<Scalar>> search_segment(const ControlPoint<Scalar>& cp, int range) {
+  const Scalar reach = Scalar(range + 1);
+  return {cp.pixel - reach * cp.normal, cp.pixel + reach * cp.normal};
+}
+
+/// The pixels a bilinear read along search_segment(cp, range) touches; empty for a
+/// non-finite control point.
+template <typename Scalar>
+PixelBox search_segment_box(const ControlPoint<Scalar>& cp, int range) {
+  const auto [a, b] = search_segment(cp, range);
+  PixelBox box;
+  if (!a.allFinite() || !b.allFinite()) return box;
+  box.add(static_cast<int>(std::floor(std::min(a.x(), b.x()))), static_cast<int>(std::floor(std::min(a.y(), b.y()))));
+  box.add(static_cast<int>(std::floor(std::max(a.x(), b.x()))) + 1, static_cast<int>(std::floor(std::max(a.y(), b.y()))) + 1);
+  return box;
+}
+
 /// Searches along the normal of every control point (see the file comment); `out` gets one
 /// measurement per control point with at least one hypothesis. The gradient must cover
 /// search_box(points, options.range, ...). With `appearance` (see EdgeAppearance), maxima of
@@ -318,7 +340,7 @@ Status search_edges(const GradientImage<Scalar>& gradient, const std::vector<Con
         site >= 0 && options.contrast_tolerance > 0 ? appearance->strength[static_cast<std::size_t>(site)] : Scalar(0);
     const Scalar c_lo = c * (Scalar(1) - options.contrast_tolerance), c_hi = c * (Scalar(1) + options.contrast_tolerance);
     // A line whose ends are inside the computed box lies inside it: no test per sample.
-    const Vector2<Scalar> first = cp.pixel - Scalar(R + 1) * cp.normal, last = cp.pixel + Scalar(R + 1) * cp.normal;
+    const auto [first, last] = search_segment(cp, R);
     const bool inside = gradient.inside(first.x(), first.y(), Scalar(0.01)) && gradient.inside(last.x(), last.y(), Scalar(0.01));
     for (int k = -R - 1; k <= R + 1; ++k) {
       const Vector2<Scalar> q = cp.pixel + Scalar(k) * cp.normal;

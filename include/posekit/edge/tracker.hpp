@@ -56,6 +56,7 @@
 #include <posekit/solve/gauss_newton.hpp>
 #include <posekit/solve/irls.hpp>
 #include <posekit/solve/pivot.hpp>
+#include <posekit/track/frame_loop.hpp>
 #include <posekit/track/gate.hpp>
 #include <posekit/track/motion.hpp>
 
@@ -242,7 +243,7 @@ class EdgeTracker {
     if (!T_camera_object.matrix().allFinite()) return Status(StatusCode::NonFinite, "EdgeTracker::reset: the pose is not finite");
     if (!(T_camera_object.translation().z() > Scalar(0)))
       return Status(StatusCode::BehindCamera, "EdgeTracker::reset: the model is behind the camera");
-    motion_.reset(T_camera_object);
+    loop_.reset(T_camera_object);
     has_pose_ = true;
     forget_appearance();
     texture_points_.clear();
@@ -250,7 +251,7 @@ class EdgeTracker {
     return Status::ok();
   }
 
-  const Isometry3<Scalar>& pose() const { return motion_.pose(); }
+  const Isometry3<Scalar>& pose() const { return loop_.pose(); }
   const EdgeModel<Scalar>& model() const { return model_; }
   /// The last search's control points and measurements (for overlays and tests).
   const std::vector<ControlPoint<Scalar>>& control_points() const { return points_; }
@@ -290,21 +291,57 @@ class EdgeTracker {
   template <typename Pixel>
   Status track(const ImageView<const Pixel>& image, EdgeFrameReport<Scalar>& report, const Isometry3<Scalar>* prior = nullptr) {
     report = EdgeFrameReport<Scalar>();
-    report.T_camera_object = motion_.pose();
+    report.T_camera_object = loop_.pose();
     report.status = check_frame(image);
     if (!report.status) return report.status;
     if (prior != nullptr && !prior->matrix().allFinite())
       return report.status = Status(StatusCode::NonFinite, "EdgeTracker::track: the prior is not finite");
-    const Isometry3<Scalar> T_pred = prior ? *prior : motion_.predict();
+    Status why = Status::ok();  // why the frame's passes could not solve, if they could not
+    const auto correct = [&](const Isometry3<Scalar>& T_pred, track::Correction<Scalar>& c) {
+      return correct_frame(image, T_pred, c, why, report);
+    };
+    const auto judge = [&](const track::Correction<Scalar>& c, const Isometry3<Scalar>& T_pred) {
+      track::Evidence<Scalar> evidence{true, report.fitness, report.residual};
+      track::step_at(Isometry3<Scalar>(c.T * T_pred.inverse()), Vector3<Scalar>(T_pred.translation()), evidence);
+      report.step_rotation = evidence.step_rotation;
+      report.step_translation = evidence.step_translation;
+      return gate_.judge(evidence);
+    };
+    const auto learn = [&](TrackingState state, const Isometry3<Scalar>& T_new) {
+      if (state == TrackingState::Lost) {
+        forget_appearance();  // the next frame retries from the last good pose, with no contrast assumption
+        texture_points_.clear();
+        return;
+      }
+      if (options_.use_appearance && state == TrackingState::Tracking)
+        learn_appearance(levels_[0].camera, points_, measurements_, T_new, options_.match_distance, appearance_);
+      if (options_.texture.enabled && texture_due(state, T_new)) learn_texture(image, T_new);
+    };
+    track::Verdict verdict;
+    if (Status s = loop_.run(prior, verdict, correct, judge, learn); !s) return report.status = s;
+    report.state = verdict.state;
+    report.state_reason = verdict.reason;
+    if (verdict.state == TrackingState::Lost && !why && report.points < options_.min_points)
+      report.reason = Status(StatusCode::TooFewCorrespondences, "too few visible control points");
+    report.T_camera_object = loop_.pose();
+    if (report.reason) report.reason = why;
+    return report.status;  // Ok: the frame was processed; the state says how it went
+  }
 
-    if (Status s = levels_[0].gradient.reset(image); !s) return report.status = s;
+ private:
+  /// The frame loop's correction (track/frame_loop.hpp): the passes from T_pred; the frame's
+  /// search figures into report, why a pass could not solve into `why`.
+  template <typename Pixel>
+  Status correct_frame(const ImageView<const Pixel>& image, const Isometry3<Scalar>& T_pred, track::Correction<Scalar>& c,
+                       Status& why, EdgeFrameReport<Scalar>& report) {
+    if (Status s = levels_[0].gradient.reset(image); !s) return s;
     for (Level& L : levels_) L.frame_ready = false;
     prepare_texture(image);
     // Full resolution first; the coarse levels (wider reach, and more texture edges within it)
     // only when that matched too little, keeping whichever pass matched more.
     // The first frame after reset() or a loss always runs coarse-to-fine: its start is the
     // least certain.
-    const bool on_demand = options_.levels > 1 && options_.coarse_below_fitness > 0 && motion_.tracked();
+    const bool on_demand = options_.levels > 1 && options_.coarse_below_fitness > 0 && loop_.motion().tracked();
     Pass pass = run_pass(image, T_pred, on_demand ? 1 : options_.levels);
     report.searches = pass.searches;  // of both passes
     report.iterations = pass.iterations;
@@ -324,43 +361,20 @@ class EdgeTracker {
         problem_.set(points_, measurements_);
       }
     }
-    const Isometry3<Scalar> T = pass.T;
-    const bool solved = pass.solved;
-    const Status why = pass.why;
+    c.solved = pass.solved;
+    c.T = pass.T;
+    why = pass.why;
     report.scale = pass.scale;
     report.points = points_.size();
     report.measured = measurements_.size();
-    if (solved) {
+    if (pass.solved) {
       report.matched = pass.matched;
       report.residual = pass.residual;
       report.fitness = pass.fitness;
     }
-    track::Evidence<Scalar> evidence{solved, report.fitness, report.residual};
-    if (solved) track::step_at(Isometry3<Scalar>(T * T_pred.inverse()), Vector3<Scalar>(T_pred.translation()), evidence);
-    report.step_rotation = evidence.step_rotation;
-    report.step_translation = evidence.step_translation;
-    const track::Verdict verdict = gate_.judge(evidence);
-    report.state = verdict.state;
-    report.state_reason = verdict.reason;
-    if (verdict.state == TrackingState::Lost) {
-      motion_.lose();       // retry from the last good pose
-      forget_appearance();  // and with no contrast assumption
-      texture_points_.clear();
-      if (!why && report.points < options_.min_points)
-        report.reason = Status(StatusCode::TooFewCorrespondences, "too few visible control points");
-    } else {
-      const Isometry3<Scalar> T_new = se3::normalized(T);
-      motion_.accept(T_new);
-      if (options_.use_appearance && report.state == TrackingState::Tracking)
-        learn_appearance(levels_[0].camera, points_, measurements_, T_new, options_.match_distance, appearance_);
-      if (options_.texture.enabled && texture_due(report.state, T_new)) learn_texture(image, T_new);
-    }
-    report.T_camera_object = motion_.pose();
-    if (report.reason) report.reason = why;
-    return report.status;  // Ok: the frame was processed; the state says how it went
+    return Status::ok();
   }
 
- private:
   /// One coarse-to-fine run from a start pose (see track()).
   struct Pass {
     Isometry3<Scalar> T = Isometry3<Scalar>::Identity();
@@ -396,7 +410,7 @@ class EdgeTracker {
       if (!model_.convex() && (round == 0 || (level == 0 && round == levels - 1))) pass.why = render(pass.T);
       if (!pass.why) break;
       Level& L = levels_[static_cast<std::size_t>(level)];
-      if (round == 0 && allow_shift && !motion_.tracked() && options_.shift_search_radius > 0) {
+      if (round == 0 && allow_shift && !loop_.motion().tracked() && options_.shift_search_radius > 0) {
         if (level == 0)
           shift_search(L, image, pass.T);
         else
@@ -643,7 +657,8 @@ class EdgeTracker {
   EdgeAppearance<Scalar> appearance_;                        ///< per site: contrast sign and strength, 0 unknown
   std::vector<ControlPoint<Scalar>> points_, other_points_;  ///< the kept pass's, and the other's
   std::vector<EdgeMeasurement<Scalar>> measurements_, other_measurements_;
-  track::ConstantVelocity<Scalar> motion_{options_.motion};  ///< the pose and its velocity
+  track::FrameLoop<track::ConstantVelocity<Scalar>> loop_{
+      track::ConstantVelocity<Scalar>(options_.motion)};  ///< the pose and its velocity
   track::ConfidenceGate<Scalar> gate_{options_.gate};
   bool has_model_ = false, has_pose_ = false;
 };

@@ -1,6 +1,7 @@
 #pragma once
 /// \file
-/// `Tracker<Motion, Modalities...>`: one frame loop for every combination of cues. Each frame:
+/// `Tracker<Motion, Modalities...>`: one tracker for every combination of cues, on the frame
+/// loop of track/frame_loop.hpp (steps 1 and 4 are the loop's, 2-3 its correction). Each frame:
 ///
 /// 1. T_pred from the motion model (track/motion.hpp), or the caller's prior;
 /// 2. every modality prepares at T_pred (renders, samples, searches);
@@ -54,6 +55,7 @@
 #include <posekit/solve/irls.hpp>
 #include <posekit/solve/normal_equations.hpp>
 #include <posekit/solve/pivot.hpp>
+#include <posekit/track/frame_loop.hpp>
 #include <posekit/track/gate.hpp>
 #include <posekit/track/motion.hpp>
 
@@ -212,7 +214,7 @@ class Tracker {
   using Report = TrackReport<Scalar, kModalities>;
 
   explicit Tracker(std::tuple<Modalities...> modalities, const Options& options = Options(), const Motion& motion = Motion())
-      : modalities_(std::move(modalities)), options_(options), motion_(motion), solver_(options.solver) {
+      : modalities_(std::move(modalities)), options_(options), loop_(motion), solver_(options.solver) {
     status_ = validate(options_);
   }
 
@@ -242,7 +244,7 @@ class Tracker {
       return Status(StatusCode::NonFinite, "track::Tracker::reset: the pose is not finite");
     if (!(T_camera_object.translation().z() > Scalar(0)))
       return Status(StatusCode::BehindCamera, "track::Tracker::reset: the model is behind the camera");
-    motion_.reset(T_camera_object);
+    loop_.reset(T_camera_object);
     has_pose_ = true;
     std::apply(
         [&](auto&... m) {
@@ -256,8 +258,8 @@ class Tracker {
     return Status::ok();
   }
 
-  const Isometry3<Scalar>& pose() const { return motion_.pose(); }
-  const Motion& motion() const { return motion_; }
+  const Isometry3<Scalar>& pose() const { return loop_.pose(); }
+  const Motion& motion() const { return loop_.motion(); }
 
   /// Tracks one frame from the motion model's prediction (or `*prior`). Returns Ok when the
   /// frame was processed, whatever its state (a frame no modality has data for, or whose solve
@@ -269,32 +271,36 @@ class Tracker {
     static_assert((detail::check_modality<Modalities, Frame>() && ...),
                   "posekit::track::Tracker: a modality does not meet the contract (the message above names what is missing)");
     report = Report();
-    report.T_camera_object = motion_.pose();
+    report.T_camera_object = loop_.pose();
     if (Status s = check(prior); !s) return report.status = s;
-    const Isometry3<Scalar> T_pred = se3::normalized(prior ? *prior : motion_.predict());
-    Isometry3<Scalar> T = T_pred;
     Status solved = Status::ok();
-    const int needed = min_rounds();
-    for (int round = 0; round < options_.rounds && solved; ++round) {
-      report.rounds = round + 1;
-      if (Status s = prepare_all(frame, T, round, report); !s) {
-        if (round == 0) return report.status = s;
-        solved = s;  // a later round's failure: the frame is not solved
-        break;
+    Verdict verdict;
+    const auto correct = [&](const Isometry3<Scalar>& T_pred, Correction<Scalar>& c) -> Status {
+      Isometry3<Scalar> T = T_pred;
+      const int needed = min_rounds();
+      for (int round = 0; round < options_.rounds && solved; ++round) {
+        report.rounds = round + 1;
+        if (Status s = prepare_all(frame, T, round, report); !s) {
+          if (round == 0) return s;  // refused: nothing was solved
+          solved = s;                // a later round's failure: the frame is not solved
+          break;
+        }
+        const Isometry3<Scalar> T_before = T;
+        solved = any_active(report) ? solve(T, report) : Status(StatusCode::TooFewCorrespondences, "no modality has data");
+        if (solved && round + 1 >= needed && settled(T_before, T)) break;
       }
-      const Isometry3<Scalar> T_before = T;
-      solved = any_active(report) ? solve(T, report) : Status(StatusCode::TooFewCorrespondences, "no modality has data");
-      if (solved && round + 1 >= needed && settled(T_before, T)) break;
-    }
-    judge(solved.is_ok(), T, T_pred, report);
-    if (report.state == TrackingState::Lost)
-      motion_.lose();
-    else if constexpr (accepts_information_v<Motion>)
-      motion_.accept(se3::normalized(T), report.information);
-    else
-      motion_.accept(se3::normalized(T));
-    report.T_camera_object = motion_.pose();
-    learn_all(frame, report.state);
+      c.solved = solved.is_ok();
+      c.T = T;
+      c.information = &report.information;
+      return Status::ok();
+    };
+    const auto judge_all = [&](const Correction<Scalar>& c, const Isometry3<Scalar>& T_pred) {
+      judge(c.T, T_pred, report);
+      return Verdict{report.state, report.reason};
+    };
+    const auto learn = [&](TrackingState state, const Isometry3<Scalar>& T) { learn_all(frame, state, T); };
+    if (Status s = loop_.run(prior, verdict, correct, judge_all, learn); !s) return report.status = s;
+    report.T_camera_object = loop_.pose();
     // A processed frame is Ok whatever its state; report.status keeps why the solve failed.
     report.status = solved;
     return Status::ok();
@@ -450,15 +456,12 @@ class Tracker {
     return any;
   }
 
-  /// Step 4: every modality's evidence and verdict; the frame's state and reason.
-  void judge(bool solved, const Isometry3<Scalar>& T, const Isometry3<Scalar>& T_pred, Report& report) {
+  /// Step 4 of a solved frame: every modality's evidence and verdict; the frame's state and reason.
+  void judge(const Isometry3<Scalar>& T, const Isometry3<Scalar>& T_pred, Report& report) {
     Evidence<Scalar> step;
     step_at(Isometry3<Scalar>(T * T_pred.inverse()), Vector3<Scalar>(T_pred.translation()), step);
-    report.step_rotation = solved ? step.step_rotation : Scalar(0);
-    report.step_translation = solved ? step.step_translation : Scalar(0);
-    report.state = TrackingState::Lost;
-    report.reason = Reason::NotSolved;
-    if (!solved) return;
+    report.step_rotation = step.step_rotation;
+    report.step_translation = step.step_translation;
     bool judged = false;
     for_each(report, [&](auto& m, ModalityReport<Scalar>& r) {
       if (!r.active) return;
@@ -481,13 +484,13 @@ class Tracker {
   }
 
   template <typename Frame>
-  void learn_all(const Frame& frame, TrackingState state) {
+  void learn_all(const Frame& frame, TrackingState state, const Isometry3<Scalar>& T) {
     std::apply(
         [&](auto&... m) {
           (
               [&](auto& one) {
                 if constexpr (traits::is_detected_v<detail::learn_op, std::decay_t<decltype(one)>, Frame>)
-                  one.learn(state, frame, motion_.pose());
+                  one.learn(state, frame, T);
               }(m),
               ...);
         },
@@ -496,7 +499,7 @@ class Tracker {
 
   std::tuple<Modalities...> modalities_;
   Options options_;
-  Motion motion_;
+  FrameLoop<Motion> loop_;
   solve::GaussNewton<Scalar> solver_;
   solve::Summary<Scalar> summary_;
   Accumulator accumulator_;
