@@ -21,9 +21,12 @@ if [ "${1:-}" = "--sanitize" ]; then
   flags=(-DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-O1 -g1" -DPOSEKIT_SANITIZE=ON
          -DPOSEKIT_BUILD_BENCH=OFF -DPOSEKIT_BUILD_EXAMPLES=OFF)
   export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+  # The consumer projects only build and link posekit as a user would: the Release pass runs them.
+  skip=(-E '^consumer_')
 else
   build="$root/build-test"
   flags=(-DCMAKE_BUILD_TYPE=Release)
+  skip=()
   # Source checks first, they take seconds: the layout (.clang-format) and no function in
   # include/ longer than 80 lines.
   bash "$root/scripts/check_format.sh"
@@ -33,4 +36,4 @@ cmake -S "$root" -B "$build" -DPOSEKIT_BUILD_TESTS=ON -DPOSEKIT_BUILD_EXAMPLES=O
   -DPOSEKIT_WARNINGS_AS_ERRORS=ON -DPOSEKIT_BENCH_PEERS=OFF >/dev/null
 cmake --build "$build" -j"$(nproc)"
 cd "$build"
-OMP_NUM_THREADS=1 ctest --output-on-failure -j"$(nproc)"
+OMP_NUM_THREADS=1 ctest --output-on-failure -j"$(nproc)" "${skip[@]}"
