@@ -122,7 +122,7 @@ add_test(NAME consumer_add_subdirectory
           -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
 
 # Policy contracts: a user's part that does not fit fails to compile with one sentence.
-foreach(case IN ITEMS PROBLEM KERNEL EDGE_KERNEL DISTORTION MODALITY)
+foreach(case IN ITEMS PROBLEM KERNEL EDGE_KERNEL DISTORTION MODALITY FRAME_LOOP)
   add_test(NAME contract_${case}
     COMMAND ${CMAKE_CXX_COMPILER} -std=c++17 -fsyntax-only -DPOSEKIT_BROKEN_${case}
             -I${PROJECT_SOURCE_DIR}/include
@@ -141,3 +141,5 @@ set_tests_properties(contract_DISTORTION PROPERTIES PASS_REGULAR_EXPRESSION
   "the Distortion policy needs Scalar, validate\\(\\), distort")
 set_tests_properties(contract_MODALITY PROPERTIES PASS_REGULAR_EXPRESSION
   "a modality needs `const GateOptions<Scalar>& gate\\(\\) const`")
+set_tests_properties(contract_FRAME_LOOP PROPERTIES PASS_REGULAR_EXPRESSION
+  "FrameLoop::run: the correction must be `Status\\(const Isometry3<Scalar>& T_pred")

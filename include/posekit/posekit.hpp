@@ -79,6 +79,7 @@
 #include <posekit/edge/modality.hpp>
 #include <posekit/edge/texture_modality.hpp>
 #include <posekit/edge/tracker.hpp>
+#include <posekit/track/frame_loop.hpp>
 #include <posekit/track/gate.hpp>
 #include <posekit/track/motion.hpp>
 #include <posekit/track/tracker.hpp>

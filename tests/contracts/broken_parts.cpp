@@ -52,6 +52,13 @@ int main() {
   posekit::track::Tracker<posekit::track::ConstantVelocity<float>, NotAModality> tracker(std::make_tuple(NotAModality{}));
   decltype(tracker)::Report report;
   tracker.track(posekit::track::RgbdFrame<float>{}, report);
+#elif defined(POSEKIT_BROKEN_FRAME_LOOP)
+  posekit::track::FrameLoop<posekit::track::ConstantVelocity<double> > loop;
+  posekit::track::Verdict verdict;
+  (void)loop.run(
+      nullptr, verdict, [](const posekit::Isometry3<double>&, posekit::track::Correction<double>&) {},  // returns no Status
+      [](const posekit::track::Correction<double>&, const posekit::Isometry3<double>&) { return posekit::track::Verdict{}; },
+      [](posekit::TrackingState, const posekit::Isometry3<double>&) {});
 #endif
   return 0;
 }

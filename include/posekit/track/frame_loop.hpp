@@ -26,6 +26,7 @@
 #include <posekit/track/gate.hpp>
 #include <posekit/track/motion.hpp>
 
+#include <type_traits>
 #include <utility>
 
 namespace posekit::track {
@@ -62,16 +63,28 @@ class FrameLoop {
   /// the frame was judged, else the correction's refusal (motion model and verdict unchanged).
   template <typename Correct, typename Judge, typename Learn>
   Status run(const Isometry3<Scalar>* prior, Verdict& verdict, Correct&& correct, Judge&& judge, Learn&& learn) {
-    const Isometry3<Scalar> T_pred = se3::normalized(prior ? *prior : motion_.predict());
-    Correction<Scalar> c;
-    c.T = T_pred;
-    if (Status s = correct(T_pred, c); !s) return s;
-    verdict = c.solved ? judge(std::as_const(c), T_pred) : Verdict{TrackingState::Lost, Reason::NotSolved};
-    if (verdict.state == TrackingState::Lost)
-      motion_.lose();
-    else
-      accept(c);
-    learn(verdict.state, motion_.pose());
+    constexpr bool corrects = std::is_invocable_r_v<Status, Correct&, const Isometry3<Scalar>&, Correction<Scalar>&>;
+    constexpr bool judges = std::is_invocable_r_v<Verdict, Judge&, const Correction<Scalar>&, const Isometry3<Scalar>&>;
+    constexpr bool learns = std::is_invocable_v<Learn&, TrackingState, const Isometry3<Scalar>&>;
+    static_assert(corrects,
+                  "posekit::track::FrameLoop::run: the correction must be `Status(const Isometry3<Scalar>& T_pred, "
+                  "Correction<Scalar>&)`");
+    static_assert(judges,
+                  "posekit::track::FrameLoop::run: the judge must be `Verdict(const Correction<Scalar>&, const "
+                  "Isometry3<Scalar>& T_pred)`");
+    static_assert(learns, "posekit::track::FrameLoop::run: learn must be `void(TrackingState, const Isometry3<Scalar>& pose)`");
+    if constexpr (corrects && judges && learns) {
+      const Isometry3<Scalar> T_pred = se3::normalized(prior ? *prior : motion_.predict());
+      Correction<Scalar> c;
+      c.T = T_pred;
+      if (Status s = correct(T_pred, c); !s) return s;
+      verdict = c.solved ? judge(std::as_const(c), T_pred) : Verdict{TrackingState::Lost, Reason::NotSolved};
+      if (verdict.state == TrackingState::Lost)
+        motion_.lose();
+      else
+        accept(c);
+      learn(verdict.state, motion_.pose());
+    }
     return Status::ok();
   }
 
