@@ -32,6 +32,24 @@ PixelBox projected_window(const render::Mesh<S>& mesh, const camera::PinholeCame
   }
   return box.dilated(margin, camera.width(), camera.height());
 }
+
+/// The synthetic part (no occluder unless asked), a depth tracker of its camera, an initialiser
+/// and a frame's buffers: the setup of the initialiser's tests.
+template <typename S>
+struct InitScene {
+  using Tracker = DepthTracker<camera::PinholeCamera<S>>;
+  static typename SyntheticSequence<S>::Options options(bool occluder) {
+    typename SyntheticSequence<S>::Options so;
+    so.occluder = occluder;
+    return so;
+  }
+  explicit InitScene(bool occluder = false) : seq(options(occluder)), tracker(seq.camera()) {}
+  SyntheticSequence<S> seq;
+  Tracker tracker;
+  WindowInitializer<Tracker> init;
+  Image<S> depth;
+  Isometry3<S> T_gt;
+};
 }  // namespace
 
 TEMPLATE_TEST_CASE("super_fibonacci: rotations spread over SO(3), every rotation near a sample", "[depth][init]", float, double) {
@@ -157,15 +175,9 @@ TEMPLATE_TEST_CASE("WindowSegmenter: a floor holding a quarter of the surround i
 TEMPLATE_TEST_CASE("WindowInitializer: the synthetic part's pose from its window alone, then tracked", "[depth][init]", float,
                    double) {
   using S = TestType;
-  typename SyntheticSequence<S>::Options so;
-  so.occluder = false;
-  SyntheticSequence<S> seq(so);
-  using Tracker = DepthTracker<camera::PinholeCamera<S>>;
-  Tracker tracker(seq.camera());
+  InitScene<S> scene;
+  auto& [seq, tracker, init, depth, T_gt] = scene;
   REQUIRE(tracker.set_model(seq.model().view()));
-  WindowInitializer<Tracker> init;
-  Image<S> depth;
-  Isometry3<S> T_gt;
   for (int k : {0, 17, 40, 75}) {
     REQUIRE(seq.frame(k, depth, T_gt));
     // The window as a 2D tracker would give it: the part's box, 10 px loose.
@@ -187,12 +199,9 @@ TEMPLATE_TEST_CASE("WindowInitializer: the synthetic part's pose from its window
 
 TEST_CASE("WindowInitializer: bad input gives a named Status and leaves the tracker's pose unchanged", "[depth][init]") {
   using S = float;
-  SyntheticSequence<S> seq;
-  using Tracker = DepthTracker<camera::PinholeCamera<S>>;
-  Tracker tracker(seq.camera());
-  WindowInitializer<Tracker> init;
-  Image<S> depth;
-  Isometry3<S> T_gt;
+  InitScene<S> scene(/*occluder=*/true);
+  auto& [seq, tracker, init, depth, T_gt] = scene;
+  using Tracker = InitScene<S>::Tracker;
   REQUIRE(seq.frame(3, depth, T_gt));
   const PixelBox window = projected_window(seq.model(), seq.camera(), T_gt, 10);
   WindowInitReport<S> report;
@@ -223,15 +232,10 @@ TEST_CASE("WindowInitializer: bad input gives a named Status and leaves the trac
 TEMPLATE_TEST_CASE("WindowInitializer::initialise_auto: the synthetic part found with no window", "[depth][init]", float,
                    double) {
   using S = TestType;
-  typename SyntheticSequence<S>::Options so;
-  so.occluder = false;
-  SyntheticSequence<S> seq(so);
-  using Tracker = DepthTracker<camera::PinholeCamera<S>>;
-  Tracker tracker(seq.camera());
+  InitScene<S> scene;
+  auto& [seq, tracker, init, depth, T_gt] = scene;
+  using Tracker = typename InitScene<S>::Tracker;
   REQUIRE(tracker.set_model(seq.model().view()));
-  WindowInitializer<Tracker> init;
-  Image<S> depth;
-  Isometry3<S> T_gt;
   for (int k : {0, 40}) {
     REQUIRE(seq.frame(k, depth, T_gt));
     WindowInitReport<S> report;
