@@ -220,6 +220,56 @@ TEMPLATE_TEST_CASE("DenseDepth's contour rows: J_c is the finite difference of r
   CHECK(checked > 10);
 }
 
+TEMPLATE_TEST_CASE(
+    "DenseDepth's contour rows through a lens: the per-round linearisation is the projection at the "
+    "round's pose, close to it nearby, and J_c its finite difference",
+    "[depth][dense]", float, double) {
+  using S = TestType;
+  using LensCamera = camera::Camera<camera::Pinhole<S>, camera::InverseBrownConrady<S>>;
+  static_assert(depth::DenseDepth<LensCamera>::kDistorted && !Dense<S>::kDistorted);
+  SyntheticFrame<S> f(3);
+  // The castle's RealSense coefficients (pixels to rays); the synthetic depth is a pinhole's, so
+  // the contours searched are off by the lens, which the properties below do not depend on.
+  const LensCamera lens(f.seq.camera().projection(),
+                        camera::InverseBrownConrady<S>(S(0.165), S(-0.0508), S(0.00436), S(0.00541), S(0.250)));
+  depth::DenseDepth<LensCamera> dense(lens);
+  REQUIRE(dense.set_model(f.seq.model().view()));
+  const Isometry3<S> T = disturbed<S>(f.T_gt, S(1), Vector3<S>(0, 1, 1), Vector3<S>(S(0.002), 0, 0));
+  REQUIRE(dense.prepare(f.frame, T));
+  REQUIRE(dense.contour_sites().size() > 50);
+  const S half = S(0.5) * S(dense.options().step);
+  const auto exact = [&](const auto& c, const Isometry3<S>& X) {  // (z / f) (n . (pi(M X X_o) - e) + step / 2)
+    Vector2<S> u = Vector2<S>::Zero();
+    REQUIRE(lens.project_unbounded(X * c.point, u));
+    return c.metres_per_pixel * (c.normal.dot(u - c.edge) + half);
+  };
+  const Isometry3<S> T_near = disturbed<S>(T, S(0.3), Vector3<S>(1, 0, 1), Vector3<S>(S(0.0005), S(-0.0005), 0));
+  double worst_at = 0, worst_near = 0;
+  int checked = 0;
+  for (std::size_t i = 0; i < dense.contour_sites().size(); i += 5, ++checked) {
+    const auto& c = dense.contour_sites()[i];
+    S r;
+    REQUIRE(dense.contour_residual(c, T, r));
+    worst_at = std::max(worst_at, std::abs(double(r - exact(c, T)) / double(c.metres_per_pixel)));
+    REQUIRE(dense.contour_residual(c, T_near, r));
+    worst_near = std::max(worst_near, std::abs(double(r - exact(c, T_near)) / double(c.metres_per_pixel)));
+    Eigen::Matrix<S, 1, 6> J;
+    REQUIRE(dense.contour_residual(c, T_near, r, &J));
+    const auto g = [&](const Isometry3<S>& X) {
+      S v = 0;
+      REQUIRE(dense.contour_residual(c, X, v));
+      return Eigen::Matrix<S, 1, 1>(v);
+    };
+    const Eigen::Matrix<S, 1, 6> numeric = numeric_pose_jacobian<1>(g, T_near);
+    CAPTURE(i, J, numeric);
+    CHECK((numeric - J).cwiseAbs().maxCoeff() < Tol<S>::jacobian * (S(1) + J.cwiseAbs().maxCoeff()));
+  }
+  CAPTURE(checked, worst_at, worst_near);
+  CHECK(checked > 10);
+  CHECK(worst_at < (std::is_same_v<S, float> ? 2e-3 : 1e-6));  // pixels
+  CHECK(worst_near < 0.02);                                    // pixels, 0.3 deg / 0.7 mm from the round's pose
+}
+
 TEMPLATE_TEST_CASE("DenseDepth's contour rows: none where the image's edge cuts the model", "[depth][dense]", float, double) {
   using S = TestType;
   SyntheticFrame<S> f(3);

@@ -36,7 +36,11 @@
 ///     J_c    = (z / f) n^T J_pi(X_d) R_M [I, -[T X_o]x]      (X_d = M T X_o)
 ///
 /// (step / 2: the model's contour lies half a render pixel beyond its last pixel), under the
-/// same kernel and scale as the plane rows. Nothing is allocated after the first frame.
+/// same kernel and scale as the plane rows. With a lens model (a distorted depth camera) pi is
+/// K d(m) of the normalised point m = (x/z, y/z), and each round linearises the lens at the
+/// site's m_0: n . pi(X_d) ~= n^T D (m - m_0) + n . u_0 with D = d pi / d m at m_0, so an
+/// iteration costs one division, not a lens inversion (the error is second order in the
+/// round's motion, a fraction of a pixel). Nothing is allocated after the first frame.
 
 #include <posekit/camera/camera.hpp>
 #include <posekit/core/image.hpp>
@@ -55,6 +59,8 @@
 #include <cstdint>
 #include <limits>
 #include <map>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 namespace posekit::depth {
@@ -124,6 +130,9 @@ class DenseDepth {
   using Scalar = typename DepthCamera::Scalar;
   using Options = DenseDepthOptions<Scalar>;
   using Kernel = robust::Tukey<Scalar>;
+  /// Whether the depth camera has a lens model (its contour rows then linearise it per round).
+  static constexpr bool kDistorted =
+      !std::is_same_v<std::decay_t<decltype(std::declval<const DepthCamera&>().distortion())>, camera::NoDistortion<Scalar>>;
 
   /// The depth camera and its pose in the tracker's camera frame, T_depth_camera (X_depth =
   /// M X_camera; the identity when depth and tracking camera are one). status() says whether
@@ -239,18 +248,36 @@ class DenseDepth {
     Vector2<Scalar> normal;   ///< n, unit, outward from the model (depth pixels)
     Vector2<Scalar> edge;     ///< e, the measured contour (depth pixels)
     Scalar metres_per_pixel;  ///< z / f at the site
+    /// A distorted camera's n . pi linearised in the normalised point m = (x/z, y/z) of X_d
+    /// for the round: n . pi(X_d) ~= lens_row m + lens_offset (file comment).
+    Eigen::Matrix<Scalar, 1, 2> lens_row = Eigen::Matrix<Scalar, 1, 2>::Zero();
+    Scalar lens_offset = 0;
   };
   bool contour_residual(const ContourSite& c, const Isometry3<Scalar>& T_camera_object, Scalar& r,
                         Eigen::Matrix<Scalar, 1, 6>* J_residual_pose = nullptr) const {
     const Vector3<Scalar> X = T_camera_object * c.point;
-    Vector2<Scalar> u;
-    Matrix23<Scalar> J_pixel_point;
-    if (!camera_.project_unbounded(T_depth_camera_ * X, u, J_residual_pose ? &J_pixel_point : nullptr)) return false;
+    const Vector3<Scalar> X_d = T_depth_camera_ * X;
     const Scalar half = Scalar(0.5) * Scalar(options_.step);
-    r = c.metres_per_pixel * (c.normal.dot(u - c.edge) + half);
+    Eigen::Matrix<Scalar, 1, 3> J_r_Xd;  // d r / d X_d
+    if constexpr (kDistorted) {
+      if (!all_finite(X_d) || !(X_d.z() > camera_.projection().min_depth)) return false;
+      const Scalar inv_z = Scalar(1) / X_d.z();
+      const Vector2<Scalar> m(X_d.x() * inv_z, X_d.y() * inv_z);
+      r = c.metres_per_pixel * (c.lens_row.dot(m) + c.lens_offset - c.normal.dot(c.edge) + half);
+      if (J_residual_pose) {
+        Matrix23<Scalar> J_m_Xd;
+        J_m_Xd << inv_z, 0, -m.x() * inv_z, 0, inv_z, -m.y() * inv_z;
+        J_r_Xd = c.metres_per_pixel * c.lens_row * J_m_Xd;
+      }
+    } else {
+      Vector2<Scalar> u;
+      Matrix23<Scalar> J_pixel_point;
+      if (!camera_.project_unbounded(X_d, u, J_residual_pose ? &J_pixel_point : nullptr)) return false;
+      r = c.metres_per_pixel * (c.normal.dot(u - c.edge) + half);
+      if (J_residual_pose) J_r_Xd = c.metres_per_pixel * c.normal.transpose() * J_pixel_point;
+    }
     if (J_residual_pose) {
-      const Eigen::Matrix<Scalar, 1, 3> J_r_X =
-          c.metres_per_pixel * c.normal.transpose() * J_pixel_point * T_depth_camera_.linear();
+      const Eigen::Matrix<Scalar, 1, 3> J_r_X = J_r_Xd * T_depth_camera_.linear();
       J_residual_pose->template head<3>() = J_r_X;
       J_residual_pose->template tail<3>() = -J_r_X * so3::hat(X);
     }
@@ -400,9 +427,16 @@ class DenseDepth {
         if (!(g > 0)) continue;
         const Vector3<Scalar>& X_d = render_.vertex(x, y);
         Vector2<Scalar> u0;
-        if (!camera_.project(X_d, u0)) continue;
+        Matrix23<Scalar> J_pixel_point;
+        if (!camera_.project(X_d, u0, kDistorted ? &J_pixel_point : nullptr)) continue;
         ContourSite c{T_object_depth * X_d, Vector2<Scalar>(-gx / g, -gy / g), u0, X_d.z() / camera_.projection().fx};
-        if (search_contour(depth, X_d.z(), c)) contour_.push_back(c);
+        if (!search_contour(depth, X_d.z(), c)) continue;
+        if constexpr (kDistorted) {  // J_pixel_point = D [I / z, -m / z]: the lens's D = z J's first columns
+          const Eigen::Matrix<Scalar, 1, 2> lens_row = c.normal.transpose() * (X_d.z() * J_pixel_point.template leftCols<2>());
+          c.lens_row = lens_row;
+          c.lens_offset = c.normal.dot(u0) - lens_row.dot(Vector2<Scalar>(X_d.x() / X_d.z(), X_d.y() / X_d.z()));
+        }
+        contour_.push_back(c);
       }
   }
 
