@@ -14,7 +14,8 @@
 /// 5. `void learn(TrackingState, const Isometry3<Scalar>& pose)`: what the tracker keeps from a
 ///    judged frame (appearance, keyframes, the odometry's reference), at the motion model's pose.
 ///
-/// The trackers differ only in step 2: `Tracker<Motion, Modalities...>` (track/tracker.hpp)
+/// The trackers differ in what they pass for steps 2, 3 and 5 (their correction, the evidence
+/// their gate judges, what they learn): `Tracker<Motion, Modalities...>` (track/tracker.hpp)
 /// solves its modalities jointly; `depth::DepthTracker` aligns its pyramid coarse to fine by
 /// ICP; `edge::EdgeTracker` runs its coarse-to-fine passes; `depth::FrameToFrameTracker`
 /// aligns the frame to the last one. Nothing here allocates.
