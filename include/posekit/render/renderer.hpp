@@ -229,20 +229,53 @@ class Renderer {
                                EdgeFunction(cx, cy, ax, ay),   // opposite B
                                EdgeFunction(ax, ay, bx, by)};  // opposite C
     const Scalar inv_area = Scalar(1) / area;
+    // Each row's span in blocks of kBlock pixels: a branch-free pass (the compiler vectorises
+    // it) finds the covered pixels' depths, then the z-test writes them one by one. Every
+    // pixel's arithmetic is the one of the per-pixel form E(x, y) = dx x + dy y + c.
+    std::array<Scalar, kBlock> z;
+    std::array<std::int32_t, kBlock> covered;
+    RowFirsts first;
+    const Scalar far = options_.far_plane;  // read once (the depth stores might alias it)
     for (int y = y0; y <= y1; ++y) {
       const Scalar fy = Scalar(y);
       int xs = x0, xe = x1;
       row_span(e, fy, xs, xe);
-      for (int x = xs; x <= xe; ++x) {
-        const Scalar fx = Scalar(x);
-        const Scalar l0 = e[0](fx, fy), l1 = e[1](fx, fy), l2 = e[2](fx, fy);
-        if (l0 < 0 || l1 < 0 || l2 < 0) continue;
-        if ((l0 == 0 && !e[0].top_left) || (l1 == 0 && !e[1].top_left) || (l2 == 0 && !e[2].top_left)) continue;
-        const Scalar w = (l0 * wa + l1 * wB + l2 * wC) * inv_area;  // 1/Z, affine in the image
-        if (w > Scalar(0)) write(x, y, Scalar(1) / w, n, id, maps);
+      const Scalar r0 = e[0].dy * fy, r1 = e[1].dy * fy, r2 = e[2].dy * fy;
+      const bool tl0 = e[0].top_left, tl1 = e[1].top_left, tl2 = e[2].top_left;
+      Scalar* const depth_row = maps.depth.view().row(y);
+      for (int xb = xs; xb <= xe; xb += kBlock) {
+        for (int i = 0; i < kBlock; ++i) {
+          const Scalar fx = Scalar(xb + i);
+          const Scalar l0 = e[0].dx * fx + r0 + e[0].c, l1 = e[1].dx * fx + r1 + e[1].c, l2 = e[2].dx * fx + r2 + e[2].c;
+          const Scalar w = (l0 * wa + l1 * wB + l2 * wC) * inv_area;  // 1/Z, affine in the image
+          // Inside (E >= 0, an edge's own pixels only on a top or left edge) and in front (a
+          // NaN E gives a NaN w, not in front).
+          covered[static_cast<std::size_t>(i)] =
+              (l0 >= 0) & (l1 >= 0) & (l2 >= 0) & ((l0 != 0) | tl0) & ((l1 != 0) | tl1) & ((l2 != 0) | tl2) & (w > Scalar(0));
+          z[static_cast<std::size_t>(i)] = Scalar(1) / w;
+        }
+        const int count = std::min(kBlock, xe - xb + 1);
+        for (int i = 0; i < count; ++i)
+          if (covered[static_cast<std::size_t>(i)] && !(z[static_cast<std::size_t>(i)] > far))
+            write(xb + i, y, z[static_cast<std::size_t>(i)], depth_row[xb + i], n, id, maps, first);
+      }
+      if (!first.empty()) {  // the row's newly covered pixels, counted once
+        maps.covered += first.count;
+        maps.bounds.add(first.x0, y);
+        maps.bounds.add(first.x1, y);
+        first = RowFirsts{};
       }
     }
   }
+
+  /// Pixels of one row drawn for the first time: their count and x range.
+  struct RowFirsts {
+    std::size_t count = 0;
+    int x0 = std::numeric_limits<int>::max(), x1 = -1;
+    bool empty() const { return count == 0; }
+  };
+
+  static constexpr int kBlock = 8;  ///< pixels of a row per branch-free pass
 
   /// An edge function E_pq(x, y) = dx x + dy y + c = (q - p) x ((x, y) - p): positive inside a
   /// counter-clockwise triangle.
@@ -254,7 +287,6 @@ class Renderer {
       // edge runs upward (-y); pixels on them are covered, on the others not.
       top_left = (qy == py && qx > px) || (qy < py);
     }
-    POSEKIT_ALWAYS_INLINE Scalar operator()(Scalar x, Scalar y) const { return dx * x + dy * y + c; }
   };
 
   /// Narrows [xs, xe] to row y's span: each edge function is affine in x, so E >= 0 bounds x
@@ -280,15 +312,16 @@ class Renderer {
     }
   }
 
-  /// The z-buffer test at pixel (x, y) for depth z, and the maps where it passes.
-  POSEKIT_ALWAYS_INLINE void write(int x, int y, Scalar z, const Vector3<Scalar>& n, std::int32_t id,
-                                   RenderMaps<Scalar>& maps) const {
-    if (z > options_.far_plane) return;
-    Scalar& zbuf = maps.depth.view().row(y)[x];
+  /// The z-buffer test at pixel (x, y) (its depth `zbuf`) for depth z (not beyond the far
+  /// plane), and the maps where it passes. A pixel drawn for the first time is added to
+  /// `first` (the caller counts it in the maps).
+  POSEKIT_ALWAYS_INLINE void write(int x, int y, Scalar z, Scalar& zbuf, const Vector3<Scalar>& n, std::int32_t id,
+                                   RenderMaps<Scalar>& maps, RowFirsts& first) const {
     if (!(z < zbuf) && !std::isnan(zbuf)) return;  // NaN: nothing drawn yet
     if (std::isnan(zbuf)) {
-      ++maps.covered;
-      maps.bounds.add(x, y);
+      ++first.count;
+      first.x0 = std::min(first.x0, x);
+      first.x1 = std::max(first.x1, x);
     }
     zbuf = z;
     if (options_.depth_only) return;
