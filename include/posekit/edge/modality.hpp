@@ -144,10 +144,12 @@ class EdgeModality {
     if (!sample(T_camera_object, round)) return Status::ok();  // nothing visible: no data this round
     const auto& pinhole = detail::pinhole_of(camera_);
     gradient_.ensure(grey, search_box(points_, options_.search.range, pinhole.width, pinhole.height));
-    for (const ControlPoint<Scalar>& cp : points_)  // the tiles each search's segment reads
+    // The tiles each search's segment reads, computed just before it (still in cache).
+    const auto tiles = [&](const ControlPoint<Scalar>& cp) {
       if (const PixelBox box = search_segment_box(cp, options_.search.range); !box.empty()) gradient_.ensure_tiles(grey, box);
-    if (const Status s =
-            search_edges(gradient_, points_, options_.search, measurements_, options_.use_appearance ? &appearance_ : nullptr);
+    };
+    if (const Status s = search_edges(gradient_, points_, options_.search, measurements_,
+                                      options_.use_appearance ? &appearance_ : nullptr, tiles);
         !s)
       return s;
     return Status::ok();

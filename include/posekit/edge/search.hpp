@@ -12,7 +12,7 @@
 /// per pixel (a step of height h between two pixels peaks at about h/2). It is computed only
 /// inside the boxes asked for (the model's neighbourhood), and reused for every search of
 /// the frame. Reset `by_tiles`, ensure() only declares the box and the gradient is computed in
-/// 16 x 16 tiles as ensure_tiles() asks for them (the searches' own segments): the same values,
+/// 16 x 8 tiles as ensure_tiles() asks for them (the searches' own segments): the same values,
 /// on the pixels read and few others.
 ///
 /// **Search.** At q_k = p + k n, k = -R .. R, the directional derivative g_n(k) = g(q_k) . n
@@ -141,8 +141,8 @@ class GradientImage {
       return Status(StatusCode::EmptyInput, "GradientImage: the image is smaller than 3x3");
     if (gradient_.width() != image.width() || gradient_.height() != image.height()) {
       gradient_.resize(image.width(), image.height());
-      tiles_x_ = (image.width() + kTile - 1) / kTile;
-      tiles_.assign(static_cast<std::size_t>(tiles_x_) * static_cast<std::size_t>((image.height() + kTile - 1) / kTile), 0);
+      tiles_x_ = (image.width() + kTileW - 1) / kTileW;
+      tiles_.assign(static_cast<std::size_t>(tiles_x_) * static_cast<std::size_t>((image.height() + kTileH - 1) / kTileH), 0);
     }
     by_tiles_ = by_tiles;
     if (by_tiles_) std::fill(tiles_.begin(), tiles_.end(), std::uint8_t(0));
@@ -185,14 +185,14 @@ class GradientImage {
   void ensure_tiles(const ImageView<const Pixel>& image, PixelBox box) {
     box = interior(box);
     if (!by_tiles_ || box.empty()) return;
-    for (int ty = box.y0 / kTile; ty <= box.y1 / kTile; ++ty)
-      for (int tx = box.x0 / kTile; tx <= box.x1 / kTile; ++tx) {
+    for (int ty = box.y0 / kTileH; ty <= box.y1 / kTileH; ++ty)
+      for (int tx = box.x0 / kTileW; tx <= box.x1 / kTileW; ++tx) {
         std::uint8_t& known =
             tiles_[static_cast<std::size_t>(ty) * static_cast<std::size_t>(tiles_x_) + static_cast<std::size_t>(tx)];
         if (known) continue;
         known = 1;
-        const int x0 = std::max(tx * kTile, 1), x1 = std::min(tx * kTile + kTile - 1, gradient_.width() - 2);
-        for (int y = std::max(ty * kTile, 1); y <= std::min(ty * kTile + kTile - 1, gradient_.height() - 2); ++y)
+        const int x0 = std::max(tx * kTileW, 1), x1 = std::min(tx * kTileW + kTileW - 1, gradient_.width() - 2);
+        for (int y = std::max(ty * kTileH, 1); y <= std::min(ty * kTileH + kTileH - 1, gradient_.height() - 2); ++y)
           sobel_span(image, y, x0, x1);
       }
   }
@@ -210,8 +210,9 @@ class GradientImage {
 
   /// at(x, y) without the test; precondition: inside(x, y).
   Vector2<Scalar> at_inside(Scalar x, Scalar y) const {
-    const Scalar fx = std::floor(x), fy = std::floor(y);
-    const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
+    // x, y >= 0 inside the image: the conversion's truncation is the floor.
+    const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+    const Scalar fx = Scalar(x0), fy = Scalar(y0);
     const Scalar ax = x - fx, ay = y - fy;
     const Vector2<Scalar>* r0 = gradient_.view().row(y0);
     const Vector2<Scalar>* r1 = gradient_.view().row(y0 + 1);
@@ -248,7 +249,7 @@ class GradientImage {
     return box;
   }
 
-  static constexpr int kTile = 16;
+  static constexpr int kTileW = 16, kTileH = 8;  ///< pixels of a tile
   Image<Vector2<Scalar>> gradient_;
   PixelBox computed_;
   bool by_tiles_ = false;
@@ -323,17 +324,26 @@ template <typename Scalar>
 Status search_edges(const GradientImage<Scalar>& gradient, const std::vector<ControlPoint<Scalar>>& points,
                     const SearchOptions<Scalar>& options, std::vector<EdgeMeasurement<Scalar>>& out,
                     const EdgeAppearance<Scalar>* appearance = nullptr) {
+  return search_edges(gradient, points, options, out, appearance, [](const ControlPoint<Scalar>&) {});
+}
+
+/// search_edges with `before(cp)` called before each control point's search (e.g. to compute
+/// the gradient tiles it reads, GradientImage::ensure_tiles, while they are in cache).
+template <typename Scalar, typename Before>
+Status search_edges(const GradientImage<Scalar>& gradient, const std::vector<ControlPoint<Scalar>>& points,
+                    const SearchOptions<Scalar>& options, std::vector<EdgeMeasurement<Scalar>>& out,
+                    const EdgeAppearance<Scalar>* appearance, Before&& before) {
   if (const Status s = validate(options); !s) return s;
   out.clear();
   const int R = options.range;
   const Scalar cos_max = std::cos(std::min(options.max_direction_angle, Scalar(1.5707963267948966)));
   const Scalar cos2_max = cos_max * cos_max;
   const bool check_direction = options.max_direction_angle < Scalar(1.5707963267948966);
-  std::array<Scalar, 2 * kMaxSearchRange + 3> g_n{};  // |g . n| at k = -R-1 .. R+1
-  std::array<bool, 2 * kMaxSearchRange + 3> aligned{};
-  std::array<std::int8_t, 2 * kMaxSearchRange + 3> sign{};
+  std::array<Scalar, 2 * kMaxSearchRange + 3> g_n{};  // g . n at k = -R-1 .. R+1 (signed)
+  std::array<Scalar, 2 * kMaxSearchRange + 3> g_2{};  // |g|^2 there
   for (std::size_t i = 0; i < points.size(); ++i) {
     const ControlPoint<Scalar>& cp = points[i];
+    before(cp);
     const std::ptrdiff_t site = appearance ? appearance->site(cp) : -1;
     const std::int8_t expected = site >= 0 ? appearance->sign[static_cast<std::size_t>(site)] : std::int8_t(0);
     const Scalar c =
@@ -345,28 +355,28 @@ Status search_edges(const GradientImage<Scalar>& gradient, const std::vector<Con
     for (int k = -R - 1; k <= R + 1; ++k) {
       const Vector2<Scalar> q = cp.pixel + Scalar(k) * cp.normal;
       const Vector2<Scalar> g = inside ? gradient.at_inside(q.x(), q.y()) : gradient.at(q.x(), q.y());
-      const Scalar signed_d = g.dot(cp.normal);
-      const Scalar d = std::abs(signed_d);
       const auto j = static_cast<std::size_t>(k + R + 1);
-      g_n[j] = d;
-      sign[j] = signed_d < 0 ? std::int8_t(-1) : std::int8_t(1);
-      // d >= cos_max |g|, both sides >= 0, compared squared.
-      aligned[j] = (!check_direction || d * d >= cos2_max * g.squaredNorm()) && (expected == 0 || sign[j] == expected);
+      g_n[j] = g.dot(cp.normal);
+      g_2[j] = g.squaredNorm();
     }
     EdgeMeasurement<Scalar> m;
     m.point = static_cast<std::int32_t>(i);
     for (int k = -R; k <= R; ++k) {
       const auto j = static_cast<std::size_t>(k + R + 1);
-      const Scalar b = g_n[j];
-      if (b < options.threshold || !aligned[j]) continue;
-      const Scalar a = g_n[j - 1];
-      const Scalar cn = g_n[j + 1];
+      const Scalar b = std::abs(g_n[j]);
+      if (b < options.threshold) continue;
+      const std::int8_t sign = g_n[j] < 0 ? std::int8_t(-1) : std::int8_t(1);
+      // |g . n| >= cos_max |g|, both sides >= 0, compared squared.
+      if (check_direction && !(b * b >= cos2_max * g_2[j])) continue;
+      if (expected != 0 && sign != expected) continue;
+      const Scalar a = std::abs(g_n[j - 1]);
+      const Scalar cn = std::abs(g_n[j + 1]);
       if (!(b >= a && b > cn)) continue;
       if (c > 0 && (b < c_lo || b > c_hi)) continue;
       const Scalar curvature = a - Scalar(2) * b + cn;
       const Scalar sub = curvature < 0 ? Scalar(0.5) * (a - cn) / curvature : Scalar(0);
       const Scalar offset = Scalar(k) + std::clamp(sub, Scalar(-0.5), Scalar(0.5));
-      insert_hypothesis(m, offset, b, sign[j], options.max_hypotheses);
+      insert_hypothesis(m, offset, b, sign, options.max_hypotheses);
     }
     if (m.count > 0) out.push_back(m);
   }
