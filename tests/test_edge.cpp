@@ -361,6 +361,70 @@ TEMPLATE_TEST_CASE("edge residual: analytic Jacobian matches finite differences"
   CHECK(edge_residual(pinhole, cp, behind, S(0), r).code() == StatusCode::BehindCamera);
 }
 
+TEMPLATE_TEST_CASE("edge problem: the geometry kept for the last pose follows set() and set_camera()", "[edge]", float, double) {
+  using S = TestType;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const auto pinhole = edge_camera<S>();
+  const Isometry3<S> T = box_pose<S>();
+  std::vector<ControlPoint<S>> points(40);
+  std::vector<EdgeMeasurement<S>> measurements(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    ControlPoint<S>& cp = points[i];
+    cp.point_object = Vector3<S>(S(0.05 * u(rng)), S(0.035 * u(rng)), S(0.025 * u(rng)));
+    Vector2<S> pixel = Vector2<S>::Zero();
+    REQUIRE(pinhole.project(T * cp.point_object, pixel));
+    const double a = 3.14159 * u(rng);
+    cp.normal = Vector2<S>(S(std::cos(a)), S(std::sin(a)));
+    cp.pixel = pixel + Vector2<S>(S(u(rng)), S(u(rng)));
+    EdgeMeasurement<S>& m = measurements[i];
+    m.point = static_cast<std::int32_t>(i);
+    m.count = 2;
+    m.offset = {S(2 * u(rng)), S(2 * u(rng)), S(0), S(0)};
+  }
+  // The normal equations and scale of a problem made fresh for the data at T.
+  const auto fresh = [&](const auto& camera) {
+    EdgeProblem<std::decay_t<decltype(camera)>> problem(camera);
+    problem.set(points, measurements);
+    problem.set_scale(S(2));
+    solve::NormalEquations<S, 6> ne;
+    REQUIRE(problem.linearize(T, ne));
+    const Result<S> scale = problem.estimate_scale(T);
+    REQUIRE(scale);
+    return std::make_pair(ne, *scale);
+  };
+  EdgeProblem<camera::Pinhole<S>> kept(pinhole);
+  kept.set(points, measurements);
+  kept.set_scale(S(2));
+  const auto linearize = [&](auto& problem) {
+    solve::NormalEquations<S, 6> ne;
+    REQUIRE(problem.linearize(T, ne));
+    const Result<S> scale = problem.estimate_scale(T);  // at the pose just linearised
+    REQUIRE(scale);
+    return std::make_pair(ne, *scale);
+  };
+  const auto same = [](const auto& a, const auto& b) {
+    return a.first.H == b.first.H && a.first.g == b.first.g && a.first.cost == b.first.cost && a.second == b.second;
+  };
+  const auto before = linearize(kept);
+  CHECK(same(before, fresh(pinhole)));
+
+  for (auto& m : measurements) m.offset[0] += S(0.5);  // new measurements
+  kept.set(points, measurements);
+  const auto moved = linearize(kept);
+  CHECK(same(moved, fresh(pinhole)));
+  CHECK(!same(moved, before));
+
+  for (auto& cp : points) cp.pixel.x() += S(0.25);  // new control points
+  kept.set(points, measurements);
+  CHECK(same(linearize(kept), fresh(pinhole)));
+
+  camera::Pinhole<S> zoomed = pinhole;  // another camera
+  zoomed.fx *= S(1.01);
+  kept.set_camera(zoomed);
+  CHECK(same(linearize(kept), fresh(zoomed)));
+}
+
 TEMPLATE_TEST_CASE("search: sub-pixel edge, nearest vs strongest hypotheses, direction check", "[edge]", float, double) {
   using S = TestType;
   // Vertical steps: 200 -> 40 at x = 100.8 (anti-aliased), and a weaker 150 -> 200 at x = 94.5.

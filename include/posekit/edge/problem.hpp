@@ -17,7 +17,10 @@
 /// rho(l_ij^2).
 ///
 /// `EdgeProblem` meets the scaled-Problem contract (solve/problem.hpp), so every posekit
-/// solver and solve::irls drive it. Nothing is allocated after construction.
+/// solver and solve::irls drive it. Nothing is allocated after construction. The geometric
+/// part of each measurement at T (l without d, and J_l) is kept for the last pose: an IRLS
+/// round's scale, its solve's first linearisation and the evidence at the result are all at the
+/// pose the previous solve ended on, and reuse it.
 
 #include <posekit/core/se3.hpp>
 #include <posekit/core/status.hpp>
@@ -85,18 +88,24 @@ class EdgeProblem {
 
   /// Views the control points and their measurements (not copied: they must outlive the
   /// problem's use). Sizes the scale scratch once for `capacity` measurements.
+  /// Call it again after changing either (the geometry kept for the last pose is dropped).
   void set(const std::vector<ControlPoint<Scalar>>& points, const std::vector<EdgeMeasurement<Scalar>>& measurements) {
     points_ = &points;
     measurements_ = &measurements;
     if (residuals_.size() < measurements.size()) reserve(measurements.size());
+    has_geometry_ = false;
   }
   void reserve(std::size_t capacity) {
     residuals_.resize(std::max(capacity, residuals_.size()));
     scratch_.resize(residuals_.size());
+    geometry_.resize(residuals_.size());
   }
 
   /// The camera the control points were sampled with (a pyramid level's, for coarse rounds).
-  void set_camera(const CameraModel& camera) { camera_ = camera; }
+  void set_camera(const CameraModel& camera) {
+    camera_ = camera;
+    has_geometry_ = false;
+  }
 
   const Kernel& kernel() const noexcept { return kernel_; }
   Kernel& kernel() noexcept { return kernel_; }
@@ -110,15 +119,15 @@ class EdgeProblem {
     if (points_ == nullptr || measurements_ == nullptr || measurements_->empty())
       return Status(StatusCode::EmptyInput, "EdgeProblem: no measurements");
     std::size_t used = 0;
-    Eigen::Matrix<Scalar, 1, 6> J;
+    const Geometry* geometry = geometry_at(T_camera_object);
     for (const EdgeMeasurement<Scalar>& m : *measurements_) {
-      Scalar base;
-      if (!edge_residual(camera_, (*points_)[static_cast<std::size_t>(m.point)], T_camera_object, Scalar(0), base, &J)) continue;
+      const Geometry& g = *geometry++;
+      if (!g.usable) continue;
       Scalar r[kMaxHypotheses];
-      for (int j = 0; j < m.count; ++j) r[j] = base - m.offset[static_cast<std::size_t>(j)];
+      for (int j = 0; j < m.count; ++j) r[j] = g.base - m.offset[static_cast<std::size_t>(j)];
       const auto best = robust::select_hypothesis(kernel_, r, static_cast<std::size_t>(m.count));
       if (!best) continue;
-      ne.add_robust(kernel_, J, Eigen::Matrix<Scalar, 1, 1>(best->residual));
+      ne.add_robust(kernel_, g.J, Eigen::Matrix<Scalar, 1, 1>(best->residual));
       ++used;
     }
     if (used < 6) return Status(StatusCode::TooFewCorrespondences, "EdgeProblem: fewer than 6 usable measurements");
@@ -157,12 +166,35 @@ class EdgeProblem {
   }
 
  private:
+  /// One measurement's l without its offset d (pixels) and J_l at the kept pose.
+  struct Geometry {
+    Scalar base = 0;
+    Eigen::Matrix<Scalar, 1, 6> J = Eigen::Matrix<Scalar, 1, 6>::Zero();
+    bool usable = false;  ///< the point projects (edge_residual was Ok)
+  };
+
+  /// Each measurement's Geometry at T, computed unless T is (bit for bit) the kept pose.
+  const Geometry* geometry_at(const Isometry3<Scalar>& T) {
+    if (!(has_geometry_ && T.matrix() == geometry_pose_)) {
+      if (geometry_.size() < measurements_->size()) reserve(measurements_->size());
+      Geometry* g = geometry_.data();
+      for (const EdgeMeasurement<Scalar>& m : *measurements_) {
+        g->usable = edge_residual(camera_, (*points_)[static_cast<std::size_t>(m.point)], T, Scalar(0), g->base, &g->J).is_ok();
+        ++g;
+      }
+      geometry_pose_ = T.matrix();
+      has_geometry_ = true;
+    }
+    return geometry_.data();
+  }
+
   std::size_t nearest_residuals(const Isometry3<Scalar>& T) {
     std::size_t n = 0;
+    const Geometry* geometry = geometry_at(T);
     for (const EdgeMeasurement<Scalar>& m : *measurements_) {
-      Scalar base;
-      if (!edge_residual(camera_, (*points_)[static_cast<std::size_t>(m.point)], T, Scalar(0), base)) continue;
-      residuals_[n++] = std::abs(base - m.offset[static_cast<std::size_t>(nearest_hypothesis(m, base))]);
+      const Geometry& g = *geometry++;
+      if (!g.usable) continue;
+      residuals_[n++] = std::abs(g.base - m.offset[static_cast<std::size_t>(nearest_hypothesis(m, g.base))]);
     }
     return n;
   }
@@ -173,6 +205,9 @@ class EdgeProblem {
   const std::vector<EdgeMeasurement<Scalar>>* measurements_ = nullptr;
   std::vector<Scalar> residuals_;
   std::vector<Scalar> scratch_;
+  std::vector<Geometry> geometry_;  ///< per measurement, at geometry_pose_
+  Eigen::Matrix<Scalar, 4, 4> geometry_pose_ = Eigen::Matrix<Scalar, 4, 4>::Zero();
+  bool has_geometry_ = false;
 };
 
 }  // namespace edge
