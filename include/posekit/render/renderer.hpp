@@ -230,11 +230,12 @@ class Renderer {
                                EdgeFunction(ax, ay, bx, by)};  // opposite C
     const Scalar inv_area = Scalar(1) / area;
     // Each row's span in blocks of kBlock pixels: a branch-free pass (the compiler vectorises
-    // it) finds the covered pixels' depths, then the z-test writes them one by one. Every
-    // pixel's arithmetic is the one of the per-pixel form E(x, y) = dx x + dy y + c.
+    // it) finds the covered pixels' depths, then the z-test writes them one by one; a span
+    // shorter than a block (small triangles) goes pixel by pixel. Every pixel's arithmetic is
+    // the one of the per-pixel form E(x, y) = dx x + dy y + c.
     std::array<Scalar, kBlock> z;
     std::array<std::int32_t, kBlock> covered;
-    RowFirsts first;
+    Firsts first;
     const Scalar far = options_.far_plane;  // read once (the depth stores might alias it)
     for (int y = y0; y <= y1; ++y) {
       const Scalar fy = Scalar(y);
@@ -242,37 +243,41 @@ class Renderer {
       row_span(e, fy, xs, xe);
       const Scalar r0 = e[0].dy * fy, r1 = e[1].dy * fy, r2 = e[2].dy * fy;
       const bool tl0 = e[0].top_left, tl1 = e[1].top_left, tl2 = e[2].top_left;
+      // Inside (E >= 0, an edge's own pixels only on a top or left edge) and in front (a NaN E
+      // gives a NaN w, not in front); z = 1/w, w = 1/Z affine in the image.
+      const auto pixel = [&](int x, Scalar& z_x) -> std::int32_t {
+        const Scalar fx = Scalar(x);
+        const Scalar l0 = e[0].dx * fx + r0 + e[0].c, l1 = e[1].dx * fx + r1 + e[1].c, l2 = e[2].dx * fx + r2 + e[2].c;
+        const Scalar w = (l0 * wa + l1 * wB + l2 * wC) * inv_area;
+        z_x = Scalar(1) / w;
+        return (l0 >= 0) & (l1 >= 0) & (l2 >= 0) & ((l0 != 0) | tl0) & ((l1 != 0) | tl1) & ((l2 != 0) | tl2) & (w > Scalar(0));
+      };
       Scalar* const depth_row = maps.depth.view().row(y);
-      for (int xb = xs; xb <= xe; xb += kBlock) {
-        for (int i = 0; i < kBlock; ++i) {
-          const Scalar fx = Scalar(xb + i);
-          const Scalar l0 = e[0].dx * fx + r0 + e[0].c, l1 = e[1].dx * fx + r1 + e[1].c, l2 = e[2].dx * fx + r2 + e[2].c;
-          const Scalar w = (l0 * wa + l1 * wB + l2 * wC) * inv_area;  // 1/Z, affine in the image
-          // Inside (E >= 0, an edge's own pixels only on a top or left edge) and in front (a
-          // NaN E gives a NaN w, not in front).
-          covered[static_cast<std::size_t>(i)] =
-              (l0 >= 0) & (l1 >= 0) & (l2 >= 0) & ((l0 != 0) | tl0) & ((l1 != 0) | tl1) & ((l2 != 0) | tl2) & (w > Scalar(0));
-          z[static_cast<std::size_t>(i)] = Scalar(1) / w;
+      if (xe - xs + 1 < kBlock) {
+        for (int x = xs; x <= xe; ++x) {
+          Scalar z_x;
+          if (pixel(x, z_x) && !(z_x > far)) write(x, y, z_x, depth_row[x], n, id, maps, first);
         }
-        const int count = std::min(kBlock, xe - xb + 1);
-        for (int i = 0; i < count; ++i)
-          if (covered[static_cast<std::size_t>(i)] && !(z[static_cast<std::size_t>(i)] > far))
-            write(xb + i, y, z[static_cast<std::size_t>(i)], depth_row[xb + i], n, id, maps, first);
+      } else {
+        for (int xb = xs; xb <= xe; xb += kBlock) {
+          for (int i = 0; i < kBlock; ++i) covered[static_cast<std::size_t>(i)] = pixel(xb + i, z[static_cast<std::size_t>(i)]);
+          const int count = std::min(kBlock, xe - xb + 1);
+          for (int i = 0; i < count; ++i)
+            if (covered[static_cast<std::size_t>(i)] && !(z[static_cast<std::size_t>(i)] > far))
+              write(xb + i, y, z[static_cast<std::size_t>(i)], depth_row[xb + i], n, id, maps, first);
+        }
       }
-      if (!first.empty()) {  // the row's newly covered pixels, counted once
-        maps.covered += first.count;
-        maps.bounds.add(first.x0, y);
-        maps.bounds.add(first.x1, y);
-        first = RowFirsts{};
-      }
+    }
+    if (first.count > 0) {  // the triangle's newly covered pixels, counted once
+      maps.covered += first.count;
+      maps.bounds.add(first.box);
     }
   }
 
-  /// Pixels of one row drawn for the first time: their count and x range.
-  struct RowFirsts {
+  /// Pixels of one triangle drawn for the first time: their count and bounding box.
+  struct Firsts {
     std::size_t count = 0;
-    int x0 = std::numeric_limits<int>::max(), x1 = -1;
-    bool empty() const { return count == 0; }
+    PixelBox box;
   };
 
   static constexpr int kBlock = 8;  ///< pixels of a row per branch-free pass
@@ -316,12 +321,11 @@ class Renderer {
   /// plane), and the maps where it passes. A pixel drawn for the first time is added to
   /// `first` (the caller counts it in the maps).
   POSEKIT_ALWAYS_INLINE void write(int x, int y, Scalar z, Scalar& zbuf, const Vector3<Scalar>& n, std::int32_t id,
-                                   RenderMaps<Scalar>& maps, RowFirsts& first) const {
+                                   RenderMaps<Scalar>& maps, Firsts& first) const {
     if (!(z < zbuf) && !std::isnan(zbuf)) return;  // NaN: nothing drawn yet
     if (std::isnan(zbuf)) {
       ++first.count;
-      first.x0 = std::min(first.x0, x);
-      first.x1 = std::max(first.x1, x);
+      first.box.add(x, y);
     }
     zbuf = z;
     if (options_.depth_only) return;
