@@ -157,7 +157,7 @@ struct Settings {
   std::string model_path, color_pattern, depth_pattern, poses_path, csv_path, overlay_dir;
   float depth_scale = 0.001f, depth_offset = 0.0f, texture_weight = 0.05f, edge_weight = 1.0f;
   float face_angle = 90.0f, appear_angle = 90.0f, edge_step = 6.0f, threshold = 8.0f;  ///< the edge cue's (degrees, px)
-  int range = 8, visibility_scale = 2;
+  int range = 8, visibility_scale = 2, hypotheses = posekit::edge::kMaxHypotheses;
   int first = 0, last = -1, every = 10, step = 2, rounds = 2, depth_levels = 2;
   posekit_examples::RoundTolerances round_tolerances;
   bool edges = false, depth = false, texture = false, no_velocity = false, no_contour = false;
@@ -350,6 +350,7 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
   edge_options.points.step = s.edge_step;
   edge_options.search.range = s.range;
   edge_options.search.threshold = s.threshold;
+  edge_options.search.max_hypotheses = s.hypotheses;
   edge_options.visibility_scale = s.visibility_scale;
   edge_options.weight = s.edge_weight;
   Edges edges{posekit::edge::EdgeModality<ColorCamera>(color, edge_options), s.edges};
@@ -563,6 +564,8 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 2));
   app.add_option("--range", s.range, "moving-edge search range, pixels either side")->check(CLI::Range(1, 48));
   app.add_option("--threshold", s.threshold, "minimum edge strength, grey levels per pixel")->check(CLI::Range(0.0f, 255.0f));
+  app.add_option("--hypotheses", s.hypotheses, "edge hypotheses kept per control point (1: the nearest, RAPiD)")
+      ->check(CLI::Range(1, posekit::edge::kMaxHypotheses));
   app.add_option("--texture-weight", s.texture_weight, "weight of the texture cue against the others")
       ->check(CLI::Range(0.0, 100.0));
   app.add_option("--edge-weight", s.edge_weight, "weight of the edge cue against the others")->check(CLI::Range(0.0, 1000.0));
