@@ -124,7 +124,85 @@ PlateRun track_plate(Tracker& tracker) {
   return run;
 }
 
+/// A cue of `rows` unit rows pulling the model's origin to `target` (camera frame, metres) and
+/// the rotation to the identity, at a fixed robust scale `sigma`: alone, its optimum is the target.
+template <typename S>
+struct PullTo {
+  using Scalar = S;
+  Vector3<S> target = Vector3<S>::Zero();
+  S sigma = 1;
+  int rows = 1;
+  track::GateOptions<S> thresholds;
+
+  Status prepare(const track::RgbdFrame<S>&, const Isometry3<S>&, int) { return Status::ok(); }
+  bool active() const { return true; }
+  Result<S> update_scale(const Isometry3<S>&) { return sigma; }
+  /// r = (t - target, log R); for the left increment (v, w), dt = v + w x t and dlog R = w at R = I.
+  template <typename Accumulator>
+  Status linearize(const Isometry3<S>& T, Accumulator& ne) {
+    Eigen::Matrix<S, 6, 6> J = Eigen::Matrix<S, 6, 6>::Identity();
+    J.template topRightCorner<3, 3>() = -so3::hat(T.translation());
+    Vector6<S> r;
+    r << T.translation() - target, so3::log(Matrix3<S>(T.linear()));
+    ne.add(J, r, S(rows));
+    return Status::ok();
+  }
+  track::Evidence<S> evidence(const Isometry3<S>&) {
+    track::Evidence<S> e;
+    e.solved = true;
+    e.fitness = 1;
+    return e;
+  }
+  S weight() const { return 1; }
+  const track::GateOptions<S>& gate() const { return thresholds; }
+};
+
+/// The same cue with a fixed noise (the contract's optional noise()).
+template <typename S>
+struct NoisyPullTo : PullTo<S> {
+  S nu = 0;
+  S noise() const { return nu; }
+};
+
 }  // namespace
+
+TEMPLATE_TEST_CASE("The joint solve weighs each cue by lambda / s^2: its robust scale, or its fixed noise when it states one",
+                   "[track][joint]", float, double) {
+  using S = TestType;
+  PullTo<S> a;  // no noise(): weighed by its robust scale
+  a.target = Vector3<S>(S(0.01), S(0), S(0.5));
+  a.sigma = S(0.5);
+  a.rows = 3;
+  NoisyPullTo<S> b;
+  b.target = Vector3<S>(S(-0.01), S(0.004), S(0.52));
+  b.sigma = S(4);
+  b.rows = 2;
+  static_assert(track::is_modality_v<PullTo<S>, track::RgbdFrame<S>>);
+  static_assert(track::is_modality_v<NoisyPullTo<S>, track::RgbdFrame<S>>);
+  CHECK(track::noise_of(a) == 0);
+
+  // The optimum is the mean of the targets weighed by f_k = rows_k / s_k^2, and the information
+  // about the translation is (f_a + f_b) I.
+  const auto check = [&](S nu_b, S s_b) {
+    b.nu = nu_b;
+    track::Tracker<Motion<S>, PullTo<S>, NoisyPullTo<S>> tracker(std::make_tuple(a, b));
+    Isometry3<S> start = Isometry3<S>::Identity();
+    start.translation() = Vector3<S>(0, 0, S(0.51));
+    REQUIRE(tracker.reset(start));
+    typename decltype(tracker)::Report report;
+    REQUIRE(tracker.track(track::RgbdFrame<S>{}, report));
+    const S f_a = S(3) / (a.sigma * a.sigma), f_b = S(2) / (s_b * s_b);
+    const Vector3<S> expected = (f_a * a.target + f_b * b.target) / (f_a + f_b);
+    CAPTURE(nu_b, report.T_camera_object.translation().transpose(), expected.transpose());
+    CHECK((report.T_camera_object.translation() - expected).norm() < S(1e-5));
+    CHECK(so3::angle(so3::log(Matrix3<S>(report.T_camera_object.linear()))) < S(1e-5));
+    const Matrix3<S> H_t = report.information.template topLeftCorner<3, 3>();
+    CHECK((H_t - (f_a + f_b) * Matrix3<S>::Identity()).norm() < S(1e-3) * (f_a + f_b));
+  };
+  check(S(0), b.sigma);     // b without a noise: its scale, 4, weighs it; the result lies near a's target
+  check(S(0.5), S(0.5));    // its noise, 0.5, in place of its scale: the two count as their rows
+  check(S(0.05), S(0.05));  // a small noise: b's target dominates
+}
 
 TEMPLATE_TEST_CASE("Edges alone slide along the line of sight and depth alone across it, together they hold", "[track][joint]",
                    float, double) {

@@ -93,10 +93,13 @@ struct DenseDepthOptions {
   Scalar max_scale = Scalar(0.02);           ///< metres: and its cap
   Scalar see_through_gap = Scalar(0.02);     ///< metres behind the face: the sensor saw through the model
   Scalar weight = Scalar(1);                 ///< relative weight in a joint solve (track/tracker.hpp)
-  Scalar near_plane = Scalar(0.01);          ///< of the render, metres
-  bool contour = true;                       ///< hold the model's occluding contour to the depth's
-  int contour_range = 8;                     ///< depth pixels searched either side of a contour site; in [1, 64]
-  Scalar contour_jump = Scalar(0.02);        ///< metres: a depth step at least this far is an occluding contour
+  /// Metres: > 0, the residuals' fixed standard deviation, which weighs the cue in a joint
+  /// solve in place of its robust scale (track/tracker.hpp); 0: the robust scale.
+  Scalar noise = Scalar(0);
+  Scalar near_plane = Scalar(0.01);    ///< of the render, metres
+  bool contour = true;                 ///< hold the model's occluding contour to the depth's
+  int contour_range = 8;               ///< depth pixels searched either side of a contour site; in [1, 64]
+  Scalar contour_jump = Scalar(0.02);  ///< metres: a depth step at least this far is an occluding contour
   /// Tracking / Uncertain / Lost of this modality (fitness: inliers / visible samples; residual:
   /// inlier RMS, metres).
   track::GateOptions<Scalar> gate = [] {
@@ -117,9 +120,10 @@ Status validate(const DenseDepthOptions<Scalar>& o) {
   if (!(o.max_view_angle > 0) || !(o.max_crease_angle >= 0) || !(o.max_distance > 0) || !(o.kernel_threshold > 0) ||
       !(o.near_plane > 0))
     return Status(StatusCode::InvalidArgument, "DenseDepthOptions: angle, distance, kernel threshold and near plane must be > 0");
-  if (!(o.min_scale > 0) || !(o.max_scale >= o.min_scale) || !(o.see_through_gap > 0) || !(o.weight >= 0))
+  if (!(o.min_scale > 0) || !(o.max_scale >= o.min_scale) || !(o.see_through_gap > 0) || !(o.weight >= 0) ||
+      !(o.noise >= 0 && std::isfinite(o.noise)))
     return Status(StatusCode::InvalidArgument,
-                  "DenseDepthOptions: need 0 < min_scale <= max_scale, see_through_gap > 0 and weight >= 0");
+                  "DenseDepthOptions: need 0 < min_scale <= max_scale, see_through_gap > 0, weight >= 0, finite noise >= 0");
   return track::validate(o.gate);
 }
 
@@ -309,6 +313,7 @@ class DenseDepth {
   }
 
   Scalar weight() const { return options_.weight; }
+  Scalar noise() const { return options_.noise; }
   const track::GateOptions<Scalar>& gate() const { return options_.gate; }
 
   /// The samples of this frame, in the tracker's camera frame, with their plane (for overlays).

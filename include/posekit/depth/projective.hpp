@@ -91,7 +91,10 @@ struct ProjectiveDepthOptions {
   Scalar see_through_gap = Scalar(0.02);     ///< metres behind the model: the sensor saw through it
   int roi_margin = 40;                       ///< level-0 pixels around the model's predicted box for the live maps
   Scalar weight = Scalar(1);                 ///< relative weight in a joint solve
-  Scalar near_plane = Scalar(0.01);          ///< of the render, metres
+  /// Metres: > 0, the residuals' fixed standard deviation, which weighs the cue in a joint
+  /// solve in place of its robust scale (track/tracker.hpp); 0: the robust scale.
+  Scalar noise = Scalar(0);
+  Scalar near_plane = Scalar(0.01);  ///< of the render, metres
   /// Tracking / Uncertain / Lost (fitness: inliers / model points; residual: inlier RMS,
   /// metres; see-through): DepthTracker's thresholds.
   track::GateOptions<Scalar> gate = default_gate<Scalar>();
@@ -103,10 +106,10 @@ Status validate(const ProjectiveDepthOptions<Scalar>& o) {
     return Status(StatusCode::InvalidArgument, "ProjectiveDepthOptions: need pyramid.levels in [1, 4] and max_points >= 6");
   if (!(o.max_distance > 0) || !(o.max_normal_angle > 0) || !(o.max_pixel_shift > 0) || !(o.kernel_threshold > 0) ||
       !(o.min_scale > 0) || !(o.max_scale >= o.min_scale) || !(o.see_through_gap > 0) || !(o.weight >= 0) ||
-      !(o.near_plane > 0) || o.roi_margin < 0)
+      !(o.noise >= 0 && std::isfinite(o.noise)) || !(o.near_plane > 0) || o.roi_margin < 0)
     return Status(StatusCode::InvalidArgument,
                   "ProjectiveDepthOptions: need positive gates, kernel and see-through gap, 0 < min_scale <= max_scale, "
-                  "weight >= 0, roi_margin >= 0");
+                  "weight >= 0, finite noise >= 0, roi_margin >= 0");
   return track::validate(o.gate);
 }
 
@@ -237,6 +240,7 @@ class ProjectiveDepth {
   }
 
   Scalar weight() const { return options_.weight; }
+  Scalar noise() const { return options_.noise; }
   const track::GateOptions<Scalar>& gate() const { return options_.gate; }
 
   /// This round's model points (object frame), for overlays.

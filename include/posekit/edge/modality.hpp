@@ -58,6 +58,9 @@ struct EdgeModalityOptions {
   Scalar min_scale = Scalar(0.5);                              ///< pixels: the MAD scale's floor
   Scalar max_scale = std::numeric_limits<Scalar>::infinity();  ///< pixels: and its cap
   Scalar weight = Scalar(1);                                   ///< relative weight in a joint solve
+  /// Pixels: > 0, the residuals' fixed standard deviation, which weighs the cue in a joint
+  /// solve in place of its robust scale (track/tracker.hpp); 0: the robust scale.
+  Scalar noise = Scalar(0);
   /// The z-buffer for hidden-edge removal (non-convex models) is drawn once per frame, at the
   /// first round's pose (later rounds reuse it: the hidden-edge test tolerates a few pixels),
   /// at 1 / visibility_scale of the image's resolution (1 or 2).
@@ -72,10 +75,10 @@ Status validate(const EdgeModalityOptions<Scalar>& o) {
   if (const Status s = validate(o.points); !s) return s;
   if (const Status s = validate(o.search); !s) return s;
   if (!(o.match_distance > 0) || o.min_points < 6 || !(o.min_scale > 0) || !(o.max_scale >= o.min_scale) || !(o.weight >= 0) ||
-      (o.visibility_scale != 1 && o.visibility_scale != 2))
+      !(o.noise >= 0 && std::isfinite(o.noise)) || (o.visibility_scale != 1 && o.visibility_scale != 2))
     return Status(StatusCode::InvalidArgument,
                   "EdgeModalityOptions: need match_distance > 0, min_points >= 6, 0 < min_scale <= max_scale, weight >= 0, "
-                  "visibility_scale 1 or 2");
+                  "finite noise >= 0, visibility_scale 1 or 2");
   return track::validate(o.gate);
 }
 
@@ -181,6 +184,7 @@ class EdgeModality {
   }
 
   Scalar weight() const { return options_.weight; }
+  Scalar noise() const { return options_.noise; }
   const track::GateOptions<Scalar>& gate() const { return options_.gate; }
 
   /// A restart (Tracker::reset): the sites' contrasts and the faces' visibility are forgotten.

@@ -28,6 +28,7 @@
 #include <posekit/track/gate.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <vector>
 
 namespace posekit::edge {
@@ -52,6 +53,9 @@ struct TextureModalityOptions {
   /// (lambda against a cue of weight 1; texture.enabled is not read: the modality is the switch).
   TextureOptions<Scalar> texture;
   Scalar max_scale = Scalar(64);  ///< grey levels: cap of sigma_p
+  /// Grey levels: > 0, the residuals' fixed standard deviation, which weighs the cue in a joint
+  /// solve in place of its robust scale (track/tracker.hpp); 0: the robust scale.
+  Scalar noise = Scalar(0);
   Scalar near_plane = Scalar(0.01);
   std::size_t min_points = 12;  ///< fewer keyframe points: no data this frame
   /// Pixels of image motion between frames the cue allows for (its box around the keyframe).
@@ -62,9 +66,11 @@ struct TextureModalityOptions {
 template <typename Scalar>
 Status validate(const TextureModalityOptions<Scalar>& o) {
   if (const Status s = validate(o.texture); !s) return s;
-  if (!(o.max_scale >= o.texture.min_scale) || !(o.near_plane > 0) || o.min_points < 6 || o.reach < 1 || o.reach > 256)
+  if (!(o.max_scale >= o.texture.min_scale) || !(o.noise >= 0 && std::isfinite(o.noise)) || !(o.near_plane > 0) ||
+      o.min_points < 6 || o.reach < 1 || o.reach > 256)
     return Status(StatusCode::InvalidArgument,
-                  "TextureModalityOptions: need max_scale >= texture.min_scale, near_plane > 0, min_points >= 6, reach in "
+                  "TextureModalityOptions: need max_scale >= texture.min_scale, finite noise >= 0, near_plane > 0, min_points >= "
+                  "6, reach in "
                   "[1, 256]");
   return track::validate(o.gate);
 }
@@ -167,6 +173,7 @@ class TextureModality {
   }
 
   Scalar weight() const { return options_.texture.weight; }
+  Scalar noise() const { return options_.noise; }
   const track::GateOptions<Scalar>& gate() const { return options_.gate; }
 
   /// After the frame: a Lost frame drops the keyframe; a Tracking frame takes a new one when

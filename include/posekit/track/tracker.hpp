@@ -9,10 +9,14 @@
 ///    Gauss-Newton, in IRLS rounds: each modality re-estimates its own scale sigma_k at the
 ///    current pose, then minimises
 ///
-///        E(T) = sum_k lambda_k / sigma_k^2 sum_i rho_k(r_ki(T)^2)
+///        E(T) = sum_k lambda_k / s_k^2 sum_i rho_k(r_ki(T)^2),   s_k = nu_k if nu_k > 0, else sigma_k
 ///
 ///    so residuals in pixels and in metres count in units of their own noise, weighted by
-///    lambda_k (the modality's weight()). The rounds end when every scale changed by at most
+///    lambda_k (the modality's weight()). The noise is the cue's robust scale sigma_k unless
+///    it states a fixed one, nu_k = noise() (its unit; M3T's standard deviations, or ViSP's
+///    units: 1 px of an edge against 1 / f_x metres of depth): the robust scale trusts the cue
+///    that fits best at the current pose, a fixed noise keeps the balance the caller set.
+///    rho_k's own scale is sigma_k either way. The rounds end when every scale changed by at most
 ///    irls.scale_tolerance, or after irls.max_rounds; steps 2-3 repeat `rounds` times, each
 ///    preparing at the pose the last solve reached, until a round corrects the pose by no
 ///    more than the round tolerances (and the modalities' min_rounds() are done);
@@ -42,7 +46,9 @@
 /// the state is known (appearance, keyframes), and `void reset(const Isometry3<Scalar>& T)`,
 /// called by Tracker::reset (forget what was learnt; a keyframe cue takes its next at T), and
 /// `int min_rounds() const`, the rounds it needs before the round tolerances may end a frame
-/// (a cue that goes coarse to fine over the rounds: one per level).
+/// (a cue that goes coarse to fine over the rounds: one per level), and `Scalar noise() const`,
+/// a fixed standard deviation of its residuals (its unit) that weighs it in place of its robust
+/// scale when > 0 (step 3).
 /// A `Frame` is any struct with the members the modalities read (RgbdFrame: grey, depth).
 /// Nothing is allocated by track() when the modalities allocate nothing.
 
@@ -101,6 +107,8 @@ using reset_op = decltype(std::declval<M&>().reset(std::declval<iso_of<M>>()));
 template <typename M>
 using min_rounds_op = decltype(std::declval<const M&>().min_rounds());
 template <typename M>
+using noise_op = decltype(std::declval<const M&>().noise());
+template <typename M>
 using scalar_of = typename M::Scalar;
 
 /// Checks the contract member by member, so the first missing one is named.
@@ -129,6 +137,16 @@ constexpr bool check_modality() {
   }
 }
 }  // namespace detail
+
+/// A modality's fixed noise, its optional `noise()` (its unit); 0 without one: the joint solve
+/// weighs it by its robust scale.
+template <typename M>
+typename M::Scalar noise_of(const M& m) {
+  if constexpr (traits::is_detected_v<detail::noise_op, M>)
+    return typename M::Scalar(m.noise());
+  else
+    return typename M::Scalar(0);
+}
 
 /// True when M meets the modality contract for frames of type Frame (no diagnostics).
 template <typename M, typename Frame>
@@ -191,9 +209,10 @@ struct TrackReport {
   int irls_rounds = 0;                                                ///< IRLS rounds over the prepare-and-solve rounds
   int iterations = 0;                                                 ///< Gauss-Newton iterations over the rounds
   Scalar conditioning = 0;  ///< smallest Jacobi-scaled eigenvalue of the joint information, about the pivot
-  /// The joint information at the result, H = sum_k (lambda_k / sigma_k^2) J_k^T W_k J_k, for left
+  /// The joint information at the result, H = sum_k (lambda_k / s_k^2) J_k^T W_k J_k, for left
   /// increments at the camera's origin (translation first): H^-1 approximates the pose's
-  /// covariance when each cue's residuals have the spread of its robust scale. Zero when unsolved.
+  /// covariance when each cue's residuals have the spread of s_k (its fixed noise, else its
+  /// robust scale). Zero when unsolved.
   Matrix6<Scalar> information = Matrix6<Scalar>::Zero();
   Scalar step_rotation = 0, step_translation = 0;  ///< the correction of the prediction (rad; at the origin)
   std::array<ModalityReport<Scalar>, N> modalities{};
@@ -338,7 +357,7 @@ class Tracker {
   }
 
   /// The modalities as one Problem (solve/problem.hpp): each linearised at its scale, rows
-  /// weighted by lambda_k / sigma_k^2.
+  /// weighted by lambda_k / s_k^2 (the fixed noise, else the scale).
   struct Joint {
     using Scalar = typename Tracker::Scalar;
     Tracker& tracker;
@@ -353,7 +372,9 @@ class Tracker {
           return;
         }
         const solve::NormalEquations<Scalar, 6>& part = tracker.accumulator_.finish();
-        const Scalar f = m.weight() / (r.scale * r.scale);
+        const Scalar nu = noise_of(m);
+        const Scalar spread = nu > 0 ? nu : r.scale;
+        const Scalar f = m.weight() / (spread * spread);
         ne.H += f * part.H;
         ne.g += f * part.g;
         ne.cost += f * part.cost;
