@@ -76,6 +76,7 @@ struct Settings {
   bool edges = false, depth = true;
   double depth_scale = 0.001, depth_offset = 0;
   bool inverse_distortion = false, no_velocity = false, no_contour = false;
+  bool visp_units = false;  ///< posekit's cues weighed by fixed noises in ViSP's units (1 px of an edge, 1 / fx m of depth)
   int first = 0, last = -1, step = 2, reference_frame = -1;
   int restarts = 0;  ///< > 0: the recovery runs, a start every this many frames
   int rounds = 0;    ///< posekit's prepare-and-solve rounds a frame (0: TrackerOptions' default)
@@ -404,9 +405,14 @@ int run(const Settings& s, const posekit::camera::Pinhole<Scalar>& colour, const
   posekit::depth::DenseDepthOptions<Scalar> options;
   options.step = s.step;
   options.contour = !s.no_contour;
+  posekit::edge::EdgeModalityOptions<Scalar> edge_options;
+  if (s.visp_units) {  // ViSP sums edge distances in normalised image coordinates and depth distances in metres
+    edge_options.noise = 1;
+    options.noise = 1 / colour.fx;
+  }
   posekit::depth::DenseDepth<Camera> dense(camera, M.cast<Scalar>(), options);
   using Edges = posekit::edge::EdgeModality<posekit::camera::PinholeCamera<Scalar>>;
-  Edges edges{posekit::camera::PinholeCamera<Scalar>(colour)};
+  Edges edges{posekit::camera::PinholeCamera<Scalar>(colour), edge_options};
   for (posekit::Status st : {dense.status(), dense.set_model(mesh.view()), edges.status(), edges.set_model(mesh.view())})
     if (!st) {
       std::fprintf(stderr, "rgbd_vs_visp: %s\n", st.message());
@@ -483,6 +489,9 @@ int main(int argc, char** argv) {
   app.add_option("--step", s.step, "sampling step of both trackers, depth pixels")->check(CLI::Range(1, 16));
   app.add_flag("--no-velocity", s.no_velocity, "posekit predicts from the last pose (ViSP's tracker has no motion model)");
   app.add_flag("--no-depth-contour", s.no_contour, "posekit's dense depth without its occluding-contour rows");
+  app.add_flag("--visp-units", s.visp_units,
+               "posekit weighs its edges and depth as ViSP does: 1 px of an edge against 1 / fx metres of depth (fx of the "
+               "colour camera), not by their robust scales");
   app.add_option("--ground-truth", s.ground_truth, "printf pattern of per-frame cMo files (4x4 text)");
   app.add_option("--restarts", s.restarts,
                  "recovery runs: from every N-th frame, both trackers start from the truth disturbed by 5 deg / 1 cm and "

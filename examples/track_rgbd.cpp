@@ -23,7 +23,10 @@
 // matches in its own colour: edges blue, depth samples (or the projective cue's model points)
 // cyan, the dense cue's contour sites magenta, texture points orange. --depth-cue picks the depth modality: dense (depth pixels held
 // to the model's faces, as ViSP's dense depth) or projective (the model's surface associated
-// with the bilateral-filtered live vertex map, coarse to fine, as DepthTracker).
+// with the bilateral-filtered live vertex map, coarse to fine, as DepthTracker). Each cue is
+// weighed by its robust scale; --edge-noise / --depth-noise / --texture-noise give one a fixed
+// noise instead (track/tracker.hpp), and --visp-units weighs as ViSP's vpMbGenericTracker
+// does: the edges at 1 px, the depth at 1 / fx metres of the colour camera.
 // --redetect (OpenCV's ORB; io/redetect.hpp) learns keyframes of the colour frames at Tracking
 // poses and re-initialises the tracker on a frame it is not confident on from the frame's
 // features matched to them; the CSV then adds keyframes, redetect (none, failed, confirmed, rejected, reinitialised) and inliers.
@@ -144,6 +147,7 @@ struct Switched {
   }
   posekit::track::Evidence<Scalar> evidence(const Iso& T) { return m.evidence(T); }
   Scalar weight() const { return m.weight(); }
+  Scalar noise() const { return posekit::track::noise_of(m); }
   const posekit::track::GateOptions<Scalar>& gate() const { return m.gate(); }
   template <typename Frame>
   void learn(posekit::TrackingState state, const Frame& frame, const Iso& T) {
@@ -156,6 +160,7 @@ struct Switched {
 struct Settings {
   std::string model_path, color_pattern, depth_pattern, poses_path, csv_path, overlay_dir;
   float depth_scale = 0.001f, depth_offset = 0.0f, texture_weight = 0.05f, edge_weight = 1.0f;
+  float edge_noise = 0.0f, depth_noise = 0.0f, texture_noise = 0.0f;  ///< px, metres, grey levels (0: the robust scale)
   float face_angle = 90.0f, appear_angle = 90.0f, edge_step = 6.0f, threshold = 8.0f;  ///< the edge cue's (degrees, px)
   int range = 8, visibility_scale = 2, hypotheses = posekit::edge::kMaxHypotheses;
   int first = 0, last = -1, every = 10, step = 2, rounds = 2, depth_levels = 2;
@@ -341,8 +346,10 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
   posekit::depth::DenseDepthOptions<Scalar> depth_options;
   depth_options.step = s.step;
   depth_options.contour = !s.no_contour;
+  depth_options.noise = s.depth_noise;
   posekit::edge::TextureModalityOptions<Scalar> texture_options;
   texture_options.texture.weight = s.texture_weight;
+  texture_options.noise = s.texture_noise;
   posekit::edge::EdgeModalityOptions<Scalar> edge_options;
   const float deg = float(posekit::kPi) / 180.0f;
   edge_options.model.max_face_angle = std::min(s.face_angle * deg, 1.5707964f);
@@ -353,11 +360,13 @@ int run(const Settings& s, const DepthCamera& depth_camera) {
   edge_options.search.max_hypotheses = s.hypotheses;
   edge_options.visibility_scale = s.visibility_scale;
   edge_options.weight = s.edge_weight;
+  edge_options.noise = s.edge_noise;
   Edges edges{posekit::edge::EdgeModality<ColorCamera>(color, edge_options), s.edges};
   Depth depth{posekit::depth::DenseDepth<DepthCamera>(depth_camera, s.T_depth_color.cast<Scalar>(), depth_options),
               s.depth && !s.projective};
   posekit::depth::ProjectiveDepthOptions<Scalar> icp_options;
   icp_options.pyramid.levels = s.depth_levels;
+  icp_options.noise = s.depth_noise;
   Icp icp{posekit::depth::ProjectiveDepth<DepthCamera>(depth_camera, s.T_depth_color.cast<Scalar>(), icp_options),
           s.depth && s.projective};
   Texture texture{posekit::edge::TextureModality<ColorCamera>(color, texture_options), s.texture};
@@ -569,6 +578,21 @@ int main(int argc, char** argv) {
   app.add_option("--texture-weight", s.texture_weight, "weight of the texture cue against the others")
       ->check(CLI::Range(0.0, 100.0));
   app.add_option("--edge-weight", s.edge_weight, "weight of the edge cue against the others")->check(CLI::Range(0.0, 1000.0));
+  auto* edge_noise =
+      app.add_option("--edge-noise", s.edge_noise, "pixels: weigh the edge cue by this fixed noise instead of its robust scale")
+          ->check(CLI::Range(0.0, 1000.0));
+  auto* depth_noise = app.add_option("--depth-noise", s.depth_noise,
+                                     "metres: weigh the depth cue by this fixed noise instead of its robust scale")
+                          ->check(CLI::Range(0.0, 1.0));
+  app.add_option("--texture-noise", s.texture_noise,
+                 "grey levels: weigh the texture cue by this fixed noise instead of its robust scale")
+      ->check(CLI::Range(0.0, 255.0));
+  bool visp_units = false;
+  app.add_flag("--visp-units", visp_units,
+               "weigh edges and depth as ViSP's vpMbGenericTracker: 1 px of an edge against 1 / fx metres of depth (fx of the "
+               "colour camera)")
+      ->excludes(edge_noise)
+      ->excludes(depth_noise);
   app.add_flag("--model-z-up", model_z_up, "poses refer to the Y-up mesh turned +90 deg about X (visp_rbt_rgbd_sequence)");
   app.add_flag("--no-velocity", s.no_velocity, "predict the last pose instead of constant velocity");
   app.add_flag("--no-depth-contour", s.no_contour, "the dense depth cue without its occluding-contour term");
@@ -667,6 +691,10 @@ int main(int argc, char** argv) {
     dh = ch;
   }
   s.color = posekit::camera::Pinhole<Scalar>(fx, fy, cx, cy, cw, ch);
+  if (visp_units) {  // ViSP sums edge distances in normalised image coordinates and depth distances in metres
+    s.edge_noise = 1.0f;
+    s.depth_noise = 1.0f / float(fx);
+  }
   const posekit::camera::Pinhole<Scalar> pinhole(dfx, dfy, dcx, dcy, dw, dh);
   if (k.empty()) return run(s, posekit::camera::PinholeCamera<Scalar>(pinhole));
   if (inverse_distortion)
