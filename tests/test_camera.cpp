@@ -129,6 +129,32 @@ TEMPLATE_TEST_CASE("pinhole and camera report BehindCamera, OutOfImage and NonFi
   CHECK(cam.unproject(Vector2<S>(10, 10), std::numeric_limits<S>::quiet_NaN(), p) == StatusCode::NonFinite);
 }
 
+TEMPLATE_TEST_CASE("composed camera: normalize is (x/z, y/z) before the lens, its Jacobian the finite difference", "[camera]",
+                   float, double) {
+  using S = TestType;
+  const BrownConradyCamera<S> cam(kinect_like<S>(), lens<S>());
+  const Vector3<S> p(S(0.12), S(-0.07), S(0.9));
+  Vector2<S> m = Vector2<S>::Zero();
+  Matrix23<S> J = Matrix23<S>::Zero();
+  REQUIRE(cam.normalize(p, m, &J));
+  CHECK(relative_error(m, Vector2<S>(p.x() / p.z(), p.y() / p.z())) < Tol<S>::tight);
+  const Matrix23<S> numeric = numeric_jacobian<2, 3, S>(
+      [&](const Vector3<S>& q) {
+        Vector2<S> v = Vector2<S>::Zero();
+        cam.normalize(q, v);
+        return v;
+      },
+      p);
+  CHECK(relative_error(J, numeric) < Tol<S>::jacobian);
+  // What project_unbounded refuses before its lens, normalize refuses, writing nothing.
+  const Vector2<S> sentinel(S(-7), S(-7));
+  m = sentinel;
+  CHECK(cam.normalize(Vector3<S>(S(0.1), 0, S(-1)), m, &J) == StatusCode::BehindCamera);
+  CHECK(cam.normalize(Vector3<S>(0, std::numeric_limits<S>::quiet_NaN(), 1), m, &J) == StatusCode::NonFinite);
+  CHECK(m == sentinel);
+  CHECK(relative_error(J, numeric) < Tol<S>::jacobian);
+}
+
 TEMPLATE_TEST_CASE("pinhole validate rejects bad intrinsics", "[camera][status]", float, double) {
   using S = TestType;
   auto cam = kinect_like<S>();

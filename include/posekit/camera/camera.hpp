@@ -88,22 +88,30 @@ class Camera {
   /// the image on their way to the solution. NonFinite or BehindCamera only.
   POSEKIT_ALWAYS_INLINE Status project_unbounded(const Vector3<Scalar>& p_camera, Vector2<Scalar>& pixel,
                                                  Matrix23<Scalar>* J_pixel_point = nullptr) const {
-    if (!all_finite(p_camera)) return StatusCode::NonFinite;
-    const Scalar z = p_camera.z();
-    if (!(z > projection_.min_depth)) return StatusCode::BehindCamera;
-    const Scalar inv_z = Scalar(1) / z;
-    const Vector2<Scalar> m(p_camera.x() * inv_z, p_camera.y() * inv_z);
+    Vector2<Scalar> m;
+    Matrix23<Scalar> J_normalized_point;
+    if (const Status s = normalize(p_camera, m, J_pixel_point ? &J_normalized_point : nullptr); !s) return s;
     Matrix2<Scalar> J_distorted_normalized, J_pixel_distorted;
     Matrix2<Scalar>* Jd = J_pixel_point ? &J_distorted_normalized : nullptr;
     Matrix2<Scalar>* Jk = J_pixel_point ? &J_pixel_distorted : nullptr;
     const Vector2<Scalar> u = projection_.normalized_to_pixel(distortion_.distort(m, Jd), Jk);
     if (!all_finite(u)) return StatusCode::NonFinite;
-    if (J_pixel_point) {
-      Matrix23<Scalar> J_normalized_point;
-      J_normalized_point << inv_z, Scalar(0), -m.x() * inv_z, Scalar(0), inv_z, -m.y() * inv_z;
-      J_pixel_point->noalias() = J_pixel_distorted * J_distorted_normalized * J_normalized_point;
-    }
+    if (J_pixel_point) J_pixel_point->noalias() = J_pixel_distorted * J_distorted_normalized * J_normalized_point;
     pixel = u;
+    return Status::ok();
+  }
+
+  /// Camera-frame point -> its normalised point m = (x / z, y / z), before distortion, with the
+  /// optional 2x3 Jacobian d m / d point = [1/z 0 -x/z^2; 0 1/z -y/z^2]. Writes outputs only on
+  /// Ok; NonFinite, or BehindCamera for z <= the projection's min_depth.
+  POSEKIT_ALWAYS_INLINE Status normalize(const Vector3<Scalar>& p_camera, Vector2<Scalar>& m,
+                                         Matrix23<Scalar>* J_normalized_point = nullptr) const {
+    if (!all_finite(p_camera)) return StatusCode::NonFinite;
+    const Scalar z = p_camera.z();
+    if (!(z > projection_.min_depth)) return StatusCode::BehindCamera;
+    const Scalar inv_z = Scalar(1) / z;
+    m = Vector2<Scalar>(p_camera.x() * inv_z, p_camera.y() * inv_z);
+    if (J_normalized_point) *J_normalized_point << inv_z, Scalar(0), -m.x() * inv_z, Scalar(0), inv_z, -m.y() * inv_z;
     return Status::ok();
   }
 

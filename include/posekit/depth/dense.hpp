@@ -264,15 +264,11 @@ class DenseDepth {
     const Scalar half = Scalar(0.5) * Scalar(options_.step);
     Eigen::Matrix<Scalar, 1, 3> J_r_Xd;  // d r / d X_d
     if constexpr (kDistorted) {
-      if (!all_finite(X_d) || !(X_d.z() > camera_.projection().min_depth)) return false;
-      const Scalar inv_z = Scalar(1) / X_d.z();
-      const Vector2<Scalar> m(X_d.x() * inv_z, X_d.y() * inv_z);
+      Vector2<Scalar> m;
+      Matrix23<Scalar> J_m_Xd;
+      if (!camera_.normalize(X_d, m, J_residual_pose ? &J_m_Xd : nullptr)) return false;
       r = c.metres_per_pixel * (c.lens_row.dot(m) + c.lens_offset - c.normal.dot(c.edge) + half);
-      if (J_residual_pose) {
-        Matrix23<Scalar> J_m_Xd;
-        J_m_Xd << inv_z, 0, -m.x() * inv_z, 0, inv_z, -m.y() * inv_z;
-        J_r_Xd = c.metres_per_pixel * c.lens_row * J_m_Xd;
-      }
+      if (J_residual_pose) J_r_Xd = c.metres_per_pixel * c.lens_row * J_m_Xd;
     } else {
       Vector2<Scalar> u;
       Matrix23<Scalar> J_pixel_point;
