@@ -256,15 +256,15 @@ class Renderer {
       if (xe - xs + 1 < kBlock) {
         for (int x = xs; x <= xe; ++x) {
           Scalar z_x;
-          if (pixel(x, z_x) && !(z_x > far)) write(x, y, z_x, depth_row[x], n, id, maps, first);
+          if (pixel(x, z_x)) write(x, y, z_x, far, depth_row[x], n, id, maps, first);
         }
       } else {
         for (int xb = xs; xb <= xe; xb += kBlock) {
           for (int i = 0; i < kBlock; ++i) covered[static_cast<std::size_t>(i)] = pixel(xb + i, z[static_cast<std::size_t>(i)]);
           const int count = std::min(kBlock, xe - xb + 1);
           for (int i = 0; i < count; ++i)
-            if (covered[static_cast<std::size_t>(i)] && !(z[static_cast<std::size_t>(i)] > far))
-              write(xb + i, y, z[static_cast<std::size_t>(i)], depth_row[xb + i], n, id, maps, first);
+            if (covered[static_cast<std::size_t>(i)])
+              write(xb + i, y, z[static_cast<std::size_t>(i)], far, depth_row[xb + i], n, id, maps, first);
         }
       }
     }
@@ -317,11 +317,12 @@ class Renderer {
     }
   }
 
-  /// The z-buffer test at pixel (x, y) (its depth `zbuf`) for depth z (not beyond the far
-  /// plane), and the maps where it passes. A pixel drawn for the first time is added to
-  /// `first` (the caller counts it in the maps).
-  POSEKIT_ALWAYS_INLINE void write(int x, int y, Scalar z, Scalar& zbuf, const Vector3<Scalar>& n, std::int32_t id,
+  /// The far-plane and z-buffer tests at pixel (x, y) (its depth `zbuf`) for depth z, and the
+  /// maps where both pass. A pixel drawn for the first time is added to `first` (the caller
+  /// counts it in the maps).
+  POSEKIT_ALWAYS_INLINE void write(int x, int y, Scalar z, Scalar far, Scalar& zbuf, const Vector3<Scalar>& n, std::int32_t id,
                                    RenderMaps<Scalar>& maps, Firsts& first) const {
+    if (z > far) return;
     if (!(z < zbuf) && !std::isnan(zbuf)) return;  // NaN: nothing drawn yet
     if (std::isnan(zbuf)) {
       ++first.count;
