@@ -125,6 +125,22 @@ struct SyntheticFrame {
     REQUIRE(dense.set_model(seq.model().view()));
   }
 };
+
+/// J_c of a contour site against central differences at T (Tol<S>::jacobian, relative to J's size).
+template <typename S, typename DenseCue, typename Site>
+void check_contour_jacobian(const DenseCue& dense, const Site& c, const Isometry3<S>& T) {
+  Eigen::Matrix<S, 1, 6> J;
+  S r;
+  REQUIRE(dense.contour_residual(c, T, r, &J));
+  const auto f = [&](const Isometry3<S>& X) {
+    S v = 0;
+    REQUIRE(dense.contour_residual(c, X, v));
+    return Eigen::Matrix<S, 1, 1>(v);
+  };
+  const Eigen::Matrix<S, 1, 6> numeric = numeric_pose_jacobian<1>(f, T);
+  CAPTURE(J, numeric);
+  CHECK((numeric - J).cwiseAbs().maxCoeff() < Tol<S>::jacobian * (S(1) + J.cwiseAbs().maxCoeff()));
+}
 }  // namespace
 
 TEMPLATE_TEST_CASE("plane_residual: a signed distance with its analytic Jacobian", "[depth][dense]", float, double) {
@@ -204,18 +220,8 @@ TEMPLATE_TEST_CASE("DenseDepth's contour rows: J_c is the finite difference of r
   const Isometry3<S> T_eval = disturbed<S>(T, S(0.5), Vector3<S>(1, 0, 1), Vector3<S>(S(0.001), S(-0.001), S(0)));
   int checked = 0;
   for (std::size_t i = 0; i < dense.contour_sites().size(); i += 7, ++checked) {
-    const auto& c = dense.contour_sites()[i];
-    Eigen::Matrix<S, 1, 6> J;
-    S r;
-    REQUIRE(dense.contour_residual(c, T_eval, r, &J));
-    const auto f = [&](const Isometry3<S>& X) {
-      S v = 0;
-      REQUIRE(dense.contour_residual(c, X, v));
-      return Eigen::Matrix<S, 1, 1>(v);
-    };
-    const Eigen::Matrix<S, 1, 6> numeric = numeric_pose_jacobian<1>(f, T_eval);
-    CAPTURE(i, J, numeric);
-    CHECK((numeric - J).cwiseAbs().maxCoeff() < Tol<S>::jacobian * (S(1) + J.cwiseAbs().maxCoeff()));
+    CAPTURE(i);
+    check_contour_jacobian(dense, dense.contour_sites()[i], T_eval);
   }
   CHECK(checked > 10);
 }
@@ -253,16 +259,8 @@ TEMPLATE_TEST_CASE(
     worst_at = std::max(worst_at, std::abs(double(r - exact(c, T)) / double(c.metres_per_pixel)));
     REQUIRE(dense.contour_residual(c, T_near, r));
     worst_near = std::max(worst_near, std::abs(double(r - exact(c, T_near)) / double(c.metres_per_pixel)));
-    Eigen::Matrix<S, 1, 6> J;
-    REQUIRE(dense.contour_residual(c, T_near, r, &J));
-    const auto g = [&](const Isometry3<S>& X) {
-      S v = 0;
-      REQUIRE(dense.contour_residual(c, X, v));
-      return Eigen::Matrix<S, 1, 1>(v);
-    };
-    const Eigen::Matrix<S, 1, 6> numeric = numeric_pose_jacobian<1>(g, T_near);
-    CAPTURE(i, J, numeric);
-    CHECK((numeric - J).cwiseAbs().maxCoeff() < Tol<S>::jacobian * (S(1) + J.cwiseAbs().maxCoeff()));
+    CAPTURE(i);
+    check_contour_jacobian(dense, c, T_near);
   }
   CAPTURE(checked, worst_at, worst_near);
   CHECK(checked > 10);
